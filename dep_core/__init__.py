@@ -1,0 +1,76 @@
+"""dep_core — the DEP (Discrete Time Evolution Process) shape descriptor.
+
+A small, pure library: numpy arrays in, numpy arrays out, no GUI. The public API::
+
+    mesh = dep_core.load_mesh("a.off")                       # MeshError names file + problem
+    dist = dep_core.geodesic_distances(mesh)                 # (N, N) float32
+    desc = dep_core.dep_descriptor(dist, mesh.areas)         # (N, 16): the paper's DEP16
+    res = dep_core.compute_descriptor(mesh, dep_core.DescriptorSpec(kind="dep"))
+    heat = dep_core.dissimilarity(desc_a[i], desc_b)         # (N_b,)
+    pairs = dep_core.nearest_neighbours(desc_a, desc_b)
+
+Names are imported lazily so that ``import dep_core`` stays cheap (the CLI starts fast).
+"""
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+__version__ = "0.1.0"
+
+_EXPORTS = {
+    # errors
+    "DepError": "errors", "MeshError": "errors", "ParameterError": "errors",
+    "MemoryBudgetError": "errors", "Cancelled": "errors",
+    # meshes
+    "Mesh": "mesh", "mesh_from_arrays": "mesh",
+    "load_mesh": "mesh_io",
+    # geodesics
+    "geodesic_distances": "geodesics", "memory_budget": "geodesics",
+    "check_budget": "geodesics", "estimate_bytes": "geodesics",
+    # DEP
+    "PAPER_SCALES": "dep", "DEFAULT_C": "dep", "uniform_scales": "dep",
+    "dep_descriptor": "dep", "dep_reference": "dep", "one_step": "dep", "agd": "dep",
+    "raw_d": "dep", "score_operator": "dep", "dep_from_relation": "dep",
+    "finite_diameter": "dep",
+    # one entry point
+    "DescriptorSpec": "descriptors", "DescriptorResult": "descriptors",
+    "compute_descriptor": "descriptors",
+    # spectral
+    "laplacian": "spectral", "eigenpairs": "spectral", "hks": "spectral", "wks": "spectral",
+    # matching
+    "dissimilarity": "matching", "nearest_neighbours": "matching",
+    "normalize_descriptors": "matching",
+    # export / cache
+    "export_descriptors": "export", "export_matches": "export",
+    "DescriptorCache": "cache", "default_cache": "cache",
+}
+
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'dep_core' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return __all__
+
+
+if TYPE_CHECKING:  # for type checkers and IDEs
+    from .cache import DescriptorCache, default_cache  # noqa: F401
+    from .dep import (DEFAULT_C, PAPER_SCALES, agd, dep_descriptor, dep_from_relation,  # noqa
+                      dep_reference, finite_diameter, one_step, raw_d, score_operator,
+                      uniform_scales)
+    from .descriptors import DescriptorResult, DescriptorSpec, compute_descriptor  # noqa
+    from .errors import Cancelled, DepError, MemoryBudgetError, MeshError, ParameterError  # noqa
+    from .geodesics import check_budget, estimate_bytes, geodesic_distances, memory_budget  # noqa
+    from .matching import dissimilarity, nearest_neighbours, normalize_descriptors  # noqa
+    from .mesh import Mesh, mesh_from_arrays  # noqa
+    from .mesh_io import load_mesh  # noqa
+    from .spectral import eigenpairs, hks, laplacian, wks  # noqa

@@ -1,0 +1,207 @@
+"""One entry point for every per-vertex descriptor: DEP, its ablations, HKS and WKS.
+
+:func:`compute_descriptor` is the function the command line and the viewer both call, so their
+outputs agree. A :class:`DescriptorSpec` names the descriptor and all its parameters; it is also
+the cache key and the provenance written next to exported files.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+
+from . import dep as _dep
+from .errors import ParameterError
+from .mesh import Mesh
+from .progress import CancelCheck, ProgressCallback, Reporter
+
+#: DEP and its ablations (need geodesics) and the spectral baselines.
+DISTANCE_KINDS = ("dep", "onestep", "agd", "d")
+SPECTRAL_KINDS = ("hks", "wks")
+KINDS = DISTANCE_KINDS + SPECTRAL_KINDS
+
+
+@dataclass(frozen=True)
+class DescriptorSpec:
+    """What to compute. Defaults are the paper's DEP16 (CONTRACTS §1).
+
+    Parameters
+    ----------
+    kind : {'dep', 'onestep', 'agd', 'd', 'hks', 'wks'}
+    scales : sequence of float
+        δ values in (0, 1] for the distance-based kinds.
+    c : float
+        Regularisation, r = c / ρ(A), in (0, 1).
+    geodesic : {'dijkstra', 'heat', 'exact'}
+    dim : int
+        Number of HKS/WKS dimensions.
+    eigs : int
+        Laplace–Beltrami eigenpairs for HKS/WKS.
+    float64 : bool
+        Distances and solver in float64 (reaches 1e-8 of the dense reference).
+    """
+
+    kind: str = "dep"
+    scales: tuple[float, ...] = _dep.PAPER_SCALES
+    c: float = _dep.DEFAULT_C
+    geodesic: str = "dijkstra"
+    dim: int = 100
+    eigs: int = 100
+    float64: bool = False
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ParameterError(f"unknown descriptor {self.kind!r}; choose one of {KINDS}")
+        object.__setattr__(self, "scales", _dep.validate_scales(self.scales))
+        object.__setattr__(self, "c", _dep.validate_c(self.c))
+        from .geodesics import METHODS
+
+        if self.geodesic not in METHODS:
+            raise ParameterError(f"unknown geodesic method {self.geodesic!r}; "
+                                 f"choose one of {METHODS}")
+        if int(self.dim) < 1 or int(self.eigs) < 2:
+            raise ParameterError("dim must be >= 1 and eigs >= 2")
+        object.__setattr__(self, "dim", int(self.dim))
+        object.__setattr__(self, "eigs", int(self.eigs))
+
+    @property
+    def needs_geodesics(self) -> bool:
+        return self.kind in DISTANCE_KINDS
+
+    def column_names(self) -> list[str]:
+        """CSV column names of the descriptor dimensions (CONTRACTS §5)."""
+        if self.kind in SPECTRAL_KINDS:
+            return [f"{self.kind}_{i}" for i in range(self.dim)]
+        return [f"{self.kind}_{s:g}" for s in self.scales]
+
+    def to_dict(self) -> dict:
+        """The parameters that matter for this kind (JSON provenance and cache key)."""
+        d = asdict(self)
+        d["scales"] = list(self.scales)
+        if self.kind in SPECTRAL_KINDS:
+            for k in ("scales", "c", "geodesic"):
+                d.pop(k)
+        else:
+            d.pop("dim")
+            d.pop("eigs")
+            if self.kind != "dep":
+                d.pop("c")
+        return d
+
+
+@dataclass
+class DescriptorResult:
+    """Values ``(N, D)`` float64 with their column names and how they were made."""
+
+    values: np.ndarray
+    columns: list[str]
+    spec: DescriptorSpec
+    timings: dict[str, float] = field(default_factory=dict)
+    from_cache: bool = False
+    proxy_size: Optional[int] = None
+
+
+ColumnCallback = Callable[[int, np.ndarray], None]
+
+
+def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
+                       distances: Optional[np.ndarray] = None,
+                       jobs: Optional[int] = None,
+                       cache=None,
+                       progress: Optional[ProgressCallback] = None,
+                       cancel: Optional[CancelCheck] = None,
+                       on_column: Optional[ColumnCallback] = None) -> DescriptorResult:
+    """Compute a descriptor for every vertex of ``mesh``.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    spec : DescriptorSpec
+    distances : (N, N) array, optional
+        Precomputed raw geodesic distances (skips the geodesic stage).
+    jobs : int, optional
+        Worker threads (default: all cores).
+    cache : DescriptorCache or None
+        Where to look up and store results; ``None`` disables caching.
+    progress : callable, optional
+        ``progress(fraction, stage)``.
+    cancel : callable, optional
+        ``cancel() -> bool``; True stops the work with :class:`dep_core.Cancelled`.
+    on_column : callable, optional
+        ``on_column(q, values)`` as soon as column ``q`` is final (scale by scale).
+
+    Returns
+    -------
+    DescriptorResult
+
+    Examples
+    --------
+    >>> import dep_core
+    >>> mesh = dep_core.load_mesh("resources/demo_a.ply")          # doctest: +SKIP
+    >>> res = dep_core.compute_descriptor(mesh)                    # doctest: +SKIP
+    >>> res.values.shape, res.columns[0]                           # doctest: +SKIP
+    ((2562, 16), 'dep_0.01')
+    """
+    rep = Reporter(progress, cancel)
+    key = None
+    if cache is not None:
+        key = cache_key(mesh, spec)
+        hit = cache.get(key)
+        if hit is not None and hit.shape == (mesh.n_vertices, len(spec.column_names())):
+            rep(1.0, "cached")
+            if on_column is not None:
+                for q in range(hit.shape[1]):
+                    on_column(q, hit[:, q])
+            return DescriptorResult(hit, spec.column_names(), spec, {}, from_cache=True)
+    timings: dict[str, float] = {}
+    if spec.needs_geodesics:
+        values = _distance_descriptor(mesh, spec, distances, jobs, rep, on_column, timings)
+    else:
+        t0 = time.perf_counter()
+        from . import spectral
+
+        rep(0.0, f"{spec.kind.upper()} eigenpairs")
+        fn = spectral.hks if spec.kind == "hks" else spectral.wks
+        values = fn(mesh, n=spec.dim, k=spec.eigs)
+        rep.check()
+        timings["spectral"] = time.perf_counter() - t0
+        if on_column is not None:
+            for q in range(values.shape[1]):
+                on_column(q, values[:, q])
+    rep(1.0, "done")
+    if cache is not None:
+        cache.put(key, values)
+    return DescriptorResult(values, spec.column_names(), spec, timings)
+
+
+def cache_key(mesh: Mesh, spec: DescriptorSpec) -> dict:
+    from . import __version__
+
+    return {"mesh": mesh.content_hash(), "spec": spec.to_dict(), "mode": "exact",
+            "version": __version__}
+
+
+def _distance_descriptor(mesh, spec, distances, jobs, rep, on_column, timings):
+    from .geodesics import geodesic_distances
+
+    if distances is None:
+        t0 = time.perf_counter()
+        distances = geodesic_distances(mesh, spec.geodesic, float64=spec.float64, jobs=jobs,
+                                       progress=rep.sub(0.0, 0.6), cancel=None)
+        timings["geodesics"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sub = rep.sub(0.6, 1.0)
+    if spec.kind == "dep":
+        values = _dep.dep_descriptor(distances, mesh.areas, spec.scales, spec.c,
+                                     float64=spec.float64, jobs=jobs, progress=sub,
+                                     on_column=on_column)
+    else:
+        fn = {"onestep": _dep.one_step, "agd": _dep.agd, "d": _dep.raw_d}[spec.kind]
+        values = fn(distances, mesh.areas, spec.scales, progress=sub)
+        if on_column is not None:
+            for q in range(values.shape[1]):
+                on_column(q, values[:, q])
+    timings["descriptor"] = time.perf_counter() - t0
+    return values
