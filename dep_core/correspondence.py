@@ -1,0 +1,209 @@
+"""Ground-truth correspondences between two meshes, and the geodesic error of a prediction.
+
+Three conventions cover the datasets in use (see the ``SOURCE.md`` of each data folder):
+
+``identity``
+    vertex i of A corresponds to vertex i of B (FAUST registrations, TOSCA within a class).
+``vts``
+    two files, one per mesh, of **1-based** vertex indices; line k of A's file and line k of
+    B's file are the same point (the BCICP FAUST/TOSCA remeshes). ``*.sym.vts`` files have the
+    same format and give the left-right symmetric correspondence.
+``map``
+    one file, **0-based**: line i is the target (B) vertex of source (A) vertex i; ``-1`` means
+    no match (SHREC'16 partial ``.map``, pyFM ``lion2cat``).
+
+Every reader returns two equal-length int64 arrays ``(src_idx, tgt_idx)``: ``src_idx[k]`` on A
+corresponds to ``tgt_idx[k]`` on B. The geodesic error follows CONTRACTS §8.
+"""
+from __future__ import annotations
+
+import os
+from typing import Optional, Sequence
+
+import numpy as np
+
+from .errors import DepError, ParameterError
+from .mesh import Mesh
+
+KINDS = ("identity", "vts", "map")
+
+
+def _read_indices(path: str) -> np.ndarray:
+    """Whitespace-separated integers of a text file, as one flat int64 array."""
+    if not os.path.isfile(path):
+        raise DepError(f"{path}: no such file")
+    try:
+        with open(path, "r", encoding="ascii", errors="strict") as fh:
+            text = fh.read()
+    except (OSError, UnicodeDecodeError) as err:
+        raise DepError(f"{path}: cannot read the correspondence file ({err})") from None
+    tokens = text.split()
+    if not tokens:
+        raise DepError(f"{path}: the correspondence file is empty")
+    try:
+        values = np.array([float(t) for t in tokens])
+    except ValueError:
+        raise DepError(f"{path}: expected integer vertex indices, one per line") from None
+    if not np.all(np.isfinite(values)) or np.any(values != np.round(values)):
+        raise DepError(f"{path}: expected integer vertex indices, found non-integers")
+    return values.astype(np.int64)
+
+
+def _check_range(idx: np.ndarray, n: Optional[int], path: str, base: int) -> None:
+    if idx.size and idx.min() < 0:
+        raise DepError(f"{path}: vertex index {int(idx.min()) + base} is below {base} "
+                       f"(this file is read as {base}-based)")
+    if n is not None and idx.size and idx.max() >= n:
+        raise DepError(f"{path}: vertex index {int(idx.max()) + base} is out of range for a "
+                       f"mesh of {n} vertices (read as {base}-based)")
+
+
+def guess_kind(path_a: Optional[str], path_b: Optional[str] = None) -> str:
+    """The convention a file name suggests: ``.vts`` -> 'vts', no file -> 'identity', else 'map'.
+
+    Examples
+    --------
+    >>> guess_kind("tr_reg_080.vts", "tr_reg_081.vts"), guess_kind(None), guess_kind("lion2cat")
+    ('vts', 'identity', 'map')
+    """
+    if path_a is None and path_b is None:
+        return "identity"
+    name = str(path_a if path_a is not None else path_b).lower()
+    return "vts" if name.endswith(".vts") else "map"
+
+
+def load_correspondence(path_a: Optional[str], path_b: Optional[str] = None,
+                        kind: Optional[str] = None, *, n_a: Optional[int] = None,
+                        n_b: Optional[int] = None) -> tuple[np.ndarray, np.ndarray]:
+    """Read a ground-truth correspondence A -> B as index pairs.
+
+    Parameters
+    ----------
+    path_a, path_b : str or None
+        ``vts``: A's and B's files. ``map``: the map file in ``path_a`` (A -> B; ``path_b`` unused).
+        ``identity``: both None.
+    kind : {'identity', 'vts', 'map'}, optional
+        Default: :func:`guess_kind` from the file names.
+    n_a, n_b : int, optional
+        Vertex counts of A and B; indices are checked against them (needed for 'identity').
+
+    Returns
+    -------
+    src_idx, tgt_idx : (K,) int64 arrays, 0-based; ``src_idx[k]`` on A matches ``tgt_idx[k]`` on B.
+
+    Raises
+    ------
+    DepError
+        A missing or malformed file, an index out of range, files of different lengths.
+
+    Examples
+    --------
+    >>> s, t = load_correspondence(None, None, "identity", n_a=3, n_b=4)
+    >>> s.tolist(), t.tolist()
+    ([0, 1, 2], [0, 1, 2])
+    """
+    kind = guess_kind(path_a, path_b) if kind is None else kind
+    if kind not in KINDS:
+        raise ParameterError(f"unknown correspondence kind {kind!r}; choose one of {KINDS}")
+    if kind == "identity":
+        if n_a is None or n_b is None:
+            raise ParameterError("an identity correspondence needs both vertex counts")
+        k = np.arange(min(int(n_a), int(n_b)), dtype=np.int64)
+        return k, k.copy()
+    if kind == "vts":
+        if path_a is None or path_b is None:
+            raise ParameterError("a .vts correspondence needs one file for each mesh")
+        a = _read_indices(path_a) - 1
+        b = _read_indices(path_b) - 1
+        _check_range(a, n_a, path_a, 1)
+        _check_range(b, n_b, path_b, 1)
+        if a.size != b.size:
+            raise DepError(f"{path_b}: {b.size} indices, but {path_a} has {a.size}; line k of "
+                           "each .vts file must name the same point")
+        return a, b
+    if path_a is None:
+        raise ParameterError("a .map correspondence needs the map file")
+    t = _read_indices(path_a)
+    if n_a is not None and t.size != n_a:
+        raise DepError(f"{path_a}: {t.size} lines, but the source mesh has {n_a} vertices "
+                       "(line i must be the target of source vertex i)")
+    src = np.arange(t.size, dtype=np.int64)
+    keep = t != -1  # -1 marks a source vertex without a match
+    src, t = src[keep], t[keep]
+    _check_range(t, n_b, path_a, 0)
+    return src, t
+
+
+def correspondence_lookup(src_idx: np.ndarray, tgt_idx: np.ndarray, n: int) -> np.ndarray:
+    """A dense ``(n,)`` array: entry i = the target of source vertex i, or -1 if it has none.
+
+    Several targets for one source (e.g. a .vts with repeated lines): the first one wins.
+
+    Examples
+    --------
+    >>> correspondence_lookup(np.array([0, 2]), np.array([5, 7]), 3).tolist()
+    [5, -1, 7]
+    """
+    out = np.full(int(n), -1, dtype=np.int64)
+    src = np.asarray(src_idx, dtype=np.int64)
+    tgt = np.asarray(tgt_idx, dtype=np.int64)
+    # assign in reverse so the first occurrence is the one that stays
+    out[src[::-1]] = tgt[::-1]
+    return out
+
+
+def geodesic_error(mesh_b: Mesh, predicted: Sequence[int] | np.ndarray,
+                   truth: Sequence[int] | np.ndarray,
+                   symmetric: Optional[Sequence[int] | np.ndarray] = None) -> np.ndarray:
+    """Geodesic error of predicted target vertices, in units of sqrt(area) (CONTRACTS §8).
+
+    Parameters
+    ----------
+    mesh_b : Mesh
+        The target mesh.
+    predicted, truth : (K,) int arrays
+        Predicted and true target vertices of K points.
+    symmetric : (K,) int array, optional
+        The symmetric ground truth (``.sym.vts``); the error is the smaller of the two.
+
+    Returns
+    -------
+    (K,) float64: Dijkstra distance on B's edge graph divided by sqrt(Σ Ω of B);
+    ``inf`` where prediction and truth lie in different components.
+
+    Examples
+    --------
+    >>> import dep_core
+    >>> m = dep_core.mesh_from_arrays([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    >>> geodesic_error(m, [1], [0]).round(4).tolist()    # 1 / sqrt(0.5)
+    [1.4142]
+    """
+    from scipy.sparse.csgraph import dijkstra
+
+    p = np.asarray(predicted, dtype=np.int64).ravel()
+    t = np.asarray(truth, dtype=np.int64).ravel()
+    if p.shape != t.shape:
+        raise ParameterError(f"predicted ({p.size}) and truth ({t.size}) differ in length")
+    n = mesh_b.n_vertices
+    for name, arr in (("predicted", p), ("truth", t)):
+        if arr.size and (arr.min() < 0 or arr.max() >= n):
+            raise ParameterError(f"{name} vertex indices must lie in [0, {n})")
+    targets = [t]
+    if symmetric is not None:
+        s = np.asarray(symmetric, dtype=np.int64).ravel()
+        if s.shape != t.shape:
+            raise ParameterError("symmetric ground truth must have the length of truth")
+        targets.append(s)
+    err = np.full(p.size, np.inf)
+    if p.size == 0:
+        return err
+    # one Dijkstra per distinct predicted vertex, shared by every point that predicted it
+    # (in chunks so that K x N distances never sit in memory at once)
+    uniq, inv = np.unique(p, return_inverse=True)
+    graph = mesh_b.edge_graph
+    for start in range(0, uniq.size, 256):
+        dist = dijkstra(graph, directed=False, indices=uniq[start:start + 256])
+        rows = np.nonzero((inv >= start) & (inv < start + 256))[0]
+        for tt in targets:
+            err[rows] = np.minimum(err[rows], dist[inv[rows] - start, tt[rows]])
+    return err / np.sqrt(mesh_b.total_area)
