@@ -1,0 +1,173 @@
+"""Matching in descriptor space: dissimilarity maps, normalisation, nearest neighbours.
+
+CONTRACTS §3: stored and exported descriptors are always raw. For matching, the DEP family is
+compared raw (its values are comparable across shapes) and HKS/WKS are z-scored per column with
+statistics pooled over both shapes; ``--normalize none|zscore|minmax`` overrides.
+"""
+from __future__ import annotations
+
+from typing import Tuple
+
+import numpy as np
+
+from .errors import ParameterError
+
+NORMALIZATIONS = ("none", "zscore", "minmax")
+
+_DEFAULTS = {"dep": "none", "onestep": "none", "agd": "none", "d": "none",
+             "hks": "zscore", "wks": "zscore"}
+
+#: A pooled column whose spread is below this share of its magnitude counts as constant.
+_CONSTANT_RTOL = 1e-12
+
+
+def _as_matrix(x, what: str) -> np.ndarray:
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim == 1:
+        a = a[:, None]
+    if a.ndim != 2:
+        raise ParameterError(f"{what} must be an (N, D) array, got shape {a.shape}")
+    if a.shape[0] == 0:
+        raise ParameterError(f"{what} has no rows")
+    if not np.isfinite(a).all():
+        raise ParameterError(f"{what} has NaN or infinite values")
+    return a
+
+
+def _same_width(a: np.ndarray, b: np.ndarray, what_a: str, what_b: str) -> None:
+    if a.shape[1] != b.shape[1]:
+        raise ParameterError(f"{what_a} has {a.shape[1]} dimensions but {what_b} has "
+                             f"{b.shape[1]}; descriptors must be computed the same way")
+
+
+def default_normalization(kind: str) -> str:
+    """The matching normalisation of a descriptor kind (CONTRACTS §3).
+
+    Examples
+    --------
+    >>> default_normalization("dep"), default_normalization("wks")
+    ('none', 'zscore')
+    """
+    try:
+        return _DEFAULTS[kind]
+    except KeyError:
+        raise ParameterError(f"unknown descriptor {kind!r}; choose one of "
+                             f"{tuple(_DEFAULTS)}") from None
+
+
+def normalize_descriptors(desc_a, desc_b, method: str = "zscore"
+                          ) -> Tuple[np.ndarray, np.ndarray]:
+    """Normalise two shapes' descriptors per column with statistics pooled over both.
+
+    Parameters
+    ----------
+    desc_a : (Na, D) array
+    desc_b : (Nb, D) array
+    method : {'zscore', 'minmax', 'none'}
+        'zscore': subtract the pooled mean, divide by the pooled standard deviation (ddof 0);
+        'minmax': map the pooled [min, max] to [0, 1]; 'none': unchanged (float64 copies).
+        A column that is constant over both shapes becomes 0 (never NaN).
+
+    Returns
+    -------
+    (a, b) : float64 arrays of the input shapes
+
+    Examples
+    --------
+    >>> a, b = normalize_descriptors([[0.0, 5.0], [2.0, 5.0]], [[4.0, 5.0]], "zscore")
+    >>> np.round(np.vstack([a, b]), 4).tolist()
+    [[-1.2247, 0.0], [0.0, 0.0], [1.2247, 0.0]]
+    """
+    if method not in NORMALIZATIONS:
+        raise ParameterError(f"unknown normalisation {method!r}; choose one of "
+                             f"{NORMALIZATIONS}")
+    a = _as_matrix(desc_a, "the first descriptor").copy()
+    b = _as_matrix(desc_b, "the second descriptor").copy()
+    _same_width(a, b, "the first descriptor", "the second descriptor")
+    if method == "none":
+        return a, b
+    pooled = np.vstack([a, b])
+    lo, hi = pooled.min(axis=0), pooled.max(axis=0)
+    magnitude = np.maximum(np.abs(lo), np.abs(hi))
+    # A constant column (up to rounding) carries no information; dividing by its spread would
+    # blow rounding noise up to O(1), so it is set to 0 instead.
+    constant = (hi - lo) <= _CONSTANT_RTOL * magnitude
+    if method == "zscore":
+        shift = pooled.mean(axis=0)
+        scale = pooled.std(axis=0)
+    else:
+        shift = lo
+        scale = hi - lo
+    scale = np.where(constant, 1.0, scale)
+    for x in (a, b):
+        x -= shift
+        x /= scale
+        x[:, constant] = 0.0
+    return a, b
+
+
+def dissimilarity(query, target) -> np.ndarray:
+    """Euclidean distance from one descriptor to every row of another shape's, ``(N,)``.
+
+    Parameters
+    ----------
+    query : (D,) array
+        The descriptor of one vertex.
+    target : (N, D) array
+
+    Examples
+    --------
+    >>> dissimilarity([0.0, 0.0], [[3.0, 4.0], [0.0, 1.0]]).tolist()
+    [5.0, 1.0]
+    """
+    q = np.asarray(query, dtype=np.float64).ravel()
+    t = _as_matrix(target, "the target descriptor")
+    if q.size != t.shape[1]:
+        raise ParameterError(f"the query has {q.size} dimensions but the target descriptor "
+                             f"has {t.shape[1]}")
+    if not np.isfinite(q).all():
+        raise ParameterError("the query descriptor has NaN or infinite values")
+    diff = t - q
+    return np.sqrt(np.einsum("ij,ij->i", diff, diff))
+
+
+def nearest_neighbours(desc_a, desc_b, k: int = 1, jobs: int = -1
+                       ) -> Tuple[np.ndarray, np.ndarray]:
+    """For every row of ``desc_a``, its nearest row(s) of ``desc_b`` (a KD-tree on ``desc_b``).
+
+    Parameters
+    ----------
+    desc_a : (Na, D) array
+    desc_b : (Nb, D) array
+    k : int
+        Neighbours per row (clipped to Nb).
+    jobs : int
+        Worker threads of the query (-1: all cores).
+
+    Returns
+    -------
+    indices : (Na,) int64, or (Na, k) for k > 1
+        Exact Euclidean nearest neighbours, closest first.
+    distances : (Na,) float64, or (Na, k)
+
+    Examples
+    --------
+    >>> idx, dist = nearest_neighbours([[0.0], [9.0]], [[10.0], [1.0]])
+    >>> idx.tolist(), dist.tolist()
+    ([1, 0], [1.0, 1.0])
+    """
+    from scipy.spatial import cKDTree
+
+    a = _as_matrix(desc_a, "the source descriptor")
+    b = _as_matrix(desc_b, "the target descriptor")
+    _same_width(a, b, "the source descriptor", "the target descriptor")
+    if int(k) != k or k < 1:
+        raise ParameterError(f"k must be an integer >= 1, got {k!r}")
+    workers = -1 if jobs is None else int(jobs)
+    if workers == 0 or workers < -1:
+        raise ParameterError(f"jobs must be -1 (all cores) or >= 1, got {jobs!r}")
+    tree = cKDTree(b)
+    # A list of ranks keeps the (Na, k) shape even when k is clipped down to 1.
+    ranks = 1 if k == 1 else list(range(1, min(int(k), b.shape[0]) + 1))
+    dist, idx = tree.query(a, k=ranks, workers=workers)
+    return np.asarray(idx, dtype=np.int64), np.asarray(dist, dtype=np.float64)
