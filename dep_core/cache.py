@@ -211,10 +211,10 @@ class DescriptorCache:
         path = self.path_for(key, kind)
         try:
             arr = np.load(path, mmap_mode="r" if mmap else None, allow_pickle=False)
-        except FileNotFoundError:
+        except (FileNotFoundError, NotADirectoryError):
             return None
-        except PermissionError as err:
-            warnings.warn(f"descriptor cache {path}: cannot read ({err.strerror}); "
+        except OSError as err:  # permission, I/O error: not the entry's fault, keep it
+            warnings.warn(f"descriptor cache {path}: cannot read ({err.strerror or err}); "
                           "recomputing", CacheWarning, stacklevel=2)
             return None
         except Exception as err:  # truncated, garbage, not .npy, ...: recompute
