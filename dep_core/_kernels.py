@@ -23,3 +23,196 @@ def finite_max(a):
                 m = x
         best[i] = m
     return best.max() if n else 0.0
+
+
+# --- the multi-scale masked product (dense scales) ------------------------------------------
+#
+# Y[i, q] = sum_j [G[i, j] <= thr[q]] * (1 - G[i, j] * inv_diam) * X[j, q]
+#
+# for every scale q of a group at once: one pass over the distance matrix feeds every scale.
+# The inner loop over q has a fixed width (LANES) and no branch per entry (the mask is a
+# select), so LLVM vectorises it; rows are shared among threads with prange.
+
+LANES = 8
+
+
+@njit(cache=True, nogil=True, parallel=True, fastmath=False, boundscheck=False)
+def masked_multiscale_product(g, inv_diam, thr, x, y):
+    """y (N, W) = masked products for W = x.shape[1] (a multiple of LANES) scales."""
+    n = g.shape[0]
+    width = x.shape[1]
+    for i in prange(n):
+        row = g[i]
+        for q0 in range(0, width, LANES):
+            acc = np.zeros(LANES, dtype=np.float64)
+            t = thr[q0:q0 + LANES]
+            for j in range(n):
+                gij = row[j]
+                w = 1.0 - gij * inv_diam
+                xj = x[j, q0:q0 + LANES]
+                for q in range(LANES):
+                    acc[q] += (w if gij <= t[q] else 0.0) * xj[q]
+            for q in range(LANES):
+                y[i, q0 + q] = acc[q]
+
+
+# --- dense masked product, scale-major layout -----------------------------------------------
+#
+# Y[q, i] = sum_j [G[i, j] <= thr[q]] * (1 - G[i, j] / diam) * X[q, j]
+#
+# One row of G (a few tens of KB) stays in L1 while every scale of the group sweeps it; the
+# reduction over j has no branch (the mask is a select) and may be reassociated, so LLVM
+# vectorises it (AVX2/AVX-512). Infinite distances (other components) fail the mask and add 0.
+# This ran ~4x faster than the lane-inner layout above and ~10x faster than a per-entry branch.
+
+_FAST = {"reassoc", "contract", "nsz", "arcp"}
+
+
+@njit(cache=True, nogil=True, parallel=True, boundscheck=False, fastmath=_FAST)
+def masked_product_f32(g, inv_diam, thr, x, y):
+    n = g.shape[0]
+    width = x.shape[0]
+    idf = np.float32(inv_diam)
+    zero = np.float32(0.0)
+    for i in prange(n):
+        row = g[i]
+        wrow = np.empty(n, dtype=np.float32)
+        for j in range(n):
+            wrow[j] = np.float32(1.0) - row[j] * idf
+        for q in range(width):
+            t = np.float32(thr[q])
+            xq = x[q]
+            s = zero
+            for j in range(n):
+                s += (wrow[j] if row[j] <= t else zero) * xq[j]
+            y[q, i] = s
+
+
+@njit(cache=True, nogil=True, parallel=True, boundscheck=False, fastmath=_FAST)
+def masked_product_f64(g, inv_diam, thr, x, y):
+    n = g.shape[0]
+    width = x.shape[0]
+    for i in prange(n):
+        row = g[i]
+        wrow = np.empty(n, dtype=np.float64)
+        for j in range(n):
+            wrow[j] = 1.0 - row[j] * inv_diam
+        for q in range(width):
+            t = thr[q]
+            xq = x[q]
+            s = 0.0
+            for j in range(n):
+                s += (wrow[j] if row[j] <= t else 0.0) * xq[j]
+            y[q, i] = s
+
+
+# --- sparse part for the small scales -------------------------------------------------------
+#
+# For the scales whose balls hold a small fraction of the pairs, keep only the pairs within the
+# largest of them, each row sorted by distance: the pairs of scale q are then a prefix of the
+# row, ``indptr[i] : ends[q, i]``, and no mask is needed at all.
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def count_within(g, thr_abs):
+    n = g.shape[0]
+    counts = np.zeros(n, dtype=np.int64)
+    for i in prange(n):
+        row = g[i]
+        c = 0
+        for j in range(n):
+            if row[j] <= thr_abs:
+                c += 1
+        counts[i] = c
+    return counts
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def fill_within(g, thr_abs, inv_diam, indptr, thr_scales, cols, weights, ends):
+    """Fill sorted rows; ``ends[q, i]`` = end of the prefix with distance <= thr_scales[q]."""
+    n = g.shape[0]
+    nq = thr_scales.shape[0]
+    for i in prange(n):
+        row = g[i]
+        lo = indptr[i]
+        cnt = indptr[i + 1] - lo
+        tmp_d = np.empty(cnt, dtype=np.float64)
+        tmp_j = np.empty(cnt, dtype=np.int32)
+        c = 0
+        for j in range(n):
+            if row[j] <= thr_abs:
+                tmp_d[c] = row[j]
+                tmp_j[c] = j
+                c += 1
+        order = np.argsort(tmp_d, kind="mergesort")
+        p = 0
+        for k in range(cnt):
+            o = order[k]
+            d = tmp_d[o]
+            cols[lo + k] = tmp_j[o]
+            weights[lo + k] = 1.0 - d * inv_diam
+        for q in range(nq):
+            t = thr_scales[q]
+            while p < cnt and tmp_d[order[p]] <= t:
+                p += 1
+            ends[q, i] = lo + p
+
+
+@njit(cache=True, nogil=True, parallel=True, boundscheck=False, fastmath=_FAST)
+def prefix_product(indptr, ends, cols, weights, x, y):
+    """Y[q, i] = sum over the first pairs of row i (up to ends[q, i]) of w * X[q, col]."""
+    n = indptr.shape[0] - 1
+    nq = x.shape[0]
+    for i in prange(n):
+        lo = indptr[i]
+        for q in range(nq):
+            xq = x[q]
+            s = 0.0
+            for k in range(lo, ends[q, i]):
+                s += weights[k] * xq[cols[k]]
+            y[q, i] = s
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def sample_fractions(g, rows, thr_abs):
+    """Fraction of the entries of the sampled rows within each absolute threshold."""
+    n = g.shape[1]
+    m = rows.shape[0]
+    nq = thr_abs.shape[0]
+    counts = np.zeros((m, nq), dtype=np.int64)
+    for a in prange(m):
+        row = g[rows[a]]
+        for j in range(n):
+            x = row[j]
+            for q in range(nq):
+                if x <= thr_abs[q]:
+                    counts[a, q] += 1
+    out = np.empty(nq, dtype=np.float64)
+    for q in range(nq):
+        out[q] = counts[:, q].sum() / (m * n)
+    return out
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def masked_sums(g, inv_diam, thr, x, y_rel, y_dist, y_mass):
+    """For every row i and scale q, over the j with G[i, j] <= thr[q] (float64 sums):
+    y_rel = Σ (1 − ĝ) x_j,  y_dist = Σ ĝ x_j,  y_mass = Σ x_j   (the ablations of §7.5)."""
+    n = g.shape[0]
+    nq = thr.shape[0]
+    for i in prange(n):
+        row = g[i]
+        for q in range(nq):
+            t = thr[q]
+            a = 0.0
+            b = 0.0
+            m = 0.0
+            for j in range(n):
+                gij = row[j]
+                if gij <= t:
+                    gh = gij * inv_diam
+                    a += (1.0 - gh) * x[j]
+                    b += gh * x[j]
+                    m += x[j]
+            y_rel[q, i] = a
+            y_dist[q, i] = b
+            y_mass[q, i] = m

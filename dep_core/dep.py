@@ -124,3 +124,456 @@ def dep_reference(distances, areas, scales: Sequence[float] = PAPER_SCALES,
     for q, delta in enumerate(scales):
         out[:, q] = solve_relation_dense(relation_matrix(gn, delta), w, c, f)
     return out
+
+
+# --- the fast solver ------------------------------------------------------------------------
+#
+# Each scale is solved on the symmetric form S_δ = Ω^½ D_δ Ω^½ (same spectrum as A_δ = D_δ Ω).
+# A Lanczos run started from b = Ω^½ e gives ρ (its largest Ritz value) and, in the same Krylov
+# space, w = (I − r S_δ)⁻¹ b; then v = e + r D_δ Ω^½ w without ever dividing by Ω, so zero-area
+# vertices stay finite. With ρ(rA) = c the system is very well conditioned: the dense (large δ)
+# scales converge in a handful of steps. Scales are solved in lockstep so that one pass over the
+# distance matrix feeds them all (dense scales) or one pass over a distance-sorted sparse copy
+# (the small scales, whose balls hold few pairs and whose ρ needs more steps).
+
+#: a scale whose ball holds at most this fraction of the pairs is solved on the sparse copy
+SPARSE_FRACTION = 0.12
+MAX_STEPS = 300
+
+
+class _DenseProduct:
+    """x (W, N) -> D_δ x for a group of dense scales, one pass over G."""
+
+    def __init__(self, g, inv_diam, thr_abs, float64):
+        from . import _kernels
+
+        self.g = g
+        self.inv_diam = inv_diam
+        self.thr = np.asarray(thr_abs, dtype=np.float64)
+        self.float64 = float64
+        self._f = _kernels.masked_product_f64 if float64 else _kernels.masked_product_f32
+        self.width = len(self.thr)
+
+    def __call__(self, x, active):
+        thr = np.ascontiguousarray(self.thr[active])
+        xx = np.ascontiguousarray(x, dtype=np.float64 if self.float64 else np.float32)
+        y = np.empty((len(thr), self.g.shape[0]), dtype=np.float64)
+        self._f(self.g, self.inv_diam, thr, xx, y)
+        return y
+
+
+class _SparseProduct:
+    """x (W, N) -> D_δ x for the small scales, on a distance-sorted copy of the near pairs."""
+
+    def __init__(self, g, inv_diam, thr_abs):
+        from . import _kernels
+
+        thr_abs = np.asarray(thr_abs, dtype=np.float64)
+        counts = _kernels.count_within(g, thr_abs.max())
+        n = g.shape[0]
+        self.indptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(counts, out=self.indptr[1:])
+        nnz = int(self.indptr[-1])
+        self.cols = np.empty(nnz, dtype=np.int32)
+        self.weights = np.empty(nnz, dtype=np.float64)
+        self.ends = np.empty((len(thr_abs), n), dtype=np.int64)
+        _kernels.fill_within(g, thr_abs.max(), inv_diam, self.indptr, thr_abs, self.cols,
+                             self.weights, self.ends)
+        self._f = _kernels.prefix_product
+        self.width = len(thr_abs)
+
+    def __call__(self, x, active):
+        ends = np.ascontiguousarray(self.ends[active])
+        y = np.empty((len(active), len(self.indptr) - 1), dtype=np.float64)
+        self._f(self.indptr, ends, self.cols, self.weights, np.ascontiguousarray(x), y)
+        return y
+
+
+class _LanczosState:
+    """The Krylov basis of one scale, its tridiagonal matrix and the images D_δ Ω^½ q_j."""
+
+    def __init__(self, b_unit: np.ndarray, steps: int):
+        n = b_unit.shape[0]
+        self.basis = np.empty((steps + 1, n))
+        self.images = np.empty((steps, n))
+        self.alpha = np.zeros(steps)
+        self.beta = np.zeros(steps)
+        self.basis[0] = b_unit
+        self.m = 0  # steps taken
+
+    def extend(self, u: np.ndarray, sqrt_w: np.ndarray) -> float:
+        """Take one step given u = D_δ Ω^½ q_m; return the new off-diagonal β_m."""
+        j = self.m
+        q = self.basis[j]
+        self.images[j] = u
+        z = u * sqrt_w
+        a = float(z @ q)
+        self.alpha[j] = a
+        z -= a * q
+        if j > 0:
+            z -= self.beta[j - 1] * self.basis[j - 1]
+        v = self.basis[: j + 1]
+        for _ in range(2):  # full re-orthogonalisation; twice is enough
+            z -= (v @ z) @ v
+        bnorm = float(np.linalg.norm(z))
+        self.beta[j] = bnorm
+        if bnorm > 0.0:
+            self.basis[j + 1] = z / bnorm
+        self.m = j + 1
+        return bnorm
+
+
+def _lanczos_group(product, sqrt_w, b, c, r_fixed, tol_rho, tol_solve, rep, on_done,
+                   max_steps=MAX_STEPS):
+    """Lockstep Lanczos for the ``product.width`` scales sharing ``product``.
+
+    ``b`` (N,) is the start vector (Ω^½ e, or Ω^½ f0) of every scale. If ``r_fixed`` is None
+    each scale finds ρ (so r = c/ρ) and solves; otherwise it only solves with the given r.
+    ``on_done(k, r, image)`` receives scale k's r and D_δ Ω^½ w once converged.
+    """
+    from scipy.linalg import eigh_tridiagonal
+
+    width = product.width
+    n = b.shape[0]
+    beta0 = float(np.linalg.norm(b))
+    if beta0 == 0.0:  # no area at all: A = 0, v = f0
+        for k in range(width):
+            on_done(k, 0.0 if r_fixed is None else r_fixed[k], np.zeros(n))
+        return
+    steps = min(max_steps, n)
+    states = {k: _LanczosState(b / beta0, steps) for k in range(width)}
+    while states:
+        rep.check()
+        act = np.fromiter(states, dtype=np.int64)
+        q = np.stack([states[k].basis[states[k].m] for k in act])
+        u = product(q * sqrt_w, act)
+        for row, k in enumerate(act):
+            st = states[k]
+            bnorm = st.extend(u[row], sqrt_w)
+            m = st.m
+            d, e = st.alpha[:m], st.beta[: m - 1]
+            if r_fixed is None:
+                theta, s_vec = (d.copy(), np.ones((1, 1))) if m == 1 else eigh_tridiagonal(d, e)
+                rho = float(theta[-1])
+                res = abs(bnorm * s_vec[-1, -1])
+                gap = float(theta[-1] - theta[-2]) if m > 1 else abs(rho)
+                err = min(res, res * res / max(gap, 1e-300))
+                r = c / rho if rho > 0 else 0.0
+                rho_ok = err <= tol_rho * abs(rho)
+            else:
+                r = float(r_fixed[k])
+                rho_ok = True
+            t = np.diag(1.0 - r * d)
+            if m > 1:
+                t -= r * (np.diag(e, 1) + np.diag(e, -1))
+            rhs = np.zeros(m)
+            rhs[0] = beta0
+            y = np.linalg.solve(t, rhs)
+            solve_ok = abs(r * bnorm * y[-1]) <= tol_solve * beta0
+            exhausted = bnorm <= 1e-13 * max(float(np.abs(d).max()), 1e-300)
+            if exhausted or (rho_ok and solve_ok) or m == steps:
+                on_done(int(k), r, y @ st.images[:m])
+                del states[k]
+        rep(1.0 - len(states) / width, "DEP")
+
+
+def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
+                   c: float = DEFAULT_C, f0=None, *, diameter: Optional[float] = None,
+                   float64: Optional[bool] = None, jobs: Optional[int] = None,
+                   progress=None, cancel=None,
+                   on_column: Optional[Callable[[int, np.ndarray], None]] = None) -> np.ndarray:
+    """The DEP descriptor of every vertex at every scale (Algorithm 1), fast.
+
+    Parameters
+    ----------
+    distances : (N, N) array
+        Raw geodesic distances (float32 or float64), ``inf`` between components. Any other
+        symmetric non-negative distance-like relation works too (Section 7.5: diffusion
+        distances, distances between another descriptor's values).
+    areas : (N,) array
+        Barycentric cell areas Ω.
+    scales : sequence of float
+        δ values in (0, 1] (any order; columns follow it).
+    c : float
+        r_δ = c / ρ(A_δ), c in (0, 1).
+    f0 : (N,) array, optional
+        Initial state (default all ones, the paper's e).
+    diameter : float, optional
+        Normalising diameter (default: the largest finite distance).
+    float64 : bool, optional
+        Products in float64 (default: float64 iff ``distances`` is float64). Reaches 1e-8 of
+        :func:`dep_reference`; float32 reaches 1e-6.
+    jobs : int, optional
+        Threads for the products (default: all cores).
+    progress, cancel : callables, optional
+        ``progress(fraction, stage)``; ``cancel()`` True raises :class:`Cancelled`.
+    on_column : callable, optional
+        ``on_column(q, values)`` as soon as column q is final.
+
+    Returns
+    -------
+    (N, Q) float64 array; column q is v_δq.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = np.array([[0., 1., 2.], [1., 0., 1.], [2., 1., 0.]])
+    >>> v = dep_descriptor(g, np.ones(3), scales=[0.5, 1.0])
+    >>> bool(np.allclose(v, dep_reference(g, np.ones(3), scales=[0.5, 1.0])))
+    True
+    """
+    import numba
+
+    from .progress import Reporter
+
+    g, w, f = _check_inputs(distances, areas, f0)
+    scales = validate_scales(scales)
+    c = validate_c(c)
+    if float64 is None:
+        float64 = g.dtype == np.float64
+    if float64 and g.dtype != np.float64:
+        g = g.astype(np.float64)
+    if not float64 and g.dtype != np.float32:
+        g = g.astype(np.float32)
+    g = np.ascontiguousarray(g)
+    n = g.shape[0]
+    rep = Reporter(progress, cancel)
+    diam = float(diameter) if diameter is not None else finite_diameter(g)
+    inv_diam = 1.0 / diam
+    uniq = np.unique(np.asarray(scales))
+    # thresholds on raw distances; the tiny relative slack keeps a pair at exactly δ·diam
+    # (inclusive) in, whatever the rounding of G / diam
+    thr_abs = uniq * diam * (1.0 + 4 * np.finfo(g.dtype).eps)
+    columns_of = {float(s): [q for q, t in enumerate(scales) if t == s] for s in uniq}
+    out = np.empty((n, len(scales)))
+    tol_rho, tol_solve = (1e-13, 1e-13) if float64 else (1e-8, 1e-9)
+    sqrt_w = np.sqrt(w)
+    generic_f0 = f0 is not None and not np.all(f == 1.0)
+    b_rho = sqrt_w.copy()  # Ω^½ e: a positive start, whatever f0 is
+
+    rows = np.linspace(0, n - 1, min(n, 256)).astype(np.int64)
+    from . import _kernels
+
+    old_threads = numba.get_num_threads()
+    if jobs is not None:
+        numba.set_num_threads(max(1, min(int(jobs), numba.config.NUMBA_NUM_THREADS)))
+    try:
+        frac = _kernels.sample_fractions(g, rows, thr_abs)
+        sparse = frac <= SPARSE_FRACTION
+        groups = []
+        if sparse.any():
+            idx = np.flatnonzero(sparse)
+            groups.append((idx, _SparseProduct(g, inv_diam, thr_abs[idx]),
+                           float(frac[idx].sum())))
+        if (~sparse).any():
+            idx = np.flatnonzero(~sparse)
+            groups.append((idx, _DenseProduct(g, inv_diam, thr_abs[idx], float64),
+                           float(len(idx))))
+        total = sum(cost for _, _, cost in groups)
+        start = 0.0
+        for idx, product, cost in groups:
+            sub = rep.sub(start / total, (start + cost) / total)
+            start += cost
+            r_of = np.zeros(len(idx))
+
+            def finish(k, r, image, idx=idx, r_of=r_of):
+                r_of[k] = r
+                if generic_f0:
+                    return
+                v = f + r * image
+                for q in columns_of[float(uniq[idx[k]])]:
+                    out[:, q] = v
+                    if on_column is not None:
+                        on_column(q, v)
+
+            _lanczos_group(product, sqrt_w, b_rho, c, None, tol_rho, tol_solve,
+                           sub.sub(0.0, 0.5 if generic_f0 else 1.0), finish)
+            if generic_f0:
+                def finish_f0(k, r, image, idx=idx):
+                    v = f + r * image
+                    for q in columns_of[float(uniq[idx[k]])]:
+                        out[:, q] = v
+                        if on_column is not None:
+                            on_column(q, v)
+
+                _lanczos_group(product, sqrt_w, sqrt_w * f, c, r_of, tol_rho, tol_solve,
+                               sub.sub(0.5, 1.0), finish_f0)
+    finally:
+        numba.set_num_threads(old_threads)
+    return out
+
+
+# --- ablations of Section 7.5 (CONTRACTS §1) -------------------------------------------------
+
+def _masked_sums(distances, areas, scales, x_of_w, progress=None):
+    from . import _kernels
+    from .progress import Reporter
+
+    g, w, _ = _check_inputs(distances, areas, None)
+    scales = validate_scales(scales)
+    diam = finite_diameter(g)
+    g = np.ascontiguousarray(g)
+    thr = np.asarray(scales) * diam * (1.0 + 4 * np.finfo(g.dtype).eps)
+    n = g.shape[0]
+    ys = [np.empty((len(scales), n)) for _ in range(3)]
+    x = np.ascontiguousarray(x_of_w(w), dtype=np.float64)
+    Reporter(progress)(0.0, "ablation")
+    _kernels.masked_sums(g, 1.0 / diam, thr, x, *ys)
+    Reporter(progress)(1.0, "ablation")
+    return [y.T.copy() for y in ys]
+
+
+def one_step(distances, areas, scales: Sequence[float] = PAPER_SCALES, progress=None):
+    """1-step score A_δ e = D_δ Ω e per scale: (N, Q)."""
+    return _masked_sums(distances, areas, scales, lambda w: w, progress)[0]
+
+
+def raw_d(distances, areas, scales: Sequence[float] = PAPER_SCALES, progress=None):
+    """D_δ e per scale (no areas): (N, Q). ``areas`` is only checked for shape."""
+    return _masked_sums(distances, areas, scales, lambda w: np.ones_like(w), progress)[0]
+
+
+def agd(distances, areas, scales: Sequence[float] = PAPER_SCALES, progress=None):
+    """Average geodesic distance in the ball: Σ Ω_j Ĝ(i,j) / Σ Ω_j over Ĝ(i,j) ≤ δ: (N, Q)."""
+    _, dist, mass = _masked_sums(distances, areas, scales, lambda w: w, progress)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = np.where(mass > 0, dist / np.where(mass > 0, mass, 1.0), 0.0)
+    return out
+
+
+# --- the score operator Š = (I − r A)⁻¹ (Eq. 13/14), never formed ---------------------------
+
+class ScoreOperator(spla.LinearOperator):
+    """Š_δ = (I − r_δ A_δ)⁻¹ as a :class:`scipy.sparse.linalg.LinearOperator`.
+
+    ``Š @ f`` solves (I − r A) v = f through the symmetric form (conjugate gradients on
+    I − r S, whose eigenvalues lie in [1 − c, 1 + c]), so a product costs a few passes over the
+    distance matrix. Functional maps use it as a commutativity operator (paper Section 7.2).
+    """
+
+    def __init__(self, distances, areas, delta: float = 1.0, c: float = DEFAULT_C,
+                 tol: float = 1e-10):
+        g, w, _ = _check_inputs(distances, areas, None)
+        validate_scales([delta])
+        self.c = validate_c(c)
+        float64 = g.dtype == np.float64
+        self.g = np.ascontiguousarray(g if float64 else g.astype(np.float32))
+        diam = finite_diameter(self.g)
+        thr = np.array([delta * diam * (1.0 + 4 * np.finfo(self.g.dtype).eps)])
+        self._product = _DenseProduct(self.g, 1.0 / diam, thr, float64)
+        self.sqrt_w = np.sqrt(w)
+        self.tol = tol
+        self.delta = float(delta)
+        self.rho = self._spectral_radius()
+        self.r = self.c / self.rho if self.rho > 0 else 0.0
+        n = g.shape[0]
+        super().__init__(dtype=np.float64, shape=(n, n))
+
+    def _spectral_radius(self) -> float:
+        rho = [0.0]
+
+        def keep(k, r, image):
+            rho[0] = self.c / r if r > 0 else 0.0
+
+        from .progress import Reporter
+
+        _lanczos_group(self._product, self.sqrt_w, self.sqrt_w.copy(), self.c, None,
+                       1e-12, 1e-12, Reporter(), keep)
+        return rho[0]
+
+    def _d(self, x):  # D_δ x for a block x (W, N)
+        return self._product(x, np.zeros(x.shape[0], dtype=np.int64))
+
+    def _matmat(self, f):
+        # v = f + r D Ω^½ w with (I − r S) w = Ω^½ f: no division by Ω
+        f = np.asarray(f, dtype=np.float64).reshape(self.shape[0], -1).T  # (W, N)
+        w = _cg_symmetric(self, f * self.sqrt_w)
+        return (f + self.r * self._d(w * self.sqrt_w)).T
+
+    def _matvec(self, f):
+        return self._matmat(np.asarray(f).reshape(-1, 1))[:, 0]
+
+    def _adjoint(self):
+        return _ScoreAdjoint(self)
+
+
+class _ScoreAdjoint(spla.LinearOperator):
+    """Šᵀ = (I − r Ω D)⁻¹ = Ω Š Ω⁻¹ … computed as Ω^½-symmetric solves without dividing."""
+
+    def __init__(self, op: ScoreOperator):
+        self.op = op
+        super().__init__(dtype=np.float64, shape=op.shape)
+
+    def _matmat(self, f):
+        # (I − r Ω D) u = f  ⇔  u = f + r Ω D u; with u = f + Ω^½ z: (I − r S) z = r Ω^½ D f
+        op = self.op
+        f = np.asarray(f, dtype=np.float64).reshape(op.shape[0], -1).T
+        s = op.sqrt_w
+        rhs = op.r * s * op._d(f)
+        z = _cg_symmetric(op, rhs)
+        return (f + s * z).T
+
+
+def _cg_symmetric(op: ScoreOperator, b: np.ndarray) -> np.ndarray:
+    """Solve (I − r S) x = b for a block b (W, N) by conjugate gradients."""
+    s = op.sqrt_w
+    x = np.zeros_like(b)
+    res = b.copy()
+    p = res.copy()
+    rr = np.einsum("wn,wn->w", res, res)
+    stop = (op.tol ** 2) * np.maximum(rr, 1e-300)
+    for _ in range(200):
+        if np.all(rr <= stop):
+            break
+        ap = p - op.r * s * op._d(p * s)
+        alpha = rr / np.maximum(np.einsum("wn,wn->w", p, ap), 1e-300)
+        x += alpha[:, None] * p
+        res -= alpha[:, None] * ap
+        rr_new = np.einsum("wn,wn->w", res, res)
+        p = res + (rr_new / np.maximum(rr, 1e-300))[:, None] * p
+        rr = rr_new
+    return x
+
+
+
+def score_operator(distances, areas, delta: float = 1.0, c: float = DEFAULT_C) -> ScoreOperator:
+    """Š_δ = (I − r_δ A_δ)⁻¹ as a LinearOperator (see :class:`ScoreOperator`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = np.array([[0., 1., 2.], [1., 0., 1.], [2., 1., 0.]])
+    >>> op = score_operator(g, np.ones(3))
+    >>> bool(np.allclose(op @ np.ones(3), dep_reference(g, np.ones(3), scales=[1.0])[:, 0]))
+    True
+    """
+    return ScoreOperator(distances, areas, delta, c)
+
+
+def dep_from_relation(relation, areas, c: float = DEFAULT_C, f0=None) -> np.ndarray:
+    """One DEP score for a generic relation matrix D (Section 5: "any positive two-variable
+    function"; e.g. the HKS-derived D_f of Section 6): v = (I − r D Ω)⁻¹ f0, r = c / ρ(D Ω).
+
+    ``relation`` is a dense (N, N) array (no thresholding, no normalisation: it is used as
+    given). ρ is the spectral radius (largest |λ|), found from the symmetric form when D is
+    symmetric.
+    """
+    d = np.asarray(relation, dtype=np.float64)
+    n = d.shape[0]
+    if d.shape != (n, n):
+        raise ParameterError(f"relation must be a square matrix, got shape {d.shape}")
+    _, w, f = _check_inputs(d, areas, f0)
+    c = validate_c(c)
+    if not np.isfinite(d).all():
+        raise ParameterError("relation must be finite")
+    sq = np.sqrt(w)
+    if np.allclose(d, d.T, rtol=1e-10, atol=1e-12 * max(np.abs(d).max(), 1e-300)):
+        s = sq[:, None] * d * sq[None, :]
+        ev = np.linalg.eigvalsh(0.5 * (s + s.T))
+        rho = float(np.abs(ev).max())
+    else:
+        rho = float(np.abs(np.linalg.eigvals(d * w[None, :])).max())
+    if rho == 0.0:
+        return f.copy()
+    r = c / rho
+    return np.linalg.solve(np.eye(n) - r * (d * w[None, :]), f)
