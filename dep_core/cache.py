@@ -33,7 +33,7 @@ import tempfile
 import time
 import warnings
 from pathlib import Path
-from typing import Any, Optional, Union
+from typing import Any
 
 import numpy as np
 
@@ -128,8 +128,8 @@ class DescriptorCache:
     1
     """
 
-    def __init__(self, directory: Optional[Union[str, os.PathLike]] = None,
-                 max_bytes: Optional[Union[int, str]] = None):
+    def __init__(self, directory: str | os.PathLike | None = None,
+                 max_bytes: int | str | None = None):
         self.directory = Path(directory).expanduser() if directory is not None \
             else default_directory()
         if max_bytes is None:
@@ -171,7 +171,7 @@ class DescriptorCache:
 
     # ------------------------------------------------------------------ descriptors
 
-    def get(self, key: Any) -> Optional[np.ndarray]:
+    def get(self, key: Any) -> np.ndarray | None:
         """The cached float64 ``(N, D)`` array for ``key``, or ``None`` on a miss.
 
         A corrupt or unreadable entry is deleted and counts as a miss; never raises for
@@ -197,7 +197,7 @@ class DescriptorCache:
 
     # ------------------------------------------------------------------ any array
 
-    def get_array(self, kind: str, key: Any, mmap: bool = False) -> Optional[np.ndarray]:
+    def get_array(self, kind: str, key: Any, mmap: bool = False) -> np.ndarray | None:
         """The array stored under ``(kind, key)``, or ``None``.
 
         Parameters
@@ -271,7 +271,7 @@ class DescriptorCache:
             warnings.warn(f"descriptor cache {path}: corrupt entry ({why}) cannot be removed "
                           f"({err.strerror or err})", CacheWarning, stacklevel=3)
 
-    def _evict(self, keep: Optional[Path] = None) -> None:
+    def _evict(self, keep: Path | None = None) -> None:
         """Remove entries oldest first until the total is within ``max_bytes``."""
         self._sweep_temporaries()
         entries = self._entries()

@@ -32,8 +32,9 @@ import json
 import os
 import re
 import tempfile
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import IO, Any, Callable, Iterator, Optional, Sequence, Union
+from typing import IO, Any, Union
 
 import numpy as np
 
@@ -110,7 +111,8 @@ def _fsync_dir(folder: Path) -> None:
 
 
 class _Staged:
-    """A temporary file beside ``path``, committed with :meth:`commit` or removed with :meth:`discard`."""
+    """A temporary file beside ``path``: :meth:`commit` renames it over ``path``, :meth:`discard`
+    removes it."""
 
     def __init__(self, path: PathLike):
         self.path = Path(path)
@@ -440,7 +442,7 @@ def _npz_writer(arrays: dict) -> Callable[[IO], None]:
 
 # --------------------------------------------------------------------------- public writers
 
-def descriptor_metadata(path: PathLike, mesh, result, extra: Optional[dict] = None) -> dict:
+def descriptor_metadata(path: PathLike, mesh, result, extra: dict | None = None) -> dict:
     """The provenance document written beside a descriptor file (see :func:`export_descriptors`)."""
     path = Path(path)
     spec = result.spec
@@ -460,7 +462,7 @@ def descriptor_metadata(path: PathLike, mesh, result, extra: Optional[dict] = No
     }
 
 
-def export_descriptors(path: PathLike, mesh, result, extra: Optional[dict] = None) -> list[Path]:
+def export_descriptors(path: PathLike, mesh, result, extra: dict | None = None) -> list[Path]:
     """Write a descriptor to ``.csv``, ``.npz`` or ``.ply`` with its provenance JSON beside it.
 
     Parameters
@@ -473,7 +475,8 @@ def export_descriptors(path: PathLike, mesh, result, extra: Optional[dict] = Non
     result : DescriptorResult
         ``values`` (N, D), ``columns``, ``spec``, ``timings``, ``proxy_size``.
     extra : dict, optional
-        JSON-serialisable additions, stored under the JSON's ``"extra"`` key (e.g. the command line).
+        JSON-serialisable additions, stored under the JSON's ``"extra"`` key (e.g. the command
+        line).
 
     Returns
     -------
@@ -539,7 +542,7 @@ def _check_csv_target(path: Path) -> None:
                              "the provenance written beside it); use .csv")
 
 
-def export_matches(path: PathLike, source, target, distance, extra: Optional[dict] = None
+def export_matches(path: PathLike, source, target, distance, extra: dict | None = None
                    ) -> list[Path]:
     """Write a correspondence as CSV ``source,target,distance`` plus its JSON beside it.
 
@@ -598,7 +601,7 @@ def export_matches(path: PathLike, source, target, distance, extra: Optional[dic
     return _write_group([(path, write, "w"), (sidecar_path(path), lambda fh: fh.write(doc), "wb")])
 
 
-def export_scalar_map(path: PathLike, mesh, values, name: str, extra: Optional[dict] = None
+def export_scalar_map(path: PathLike, mesh, values, name: str, extra: dict | None = None
                       ) -> list[Path]:
     """Write one per-vertex scalar (e.g. a dissimilarity map) as CSV ``vertex,x,y,z,<name>``.
 

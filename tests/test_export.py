@@ -13,9 +13,17 @@ import dep_core
 from dep_core import export
 from dep_core.descriptors import DescriptorResult, DescriptorSpec
 from dep_core.errors import DepError, MeshError, ParameterError
-from dep_core.export import (ExportError, atomic_open, atomic_write, export_descriptors,
-                             export_matches, export_scalar_map, ply_property_names,
-                             read_descriptor_file, sidecar_path)
+from dep_core.export import (
+    ExportError,
+    atomic_open,
+    atomic_write,
+    export_descriptors,
+    export_matches,
+    export_scalar_map,
+    ply_property_names,
+    read_descriptor_file,
+    sidecar_path,
+)
 from dep_core.mesh import mesh_from_arrays
 
 SCALES = (0.01, 0.05, 0.5, 1.0)
@@ -260,10 +268,9 @@ def test_oserror_in_writer_becomes_export_error(tmp_path):
 
 def test_atomic_open_context_manager(tmp_path):
     target = tmp_path / "c.txt"
-    with pytest.raises(ValueError):
-        with atomic_open(target) as fh:
-            fh.write("half")
-            raise ValueError("stop")
+    with pytest.raises(ValueError), atomic_open(target) as fh:
+        fh.write("half")
+        raise ValueError("stop")
     assert os.listdir(tmp_path) == []
     with atomic_open(target) as fh:
         fh.write("whole")
