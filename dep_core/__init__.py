@@ -35,7 +35,7 @@ _EXPORTS = {
     "finite_diameter": "dep",
     # one entry point
     "DescriptorSpec": "descriptors", "DescriptorResult": "descriptors",
-    "compute_descriptor": "descriptors",
+    "compute_descriptor": "descriptors", "estimate_seconds": "descriptors",
     # spectral
     "laplacian": "spectral", "eigenpairs": "spectral", "hks": "spectral", "wks": "spectral",
     # matching
@@ -43,7 +43,8 @@ _EXPORTS = {
     "normalize_descriptors": "matching",
     # export / cache
     "export_descriptors": "export", "export_matches": "export",
-    "DescriptorCache": "cache", "default_cache": "cache",
+    "export_scalar_map": "export", "read_descriptor_file": "export", "ExportError": "export",
+    "DescriptorCache": "cache", "default_cache": "cache", "CacheWarning": "cache",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
@@ -63,11 +64,13 @@ def __dir__():
 
 
 if TYPE_CHECKING:  # for type checkers and IDEs
-    from .cache import DescriptorCache, default_cache  # noqa: F401
+    from .cache import CacheWarning, DescriptorCache, default_cache  # noqa: F401
     from .dep import (DEFAULT_C, PAPER_SCALES, agd, dep_descriptor, dep_from_relation,  # noqa
                       dep_reference, finite_diameter, one_step, raw_d, score_operator,
                       uniform_scales)
     from .descriptors import DescriptorResult, DescriptorSpec, compute_descriptor  # noqa
+    from .export import (ExportError, export_descriptors, export_matches,  # noqa
+                         export_scalar_map, read_descriptor_file)
     from .errors import Cancelled, DepError, MemoryBudgetError, MeshError, ParameterError  # noqa
     from .geodesics import check_budget, estimate_bytes, geodesic_distances, memory_budget  # noqa
     from .matching import dissimilarity, nearest_neighbours, normalize_descriptors  # noqa

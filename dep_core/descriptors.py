@@ -176,6 +176,19 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
     return DescriptorResult(values, spec.column_names(), spec, timings)
 
 
+def estimate_seconds(n_vertices: int, spec: DescriptorSpec = DescriptorSpec()) -> float:
+    """A rough wall-time estimate on a 2-core machine (for the "about N s" notice).
+
+    Calibrated on this project's benchmark machine: all-pairs Dijkstra ~0.7e-7 s per pair,
+    DEP ~0.2e-7 s per pair per 16 scales; HKS/WKS ~0.3 ms per vertex.
+    """
+    n = float(n_vertices)
+    if spec.kind in SPECTRAL_KINDS:
+        return 3e-4 * n
+    geo = {"dijkstra": 0.7e-7, "heat": 4e-7, "exact": 2e-5}[spec.geodesic] * n * n
+    return geo + 0.2e-7 * n * n * max(1.0, len(spec.scales) / 16.0)
+
+
 def cache_key(mesh: Mesh, spec: DescriptorSpec) -> dict:
     from . import __version__
 

@@ -1,0 +1,4 @@
+"""``python -m dep_core`` = the ``dep`` command line."""
+from .cli import run
+
+run()

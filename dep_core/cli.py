@@ -1,0 +1,353 @@
+"""The ``dep`` command line (CONTRACTS §5): thin — parse, call the library, print.
+
+Exit status: 0 success; 2 bad input or bad usage (one line on stderr naming the file and the
+problem, no traceback, no output file); 130 interrupted (Ctrl-C; no partial file: every write
+is atomic). Heavy imports happen after parsing, so ``dep --help`` and bad usage answer at once.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Optional, Sequence
+
+PROG = "dep"
+OUTPUT_FORMATS = (".csv", ".npz", ".ply")
+
+
+class UsageError(Exception):
+    """Bad usage found after parsing (reported like argparse's, on one line)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line on stderr, exit 2
+        raise UsageError(message)
+
+
+def _scales_arg(text: str) -> tuple[float, ...]:
+    try:
+        out = tuple(float(t) for t in text.split(",") if t.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"cannot read scales from {text!r} "
+                                         "(expected e.g. 0.01,0.05,1)")
+    if not out:
+        raise argparse.ArgumentTypeError("no scales given")
+    return out
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return v
+
+
+def _add_compute_options(p: argparse.ArgumentParser, descriptors: Sequence[str]) -> None:
+    p.add_argument("--descriptor", choices=descriptors, default="dep",
+                   help="which descriptor (default: dep)")
+    sc = p.add_mutually_exclusive_group()
+    sc.add_argument("--scales", type=_scales_arg, metavar="D1,D2,...",
+                    help="scales δ in (0, 1] (default: the 16 of the paper's Fig. 3)")
+    sc.add_argument("--num-scales", type=_positive_int, metavar="Q",
+                    help="δ_k = k/Q, k = 1..Q (Q = 100 gives DEP100)")
+    p.add_argument("--c", type=float, default=0.1, help="regularisation c in (0, 1) (0.1)")
+    p.add_argument("--geodesic", choices=("dijkstra", "heat", "exact"), default="dijkstra",
+                   help="geodesic distances (default: dijkstra on the edge graph)")
+    p.add_argument("--dim", type=_positive_int, default=100, help="HKS/WKS dimensions (100)")
+    p.add_argument("--eigs", type=_positive_int, default=100,
+                   help="Laplace-Beltrami eigenpairs for HKS/WKS (100)")
+    p.add_argument("--jobs", type=_positive_int, default=None,
+                   help="worker threads (default: all cores)")
+    px = p.add_mutually_exclusive_group()
+    px.add_argument("--exact", action="store_true",
+                    help="always the exact N x N path (never a proxy)")
+    px.add_argument("--proxy", type=_positive_int, metavar="K",
+                    help="compute on a proxy of K vertices")
+    p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
+    p.add_argument("--float64", action="store_true",
+                   help="float64 distances and products (1e-8 of the dense reference)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    parser = _Parser(prog=PROG, description="DEP shape descriptors (Melzi et al. 2018): "
+                     "compute, match, inspect.")
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    kinds = ("dep", "onestep", "agd", "d", "hks", "wks")
+
+    p = sub.add_parser("compute", help="per-vertex descriptors of a mesh")
+    p.add_argument("mesh", metavar="MESH")
+    p.add_argument("-o", "--output", required=True, metavar="OUT",
+                   help="output file: .csv, .npz or .ply (a .json with provenance beside it)")
+    _add_compute_options(p, kinds)
+    p.set_defaults(func=cmd_compute)
+
+    p = sub.add_parser("match", help="nearest-neighbour correspondence A -> B")
+    p.add_argument("a", metavar="A", help="mesh, or .npz made by `dep compute`")
+    p.add_argument("b", metavar="B", help="mesh, or .npz made by `dep compute`")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.csv")
+    p.add_argument("--method", choices=("nn", "fmap"), default="nn")
+    p.add_argument("--normalize", choices=("none", "zscore", "minmax"), default=None,
+                   help="descriptor normalisation (default: none for DEP kinds, zscore for "
+                   "HKS/WKS)")
+    _add_compute_options(p, kinds)
+    p.set_defaults(func=cmd_match)
+
+    p = sub.add_parser("info", help="mesh summary and what computing on it would cost")
+    p.add_argument("mesh", metavar="MESH")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("cache", help="the descriptor cache")
+    p.add_argument("action", choices=("info", "clear"))
+    p.set_defaults(func=cmd_cache)
+    return parser
+
+
+# --- helpers --------------------------------------------------------------------------------
+
+def _note(msg: str) -> None:
+    print(f"{PROG}: {msg}", file=sys.stderr, flush=True)
+
+
+def _spec_from_args(args):
+    from .dep import PAPER_SCALES, uniform_scales
+    from .descriptors import DescriptorSpec
+
+    scales = args.scales or (uniform_scales(args.num_scales) if args.num_scales
+                             else PAPER_SCALES)
+    return DescriptorSpec(kind=args.descriptor, scales=scales, c=args.c,
+                          geodesic=args.geodesic, dim=args.dim, eigs=args.eigs,
+                          float64=args.float64)
+
+
+def _check_output(path: str, allowed: Sequence[str]) -> Path:
+    out = Path(path)
+    if out.suffix.lower() not in allowed:
+        raise UsageError(f"{path}: unknown output format {out.suffix or '(none)'!r}; "
+                         f"use one of {', '.join(allowed)}")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        from .errors import DepError
+
+        raise DepError(f"{path}: the folder {str(parent)!r} does not exist")
+    if out.is_dir():
+        from .errors import DepError
+
+        raise DepError(f"{path}: is a folder")
+    return out
+
+
+def _check_proxy(args) -> None:
+    if args.proxy:
+        from .errors import DepError
+
+        raise DepError("--proxy: the large-mesh proxy path is not available in this version")
+
+
+class _Progress:
+    """A tqdm bar on stderr (only when stderr is a terminal) driven by progress callbacks."""
+
+    def __init__(self, label: str):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=1000, desc=label, file=sys.stderr, disable=None, leave=False,
+                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}")
+        self.label = label
+
+    def __call__(self, fraction: float, stage: str) -> None:
+        target = int(fraction * 1000)
+        if target > self.bar.n:
+            self.bar.update(target - self.bar.n)
+        self.bar.set_description_str(f"{self.label} {stage}", refresh=False)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _announce(mesh, spec) -> None:
+    from .descriptors import estimate_seconds
+    from .geodesics import estimate_bytes
+
+    n = mesh.n_vertices
+    secs = estimate_seconds(n, spec)
+    if secs < 2.0:
+        return
+    mem = estimate_bytes(n, spec.float64) if spec.needs_geodesics else 0
+    _note(f"{mesh.name}: {n} vertices: about {secs:.0f} s"
+          + (f" and {mem / 1024**3:.2f} GiB" if mem else ""))
+
+
+def _compute(mesh, spec, args, label: str):
+    from .cache import default_cache
+    from .descriptors import compute_descriptor
+    from .geodesics import check_budget
+
+    if spec.needs_geodesics:
+        check_budget(mesh.n_vertices, spec.float64)
+    for w in mesh.warnings:
+        _note(f"{mesh.name}: warning: {w}")
+    _announce(mesh, spec)
+    cache = None if args.no_cache else default_cache()
+    bar = _Progress(label)
+    try:
+        return compute_descriptor(mesh, spec, jobs=args.jobs, cache=cache, progress=bar)
+    finally:
+        bar.close()
+
+
+def _set_threads(jobs: Optional[int]) -> None:
+    """Cap BLAS threads (numba's come from --jobs) so the two pools do not oversubscribe."""
+    if jobs:
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ[var] = str(jobs)
+        os.environ["NUMBA_NUM_THREADS"] = str(jobs)
+
+
+# --- commands -------------------------------------------------------------------------------
+
+def cmd_compute(args) -> int:
+    t0 = time.perf_counter()
+    out = _check_output(args.output, OUTPUT_FORMATS)
+    _check_proxy(args)
+    spec = _spec_from_args(args)
+    from .export import export_descriptors
+    from .mesh_io import load_mesh
+
+    mesh = load_mesh(args.mesh)
+    t_load = time.perf_counter() - t0
+    res = _compute(mesh, spec, args, Path(args.mesh).name)
+    res.timings = {"load": t_load, **res.timings}
+    t1 = time.perf_counter()
+    export_descriptors(out, mesh, res, extra={"command": "compute", "source": str(args.mesh),
+                                              "jobs": args.jobs,
+                                              "write_started_after": t1 - t0})
+    return 0
+
+
+def _descriptor_of(path: str, spec, args, label: str):
+    """(values, kind) from a mesh (computed) or from an .npz made by `dep compute`."""
+    from .export import read_descriptor_file
+
+    p = Path(path)
+    if p.suffix.lower() == ".npz":
+        values, columns, meta = read_descriptor_file(p)
+        kind = (meta.get("descriptor") or (meta.get("parameters") or {}).get("kind")
+                or columns[0].split("_")[0])
+        return values, kind
+    from .mesh_io import load_mesh
+
+    mesh = load_mesh(path)
+    return _compute(mesh, spec, args, label).values, spec.kind
+
+
+def cmd_match(args) -> int:
+    from .errors import DepError
+
+    out = _check_output(args.output, (".csv",))
+    _check_proxy(args)
+    if args.method == "fmap":
+        raise DepError("--method fmap: functional-map matching is not available in this "
+                       "version; use --method nn")
+    spec = _spec_from_args(args)
+    from .export import export_matches
+    from .matching import default_normalization, nearest_neighbours, normalize_descriptors
+
+    da, kind_a = _descriptor_of(args.a, spec, args, "A")
+    db, kind_b = _descriptor_of(args.b, spec, args, "B")
+    if da.shape[1] != db.shape[1]:
+        raise DepError(f"{args.b}: its descriptor has {db.shape[1]} dimensions but "
+                       f"{args.a}'s has {da.shape[1]}")
+    method = args.normalize or default_normalization(kind_a)
+    na, nb = normalize_descriptors(da, db, method)
+    idx, dist = nearest_neighbours(na, nb)
+    export_matches(out, __import__("numpy").arange(len(idx)), idx, dist,
+                   extra={"command": "match", "a": str(args.a), "b": str(args.b),
+                          "method": args.method, "normalize": method,
+                          "descriptor": kind_a, "parameters": spec.to_dict()})
+    return 0
+
+
+def cmd_info(args) -> int:
+    from .descriptors import DescriptorSpec, estimate_seconds
+    from .geodesics import estimate_bytes, memory_budget
+    from .mesh_io import load_mesh
+
+    mesh = load_mesh(args.mesh)
+    info = mesh.summary()
+    n = mesh.n_vertices
+    info["exact_path_bytes"] = estimate_bytes(n)
+    info["memory_budget_bytes"] = memory_budget()
+    info["fits_budget"] = info["exact_path_bytes"] <= info["memory_budget_bytes"]
+    info["estimated_seconds_dep16"] = round(estimate_seconds(n, DescriptorSpec()), 2)
+    if args.json:
+        print(json.dumps(info, indent=2, default=str))
+        return 0
+    width = max(len(k) for k in info)
+    for k, v in info.items():
+        if k == "warnings":
+            v = "; ".join(v) if v else "none"
+        print(f"{k:<{width}}  {v}")
+    return 0
+
+
+def cmd_cache(args) -> int:
+    from .cache import default_cache
+
+    cache = default_cache()
+    if args.action == "clear":
+        removed = cache.clear()
+        print(f"removed {removed} entries from {cache.directory}")
+        return 0
+    info = cache.info()
+    for k, v in info.items():
+        print(f"{k}: {v}")
+    return 0
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the command line; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "command", None):
+            parser.print_help(sys.stderr)
+            return 2
+        _set_threads(getattr(args, "jobs", None))
+        return int(args.func(args) or 0)
+    except UsageError as err:
+        _note(f"error: {err}")
+        return 2
+    except KeyboardInterrupt:
+        _note("interrupted; no output written")
+        return 130
+    except Exception as err:  # noqa: BLE001 — the one place that turns errors into status 2
+        from .errors import Cancelled, DepError
+
+        if isinstance(err, Cancelled):
+            _note("cancelled; no output written")
+            return 130
+        if isinstance(err, DepError):
+            _note(str(err))
+            return 2
+        if isinstance(err, MemoryError):
+            _note("out of memory (set DEP_MEMORY_BUDGET lower to be stopped before starting)")
+            return 2
+        raise
+
+
+def run() -> None:
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    run()
