@@ -31,12 +31,16 @@ class Mesh:
         The file it came from, or a label; used in messages.
     warnings : list of str
         Problems found and tolerated (duplicate vertices, boundaries, ...).
+    source_info : dict
+        What the loader did (``format``, ``polygons_triangulated``, ``stl_corners``, ...);
+        empty for meshes built from arrays.
     """
 
     vertices: np.ndarray
     faces: np.ndarray
     name: str = "<arrays>"
     warnings: list[str] = field(default_factory=list)
+    source_info: dict = field(default_factory=dict)
 
     @property
     def n_vertices(self) -> int:
@@ -68,13 +72,72 @@ class Mesh:
         return float(self.face_areas.sum())
 
     @cached_property
-    def edges(self) -> np.ndarray:
-        """(E, 2) unique undirected edges ``i < j``, sorted."""
+    def _edge_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unique undirected edges (sorted) and how many face sides use each."""
         f = self.faces
         e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
         e.sort(axis=1)
         e = e[e[:, 0] != e[:, 1]]  # degenerate faces can repeat a vertex
-        return np.unique(e, axis=0)
+        # One int64 key per edge: sorting keys = lexicographic sort of (i, j), and much
+        # faster than np.unique(axis=0).
+        n = max(self.n_vertices, 1)
+        keys, counts = np.unique(e[:, 0] * n + e[:, 1], return_counts=True)
+        edges = np.stack([keys // n, keys % n], axis=1).astype(np.int64)
+        return edges, counts.astype(np.int64)
+
+    @cached_property
+    def edges(self) -> np.ndarray:
+        """(E, 2) unique undirected edges ``i < j``, sorted."""
+        return self._edge_table[0]
+
+    @cached_property
+    def edge_face_counts(self) -> np.ndarray:
+        """(E,) number of triangle sides on each of :attr:`edges` (1 boundary, 2 manifold)."""
+        return self._edge_table[1]
+
+    @cached_property
+    def boundary_edges(self) -> np.ndarray:
+        """(B, 2) edges used by exactly one triangle (the rim of an open or partial shape)."""
+        return self.edges[self.edge_face_counts == 1]
+
+    @cached_property
+    def n_boundary_loops(self) -> int:
+        """Connected pieces of the boundary: one per hole for a manifold boundary.
+
+        Two holes touching at a single vertex count as one piece.
+        """
+        b = self.boundary_edges
+        if b.shape[0] == 0:
+            return 0
+        verts, inv = np.unique(b.ravel(), return_inverse=True)
+        inv = inv.reshape(-1, 2)
+        k = verts.shape[0]
+        g = sp.coo_matrix((np.ones(inv.shape[0]), (inv[:, 0], inv[:, 1])), shape=(k, k))
+        return int(connected_components(g, directed=False)[0])
+
+    @cached_property
+    def n_non_manifold_edges(self) -> int:
+        """Edges shared by more than two triangles."""
+        return int((self.edge_face_counts > 2).sum())
+
+    @cached_property
+    def n_unreferenced_vertices(self) -> int:
+        """Vertices in no triangle (area 0)."""
+        referenced = np.zeros(self.n_vertices, dtype=bool)
+        referenced[self.faces.ravel()] = True
+        return int((~referenced).sum())
+
+    @cached_property
+    def n_duplicate_vertices(self) -> int:
+        """Vertices with exactly the coordinates of an earlier vertex (kept, not merged)."""
+        v = self.vertices + 0.0  # -0.0 -> 0.0, so that they compare equal
+        return self.n_vertices - int(np.unique(v, axis=0).shape[0])
+
+    @cached_property
+    def n_zero_area_faces(self) -> int:
+        """Triangles whose area is below 1e-14 times the squared bounding-box diagonal."""
+        tol = 1e-14 * max(self.bounding_box_diagonal(), 1e-300) ** 2
+        return int((self.face_areas <= tol).sum())
 
     @cached_property
     def edge_lengths(self) -> np.ndarray:
@@ -128,6 +191,14 @@ class Mesh:
             "components": self.n_components,
             "area": self.total_area,
             "bounding_box_diagonal": self.bounding_box_diagonal(),
+            "boundary_edges": int(self.boundary_edges.shape[0]),
+            "boundary_loops": self.n_boundary_loops,
+            "non_manifold_edges": self.n_non_manifold_edges,
+            "duplicate_vertices": self.n_duplicate_vertices,
+            "unreferenced_vertices": self.n_unreferenced_vertices,
+            "zero_area_faces": self.n_zero_area_faces,
+            "format": self.source_info.get("format"),
+            "polygons_triangulated": int(self.source_info.get("polygons_triangulated", 0)),
             "warnings": list(self.warnings),
         }
 
@@ -186,18 +257,38 @@ def mesh_from_arrays(vertices, faces, name: Optional[str] = None) -> Mesh:
 
 
 def diagnose(mesh: Mesh) -> list[str]:
-    """Problems DEP tolerates but a user should know about (one sentence each)."""
+    """Problems DEP tolerates but a user should know about (one sentence each).
+
+    Duplicate vertices, unreferenced vertices, zero-area faces, several connected components,
+    non-manifold edges and boundaries. The mesh is not changed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m = Mesh(np.array([[0., 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]]))
+    >>> diagnose(m)
+    ['3 boundary edges in 1 boundary loop (an open or partial shape)']
+    """
     out: list[str] = []
-    n = mesh.n_vertices
-    referenced = np.zeros(n, dtype=bool)
-    referenced[mesh.faces.ravel()] = True
-    if (~referenced).any():
-        out.append(f"{int((~referenced).sum())} unreferenced vertices (area 0, no relation to "
-                   "the rest)")
-    zero = mesh.face_areas <= 1e-14 * max(mesh.bounding_box_diagonal(), 1e-300) ** 2
-    if zero.any():
-        out.append(f"{int(zero.sum())} zero-area faces")
+    dup = mesh.n_duplicate_vertices
+    if dup:
+        out.append(f"{dup} duplicate vertices (same coordinates as an earlier vertex; kept as "
+                   "separate vertices, not connected to it)")
+    unref = mesh.n_unreferenced_vertices
+    if unref:
+        out.append(f"{unref} unreferenced vertices (area 0, no relation to the rest)")
+    zero = mesh.n_zero_area_faces
+    if zero:
+        out.append(f"{zero} zero-area faces")
     if mesh.n_components > 1:
         out.append(f"{mesh.n_components} connected components: pairs in different components "
                    "have no relation")
+    nm = mesh.n_non_manifold_edges
+    if nm:
+        out.append(f"{nm} non-manifold edges (shared by more than two faces)")
+    nb = int(mesh.boundary_edges.shape[0])
+    if nb:
+        loops = mesh.n_boundary_loops
+        out.append(f"{nb} boundary edges in {loops} boundary loop{'s' if loops != 1 else ''} "
+                   "(an open or partial shape)")
     return out
