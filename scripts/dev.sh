@@ -1,0 +1,79 @@
+#!/bin/sh
+# The one entry point for a new user: every command first sets up whatever is missing
+# (scripts/bootstrap.sh: apt packages, .venv, numba cache), then does its job.
+#
+#   sh scripts/dev.sh run [ARGS]    the viewer on the bundled demo pair (python main.py ARGS);
+#                                   without a display: its scripted mode under Xvfb, writing
+#                                   out/demo.png and out/demo/*.csv;
+#                                   before the viewer exists: dep compute on resources/demo_a.ply
+#   sh scripts/dev.sh test [ARGS]   the test suite under Xvfb (ARGS go to pytest)
+#   sh scripts/dev.sh bench [ARGS]  the benchmarks in bench/
+#   sh scripts/dev.sh setup         only the set-up
+set -eu
+
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+cd "$ROOT"
+VENV=${VENV:-.venv}
+export VENV
+XVFB="xvfb-run -a -s"
+SCREEN="-screen 0 1600x900x24"
+
+say() { printf '[dev] %s\n' "$*" >&2; }
+
+cmd=${1:-run}
+[ $# -gt 0 ] && shift
+
+case $cmd in
+run | test | bench | setup) ;;
+-h | --help | help)
+    sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'
+    exit 0
+    ;;
+*)
+    say "unknown command '$cmd': use run, test, bench or setup"
+    exit 2
+    ;;
+esac
+
+sh scripts/bootstrap.sh
+
+case $cmd in
+setup) ;;
+run)
+    if [ -f main.py ] && [ -f app/main.py ]; then
+        if [ -n "${DISPLAY:-}${WAYLAND_DISPLAY:-}" ]; then
+            exec "$VENV/bin/python" main.py "$@"
+        fi
+        say "no display: running the viewer's scripted mode under Xvfb"
+        mkdir -p out
+        # vertex 2093 is the left hand's tip in both demo poses (resources/README.md)
+        $XVFB "$SCREEN" "$VENV/bin/python" main.py resources/demo_a.ply resources/demo_b.ply \
+            --pick A:2093 --screenshot out/demo.png --export-csv out/demo --exit "$@"
+        say "wrote out/demo.png and out/demo/"
+    else
+        say "the viewer is not there yet: computing DEP on resources/demo_a.ply"
+        mkdir -p out
+        "$VENV/bin/dep" compute resources/demo_a.ply -o out/demo_a.csv "$@"
+        say "wrote out/demo_a.csv and out/demo_a.json"
+    fi
+    ;;
+test)
+    status=0
+    $XVFB "$SCREEN" "$VENV/bin/python" -m pytest -q "$@" || status=$?
+    if [ "$status" -eq 5 ]; then
+        say "pytest collected no tests"
+        status=0
+    fi
+    exit "$status"
+    ;;
+bench)
+    found=0
+    for script in bench/bench_*.py; do
+        [ -f "$script" ] || continue
+        found=1
+        say "$script"
+        "$VENV/bin/python" "$script" "$@"
+    done
+    [ "$found" -eq 1 ] || say "no benchmarks (bench/bench_*.py) yet"
+    ;;
+esac
