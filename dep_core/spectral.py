@@ -199,17 +199,69 @@ def _dense_eigh(L: sp.spmatrix, M: sp.spmatrix, k: int):
 
 def _sparse_eigsh(L: sp.csc_matrix, M: sp.csc_matrix, k: int, sigma: float):
     n = L.shape[0]
+    lu = spla.splu((L - sigma * M).tocsc())
+    opinv = spla.LinearOperator((n, n), matvec=lu.solve, dtype=np.float64)
     # A fixed start vector makes runs reproducible; it must not be constant, since the
     # constant is an exact eigenvector and the Krylov space would collapse onto it.
     v0 = np.random.default_rng(0).uniform(0.5, 1.5, n)
-    _, vecs = spla.eigsh(L, k=k, M=M, sigma=sigma, which="LM", v0=v0)
-    # Rayleigh–Ritz on the converged subspace: restores exact M-orthonormality inside
-    # clusters of (near-)equal eigenvalues, e.g. the zeros of several components.
+    _, vecs = spla.eigsh(L, k=k, M=M, sigma=sigma, which="LM", v0=v0, OPinv=opinv)
+    evals, vecs = _rayleigh_ritz(L, M, vecs)
+    # Lanczos from one start vector can miss a copy of a repeated eigenvalue (symmetric
+    # meshes: an icosphere's l = 3 eigenspace splits 3 + 4 and one of the 4 was skipped,
+    # returning an l = 4 eigenvalue instead). Look in the M-orthogonal complement of what was
+    # found for anything below the largest found eigenvalue, and swap it in.
+    for _ in range(_MAX_REPAIR_ROUNDS):
+        extra_vals, extra_vecs = _smallest_in_complement(lu, M, vecs, sigma, v0)
+        missed = extra_vals < evals[-1] * (1.0 - 1e-9)
+        if not missed.any():
+            break
+        vecs = np.hstack([vecs, extra_vecs[:, missed]])
+        evals, vecs = _rayleigh_ritz(L, M, vecs)
+        evals, vecs = evals[:k], vecs[:, :k]
+    return evals, _fix_signs(vecs)
+
+
+#: Rounds of the missed-eigenvalue check (one almost always suffices; each costs ~0.1 s at 7k).
+_MAX_REPAIR_ROUNDS = 4
+
+
+def _rayleigh_ritz(L, M, vecs):
+    """Eigenpairs of the pencil projected on span(vecs): exact M-orthonormality, ascending
+    order, and clean bases inside clusters of (near-)equal eigenvalues such as the zeros of
+    several components."""
     a = vecs.T @ (L @ vecs)
     b = vecs.T @ (M @ vecs)
     evals, y = sla.eigh(0.5 * (a + a.T), 0.5 * (b + b.T))
-    vecs = vecs @ y
-    return evals, _fix_signs(vecs)
+    return evals, vecs @ y
+
+
+def _smallest_in_complement(lu, M, vecs, sigma, v0):
+    """A few smallest eigenpairs of ``L φ = λ M φ`` M-orthogonal to ``vecs``.
+
+    With M diagonal (zero-mass vertices were removed), the pencil is the symmetric
+    ``S = M^-½ L M^-½``; shift-invert on S with the found directions projected out is a
+    symmetric operator whose largest eigenvalues 1 / (λ − σ) are the smallest λ left.
+    """
+    n, k = vecs.shape
+    m = min(max(6, k // 10), n - k - 1)
+    if m < 1:
+        return np.empty(0), np.empty((n, 0))
+    d = np.sqrt(M.diagonal())
+    psi = vecs * d[:, None]  # orthonormal in the standard inner product
+
+    def project(x):
+        return x - psi @ (psi.T @ x)
+
+    def matvec(x):
+        x = project(np.ravel(x))
+        return project(d * lu.solve(d * x))
+
+    op = spla.LinearOperator((n, n), matvec=matvec, dtype=np.float64)
+    nu, w = spla.eigsh(op, k=m, which="LA", v0=project(v0))
+    keep = nu > 0
+    lam = sigma + 1.0 / nu[keep]
+    order = np.argsort(lam)
+    return lam[order], (w[:, keep] / d[:, None])[:, order]
 
 
 def _fix_signs(vecs: np.ndarray) -> np.ndarray:
