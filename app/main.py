@@ -1,0 +1,85 @@
+"""Entry point of the desktop viewer: ``python main.py [A B] [scripted options]``, ``dep-viewer``.
+
+Argument parsing and start-up only; see :mod:`app.script` for the scripted mode (CONTRACTS §7).
+"""
+from __future__ import annotations
+
+import os
+import sys
+from typing import Optional, Sequence
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Start the viewer; returns the exit status (0, or 2 for bad input in the scripted mode).
+
+    Examples
+    --------
+    >>> main(["--map"])                                   # doctest: +SKIP
+    2
+    """
+    from . import script
+
+    try:
+        args = script.parse_args(argv)
+    except script.ScriptError as err:
+        return script.fail(str(err))
+    scripted = script.is_scripted(args) or args.map
+    from .window import DEMO_PAIR
+
+    plan = None
+    if scripted:
+        try:
+            plan = script.prepare(args, DEMO_PAIR)
+        except script.ScriptError as err:
+            return script.fail(str(err))
+        script.quiet_qt_messages()
+    app = _application()
+    from .window import MainWindow
+
+    window = MainWindow(use_settings=not scripted, interactive=not scripted)
+    window.show()
+    app.processEvents()
+    if plan is not None:
+        try:
+            script.run(window, plan, app)
+        except script.ScriptError as err:
+            window.close()
+            return _finish(script.fail(str(err)))
+        if plan.exit:
+            window.close()
+            app.processEvents()
+            return _finish(0)
+        window.interactive = True
+    elif args.meshes:
+        for slot, path in zip(("A", "B"), args.meshes):
+            window.open_mesh(slot, path)
+    else:
+        window.open_demo()
+    window.slider.setFocus()
+    return _finish(app.exec())
+
+
+def _application():
+    from PySide6.QtWidgets import QApplication
+
+    app = QApplication.instance()
+    if app is None:
+        app = QApplication([sys.argv[0] if sys.argv else "dep-viewer"])
+    app.setApplicationName("DEP Viewer")
+    app.setOrganizationName("dep-viewer")
+    return app
+
+
+def _finish(code: int) -> int:
+    """Stop the job threads; if one does not stop at once, leave without waiting for it."""
+    from .worker import stop_all
+
+    if not stop_all(timeout=1.0):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,167 @@
+"""Side panels of the main window: the parameters dialog and the descriptor plot (paper Fig. 6).
+
+The dialog's choices persist through QSettings (``load_parameters`` / ``save_parameters``); the
+scripted mode never calls them, so scripted runs use the library defaults.
+"""
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+import numpy as np
+from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg
+from matplotlib.figure import Figure
+from PySide6.QtCore import QSettings
+from PySide6.QtWidgets import (QComboBox, QDialog, QDialogButtonBox, QDoubleSpinBox, QFormLayout,
+                               QLineEdit, QSpinBox, QWidget)
+
+import dep_core
+
+from .session import NORMALIZATIONS, Parameters
+
+SETTINGS_ORG = "dep-viewer"
+SETTINGS_APP = "dep-viewer"
+GEODESICS = ("dijkstra", "heat", "exact")
+
+
+def settings() -> QSettings:
+    return QSettings(SETTINGS_ORG, SETTINGS_APP)
+
+
+def load_parameters() -> Parameters:
+    """Parameters saved by the dialog, or the defaults when none (or unreadable) are saved."""
+    s = settings()
+    try:
+        text = str(s.value("params/scales", "") or "")
+        scales = tuple(float(t) for t in text.split(",") if t.strip()) or None
+        p = Parameters(scales=scales, num_scales=int(s.value("params/num_scales", 0) or 0),
+                       c=float(s.value("params/c", Parameters.c)),
+                       geodesic=str(s.value("params/geodesic", "dijkstra")),
+                       normalization=str(s.value("params/normalization", "default")))
+        p.spec("dep")  # validates
+        if p.normalization not in NORMALIZATIONS:
+            raise ValueError(p.normalization)
+        return p
+    except (ValueError, TypeError, dep_core.DepError):
+        return Parameters()
+
+
+def save_parameters(p: Parameters) -> None:
+    s = settings()
+    s.setValue("params/scales", ",".join(f"{x:.17g}" for x in (p.scales or ())))
+    s.setValue("params/num_scales", int(p.num_scales))
+    s.setValue("params/c", float(p.c))
+    s.setValue("params/geodesic", p.geodesic)
+    s.setValue("params/normalization", p.normalization)
+
+
+class ParametersDialog(QDialog):
+    """Scales (paper / k/Q / a list), c, geodesic method, matching normalisation."""
+
+    MODES = ("Paper's 16 scales (DEP16)", "Uniform δ = k/Q", "Custom list")
+
+    def __init__(self, params: Parameters, parent: Optional[QWidget] = None):
+        super().__init__(parent)
+        self.setWindowTitle("DEP parameters")
+        form = QFormLayout(self)
+        self.mode = QComboBox()
+        self.mode.addItems(self.MODES)
+        self.q = QSpinBox()
+        self.q.setRange(1, 1000)
+        self.q.setValue(params.num_scales or 100)
+        self.custom = QLineEdit(",".join(f"{x:g}" for x in (params.scales or dep_core.PAPER_SCALES)))
+        self.custom.setPlaceholderText("0.01, 0.05, 0.1, 1")
+        self.c = QDoubleSpinBox()
+        self.c.setDecimals(4)
+        self.c.setRange(0.0001, 0.9999)
+        self.c.setSingleStep(0.01)
+        self.c.setValue(params.c)
+        self.geodesic = QComboBox()
+        self.geodesic.addItems(GEODESICS)
+        self.geodesic.setCurrentText(params.geodesic)
+        self.norm = QComboBox()
+        self.norm.addItems(NORMALIZATIONS)
+        self.norm.setCurrentText(params.normalization)
+        self.norm.setToolTip("default: DEP compared raw, HKS/WKS z-scored (pooled over both)")
+        form.addRow("Scales", self.mode)
+        form.addRow("Q (δ = k/Q)", self.q)
+        form.addRow("δ list", self.custom)
+        form.addRow("c (r = c/ρ)", self.c)
+        form.addRow("Geodesics", self.geodesic)
+        form.addRow("Matching normalisation", self.norm)
+        self.mode.currentIndexChanged.connect(self._mode_changed)
+        self.mode.setCurrentIndex(1 if params.num_scales else (2 if params.scales else 0))
+        self._mode_changed(self.mode.currentIndex())
+        buttons = QDialogButtonBox(QDialogButtonBox.Ok | QDialogButtonBox.Cancel
+                                   | QDialogButtonBox.RestoreDefaults)
+        buttons.accepted.connect(self.accept)
+        buttons.rejected.connect(self.reject)
+        buttons.button(QDialogButtonBox.RestoreDefaults).clicked.connect(self._defaults)
+        form.addRow(buttons)
+
+    def _mode_changed(self, i: int) -> None:
+        self.q.setEnabled(i == 1)
+        self.custom.setEnabled(i == 2)
+
+    def _defaults(self) -> None:
+        d = Parameters()
+        self.mode.setCurrentIndex(0)
+        self.c.setValue(d.c)
+        self.geodesic.setCurrentText(d.geodesic)
+        self.norm.setCurrentText(d.normalization)
+
+    def parameters(self) -> Parameters:
+        """The chosen parameters (raises DepError/ValueError for an unreadable δ list)."""
+        mode = self.mode.currentIndex()
+        scales, q = None, 0
+        if mode == 1:
+            q = self.q.value()
+        elif mode == 2:
+            try:
+                scales = tuple(float(t) for t in self.custom.text().replace(";", ",").split(",")
+                               if t.strip())
+            except ValueError:
+                raise dep_core.ParameterError(f"cannot read the δ list {self.custom.text()!r}")
+        p = Parameters(scales=scales, num_scales=q, c=float(self.c.value()),
+                       geodesic=self.geodesic.currentText(),
+                       normalization=self.norm.currentText())
+        p.spec("dep")  # raises ParameterError for δ outside (0, 1]
+        return p
+
+
+class DescriptorPlot(FigureCanvasQTAgg):
+    """The picked vertex's descriptor across scales beside its best (and true) match's."""
+
+    def __init__(self, parent: Optional[QWidget] = None):
+        self.figure = Figure(figsize=(4.2, 2.3), dpi=90, tight_layout=True)
+        super().__init__(self.figure)
+        self.setParent(parent)
+        self.ax = self.figure.add_subplot(111)
+        self.show_curves(None, None, None, None, "")
+
+    def show_curves(self, x: Optional[Sequence[float]], picked: Optional[np.ndarray],
+                    best: Optional[np.ndarray], truth: Optional[np.ndarray], xlabel: str,
+                    labels: tuple[str, str, str] = ("picked", "best match", "true match"),
+                    current: Optional[float] = None, logx: bool = False) -> None:
+        ax = self.ax
+        ax.clear()
+        ax.set_title("Descriptor of the picked vertex", fontsize=9)
+        ax.tick_params(labelsize=7)
+        if picked is None:
+            ax.text(0.5, 0.5, "click a vertex on either mesh", ha="center", va="center",
+                    transform=ax.transAxes, fontsize=8, color="0.4")
+            ax.set_xticks([])
+            ax.set_yticks([])
+        else:
+            ax.plot(x, picked, "-o", color="#e8112d", ms=2.5, lw=1.4, label=labels[0])
+            if best is not None:
+                ax.plot(x, best, "--s", color="0.15", ms=2.5, lw=1.2, label=labels[1])
+            if truth is not None:
+                ax.plot(x, truth, ":", color="#17a34a", lw=1.6, label=labels[2])
+            if current is not None:
+                ax.axvline(current, color="0.6", lw=0.8)
+            if logx:
+                ax.set_xscale("log")
+            ax.set_xlabel(xlabel, fontsize=8)
+            ax.legend(fontsize=7, frameon=False, loc="best")
+            ax.grid(alpha=0.25)
+        self.draw_idle()

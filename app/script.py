@@ -1,0 +1,211 @@
+"""The command line of the viewer and its scripted mode (CONTRACTS §7).
+
+``python main.py A B [--scale δ] [--pick A:i | B:i] [--descriptor dep|hks|wks]
+[--screenshot PNG] [--export-csv DIR] [--map] [--exit]``
+
+Everything that can be checked without a window (the arguments, the scale, the meshes, the pick)
+is checked before Qt starts, so bad input exits 2 with exactly one line on stderr. The actions
+then drive the same window a user sees: load, compute (through the worker), set the scale, pick,
+screenshot, export. Scripted runs ignore QSettings and use the library defaults.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional, Sequence
+
+import dep_core
+
+PROG = "dep-viewer"
+SCALE_TOLERANCE = 1e-6
+
+
+class ScriptError(Exception):
+    """Bad input for the scripted mode: printed as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, no usage block
+        raise ScriptError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="DEP Viewer: compare two meshes with the DEP descriptor. "
+                "With no mesh, opens the bundled demo pair.")
+    p.add_argument("meshes", nargs="*", metavar="MESH", help="mesh A and mesh B")
+    p.add_argument("--scale", type=float, metavar="δ", help="show this computed scale")
+    p.add_argument("--pick", metavar="A:i|B:i", help="pick vertex i (0-based) of A or B")
+    p.add_argument("--descriptor", choices=("dep", "hks", "wks"), default=None,
+                   help="descriptor for the maps and the dissimilarity (default dep)")
+    p.add_argument("--screenshot", metavar="PNG", help="save the whole window as PNG")
+    p.add_argument("--export-csv", metavar="DIR", help="write DIR/A_<stem>.csv and "
+                   "DIR/B_<stem>.csv in the dep_core CSV format")
+    p.add_argument("--map", action="store_true", help="functional-map correspondence")
+    p.add_argument("--exit", action="store_true", help="exit after the actions")
+    return p
+
+
+def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
+    """Parse the viewer's arguments; raises :class:`ScriptError` with a one-line message."""
+    args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    if len(args.meshes) > 2:
+        raise ScriptError(f"at most two meshes (A and B), got {len(args.meshes)}")
+    return args
+
+
+def is_scripted(args: argparse.Namespace) -> bool:
+    """True when any scripted action is asked for (then QSettings are ignored)."""
+    return any(getattr(args, k) not in (None, False)
+               for k in ("scale", "pick", "descriptor", "screenshot", "export_csv", "exit"))
+
+
+def nearest_scale(value: float, scales: Sequence[float]) -> int:
+    """Index of the computed δ within 1e-6 of ``value``.
+
+    Examples
+    --------
+    >>> nearest_scale(0.05, dep_core.PAPER_SCALES)
+    5
+    >>> nearest_scale(0.051, (0.05, 0.1))
+    Traceback (most recent call last):
+    ...
+    app.script.ScriptError: --scale 0.051 is not a computed scale; the computed scales are 0.05, 0.1
+    """
+    diffs = [abs(float(value) - s) for s in scales]
+    i = min(range(len(diffs)), key=diffs.__getitem__)
+    if diffs[i] > SCALE_TOLERANCE:
+        listed = ", ".join(f"{s:g}" for s in scales)
+        raise ScriptError(f"--scale {value:g} is not a computed scale; the computed scales "
+                          f"are {listed}")
+    return i
+
+
+def parse_pick(text: str) -> tuple[str, int]:
+    """'A:12' -> ('A', 12); raises :class:`ScriptError` for anything else."""
+    slot, sep, idx = str(text).partition(":")
+    slot = slot.strip().upper()
+    if not sep or slot not in ("A", "B"):
+        raise ScriptError(f"--pick {text!r}: expected A:i or B:i (i a 0-based vertex index)")
+    try:
+        i = int(idx)
+    except ValueError:
+        raise ScriptError(f"--pick {text!r}: {idx!r} is not a vertex index") from None
+    if i < 0:
+        raise ScriptError(f"--pick {text!r}: vertex indices are 0-based and non-negative")
+    return slot, i
+
+
+@dataclass
+class Plan:
+    """The checked actions of a scripted run."""
+
+    meshes: dict = field(default_factory=dict)     # slot -> (Mesh, path)
+    kind: str = "dep"
+    scale_index: Optional[int] = None
+    pick: Optional[tuple[str, int]] = None
+    screenshot: Optional[str] = None
+    export_dir: Optional[str] = None
+    exit: bool = False
+
+
+def prepare(args: argparse.Namespace, demo: Sequence[Path]) -> Plan:
+    """Check everything that needs no window: scale, meshes, pick. Raises ScriptError."""
+    if args.map:
+        raise ScriptError("--map (functional-map correspondence) is not available yet")
+    paths = list(args.meshes) or [str(p) for p in demo]
+    if len(paths) != 2:
+        raise ScriptError("the scripted mode needs two meshes, A and B (or none for the demo)")
+    plan = Plan(kind=args.descriptor or "dep", screenshot=args.screenshot,
+                export_dir=args.export_csv, exit=bool(args.exit))
+    if args.scale is not None:
+        if plan.kind != "dep":
+            raise ScriptError(f"--scale selects a DEP scale δ; it cannot be used with "
+                              f"--descriptor {plan.kind}")
+        plan.scale_index = nearest_scale(args.scale, dep_core.PAPER_SCALES)
+    if args.pick is not None:
+        plan.pick = parse_pick(args.pick)
+    for slot, path in zip(("A", "B"), paths):
+        try:
+            mesh = dep_core.load_mesh(path)
+        except dep_core.DepError as err:
+            raise ScriptError(str(err)) from None
+        except (OSError, ValueError) as err:
+            raise ScriptError(f"{path}: {err}") from None
+        plan.meshes[slot] = (mesh, path)
+    if plan.pick is not None:
+        slot, i = plan.pick
+        n = plan.meshes[slot][0].n_vertices
+        if i >= n:
+            raise ScriptError(f"--pick {slot}:{i}: mesh {slot} ({plan.meshes[slot][1]}) has "
+                              f"{n} vertices, indices 0..{n - 1}")
+    if plan.screenshot:
+        folder = Path(plan.screenshot).resolve().parent
+        if not folder.is_dir():
+            raise ScriptError(f"--screenshot {plan.screenshot}: folder {folder} does not exist")
+    return plan
+
+
+def run(window, plan: Plan, app) -> None:
+    """Carry out a checked plan on a shown window. Raises ScriptError on failure."""
+    from PySide6.QtCore import QEventLoop
+
+    window.session.set_kind(plan.kind)
+    for slot in ("A", "B"):
+        mesh, path = plan.meshes[slot]
+        window.set_mesh(slot, mesh, path)
+    if window.queue.busy:
+        loop = QEventLoop()
+        window.queue.idle.connect(loop.quit)
+        loop.exec()
+    if window.errors:
+        raise ScriptError(window.errors[0].replace("\n", " "))
+    missing = window.session.missing()
+    if missing:
+        raise ScriptError(f"the {plan.kind.upper()} descriptor of {', '.join(missing)} "
+                          "was not computed")
+    if plan.scale_index is not None:
+        window.session.set_scale_index(plan.scale_index)
+    if plan.pick is not None:
+        window.session.set_pick(*plan.pick)
+    window.refresh()
+    for _ in range(3):
+        app.processEvents()
+    if plan.screenshot:
+        if not window.save_screenshot(plan.screenshot):
+            raise ScriptError(window.errors[-1])
+    if plan.export_dir:
+        out = Path(plan.export_dir)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise ScriptError(f"--export-csv {out}: {err.strerror or err}") from None
+        for slot in ("A", "B"):
+            stem = Path(plan.meshes[slot][1]).stem
+            if not window.export_descriptors(slot, str(out / f"{slot}_{stem}.csv")):
+                raise ScriptError(window.errors[-1])
+
+
+def quiet_qt_messages() -> None:
+    """Keep Qt's own warnings (e.g. XDG_RUNTIME_DIR) off stderr in scripted runs."""
+    from PySide6.QtCore import QtMsgType, qInstallMessageHandler
+
+    def handler(mode, _context, message):
+        if mode in (QtMsgType.QtCriticalMsg, QtMsgType.QtFatalMsg):
+            sys.stderr.write(f"{message}\n")
+
+    qInstallMessageHandler(handler)
+
+
+def fail(message: str) -> int:
+    """Print the one-line error and return exit status 2."""
+    line = " ".join(str(message).split())
+    sys.stderr.write(f"{PROG}: error: {line}\n")
+    sys.stderr.flush()
+    return 2
+
+
+__all__ = ["ScriptError", "Plan", "build_parser", "parse_args", "is_scripted", "nearest_scale",
+           "parse_pick", "prepare", "run", "fail", "os"]
