@@ -130,8 +130,7 @@ class Mesh:
     @cached_property
     def n_duplicate_vertices(self) -> int:
         """Vertices with exactly the coordinates of an earlier vertex (kept, not merged)."""
-        v = self.vertices + 0.0  # -0.0 -> 0.0, so that they compare equal
-        return self.n_vertices - int(np.unique(v, axis=0).shape[0])
+        return self.n_vertices - int(unique_rows(self.vertices)[0].shape[0])
 
     @cached_property
     def n_zero_area_faces(self) -> int:
@@ -203,6 +202,36 @@ class Mesh:
         }
 
 
+def unique_rows(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exactly equal rows of an (N, 3) array, grouped in first-appearance order.
+
+    ``-0.0`` equals ``0.0``. Returns ``first`` (K,), the index of the first occurrence of each
+    distinct row, increasing, and ``inverse`` (N,), the group of every row, so that
+    ``points[first][inverse] == points``. A lexicographic sort: much faster than
+    ``np.unique(axis=0)``.
+
+    Examples
+    --------
+    >>> first, inverse = unique_rows(np.array([[1., 0, 0], [0, 0, 0], [1, 0, 0]]))
+    >>> first.tolist(), inverse.tolist()
+    ([0, 1], [0, 1, 0])
+    """
+    p = np.asarray(points, dtype=np.float64) + 0.0  # -0.0 -> 0.0
+    n = p.shape[0]
+    if n == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    order = np.lexsort(p.T[::-1])  # stable: equal rows keep their file order
+    s = p[order]
+    new_group = np.ones(n, dtype=bool)
+    new_group[1:] = (s[1:] != s[:-1]).any(axis=1)
+    group_sorted = np.cumsum(new_group) - 1
+    firsts = order[new_group]              # first occurrence of each group (stable sort)
+    rank = np.argsort(np.argsort(firsts))  # groups renumbered by first appearance
+    inverse = np.empty(n, np.int64)
+    inverse[order] = rank[group_sorted]
+    return np.sort(firsts).astype(np.int64), inverse
+
+
 def mesh_from_arrays(vertices, faces, name: Optional[str] = None) -> Mesh:
     """Validate arrays and build a :class:`Mesh`.
 
@@ -216,7 +245,8 @@ def mesh_from_arrays(vertices, faces, name: Optional[str] = None) -> Mesh:
     Raises
     ------
     MeshError
-        Wrong shapes, NaN/inf coordinates, indices out of range, no vertices or no faces.
+        Wrong shapes, NaN/inf coordinates, coordinates above 1e150 in magnitude (their areas
+        overflow), indices out of range, no vertices or no faces.
 
     Examples
     --------
@@ -238,6 +268,10 @@ def mesh_from_arrays(vertices, faces, name: Optional[str] = None) -> Mesh:
     if not np.isfinite(v).all():
         bad = int((~np.isfinite(v).all(axis=1)).sum())
         raise MeshError(src, f"{bad} vertices have NaN or infinite coordinates")
+    big = float(np.abs(v).max())
+    if big > 1e150:  # squared lengths (areas, edge norms) would overflow to inf
+        raise MeshError(src, f"coordinates up to {big:.3g} in magnitude are too large (areas "
+                        "would overflow); rescale the mesh")
     if f.size == 0:
         raise MeshError(src, "the mesh has no faces (a point cloud); DEP needs a triangle mesh")
     if f.ndim != 2 or f.shape[1] != 3:

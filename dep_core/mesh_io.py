@@ -36,7 +36,7 @@ from typing import Iterator, Optional, Union
 import numpy as np
 
 from .errors import MeshError
-from .mesh import Mesh, mesh_from_arrays
+from .mesh import Mesh, mesh_from_arrays, unique_rows
 
 __all__ = ["load_mesh", "detect_format", "SUPPORTED_FORMATS"]
 
@@ -144,23 +144,23 @@ def detect_format(data: bytes) -> Optional[str]:
         if len(data) == 84 + 50 * n:
             return "stl"
     head = data[:_HEADER_SCAN].lstrip(b"\xef\xbb\xbf").lstrip()
-    first = head.split(None, 1)[0] if head else b""
     if re.match(rb"ply\r?\n", head):
         return "ply"
-    if re.fullmatch(rb"(ST)?C?N?4?n?OFF(BINARY)?", first):
-        return "off"
-    if first == b"MeshVersionFormatted":
-        return "medit"
-    if first == b"solid" and not _looks_binary(head[:4096]):
-        return "stl"
-    if not _looks_binary(head[:4096]):
-        for line in head[:65536].splitlines():
-            line = line.strip()
-            if not line or line.startswith(b"#"):
-                continue
+    if _looks_binary(head[:4096]):
+        return None
+    word = b""
+    for line in head[:65536].splitlines():  # the first word that is not a comment
+        line = line.split(b"#", 1)[0].strip()
+        if line:
             word = line.split(None, 1)[0]
-            return "obj" if word in _OBJ_KEYWORDS else None
-    return None
+            break
+    if re.fullmatch(rb"(ST)?C?N?4?n?OFF(BINARY)?", word):
+        return "off"
+    if word == b"MeshVersionFormatted":
+        return "medit"
+    if word == b"solid":
+        return "stl"
+    return "obj" if word in _OBJ_KEYWORDS else None
 
 
 # --------------------------------------------------------------------------------------------
@@ -213,7 +213,7 @@ def _unknown_format_message(data: bytes, ext: str) -> str:
     start = data[:24]
     if hint:
         return (f"unparsable content: the extension says {hint.upper()} but the file ({what}, "
-                f"starting {start!r}) is not {hint.upper()}, nor OFF, OBJ, PLY or STL")
+                f"starting {start!r}) is not a valid OFF, OBJ, PLY or STL file")
     return (f"unknown format: the content ({what}, starting {start!r}) is not OFF, OBJ, PLY "
             "or STL")
 
@@ -357,13 +357,18 @@ def _parse_off(data: bytes, src: str, ext: str) -> _Parsed:
     if nv < 0 or nf < 0:
         raise MeshError(src, f"OFF header declares negative counts ({nv} vertices, {nf} faces)")
     body = data[pos:]
-    # Each vertex needs >= 3 tokens, each face >= 4 (count + 3 indices), each token >= 2 bytes
-    # with its separator (the very last may lack one).
-    _need(src, f"{nv} vertices and {nf} faces", 2 * (3 * nv + 4 * nf) - 1, len(body))
+    # Each vertex needs >= 3 tokens, each face >= 1 (its count), each token >= 2 bytes with
+    # its separator (the very last may lack one).
+    _need(src, f"{nv} vertices and {nf} faces", 2 * (3 * nv + nf) - 1, len(body))
     lines = _text_lines(body, src, "OFF")
     if b"#" in body:
         lines = [ln.split(b"#", 1)[0] for ln in lines]
-    lines = [ln for ln in lines if ln.strip()]
+        lines = [ln for ln in lines if ln.strip()]
+    else:
+        while lines and not lines[-1].strip():
+            lines.pop()
+        if re.search(rb"(^|\n)[ \t\r\x0b\x0c]*\n", body.rstrip()):  # blank lines inside
+            lines = [ln for ln in lines if ln.strip()]
     if len(lines) < nv:
         raise MeshError(src, f"truncated OFF: the header declares {nv} vertices but the file "
                         f"has {len(lines)} vertex lines")
@@ -391,8 +396,9 @@ def _tokens_per_line(block: bytes) -> np.ndarray:
     start = ~ws
     start[1:] &= ws[:-1]
     newlines = np.flatnonzero(a == 10)
-    line = np.searchsorted(newlines, np.flatnonzero(start))
-    return np.bincount(line, minlength=newlines.size + 1).astype(np.int64)
+    before = np.cumsum(start, dtype=np.int64)  # tokens started up to each byte
+    ends = np.concatenate([[0], before[newlines], [before[-1]]])
+    return np.diff(ends)
 
 
 def _gather(tokens: list, idx: np.ndarray) -> list:
@@ -889,13 +895,8 @@ def _weld(soup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Merge exactly coincident points; welded rows in first-appearance order."""
     if soup.shape[0] == 0:
         return soup.reshape(0, 3), np.zeros(0, np.int64)
-    key = soup + 0.0  # -0.0 and 0.0 are the same point
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.reshape(-1)
-    order = np.argsort(first)           # unique rows sorted by first appearance
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    return soup[first[order]], rank[inverse].astype(np.int64)
+    first, inverse = unique_rows(soup)
+    return soup[first], inverse
 
 
 # --------------------------------------------------------------------------------------------
@@ -916,17 +917,22 @@ def _parse_medit(data: bytes, src: str, ext: str) -> _Parsed:
     _need(src, "Medit element counts", need, len(data))
     import igl  # noqa: PLC0415 (only this rare format pays for the import)
 
+    failure = None
     with tempfile.TemporaryDirectory() as tmp:
         # libigl picks the reader from the extension; give it the right one.
-        link = os.path.join(tmp, "mesh.mesh")
-        with open(link, "wb") as fh:
-            fh.write(data)
+        target = src
+        if ext != ".mesh":
+            target = os.path.join(tmp, "mesh.mesh")
+            with open(target, "wb") as fh:
+                fh.write(data)
         with _quiet_native() as log:
             try:
-                v, t, f = igl.readMESH(link)
-            except Exception as err:
-                raise MeshError(src, f"unparsable Medit file ({err}; {_first_line(log)})") \
-                    from None
+                v, _tets, f = igl.readMESH(target)
+            except Exception as err:  # libigl raises RuntimeError; we only keep its message
+                failure = err
+    if failure is not None:
+        said = _first_line(log)
+        raise MeshError(src, "unparsable Medit file" + (f" (libigl: {said})" if said else ""))
     v = np.asarray(v, np.float64)
     f = np.asarray(f, np.int64)
     if f.size and f.shape[1] != 3:
@@ -937,7 +943,7 @@ def _parse_medit(data: bytes, src: str, ext: str) -> _Parsed:
 
 def _first_line(log: list) -> str:
     text = log[0] if log else ""
-    return (text.strip().splitlines() or ["no message"])[0][:200]
+    return (text.strip().splitlines() or [""])[0][:200]
 
 
 _NATIVE_LOCK = threading.Lock()
