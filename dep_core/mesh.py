@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Optional
 
 import numpy as np
 import scipy.sparse as sp
@@ -232,7 +231,7 @@ def unique_rows(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.sort(firsts).astype(np.int64), inverse
 
 
-def mesh_from_arrays(vertices, faces, name: Optional[str] = None) -> Mesh:
+def mesh_from_arrays(vertices, faces, name: str | None = None) -> Mesh:
     """Validate arrays and build a :class:`Mesh`.
 
     Parameters
@@ -276,9 +275,9 @@ def mesh_from_arrays(vertices, faces, name: Optional[str] = None) -> Mesh:
         raise MeshError(src, "the mesh has no faces (a point cloud); DEP needs a triangle mesh")
     if f.ndim != 2 or f.shape[1] != 3:
         raise MeshError(src, f"faces must be an (M, 3) array of triangles, got shape {f.shape}")
-    if not np.issubdtype(f.dtype, np.integer):
-        if not np.issubdtype(f.dtype, np.floating) or not np.all(np.mod(f, 1) == 0):
-            raise MeshError(src, "face indices must be integers")
+    if not np.issubdtype(f.dtype, np.integer) and (
+            not np.issubdtype(f.dtype, np.floating) or not np.all(np.mod(f, 1) == 0)):
+        raise MeshError(src, "face indices must be integers")
     f = np.ascontiguousarray(f, dtype=np.int64)
     lo, hi = int(f.min()), int(f.max())
     if lo < 0 or hi >= v.shape[0]:

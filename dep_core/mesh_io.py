@@ -30,15 +30,15 @@ import struct
 import sys
 import tempfile
 import threading
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator, Optional, Union
 
 import numpy as np
 
 from .errors import MeshError
 from .mesh import Mesh, mesh_from_arrays, unique_rows
 
-__all__ = ["load_mesh", "detect_format", "SUPPORTED_FORMATS"]
+__all__ = ["SUPPORTED_FORMATS", "detect_format", "load_mesh"]
 
 #: Formats :func:`load_mesh` reads, and the extensions that go with them.
 SUPPORTED_FORMATS = {
@@ -56,7 +56,7 @@ class _Parsed:
     """What a parser hands back: vertices, flat polygon corner list, and notes."""
 
     def __init__(self, vertices: np.ndarray, corners: np.ndarray, sizes: np.ndarray,
-                 fmt: str, warnings: Optional[list[str]] = None, info: Optional[dict] = None):
+                 fmt: str, warnings: list[str] | None = None, info: dict | None = None):
         self.vertices = vertices
         self.corners = corners  # all polygon corners, concatenated
         self.sizes = sizes      # corners per polygon
@@ -69,7 +69,7 @@ class _Parsed:
 # public entry point
 # --------------------------------------------------------------------------------------------
 
-def load_mesh(path: Union[str, os.PathLike]) -> Mesh:
+def load_mesh(path: str | os.PathLike) -> Mesh:
     """Read a triangle mesh file and validate it.
 
     Parameters
@@ -124,7 +124,7 @@ def load_mesh(path: Union[str, os.PathLike]) -> Mesh:
         raise MeshError(src, f"unparsable content ({type(err).__name__}: {err})") from err
 
 
-def detect_format(data: bytes) -> Optional[str]:
+def detect_format(data: bytes) -> str | None:
     """The format of a mesh file from its first bytes: 'off', 'obj', 'ply', 'stl', 'medit' or None.
 
     A binary STL is recognised by its size (84 + 50 × the declared triangle count, exactly),
@@ -915,7 +915,7 @@ def _parse_medit(data: bytes, src: str, ext: str) -> _Parsed:
     for kw, n in re.findall(rb"\b(" + b"|".join(_MEDIT_WIDTH) + rb")\s+(\d+)", data):
         need += 2 * _MEDIT_WIDTH[kw] * int(n)
     _need(src, "Medit element counts", need, len(data))
-    import igl  # noqa: PLC0415 (only this rare format pays for the import)
+    import igl
 
     failure = None
     with tempfile.TemporaryDirectory() as tmp:
@@ -928,7 +928,7 @@ def _parse_medit(data: bytes, src: str, ext: str) -> _Parsed:
         with _quiet_native() as log:
             try:
                 v, _tets, f = igl.readMESH(target)
-            except Exception as err:  # libigl raises RuntimeError; we only keep its message
+            except Exception as err:  # noqa: BLE001 (libigl: RuntimeError, ValueError, ...)
                 failure = err
     if failure is not None:
         said = _first_line(log)
@@ -967,7 +967,7 @@ def _quiet_native() -> Iterator[list]:
         except OSError:  # no fds 1/2 (a detached process): nothing to protect
             yield captured
             return
-        sink = tempfile.TemporaryFile()
+        sink = tempfile.TemporaryFile()  # noqa: SIM115 (closed in the finally below)
         try:
             os.dup2(sink.fileno(), 1)
             os.dup2(sink.fileno(), 2)
@@ -989,7 +989,7 @@ def _flush_c_stdio() -> None:
         import ctypes
 
         ctypes.CDLL(None).fflush(None)
-    except Exception:  # not on every platform; best effort
+    except Exception:  # noqa: BLE001, S110 (not on every platform; best effort)
         pass
 
 

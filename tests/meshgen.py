@@ -12,8 +12,8 @@ are given (``%.17g``, so ascii round trips are exact) and accept polygons as lis
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -141,7 +141,7 @@ def two_components(level: int = 1, offset: float = 3.0) -> tuple[np.ndarray, np.
 # --------------------------------------------------------------------------------------------
 
 def _g(x: float) -> str:
-    return "%.17g" % x
+    return f"{x:.17g}"
 
 
 def _polys(F) -> list[list[int]]:

@@ -6,10 +6,10 @@ import json
 import igl
 import numpy as np
 import pytest
+from meshgen import grid, icosphere, torus, two_components, two_tetrahedra
 
 from dep_core.errors import MeshError
 from dep_core.mesh import Mesh, diagnose, mesh_from_arrays
-from meshgen import grid, icosphere, torus, two_components, two_tetrahedra
 
 
 def signed_volume(V, F):

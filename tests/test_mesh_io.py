@@ -15,12 +15,20 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from meshgen import (
+    grid,
+    icosphere,
+    torus,
+    two_tetrahedra,
+    write_obj,
+    write_off,
+    write_ply,
+    write_stl,
+)
 
 from dep_core.errors import MeshError
 from dep_core.mesh import Mesh
 from dep_core.mesh_io import _quiet_native, detect_format, load_mesh
-from meshgen import (grid, icosphere, torus, two_tetrahedra, write_obj, write_off, write_ply,
-                     write_stl)
 
 TRI_OFF = "OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n3 1 3 2\n"
 
@@ -421,9 +429,9 @@ def test_prefixes_of_text_files_never_escape(tmp_path):
     ("i.off", "OFF\n3 1 0\n0 0 0\n1 inf 0\n0 1 0\n3 0 1 2\n"),
     ("o.off", "OFF\n3 1 0\n0 0 0\n1 1e999 0\n0 1 0\n3 0 1 2\n"),
     ("n.obj", "v 0 0 0\nv NaN 0 0\nv 0 1 0\nf 1 2 3\n"),
-    ("n.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+    ("n.ply", ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
               "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-              "end_header\n0 0 0\n1 0 -inf\n0 1 0\n3 0 1 2\n"),
+              "end_header\n0 0 0\n1 0 -inf\n0 1 0\n3 0 1 2\n")),
 ])
 def test_nan_inf_coordinates(tmp_path, name, text):
     p = tmp_path / name
@@ -439,9 +447,9 @@ def test_nan_inf_coordinates(tmp_path, name, text):
     ("d.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", ["out of range"]),
     ("e.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", ["index 0"]),
     ("f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -4 -2 -1\n", ["out of range"]),
-    ("g.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+    ("g.ply", ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
               "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-              "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", ["out of range"]),
+              "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n"), ["out of range"]),
     ("h.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2.5\n", ["not an integer"]),
     ("i.off", "OFF\n3 1 0\n0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n", ["not a number"]),
 ])
@@ -454,8 +462,8 @@ def test_bad_indices_and_numbers(tmp_path, name, text, words):
 @pytest.mark.parametrize("name, text", [
     ("pc.off", "OFF\n3 0 0\n0 0 0\n1 0 0\n0 1 0\n"),
     ("pc.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n"),
-    ("pc.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-               "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n"),
+    ("pc.ply", ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+               "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n")),
     ("pc.stl", "solid x\nendsolid x\n"),
 ])
 def test_point_cloud_rejected(tmp_path, name, text):
