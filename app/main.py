@@ -24,12 +24,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except script.ScriptError as err:
         return script.fail(str(err))
     scripted = script.is_scripted(args) or args.map
-    from .window import DEMO_PAIR
-
     plan = None
     if scripted:
         try:
-            plan = script.prepare(args, DEMO_PAIR)
+            plan = script.prepare(args, script.DEMO_PAIR)
         except script.ScriptError as err:
             return script.fail(str(err))
         script.quiet_qt_messages()

@@ -2,6 +2,8 @@
 
 The view draws what it is told and reports clicks: ``vertexPicked(int)`` is emitted when the
 left button is pressed and released on the surface without dragging (a drag rotates the camera).
+Clicks are seen by a Qt event filter on the interactor widget, so a real mouse click (or
+``qtbot.mouseClick``) picks exactly as a user's does.
 Picking goes through a ``vtkCellPicker`` (the first surface hit along the ray, so vertices on the
 back are never picked) and takes the vertex of the hit triangle nearest to the hit point.
 """
@@ -11,7 +13,7 @@ from typing import Optional
 
 import numpy as np
 import pyvista as pv
-from PySide6.QtCore import Qt, Signal
+from PySide6.QtCore import QEvent, Qt, Signal
 from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
 from vtkmodules.vtkRenderingCore import vtkCellPicker
@@ -89,9 +91,9 @@ class MeshView(QWidget):
         self.bar = self._make_scalar_bar()
         self.picker = vtkCellPicker()
         self.picker.SetTolerance(0.0005)
-        iren = self.plotter.iren.interactor
-        iren.AddObserver("LeftButtonPressEvent", self._on_press, 10.0)
-        iren.AddObserver("LeftButtonReleaseEvent", self._on_release, 10.0)
+        # Qt-level filter, not VTK observers: the camera style grabs VTK's event focus on a
+        # press, so VTK observers never see the matching release
+        self.plotter.interactor.installEventFilter(self)
 
     # ------------------------------------------------------------------ drawing
     def _make_scalar_bar(self) -> vtkScalarBarActor:
@@ -134,7 +136,7 @@ class MeshView(QWidget):
         poly.point_data["values"] = np.full(mesh.n_vertices, np.nan)
         self.actor = self.plotter.add_mesh(
             poly, scalars="values", cmap="viridis", nan_color=NAN_COLOR, show_scalar_bar=False,
-            name="surface", render=False, specular=0.15, reset_camera=False)
+            name="surface", render=False, specular=0.15, reset_camera=False, clim=(0.0, 1.0))
         self.actor.prop.interpolation = "phong"
         self.surface = poly
         self.bar.SetLookupTable(self.actor.mapper.lookup_table)
@@ -215,22 +217,26 @@ class MeshView(QWidget):
             self.render()
 
     # ------------------------------------------------------------------ picking
-    def _event_xy(self) -> tuple[int, int]:
-        return tuple(self.plotter.iren.interactor.GetEventPosition())
+    def _vtk_xy(self, event) -> tuple[int, int]:
+        """Qt widget coordinates -> VTK display pixels (origin bottom-left)."""
+        widget = self.plotter.interactor
+        ratio = widget.devicePixelRatioF()
+        p = event.position()
+        return int(round(p.x() * ratio)), int(round((widget.height() - p.y()) * ratio)) - 1
 
-    def _on_press(self, _obj, _event) -> None:
-        self._press = self._event_xy()
-
-    def _on_release(self, _obj, _event) -> None:
-        press, self._press = self._press, None
-        if press is None or self.mesh is None:
-            return
-        x, y = self._event_xy()
-        if abs(x - press[0]) > CLICK_SLOP or abs(y - press[1]) > CLICK_SLOP:
-            return  # a drag: the camera moved
-        index = self.pick_at(x, y)
-        if index is not None:
-            self.vertexPicked.emit(index)
+    def eventFilter(self, obj, event) -> bool:  # noqa: N802 - Qt API
+        et = event.type()
+        if et == QEvent.MouseButtonPress and event.button() == Qt.LeftButton:
+            self._press = self._vtk_xy(event)
+        elif et == QEvent.MouseButtonRelease and event.button() == Qt.LeftButton:
+            press, self._press = self._press, None
+            if press is not None and self.mesh is not None:
+                x, y = self._vtk_xy(event)
+                if abs(x - press[0]) <= CLICK_SLOP and abs(y - press[1]) <= CLICK_SLOP:
+                    index = self.pick_at(x, y)
+                    if index is not None:
+                        self.vertexPicked.emit(index)
+        return False  # never swallow: the camera still gets every event
 
     def pick_at(self, x: float, y: float) -> Optional[int]:
         """The vertex under display position (x, y) (VTK pixels, origin bottom-left), or None."""

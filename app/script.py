@@ -20,6 +20,9 @@ from typing import Optional, Sequence
 import dep_core
 
 PROG = "dep-viewer"
+RESOURCES = Path(__file__).resolve().parent.parent / "resources"
+#: The bundled demo pair, opened when no mesh is given.
+DEMO_PAIR = (RESOURCES / "demo_a.ply", RESOURCES / "demo_b.ply")
 SCALE_TOLERANCE = 1e-6
 
 

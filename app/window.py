@@ -22,11 +22,10 @@ import dep_core
 
 from . import panels
 from .mesh_view import MeshView
+from .script import DEMO_PAIR
 from .session import COLORMAPS, KIND_LABELS, KINDS, SLOTS, Session, other
 from .worker import ComputeQueue, estimate, format_bytes, format_seconds
 
-RESOURCES = Path(__file__).resolve().parent.parent / "resources"
-DEMO_PAIR = (RESOURCES / "demo_a.ply", RESOURCES / "demo_b.ply")
 MESH_FILTER = "Meshes (*.ply *.off *.obj *.stl *.vtk *.mesh *.msh);;All files (*)"
 MAX_RECENT = 8
 #: The window's default size (the scripted screenshot's size, CONTRACTS §7: >= 1200 x 700).

@@ -1,0 +1,282 @@
+"""The viewer window under pytest-qt (run under xvfb-run).
+
+Every check compares what the window shows or writes with ``dep_core`` called directly.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pytestqt")
+pytest.importorskip("pyvistaqt")
+
+from PySide6.QtCore import QPoint, Qt, QTimer  # noqa: E402
+
+import dep_core  # noqa: E402
+
+pytestmark = pytest.mark.gui
+
+WAIT = 60_000  # ms: generous, the machine is shared
+
+
+def wait_idle(qtbot, win, timeout=WAIT):
+    qtbot.waitUntil(lambda: not win.queue.busy, timeout=timeout)
+
+
+def load_pair(qtbot, win, files):
+    assert win.open_mesh("A", files[0])
+    assert win.open_mesh("B", files[1])
+    wait_idle(qtbot, win)
+
+
+def reference(mesh, kind="dep"):
+    return dep_core.compute_descriptor(mesh, dep_core.DescriptorSpec(kind=kind)).values
+
+
+def click_vertex(qtbot, view, index):
+    """A real mouse click where the renderer projects vertex ``index``."""
+    x, y = view.world_to_display(view.mesh.vertices[index])
+    widget = view.plotter.interactor
+    ratio = widget.devicePixelRatioF()
+    pos = QPoint(int(round(x / ratio)), int(round(widget.height() - y / ratio)))
+    qtbot.mouseClick(widget, Qt.LeftButton, pos=pos)
+
+
+def front_vertex(view):
+    """A vertex facing the camera near the middle of the view (certainly visible)."""
+    cam = np.array(view.plotter.camera.position)
+    return int(np.argmin(np.linalg.norm(view.mesh.vertices - cam, axis=1)))
+
+
+def test_load_and_compute_match_dep_core(qtbot, viewer, sphere_files, dialogs):
+    load_pair(qtbot, viewer, sphere_files)
+    s = viewer.session
+    assert not dialogs
+    for slot in "AB":
+        mesh = dep_core.load_mesh(sphere_files["AB".index(slot)])
+        res = s.result(slot)
+        assert res is not None and res.columns == dep_core.DescriptorSpec().column_names()
+        np.testing.assert_allclose(res.values, reference(mesh), rtol=1e-9, atol=0)
+        shown = viewer.views[slot].displayed_values()
+        np.testing.assert_array_equal(shown, res.values[:, s.scale_index])
+    assert "sphere_a.off" in viewer.windowTitle() and "sphere_b.off" in viewer.windowTitle()
+    assert "642 vertices" in viewer.views["A"].title.text()
+
+
+def test_slider_steps_the_scale_with_arrow_keys(qtbot, viewer, sphere_files):
+    load_pair(qtbot, viewer, sphere_files)
+    s = viewer.session
+    viewer.slider.setFocus()
+    assert s.scale_index == 0 and viewer.scale_label.text() == "δ = 0.01"
+    qtbot.keyClick(viewer.slider, Qt.Key_Right)
+    qtbot.keyClick(viewer.slider, Qt.Key_Right)
+    assert s.scale_index == 2
+    assert viewer.scale_label.text() == f"δ = {dep_core.PAPER_SCALES[2]:g}"
+    for slot in "AB":
+        np.testing.assert_array_equal(viewer.views[slot].displayed_values(),
+                                      s.result(slot).values[:, 2])
+    viewer.slider.setValue(15)
+    assert s.scale_index == 15 and viewer.scale_label.text() == "δ = 1"
+
+
+def test_mouse_click_picks_vertex_and_shows_dissimilarity(qtbot, viewer, sphere_files):
+    load_pair(qtbot, viewer, sphere_files)
+    view_a, view_b = viewer.views["A"], viewer.views["B"]
+    target = front_vertex(view_a)
+    with qtbot.waitSignal(view_a.vertexPicked, timeout=5000) as sig:
+        click_vertex(qtbot, view_a, target)
+    assert sig.args == [target]
+    assert viewer.session.pick == ("A", target)
+    da, db = viewer.session.result("A").values, viewer.session.result("B").values
+    expect = dep_core.dissimilarity(da[target], db)  # DEP is compared raw (CONTRACTS §3)
+    np.testing.assert_allclose(view_b.displayed_values(), expect, rtol=1e-12, atol=1e-15)
+    # the picked mesh keeps its score map; the best match is the argmin, marked on B
+    np.testing.assert_array_equal(view_a.displayed_values(), da[:, 0])
+    best = viewer.session.best_match()
+    assert best[:2] == ("B", int(np.argmin(expect)))
+    assert "best" in view_b.plotter.actors and "pick" in view_a.plotter.actors
+    assert f"A:{target}" in viewer.info.text()
+    # a drag is a rotation, not a pick
+    widget = view_b.plotter.interactor
+    qtbot.mousePress(widget, Qt.LeftButton, pos=QPoint(300, 300))
+    qtbot.mouseMove(widget, QPoint(360, 330))
+    qtbot.mouseRelease(widget, Qt.LeftButton, pos=QPoint(360, 330))
+    assert viewer.session.pick == ("A", target)
+
+
+def test_hks_dissimilarity_is_zscored(qtbot, viewer, sphere_files):
+    load_pair(qtbot, viewer, sphere_files)
+    viewer.kind_box.setCurrentIndex(1)  # HKS
+    assert viewer.session.kind == "hks"
+    wait_idle(qtbot, viewer)
+    s = viewer.session
+    ha, hb = s.result("A", "hks").values, s.result("B", "hks").values
+    assert ha.shape == (642, 100)
+    s.set_pick("B", 7)
+    na, nb = dep_core.normalize_descriptors(ha, hb, method="zscore")
+    np.testing.assert_allclose(viewer.views["A"].displayed_values(),
+                               dep_core.dissimilarity(nb[7], na), rtol=1e-12)
+
+
+def test_ground_truth_marks_true_match_and_error(qtbot, viewer, sphere_files):
+    load_pair(qtbot, viewer, sphere_files)
+    assert viewer.load_correspondence(kind="identity")
+    s = viewer.session
+    s.set_pick("A", 5)
+    assert s.true_match() == ("B", 5)
+    assert "truth" in viewer.views["B"].plotter.actors
+    from dep_core.correspondence import geodesic_error
+
+    best = s.best_match()
+    err = geodesic_error(s.meshes["B"], [best[1]], [5])[0]
+    assert s.match_error() == pytest.approx(err)
+    assert "geodesic error" in viewer.info.text()
+
+
+def test_csv_exports_equal_dep_core(qtbot, viewer, sphere_files, tmp_path, dialogs):
+    load_pair(qtbot, viewer, sphere_files)
+    s = viewer.session
+    out = tmp_path / "viewer_a.csv"
+    assert viewer.export_descriptors("A", str(out))
+    ref = tmp_path / "ref_a.csv"
+    dep_core.export_descriptors(str(ref), s.meshes["A"], dep_core.compute_descriptor(
+        s.meshes["A"], dep_core.DescriptorSpec()))
+    assert out.read_text() == ref.read_text()
+    s.set_pick("A", 3)
+    dis = tmp_path / "dis.csv"
+    assert viewer.export_dissimilarity(str(dis))
+    rows = np.loadtxt(dis, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(rows[:, 4], s.dissimilarity_map("B"), rtol=1e-15)
+    nn = tmp_path / "nn.csv"
+    assert viewer.export_matches(str(nn))
+    m = np.loadtxt(nn, delimiter=",", skiprows=1)
+    idx, dist = dep_core.nearest_neighbours(s.result("A").values, s.result("B").values)
+    np.testing.assert_array_equal(m[:, 1].astype(int), idx)
+    assert not dialogs
+    # a failed export says so and leaves nothing behind
+    bad = tmp_path / "no_such_dir" / "x.csv"
+    assert not viewer.export_descriptors("B", str(bad))
+    assert dialogs and dialogs[-1][0] == "critical" and "no_such_dir" in dialogs[-1][2]
+    assert not bad.parent.exists() or not any(bad.parent.iterdir())
+
+
+def test_bad_file_shows_dialog_and_app_keeps_working(qtbot, viewer, sphere_files, tmp_path,
+                                                     dialogs):
+    bad = tmp_path / "broken.off"
+    bad.write_text("OFF\n3 1 0\n0 0 0\n1 0\n")
+    assert not viewer.open_mesh("A", str(bad))
+    assert len(dialogs) == 1 and "broken.off" in dialogs[0][2]
+    assert viewer.session.meshes["A"] is None
+    assert viewer.open_mesh("B", sphere_files[1])
+    wait_idle(qtbot, viewer)
+    assert viewer.session.result("B") is not None
+
+
+def test_worker_exception_becomes_dialog(qtbot, viewer, sphere_pair, dialogs, monkeypatch):
+    def boom(*_a, **_k):
+        raise RuntimeError("solver exploded")
+
+    monkeypatch.setattr(dep_core, "compute_descriptor", boom)
+    viewer.set_mesh("A", sphere_pair[0])
+    wait_idle(qtbot, viewer)
+    assert dialogs and "solver exploded" in dialogs[-1][2]
+    assert viewer.session.result("A") is None
+
+
+def _slow_params(viewer, q=400):
+    from app.session import Parameters
+
+    viewer.session.params = Parameters(num_scales=q)
+
+
+def test_cancel_stops_the_computation(qtbot, viewer, sphere_pair, dialogs):
+    _slow_params(viewer)
+    viewer.set_mesh("A", sphere_pair[0])
+    qtbot.waitUntil(lambda: viewer.cancel_btn.isVisible(), timeout=WAIT)
+    qtbot.waitUntil(lambda: viewer.progress.value() > 0, timeout=WAIT)
+    qtbot.mouseClick(viewer.cancel_btn, Qt.LeftButton)
+    wait_idle(qtbot, viewer, 10_000)
+    assert viewer.session.result("A") is None
+    assert not dialogs
+    assert not viewer.progress.isVisible()
+    # F5 computes again
+    viewer.session.params = type(viewer.session.params)()
+    viewer.compute_missing()
+    wait_idle(qtbot, viewer)
+    assert viewer.session.result("A") is not None
+
+
+def test_new_mesh_during_computation_replaces_the_job(qtbot, viewer, sphere_pair, dialogs):
+    _slow_params(viewer, 200)
+    viewer.set_mesh("A", sphere_pair[0])
+    qtbot.waitUntil(lambda: viewer.progress.value() > 0, timeout=WAIT)
+    from dep_core.mesh import mesh_from_arrays
+    from tests.conftest import icosphere
+
+    v, f = icosphere(2)
+    small = mesh_from_arrays(v, f, name="small")
+    viewer.set_mesh("A", small)
+    wait_idle(qtbot, viewer)
+    res = viewer.session.result("A")
+    assert res is not None and res.values.shape == (162, 200)
+    assert not dialogs
+
+
+def test_columns_arrive_scale_by_scale(qtbot, viewer, sphere_pair):
+    seen = []
+    viewer.queue.column.connect(lambda slot, kind, q, v: seen.append(q))
+    viewer.set_mesh("A", sphere_pair[0])
+    wait_idle(qtbot, viewer)
+    assert sorted(seen) == list(range(16))
+
+
+def test_close_during_computation_returns_at_once(qtbot, viewer, sphere_pair):
+    _slow_params(viewer)
+    viewer.set_mesh("A", sphere_pair[0])
+    qtbot.waitUntil(lambda: viewer.progress.value() > 0, timeout=WAIT)
+    t0 = time.perf_counter()
+    viewer.close()
+    assert time.perf_counter() - t0 < 0.5
+    assert viewer.queue.wait(10.0)
+
+
+def test_gui_stays_responsive_while_computing(qtbot, viewer):
+    """A 10 ms timer never sees a gap over 1 s while a ~3000-vertex mesh computes."""
+    from dep_core.mesh import mesh_from_arrays
+    from tests.conftest import deformed, icosphere
+
+    v, f = icosphere(2)  # warm up (JIT caches, imports) outside the measurement
+    dep_core.compute_descriptor(mesh_from_arrays(v, f), dep_core.DescriptorSpec())
+    # a 2562-vertex icosphere with ~500 extra vertices: split the faces of one cap
+    v, f = icosphere(4)
+    mesh = mesh_from_arrays(deformed(v) * 1.0, f, name="big")
+    assert mesh.n_vertices >= 2500
+    ticks = []
+    timer = QTimer()
+    timer.timeout.connect(lambda: ticks.append(time.perf_counter()))
+    timer.start(10)
+    viewer.set_mesh("A", mesh)
+    wait_idle(qtbot, viewer, 120_000)
+    timer.stop()
+    assert viewer.session.result("A") is not None
+    gaps = np.diff(ticks)
+    assert len(ticks) > 10
+    print(f"largest event-loop gap: {gaps.max() * 1000:.0f} ms over {ticks[-1] - ticks[0]:.1f} s")
+    assert gaps.max() < 1.0, f"the GUI froze for {gaps.max():.2f} s"
+
+
+def test_screenshot_has_window_size_and_shows_the_views(qtbot, viewer, sphere_files, tmp_path):
+    load_pair(qtbot, viewer, sphere_files)
+    path = tmp_path / "shot.png"
+    assert viewer.save_screenshot(str(path))
+    from PySide6.QtGui import QImage
+
+    img = QImage(str(path))
+    assert (img.width(), img.height()) == (viewer.width(), viewer.height())
+    view = viewer.views["A"].plotter.interactor
+    c = view.mapTo(viewer, view.rect().center())
+    # the GL content is painted in: the centre of view A is the coloured mesh, not grey UI
+    col = img.pixelColor(c.x(), c.y())
+    assert (col.red(), col.green(), col.blue()) != (239, 239, 239)
