@@ -87,10 +87,21 @@ def _check_inputs(distances, areas, f0):
     return g, w, f
 
 
+#: Ĝ ≤ δ is tested as G ≤ δ·diam·(1 + BALL_SLACK·eps): a pair at exactly δ (a regular grid
+#: has many) is inside whatever the rounding of G / diam, in every code path alike.
+BALL_SLACK = 4
+
+
+def ball_threshold(delta, diameter: float, dtype=np.float64):
+    """The raw-distance threshold of the ball Ĝ ≤ δ (inclusive, robust to rounding)."""
+    return np.asarray(delta, dtype=np.float64) * diameter * (
+        1.0 + BALL_SLACK * np.finfo(dtype).eps)
+
+
 def relation_matrix(normalized: np.ndarray, delta: float) -> np.ndarray:
     """Dense D_δ from normalised distances Ĝ (float64; reference and small meshes only)."""
     g = np.asarray(normalized, dtype=np.float64)
-    d = np.where(g <= delta, 1.0 - g, 0.0)
+    d = np.where(g <= ball_threshold(delta, 1.0), 1.0 - g, 0.0)
     np.fill_diagonal(d, 1.0)
     return d
 
@@ -119,10 +130,13 @@ def dep_reference(distances, areas, scales: Sequence[float] = PAPER_SCALES,
     scales = validate_scales(scales)
     c = validate_c(c)
     g = np.asarray(g, dtype=np.float64)
-    gn = g / finite_diameter(g)
+    diam = finite_diameter(g)
+    gn = g / diam
     out = np.empty((g.shape[0], len(scales)))
     for q, delta in enumerate(scales):
-        out[:, q] = solve_relation_dense(relation_matrix(gn, delta), w, c, f)
+        rel = np.where(g <= ball_threshold(delta, diam), 1.0 - gn, 0.0)
+        np.fill_diagonal(rel, 1.0)
+        out[:, q] = solve_relation_dense(rel, w, c, f)
     return out
 
 
@@ -190,12 +204,12 @@ class _SparseProduct:
 
 
 class _LanczosState:
-    """The Krylov basis of one scale, its tridiagonal matrix and the images D_δ Ω^½ q_j."""
+    """The Krylov basis of one scale and its tridiagonal matrix (alpha, beta)."""
 
     def __init__(self, b_unit: np.ndarray, steps: int):
-        n = b_unit.shape[0]
-        self.basis = np.empty((steps + 1, n))
-        self.images = np.empty((steps, n))
+        self.n = b_unit.shape[0]
+        self.steps = steps
+        self.basis = np.empty((min(steps + 1, 16), self.n))  # grows by doubling
         self.alpha = np.zeros(steps)
         self.beta = np.zeros(steps)
         self.basis[0] = b_unit
@@ -205,7 +219,6 @@ class _LanczosState:
         """Take one step given u = D_δ Ω^½ q_m; return the new off-diagonal β_m."""
         j = self.m
         q = self.basis[j]
-        self.images[j] = u
         z = u * sqrt_w
         a = float(z @ q)
         self.alpha[j] = a
@@ -217,6 +230,10 @@ class _LanczosState:
             z -= (v @ z) @ v
         bnorm = float(np.linalg.norm(z))
         self.beta[j] = bnorm
+        if j + 1 >= self.basis.shape[0]:
+            grown = np.empty((min(2 * self.basis.shape[0], self.steps + 1), self.n))
+            grown[: j + 1] = self.basis[: j + 1]
+            self.basis = grown
         if bnorm > 0.0:
             self.basis[j + 1] = z / bnorm
         self.m = j + 1
@@ -229,19 +246,22 @@ def _lanczos_group(product, sqrt_w, b, c, r_fixed, tol_rho, tol_solve, rep, on_d
 
     ``b`` (N,) is the start vector (Ω^½ e, or Ω^½ f0) of every scale. If ``r_fixed`` is None
     each scale finds ρ (so r = c/ρ) and solves; otherwise it only solves with the given r.
-    ``on_done(k, r, image)`` receives scale k's r and D_δ Ω^½ w once converged.
+    Once every scale has converged, one more product gives D_δ Ω^½ w for all of them, and
+    ``on_done(k, r, image)`` receives scale k's r and that image. (Keeping the images of the
+    basis vectors instead would save that product but double the solver's memory.)
     """
     from scipy.linalg import eigh_tridiagonal
 
     width = product.width
     n = b.shape[0]
     beta0 = float(np.linalg.norm(b))
-    if beta0 == 0.0:  # no area at all: A = 0, v = f0
-        for k in range(width):
-            on_done(k, 0.0 if r_fixed is None else r_fixed[k], np.zeros(n))
-        return
-    steps = min(max_steps, n)
-    states = {k: _LanczosState(b / beta0, steps) for k in range(width)}
+    r_out = np.zeros(width) if r_fixed is None else np.asarray(r_fixed, dtype=np.float64)
+    solutions = np.zeros((width, n))
+    if beta0 > 0.0:
+        steps = min(max_steps, n)
+        states = {k: _LanczosState(b / beta0, steps) for k in range(width)}
+    else:  # no area at all: A = 0, v = f0
+        states = {}
     while states:
         rep.check()
         act = np.fromiter(states, dtype=np.int64)
@@ -271,10 +291,15 @@ def _lanczos_group(product, sqrt_w, b, c, r_fixed, tol_rho, tol_solve, rep, on_d
             y = np.linalg.solve(t, rhs)
             solve_ok = abs(r * bnorm * y[-1]) <= tol_solve * beta0
             exhausted = bnorm <= 1e-13 * max(float(np.abs(d).max()), 1e-300)
-            if exhausted or (rho_ok and solve_ok) or m == steps:
-                on_done(int(k), r, y @ st.images[:m])
+            if exhausted or (rho_ok and solve_ok) or m == st.steps:
+                r_out[k] = r
+                solutions[k] = y @ st.basis[:m]
                 del states[k]
-        rep(1.0 - len(states) / width, "DEP")
+        rep(0.95 * (1.0 - len(states) / width), "DEP")
+    images = product(solutions * sqrt_w, np.arange(width)) if beta0 > 0.0 else solutions
+    for k in range(width):
+        on_done(k, float(r_out[k]), images[k])
+    rep(1.0, "DEP")
 
 
 def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
@@ -343,7 +368,7 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
     uniq = np.unique(np.asarray(scales))
     # thresholds on raw distances; the tiny relative slack keeps a pair at exactly δ·diam
     # (inclusive) in, whatever the rounding of G / diam
-    thr_abs = uniq * diam * (1.0 + 4 * np.finfo(g.dtype).eps)
+    thr_abs = ball_threshold(uniq, diam, g.dtype)
     columns_of = {float(s): [q for q, t in enumerate(scales) if t == s] for s in uniq}
     out = np.empty((n, len(scales)))
     tol_rho, tol_solve = (1e-13, 1e-13) if float64 else (1e-8, 1e-9)
@@ -413,7 +438,7 @@ def _masked_sums(distances, areas, scales, x_of_w, progress=None):
     scales = validate_scales(scales)
     diam = finite_diameter(g)
     g = np.ascontiguousarray(g)
-    thr = np.asarray(scales) * diam * (1.0 + 4 * np.finfo(g.dtype).eps)
+    thr = ball_threshold(scales, diam, g.dtype)
     n = g.shape[0]
     ys = [np.empty((len(scales), n)) for _ in range(3)]
     x = np.ascontiguousarray(x_of_w(w), dtype=np.float64)
@@ -459,7 +484,7 @@ class ScoreOperator(spla.LinearOperator):
         float64 = g.dtype == np.float64
         self.g = np.ascontiguousarray(g if float64 else g.astype(np.float32))
         diam = finite_diameter(self.g)
-        thr = np.array([delta * diam * (1.0 + 4 * np.finfo(self.g.dtype).eps)])
+        thr = np.atleast_1d(ball_threshold(delta, diam, self.g.dtype))
         self._product = _DenseProduct(self.g, 1.0 / diam, thr, float64)
         self.sqrt_w = np.sqrt(w)
         self.tol = tol

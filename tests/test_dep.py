@@ -1,0 +1,262 @@
+"""DEP against the dense float64 reference (CONTRACTS §1), its invariances and the toy example."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from meshgen import grid, icosphere, torus, two_components, two_tetrahedra
+
+import dep_core
+from dep_core import dep as D
+from dep_core.errors import Cancelled, ParameterError
+from dep_core.geodesics import geodesic_distances
+from dep_core.mesh import mesh_from_arrays
+
+
+def bumpy_sphere(level=3, seed=0):
+    V, F = icosphere(level)
+    rng = np.random.default_rng(seed)
+    V = V * (1.0 + 0.08 * np.sin(3 * V[:, :1]) * np.cos(2 * V[:, 1:2]))
+    V = V + 0.01 * rng.standard_normal(V.shape)
+    return mesh_from_arrays(V, F, "bumpy")
+
+
+def jittered_grid():
+    # a regular grid has many pairs at exactly δ·diam, which float32 rounding may flip (see
+    # test_ties_at_exactly_delta_are_inside); jitter it to test accuracy on generic input
+    V, F = grid(20, 14)
+    V = V + 0.01 * np.random.default_rng(2).standard_normal(V.shape) * [1 / 19, 1 / 13, 0.2]
+    return mesh_from_arrays(V, F, "grid")
+
+
+MESHES = {
+    "bumpy": lambda: bumpy_sphere(3),
+    "torus": lambda: mesh_from_arrays(*torus(24, 10), "torus"),
+    "grid": lambda: jittered_grid(),                                     # boundary
+    "components": lambda: mesh_from_arrays(*two_components(2), "two"),  # inf distances
+}
+
+
+def rel_err(a, b):
+    return np.abs(a - b) / np.abs(b)
+
+
+@pytest.fixture(scope="module", params=sorted(MESHES))
+def case(request):
+    mesh = MESHES[request.param]()
+    g64 = geodesic_distances(mesh, float64=True)
+    ref = D.dep_reference(g64, mesh.areas)
+    return mesh, g64, ref
+
+
+def test_default_float32_matches_dense_reference(case):
+    mesh, g64, ref = case
+    fast = D.dep_descriptor(g64.astype(np.float32), mesh.areas)
+    err = rel_err(fast, ref)
+    assert np.isfinite(fast).all()
+    assert np.quantile(err, 0.999) <= 1e-6
+    assert err.max() < 1e-4  # a rare pair at exactly δ may flip in float32, nothing worse
+
+
+def test_float64_mode_reaches_1e8(case):
+    mesh, g64, ref = case
+    fast = D.dep_descriptor(g64, mesh.areas, float64=True)
+    assert rel_err(fast, ref).max() <= 1e-8
+
+
+def test_dep100_and_arbitrary_scale_order(case):
+    mesh, g64, _ = case
+    scales = D.uniform_scales(100)
+    fast = D.dep_descriptor(g64, mesh.areas, scales)
+    idx = [99, 3, 50, 3]  # any order, repeats allowed: columns follow the caller's list
+    picked = D.dep_descriptor(g64, mesh.areas, [scales[i] for i in idx])
+    np.testing.assert_allclose(picked, fast[:, idx], rtol=1e-10)
+    ref = D.dep_reference(g64, mesh.areas, [scales[i] for i in (0, 9, 99)])
+    assert rel_err(fast[:, [0, 9, 99]], ref).max() <= 1e-8
+
+
+def test_scores_exceed_f0_and_regularisation_is_c(case):
+    mesh, g64, _ = case
+    v = D.dep_descriptor(g64, mesh.areas, float64=True)
+    assert (v >= 1.0 - 1e-12).all()  # v = Σ (rA)^l e >= e: every term is non-negative
+    for delta in (0.05, 1.0):
+        op = D.score_operator(g64, mesh.areas, delta)
+        gn = g64 / D.finite_diameter(g64)
+        a = D.relation_matrix(gn, delta) * mesh.areas[None, :]
+        rho = np.abs(np.linalg.eigvals(a)).max()
+        assert op.r * rho == pytest.approx(0.1, rel=1e-9)  # ρ(r A) = c
+
+
+def test_ties_at_exactly_delta_are_inside():
+    # on a regular grid whole rings of pairs sit exactly at δ·diam: the ball is inclusive and
+    # the float64 path agrees with the reference there too
+    mesh = mesh_from_arrays(*grid(20, 14))
+    g = geodesic_distances(mesh, float64=True)
+    fast = D.dep_descriptor(g, mesh.areas, float64=True)
+    np.testing.assert_allclose(fast, D.dep_reference(g, mesh.areas), rtol=1e-8)
+
+
+def test_generic_f0_and_c():
+    mesh = bumpy_sphere(2)
+    g = geodesic_distances(mesh, float64=True)
+    f0 = np.random.default_rng(3).random(mesh.n_vertices) - 0.3  # e.g. a colour channel
+    for c in (0.1, 0.5, 0.9):
+        ref = D.dep_reference(g, mesh.areas, [0.05, 0.3, 1.0], c=c, f0=f0)
+        fast = D.dep_descriptor(g, mesh.areas, [0.05, 0.3, 1.0], c=c, f0=f0)
+        np.testing.assert_allclose(fast, ref, rtol=1e-8, atol=1e-10)
+
+
+def test_zero_area_vertices_stay_finite():
+    mesh = bumpy_sphere(2)
+    g = geodesic_distances(mesh, float64=True)
+    w = mesh.areas.copy()
+    w[::7] = 0.0  # recovered without dividing by Ω
+    fast = D.dep_descriptor(g, w, float64=True)
+    assert np.isfinite(fast).all()
+    np.testing.assert_allclose(fast, D.dep_reference(g, w), rtol=1e-8)
+
+
+def _transformed(mesh, scale=1.0):
+    rng = np.random.default_rng(7)
+    q, _ = np.linalg.qr(rng.standard_normal((3, 3)))
+    return mesh_from_arrays(scale * mesh.vertices @ q.T + [3.0, -1.0, 2.0], mesh.faces)
+
+
+def test_rigid_motion_and_uniform_scaling_invariance():
+    mesh = bumpy_sphere(3)
+    base = dep_core.compute_descriptor(mesh).values
+    for scale in (1.0, 7.5):
+        moved = dep_core.compute_descriptor(_transformed(mesh, scale)).values
+        assert np.quantile(rel_err(moved, base), 0.999) <= 1e-6
+
+
+def test_permutation_equivariance():
+    mesh = bumpy_sphere(3)
+    perm = np.random.default_rng(1).permutation(mesh.n_vertices)
+    inv = np.argsort(perm)
+    permuted = mesh_from_arrays(mesh.vertices[perm], inv[mesh.faces])
+    a = dep_core.compute_descriptor(mesh).values
+    b = dep_core.compute_descriptor(permuted).values
+    assert np.quantile(rel_err(b, a[perm]), 0.999) <= 1e-6
+
+
+def test_isometric_copies_agree():
+    # a flat strip and the same strip rolled onto a half cylinder: lengths along the roll
+    # change only by the chord/arc ratio, O(h^2)
+    V, F = grid(60, 12, sx=np.pi, sy=1.0)
+    flat = mesh_from_arrays(V, F)
+    x = V[:, 0]
+    rolled = mesh_from_arrays(np.stack([np.cos(x), V[:, 1], np.sin(x)], 1), F)
+    a = dep_core.compute_descriptor(flat).values
+    b = dep_core.compute_descriptor(rolled).values
+    assert rel_err(b, a).max() < 2e-3
+    # and the descriptor is informative: the map is far from constant
+    assert a.std(axis=0).max() > 1e-3
+
+
+# --- the toy example of Section 5.3 / Table 1 -----------------------------------------------
+
+def _toy(height_a, height_b=0.3):
+    mesh = mesh_from_arrays(*two_tetrahedra(height_a, height_b))
+    return mesh, geodesic_distances(mesh, float64=True)
+
+
+def test_toy_example_dep_separates_what_one_step_confuses():
+    # vertices 0,1,2: the equilateral base ("red"); 3: apex "blue"; 4: apex "cyan".
+    # Choose the blue apex height where its 1-step score ties with the base vertices'.
+    def gap(h):
+        mesh, g = _toy(h)
+        s = D.one_step(g, mesh.areas, [1.0])[:, 0]
+        return s[3] - s[0]
+
+    h = brentq(gap, 0.1, 1.0, xtol=1e-14)
+    mesh, g = _toy(h)
+    one = D.one_step(g, mesh.areas, [1.0])[:, 0]
+    dep = D.dep_descriptor(g, mesh.areas, [1.0], float64=True)[:, 0]
+    assert one[3] == pytest.approx(one[0], rel=1e-12)            # 1-step confuses blue, red
+    np.testing.assert_allclose(dep[:3], dep[0], rtol=1e-12)      # the reds stay equal
+    # DEP separates blue from red, far above rounding (8e-6 relative at c = 0.1: the
+    # higher-order terms carry weight c^l), and more so as c gives longer paths more weight
+    assert abs(dep[3] - dep[0]) > 1e-6 * dep[0]
+    assert len({round(x, 9) for x in (dep[0], dep[3], dep[4])}) == 3
+    seps = [abs(np.diff(D.dep_descriptor(g, mesh.areas, [1.0], c=c, float64=True)[[0, 3], 0]))
+            / dep[0] for c in (0.1, 0.5, 0.9)]
+    assert seps[0] < seps[1] < seps[2] and seps[2] > 5e-4
+    assert (dep >= 1.0).all()  # why Table 1's DEP value below 1 cannot be matched
+
+
+# --- ablations and generic relations --------------------------------------------------------
+
+def test_ablations_match_their_definitions():
+    mesh = bumpy_sphere(2)
+    g = geodesic_distances(mesh, float64=True)
+    gn = g / D.finite_diameter(g)
+    w = mesh.areas
+    scales = [0.05, 0.2, 1.0]
+    one, d, agd = (D.one_step(g, w, scales), D.raw_d(g, w, scales), D.agd(g, w, scales))
+    for q, delta in enumerate(scales):
+        rel = D.relation_matrix(gn, delta)
+        inside = gn <= delta
+        np.testing.assert_allclose(one[:, q], rel @ w, rtol=1e-12)
+        np.testing.assert_allclose(d[:, q], rel.sum(1), rtol=1e-12)
+        np.testing.assert_allclose(agd[:, q], (inside * gn) @ w / (inside @ w), rtol=1e-12)
+
+
+def test_score_operator_is_the_inverse():
+    mesh = bumpy_sphere(2)
+    g = geodesic_distances(mesh, float64=True)
+    gn = g / D.finite_diameter(g)
+    a = D.relation_matrix(gn, 1.0) * mesh.areas[None, :]
+    op = D.score_operator(g, mesh.areas, 1.0, 0.1)
+    m = np.eye(mesh.n_vertices) - op.r * a
+    f = np.random.default_rng(0).standard_normal((mesh.n_vertices, 3))
+    np.testing.assert_allclose(op @ f, np.linalg.solve(m, f), rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(op.T @ f, np.linalg.solve(m.T, f), rtol=1e-8, atol=1e-10)
+
+
+def test_dep_from_relation_and_distance_like_relations():
+    mesh = bumpy_sphere(2)
+    g = geodesic_distances(mesh, float64=True)
+    rel = D.relation_matrix(g / D.finite_diameter(g), 0.3)
+    ref = D.dep_reference(g, mesh.areas, [0.3])[:, 0]
+    np.testing.assert_allclose(D.dep_from_relation(rel, mesh.areas), ref, rtol=1e-10)
+    # any distance-like matrix works in place of geodesics (Section 7.5), e.g. Euclidean
+    e = np.linalg.norm(mesh.vertices[:, None] - mesh.vertices[None], axis=2)
+    np.testing.assert_allclose(D.dep_descriptor(e, mesh.areas, [0.5], float64=True),
+                               D.dep_reference(e, mesh.areas, [0.5]), rtol=1e-8)
+
+
+# --- plumbing --------------------------------------------------------------------------------
+
+def test_on_column_progress_and_cancel():
+    mesh = bumpy_sphere(2)
+    g = geodesic_distances(mesh)
+    seen, fractions = {}, []
+    out = D.dep_descriptor(g, mesh.areas, on_column=lambda q, v: seen.setdefault(q, v.copy()),
+                           progress=lambda f, s: fractions.append(f))
+    assert sorted(seen) == list(range(16))
+    for q, v in seen.items():
+        np.testing.assert_array_equal(v, out[:, q])
+    assert fractions == sorted(fractions) and fractions[-1] == pytest.approx(1.0)
+    with pytest.raises(Cancelled):
+        D.dep_descriptor(g, mesh.areas, cancel=lambda: True)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"scales": [0.0]}, "scales"), ({"scales": [1.5]}, "scales"), ({"scales": []}, "scale"),
+    ({"c": 1.0}, "c must"), ({"c": 0.0}, "c must"), ({"f0": np.ones(3)}, "f0"),
+])
+def test_bad_parameters_are_rejected(kwargs, match):
+    g = np.array([[0.0, 1.0], [1.0, 0.0]])
+    with pytest.raises(ParameterError, match=match):
+        D.dep_descriptor(g, np.ones(2), **kwargs)
+
+
+def test_bad_shapes_are_rejected():
+    with pytest.raises(ParameterError):
+        D.dep_descriptor(np.zeros((3, 4)), np.ones(3))
+    with pytest.raises(ParameterError):
+        D.dep_descriptor(np.zeros((3, 3)) + np.eye(3), np.ones(2))
+    with pytest.raises(ParameterError, match="diameter"):
+        D.dep_descriptor(np.zeros((3, 3)), np.ones(3))
