@@ -6,8 +6,6 @@ statistics pooled over both shapes; ``--normalize none|zscore|minmax`` overrides
 """
 from __future__ import annotations
 
-from typing import Tuple
-
 import numpy as np
 
 from .errors import ParameterError
@@ -56,7 +54,7 @@ def default_normalization(kind: str) -> str:
 
 
 def normalize_descriptors(desc_a, desc_b, method: str = "zscore"
-                          ) -> Tuple[np.ndarray, np.ndarray]:
+                          ) -> tuple[np.ndarray, np.ndarray]:
     """Normalise two shapes' descriptors per column with statistics pooled over both.
 
     Parameters
@@ -132,7 +130,7 @@ def dissimilarity(query, target) -> np.ndarray:
 
 
 def nearest_neighbours(desc_a, desc_b, k: int = 1, jobs: int = -1
-                       ) -> Tuple[np.ndarray, np.ndarray]:
+                       ) -> tuple[np.ndarray, np.ndarray]:
     """For every row of ``desc_a``, its nearest row(s) of ``desc_b`` (a KD-tree on ``desc_b``).
 
     Parameters

@@ -27,7 +27,6 @@ are the generic relation functions of the paper's Sections 6 and 7.5, dense ``(N
 from __future__ import annotations
 
 import warnings
-from typing import Optional, Tuple
 
 import numpy as np
 import scipy.linalg as sla
@@ -62,7 +61,7 @@ def _degenerate_faces(mesh: Mesh) -> np.ndarray:
     return mesh.face_areas <= 1e-14 * scale
 
 
-def laplacian(mesh: Mesh, normalize_area: bool = True) -> Tuple[sp.csc_matrix, sp.csc_matrix]:
+def laplacian(mesh: Mesh, normalize_area: bool = True) -> tuple[sp.csc_matrix, sp.csc_matrix]:
     """Cotangent stiffness ``L`` (positive semi-definite) and barycentric mass ``M``.
 
     Parameters
@@ -122,7 +121,7 @@ def _mass(mesh: Mesh, normalize_area: bool) -> np.ndarray:
 
 
 def eigenpairs(mesh: Mesh, k: int = 100, normalize_area: bool = True,
-               solver: str = "auto") -> Tuple[np.ndarray, np.ndarray]:
+               solver: str = "auto") -> tuple[np.ndarray, np.ndarray]:
     """The ``k`` smallest eigenpairs of ``L φ = λ M φ`` (Laplace–Beltrami spectrum).
 
     Parameters
@@ -194,7 +193,8 @@ def eigenpairs(mesh: Mesh, k: int = 100, normalize_area: bool = True,
 
 
 def _dense_eigh(L: sp.spmatrix, M: sp.spmatrix, k: int):
-    return sla.eigh(L.toarray(), M.toarray(), subset_by_index=[0, k - 1])
+    evals, vecs = sla.eigh(L.toarray(), M.toarray(), subset_by_index=[0, k - 1])
+    return evals, _fix_signs(vecs)
 
 
 def _sparse_eigsh(L: sp.csc_matrix, M: sp.csc_matrix, k: int, sigma: float):
@@ -211,7 +211,12 @@ def _sparse_eigsh(L: sp.csc_matrix, M: sp.csc_matrix, k: int, sigma: float):
     # returning an l = 4 eigenvalue instead). Look in the M-orthogonal complement of what was
     # found for anything below the largest found eigenvalue, and swap it in.
     for _ in range(_MAX_REPAIR_ROUNDS):
-        extra_vals, extra_vecs = _smallest_in_complement(lu, M, vecs, sigma, v0)
+        # A loose tolerance suffices to detect a miss (a third of the cost); what is missed is
+        # then recomputed to full accuracy.
+        extra_vals, _ = _smallest_in_complement(lu, M, vecs, sigma, v0, tol=1e-6)
+        if not np.any(extra_vals < evals[-1] * (1.0 - 1e-6)):
+            break
+        extra_vals, extra_vecs = _smallest_in_complement(lu, M, vecs, sigma, v0, tol=0.0)
         missed = extra_vals < evals[-1] * (1.0 - 1e-9)
         if not missed.any():
             break
@@ -235,7 +240,7 @@ def _rayleigh_ritz(L, M, vecs):
     return evals, vecs @ y
 
 
-def _smallest_in_complement(lu, M, vecs, sigma, v0):
+def _smallest_in_complement(lu, M, vecs, sigma, v0, tol=0.0):
     """A few smallest eigenpairs of ``L φ = λ M φ`` M-orthogonal to ``vecs``.
 
     With M diagonal (zero-mass vertices were removed), the pencil is the symmetric
@@ -243,7 +248,7 @@ def _smallest_in_complement(lu, M, vecs, sigma, v0):
     symmetric operator whose largest eigenvalues 1 / (λ − σ) are the smallest λ left.
     """
     n, k = vecs.shape
-    m = min(max(6, k // 10), n - k - 1)
+    m = min(6, n - k - 1)
     if m < 1:
         return np.empty(0), np.empty((n, 0))
     d = np.sqrt(M.diagonal())
@@ -257,7 +262,7 @@ def _smallest_in_complement(lu, M, vecs, sigma, v0):
         return project(d * lu.solve(d * x))
 
     op = spla.LinearOperator((n, n), matvec=matvec, dtype=np.float64)
-    nu, w = spla.eigsh(op, k=m, which="LA", v0=project(v0))
+    nu, w = spla.eigsh(op, k=m, which="LA", v0=project(v0), tol=tol)
     keep = nu > 0
     lam = sigma + 1.0 / nu[keep]
     order = np.argsort(lam)
@@ -331,7 +336,7 @@ def hks_times(evals: np.ndarray, n: int = 100) -> np.ndarray:
     return np.geomspace(c / nz.max(), c / nz.min(), int(n))
 
 
-def wks_energies(evals: np.ndarray, n: int = 100) -> Tuple[np.ndarray, float]:
+def wks_energies(evals: np.ndarray, n: int = 100) -> tuple[np.ndarray, float]:
     """The ``n`` WKS energies and σ (CONTRACTS §2).
 
     ``σ = 7 (ℓ_max − ℓ_min) / n`` with ``ℓ = log λ`` over the nonzero eigenvalues; energies
@@ -370,7 +375,7 @@ def _normalised_signature(log_weights: np.ndarray, evecs: np.ndarray) -> np.ndar
 
 
 def hks(mesh: Mesh, n: int = 100, k: int = 100, normalize_area: bool = True,
-        evals: Optional[np.ndarray] = None, evecs: Optional[np.ndarray] = None) -> np.ndarray:
+        evals: np.ndarray | None = None, evecs: np.ndarray | None = None) -> np.ndarray:
     """Heat Kernel Signature, ``(N, n)`` float64 (CONTRACTS §2).
 
     Parameters
@@ -405,7 +410,7 @@ def hks(mesh: Mesh, n: int = 100, k: int = 100, normalize_area: bool = True,
 
 
 def wks(mesh: Mesh, n: int = 100, k: int = 100, normalize_area: bool = True,
-        evals: Optional[np.ndarray] = None, evecs: Optional[np.ndarray] = None) -> np.ndarray:
+        evals: np.ndarray | None = None, evecs: np.ndarray | None = None) -> np.ndarray:
     """Wave Kernel Signature, ``(N, n)`` float64 (CONTRACTS §2).
 
     Parameters
@@ -453,7 +458,7 @@ def _check_nn_budget(n: int) -> None:
 
 
 def descriptor_distances(desc: np.ndarray, exact: bool = False,
-                         block: int = 2048) -> np.ndarray:
+                         block: int = 1024) -> np.ndarray:
     """Euclidean distances between the rows of a descriptor matrix, ``(N, N)`` float64.
 
     Parameters
@@ -492,25 +497,32 @@ def descriptor_distances(desc: np.ndarray, exact: bool = False,
     x = x - x.mean(axis=0)  # centring shrinks |x|², hence the cancellation error
     sq = np.einsum("ij,ij->i", x, x)
     out = np.empty((n, n))
-    for s in range(0, n, block):
-        e = min(s + block, n)
-        d2 = out[s:e]
-        np.matmul(x[s:e], x.T, out=d2)
-        d2 *= -2.0
-        d2 += sq[s:e, None]
-        d2 += sq[None, :]
-        np.maximum(d2, 0.0, out=d2)
-        np.sqrt(d2, out=d2)
-    # Exact symmetry and zero diagonal (the blocks round differently on each side).
-    out += out.T
-    out *= 0.5
-    np.fill_diagonal(out, 0.0)
+    starts = range(0, n, block)
+    # Upper block triangle only, mirrored: half the products, exact symmetry, and no N x N
+    # temporary (the output is the only large array).
+    for s in starts:
+        rows = slice(s, min(s + block, n))
+        for t in starts:
+            if t < s:
+                continue
+            cols = slice(t, min(t + block, n))
+            d2 = x[rows] @ x[cols].T
+            d2 *= -2.0
+            d2 += sq[rows, None]
+            d2 += sq[None, cols]
+            np.maximum(d2, 0.0, out=d2)
+            np.sqrt(d2, out=d2)
+            if s == t:
+                d2 = 0.5 * (d2 + d2.T)
+                np.fill_diagonal(d2, 0.0)
+            out[rows, cols] = d2
+            out[cols, rows] = d2.T
     return out
 
 
 def diffusion_distances(mesh: Mesh, t: float, k: int = 100, normalize_area: bool = True,
-                        evals: Optional[np.ndarray] = None,
-                        evecs: Optional[np.ndarray] = None) -> np.ndarray:
+                        evals: np.ndarray | None = None,
+                        evecs: np.ndarray | None = None) -> np.ndarray:
     """Diffusion distance at time ``t`` (Coifman and Lafon 2006), ``(N, N)`` float64.
 
     ``d_t(x, y)² = Σ_k e^{−2tλ_k} (φ_k(x) − φ_k(y))²`` over the first ``k`` eigenpairs.
@@ -550,8 +562,8 @@ def _check_time(t) -> float:
 
 
 def hks_relation(mesh: Mesh, t: float, k: int = 100, normalize_area: bool = True,
-                 scaled: bool = False, evals: Optional[np.ndarray] = None,
-                 evecs: Optional[np.ndarray] = None) -> np.ndarray:
+                 scaled: bool = False, evals: np.ndarray | None = None,
+                 evecs: np.ndarray | None = None) -> np.ndarray:
     """The relation ``D_f`` of the paper's Section 6, with ``D_f Ω e = HKS_t``, ``(N, N)``.
 
     ``D_f(x, y) = d²(x, y) / Ω_M + (2 − H(t)) / Ω_M²`` where ``d²(x, y) = Σ_k e^{−tλ_k}

@@ -5,6 +5,7 @@ hand, ``scipy.linalg.eigh`` on the dense matrices, and HKS/WKS written from thei
 """
 from __future__ import annotations
 
+import itertools
 import warnings
 
 import numpy as np
@@ -15,7 +16,6 @@ from scipy.spatial.distance import cdist
 import dep_core
 from dep_core import spectral
 from dep_core.errors import MeshError, ParameterError
-
 
 # ---------------------------------------------------------------------------------------------
 # test meshes
@@ -34,7 +34,7 @@ def icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
     for _ in range(subdivisions):
         cache: dict = {}
 
-        def mid(a, b):
+        def mid(a, b, cache=cache):
             key = (min(a, b), max(a, b))
             if key not in cache:
                 m = verts[a] + verts[b]
@@ -176,7 +176,7 @@ def test_unit_sphere_spectrum_has_multiplicities_1_3_5_7():
     assert abs(evals[0]) < 1e-8
     np.testing.assert_allclose(evals[1:], expected[1:], rtol=0.02)
     groups = [evals[1:4], evals[4:9], evals[9:16]]
-    for g, h in zip(groups, groups[1:]):
+    for g, h in itertools.pairwise(groups):
         assert g.max() - g.min() < 0.1 * (h.min() - g.max())  # clusters, clearly separated
 
 
@@ -184,7 +184,7 @@ def test_eigenpairs_of_two_components_give_two_zeros():
     v1, f1 = torus(noise=0.02)
     v2, f2 = icosphere(2)
     mesh = dep_core.mesh_from_arrays(np.vstack([v1, v2 + 5.0]), np.vstack([f1, f2 + len(v1)]))
-    evals, evecs = spectral.eigenpairs(mesh, k=30)
+    evals, _ = spectral.eigenpairs(mesh, k=30)
     assert np.all(np.abs(evals[:2]) < 1e-8) and evals[2] > 1.0
     assert spectral.nonzero_eigenvalues(evals).sum() == 28
     h = spectral.hks(mesh, n=20, k=30)
@@ -209,7 +209,7 @@ def test_zero_area_faces_are_left_out_of_the_laplacian(bumpy):
     v = np.vstack([bumpy.vertices, 0.5 * (bumpy.vertices[0] + bumpy.vertices[1])])
     f = np.vstack([bumpy.faces, [[0, 1, len(v) - 1]]])
     mesh = dep_core.mesh_from_arrays(v, f)
-    L, M = spectral.laplacian(mesh)
+    L, _ = spectral.laplacian(mesh)
     assert np.isfinite(L.data).all()
     h = spectral.hks(mesh, n=10, k=20)
     np.testing.assert_allclose(h[:-1], spectral.hks(bumpy, n=10, k=20), rtol=1e-8)
