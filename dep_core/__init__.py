@@ -38,9 +38,11 @@ _EXPORTS = {
     "compute_descriptor": "descriptors", "estimate_seconds": "descriptors",
     # spectral
     "laplacian": "spectral", "eigenpairs": "spectral", "hks": "spectral", "wks": "spectral",
+    "diffusion_distances": "spectral", "hks_relation": "spectral",
+    "descriptor_distances": "spectral",
     # matching
     "dissimilarity": "matching", "nearest_neighbours": "matching",
-    "normalize_descriptors": "matching",
+    "normalize_descriptors": "matching", "default_normalization": "matching",
     # export / cache
     "export_descriptors": "export", "export_matches": "export",
     "export_scalar_map": "export", "read_descriptor_file": "export", "ExportError": "export",
@@ -73,7 +75,9 @@ if TYPE_CHECKING:  # for type checkers and IDEs
                          export_scalar_map, read_descriptor_file)
     from .errors import Cancelled, DepError, MemoryBudgetError, MeshError, ParameterError  # noqa
     from .geodesics import check_budget, estimate_bytes, geodesic_distances, memory_budget  # noqa
-    from .matching import dissimilarity, nearest_neighbours, normalize_descriptors  # noqa
+    from .matching import (default_normalization, dissimilarity, nearest_neighbours,  # noqa
+                           normalize_descriptors)
     from .mesh import Mesh, mesh_from_arrays  # noqa
     from .mesh_io import load_mesh  # noqa
-    from .spectral import eigenpairs, hks, laplacian, wks  # noqa
+    from .spectral import (descriptor_distances, diffusion_distances, eigenpairs, hks,  # noqa
+                           hks_relation, laplacian, wks)

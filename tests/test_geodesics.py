@@ -1,0 +1,92 @@
+"""All-pairs geodesics: Dijkstra exactly equal to scipy's, heat and exact close to the truth."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.sparse.csgraph import dijkstra
+
+from meshgen import icosphere, two_components
+
+from dep_core.errors import Cancelled, MemoryBudgetError, ParameterError
+from dep_core.geodesics import (check_budget, estimate_bytes, geodesic_distances,
+                                memory_budget, parse_size)
+from dep_core.mesh import mesh_from_arrays
+
+
+@pytest.fixture(scope="module")
+def sphere():
+    return mesh_from_arrays(*icosphere(3))
+
+
+def great_circle(v):
+    u = v / np.linalg.norm(v, axis=1, keepdims=True)
+    return np.arccos(np.clip(u @ u.T, -1.0, 1.0))
+
+
+def test_dijkstra_equals_scipy(sphere):
+    ref = dijkstra(sphere.edge_graph, directed=False)
+    g64 = geodesic_distances(sphere, float64=True)
+    np.testing.assert_allclose(g64, ref, rtol=1e-14, atol=0)
+    g32 = geodesic_distances(sphere)
+    assert g32.dtype == np.float32
+    np.testing.assert_allclose(g32, ref, rtol=1e-7)
+    assert np.array_equal(g64, g64.T) or np.allclose(g64, g64.T, rtol=1e-14)
+    assert (np.diag(g64) == 0).all()
+
+
+def test_jobs_do_not_change_the_result(sphere):
+    one = geodesic_distances(sphere, float64=True, jobs=1)
+    two = geodesic_distances(sphere, float64=True, jobs=2)
+    np.testing.assert_array_equal(one, two)
+
+
+def test_components_are_infinitely_far():
+    mesh = mesh_from_arrays(*two_components(1))
+    for method in ("dijkstra", "heat", "exact"):
+        g = geodesic_distances(mesh, method)
+        n = mesh.n_vertices // 2
+        assert np.isinf(g[:n, n:]).all() and np.isinf(g[n:, :n]).all(), method
+        assert np.isfinite(g[:n, :n]).all() and np.isfinite(g[n:, n:]).all(), method
+
+
+@pytest.mark.parametrize("method, tol", [("exact", 0.02), ("heat", 0.08), ("dijkstra", 0.15)])
+def test_methods_approach_great_circle_distances(sphere, method, tol):
+    g = geodesic_distances(sphere, method, float64=True)
+    truth = great_circle(sphere.vertices)
+    far = truth > 0.5
+    err = np.abs(g[far] - truth[far]) / truth[far]
+    assert np.median(err) < tol
+    np.testing.assert_allclose(g, g.T, rtol=1e-12, atol=1e-12)  # symmetrised
+
+
+def test_progress_and_cancel(sphere):
+    seen = []
+    geodesic_distances(sphere, progress=lambda f, s: seen.append(f))
+    assert seen[0] == 0.0 and seen[-1] == pytest.approx(1.0) and seen == sorted(seen)
+    with pytest.raises(Cancelled):
+        geodesic_distances(sphere, cancel=lambda: True)
+
+
+def test_memory_budget(monkeypatch, sphere):
+    assert estimate_bytes(1000) >= 1000 * 1000 * 4
+    monkeypatch.setenv("DEP_MEMORY_BUDGET", "8G")
+    assert memory_budget() == 8 * 1024**3
+    with pytest.raises(MemoryBudgetError, match="budget"):
+        check_budget(200_000)
+    with pytest.raises(MemoryBudgetError):
+        geodesic_distances(sphere, budget=1000)
+    monkeypatch.setenv("DEP_MEMORY_BUDGET", "lots")
+    with pytest.raises(ParameterError):
+        memory_budget()
+
+
+@pytest.mark.parametrize("text, value", [("8G", 8 * 1024**3), ("512M", 512 * 1024**2),
+                                         ("1.5g", int(1.5 * 1024**3)), ("1000", 1000),
+                                         ("2GiB", 2 * 1024**3)])
+def test_parse_size(text, value):
+    assert parse_size(text) == value
+
+
+def test_unknown_method(sphere):
+    with pytest.raises(ParameterError, match="geodesic"):
+        geodesic_distances(sphere, "fast-marching")
