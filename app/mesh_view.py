@@ -104,9 +104,10 @@ class MeshView(QWidget):
         bar.SetBarRatio(0.25)
         bar.UnconstrainedFontSizeOn()
         bar.SetMaximumWidthInPixels(90)
+        bar.SetVerticalTitleSeparation(10)  # two-line titles clear the top label
         pos = bar.GetPositionCoordinate()
         pos.SetCoordinateSystemToNormalizedViewport()
-        pos.SetValue(0.86, 0.1)
+        pos.SetValue(0.86, 0.08)
         bar.SetWidth(0.12)
         bar.SetHeight(0.8)
         for prop in (bar.GetTitleTextProperty(), bar.GetLabelTextProperty()):

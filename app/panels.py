@@ -152,9 +152,12 @@ class DescriptorPlot(FigureCanvasQTAgg):
             ax.set_xticks([])
             ax.set_yticks([])
         else:
-            ax.plot(x, picked, "-o", color="#e8112d", ms=2.5, lw=1.4, label=labels[0])
+            dense = len(x) > 32  # markers only where they can be told apart
+            ax.plot(x, picked, "-" if dense else "-o", color="#e8112d", ms=2.5, lw=1.4,
+                    label=labels[0])
             if best is not None:
-                ax.plot(x, best, "--s", color="0.15", ms=2.5, lw=1.2, label=labels[1])
+                ax.plot(x, best, "--" if dense else "--s", color="0.15", ms=2.5, lw=1.2,
+                        label=labels[1])
             if truth is not None:
                 ax.plot(x, truth, ":", color="#17a34a", lw=1.6, label=labels[2])
             if current is not None:

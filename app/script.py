@@ -159,6 +159,10 @@ def run(window, plan: Plan, app) -> None:
     for slot in ("A", "B"):
         mesh, path = plan.meshes[slot]
         window.set_mesh(slot, mesh, path)
+    demo = [Path(plan.meshes[s][1]).resolve() for s in ("A", "B")] == \
+        [p.resolve() for p in DEMO_PAIR]
+    if demo:  # what a user sees on the demo pair: its identity ground truth is loaded
+        window.load_demo_ground_truth()
     if window.queue.busy:
         loop = QEventLoop()
         window.queue.idle.connect(loop.quit)

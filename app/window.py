@@ -65,6 +65,7 @@ class MainWindow(QMainWindow):
         self.queue = ComputeQueue(cache=cache, jobs=jobs, parent=self)
         self.views = {s: MeshView(s) for s in SLOTS}
         self._linked = False
+        self._demo_pick: Optional[int] = None
         self._refresh_timer = QTimer(self, singleShot=True, interval=0)
         self._refresh_timer.timeout.connect(self.refresh)
         self.setWindowTitle("DEP Viewer")
@@ -119,9 +120,14 @@ class MainWindow(QMainWindow):
         col = QVBoxLayout(left)
         col.setContentsMargins(0, 0, 0, 0)
         col.addWidget(controls)
-        self.help = QLabel("Click a vertex on either mesh: the other mesh shows the distance in "
-                           "descriptor space, the white ball marks the best match. Drag to "
-                           "rotate, wheel to zoom.")
+        self.help = QLabel(
+            "Click a vertex on either mesh: the other mesh shows the distance in descriptor "
+            "space to it.<br><span style='color:#e8112d'>●</span> picked vertex &nbsp; "
+            "<span style='color:#777'>○</span> white ball: best match &nbsp; "
+            "<span style='color:#17a34a'>●</span> true match (File ▸ Load correspondence)"
+            "<br>Drag to rotate, wheel to zoom, R resets the view, ←/→ on the slider step δ, "
+            "Esc clears the pick.")
+        self.help.setTextFormat(Qt.RichText)
         self.help.setWordWrap(True)
         self.help.setStyleSheet("color: #555; padding: 0 8px")
         col.addWidget(self.help)
@@ -314,11 +320,32 @@ class MainWindow(QMainWindow):
         self.compute_missing()
         self.refresh()
 
-    def open_demo(self) -> bool:
+    def open_demo(self, pick: bool = True) -> bool:
+        """Open the bundled pair with its identity ground truth (and, once computed, a pick)."""
         if not all(p.is_file() for p in DEMO_PAIR):
             self.info.setText("The demo meshes are missing: use File ▸ Open A / Open B.")
             return False
-        return all(self.open_mesh(s, p) for s, p in zip(SLOTS, DEMO_PAIR))
+        if not all(self.open_mesh(s, p) for s, p in zip(SLOTS, DEMO_PAIR)):
+            return False
+        self.load_demo_ground_truth()
+        if pick:
+            # the tip of a hand: a vertex whose match is easy to judge at a glance
+            self._demo_pick = int(np.argmax(self.session.meshes["A"].vertices[:, 0]))
+            self._apply_demo_pick()
+        return True
+
+    def load_demo_ground_truth(self) -> None:
+        """The demo pair shares its vertices (resources/make_demo.py): identity ground truth."""
+        s = self.session
+        n = s.meshes["A"].n_vertices
+        if s.meshes["B"].n_vertices == n:
+            s.set_ground_truth(np.arange(n), np.arange(n), "identity (demo pair)")
+
+    def _apply_demo_pick(self) -> None:
+        if self._demo_pick is not None and self.session.normalized() is not None:
+            if self.session.pick is None:
+                self.session.set_pick("A", self._demo_pick)
+            self._demo_pick = None
 
     # ================================================================= computing
     def compute_missing(self) -> None:
@@ -369,6 +396,7 @@ class MainWindow(QMainWindow):
 
     def _on_job_finished(self, slot: str, kind: str, result) -> None:
         self.session.set_result(slot, kind, result)
+        self._apply_demo_pick()
         src = "from the cache" if result.from_cache else \
             f"in {format_seconds(sum(result.timings.values()))}"
         self.info.setText(f"{KIND_LABELS.get(kind, kind)} of {slot} ready {src}.")
@@ -414,7 +442,7 @@ class MainWindow(QMainWindow):
         if s.kind == "dep":
             title = f"DEP\nscale {s.scales()[s.scale_index]:g}"  # VTK fonts lack δ
         else:
-            title = s.scale_label().replace(" #", "\n#")
+            title = f"{KIND_LABELS[s.kind]}\n{s.scale_label().split(' ', 1)[1]}"
         return vals[:, s.scale_index], title, False
 
     def refresh(self) -> None:
@@ -493,8 +521,8 @@ class MainWindow(QMainWindow):
         vals = s.values(slot)
         parts = [f"<b>{slot}:{i}</b>", f"({p[0]:.4g}, {p[1]:.4g}, {p[2]:.4g})"]
         if vals is not None and s.scale_index < vals.shape[1]:
-            parts.append(f"{KIND_LABELS[s.kind]} at {s.scale_label()}: "
-                         f"{vals[i, s.scale_index]:.6g}")
+            at = f"DEP at {s.scale_label()}" if s.kind == "dep" else s.scale_label()
+            parts.append(f"{at}: {vals[i, s.scale_index]:.6g}")
         if best is not None:
             parts.append(f"best match {best[0]}:{best[1]} (distance {best[2]:.4g})")
         if truth is not None:

@@ -280,3 +280,70 @@ def test_screenshot_has_window_size_and_shows_the_views(qtbot, viewer, sphere_fi
     # the GL content is painted in: the centre of view A is the coloured mesh, not grey UI
     col = img.pixelColor(c.x(), c.y())
     assert (col.red(), col.green(), col.blue()) != (239, 239, 239)
+
+
+def test_no_arguments_opens_the_demo_with_ground_truth(qtbot, viewer, dialogs):
+    from app.script import DEMO_PAIR
+
+    if not all(p.is_file() for p in DEMO_PAIR):
+        pytest.skip("resources/demo_*.ply not generated")
+    assert viewer.open_demo()
+    wait_idle(qtbot, viewer, 120_000)
+    s = viewer.session
+    assert s.ground_truth is not None and s.pick is not None and s.pick[0] == "A"
+    assert s.true_match() == ("B", s.pick[1])   # identity ground truth
+    assert s.match_error() is not None and "geodesic error" in viewer.info.text()
+    assert not dialogs
+
+
+def test_drop_linked_cameras_parameters_and_polyscope_failure(qtbot, viewer, sphere_files,
+                                                              dialogs, monkeypatch):
+    from PySide6.QtCore import QMimeData, QPointF, QUrl
+    from PySide6.QtGui import QDropEvent
+
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(p) for p in sphere_files])
+    ev = QDropEvent(QPointF(10, 10), Qt.CopyAction, mime, Qt.LeftButton, Qt.NoModifier)
+    viewer.dropEvent(ev)
+    wait_idle(qtbot, viewer)
+    assert viewer.session.paths["B"] == sphere_files[1]
+    # linked cameras: one camera object for both renderers, and back
+    viewer.set_linked_cameras(True)
+    ra, rb = (viewer.views[s].plotter.renderer for s in "AB")
+    assert ra.GetActiveCamera() is rb.GetActiveCamera()
+    viewer.set_linked_cameras(False)
+    assert ra.GetActiveCamera() is not rb.GetActiveCamera()
+    # parameters: new scales drop the DEP results and recompute them
+    from app.session import Parameters
+
+    viewer.apply_parameters(Parameters(num_scales=4))
+    wait_idle(qtbot, viewer)
+    assert viewer.session.result("A").columns == ["dep_0.25", "dep_0.5", "dep_0.75", "dep_1"]
+    assert viewer.slider.maximum() == 3
+    # the polyscope inspector failing to start is a dialog, not a crash
+    import app.polyscope_view as pv_mod
+
+    def broken(*_a, **_k):
+        raise RuntimeError("no GL")
+
+    monkeypatch.setattr(pv_mod, "launch_inspector", broken)
+    viewer.inspect_in_polyscope()
+    assert dialogs and "no GL" in dialogs[-1][2]
+
+
+def test_parameters_persist_in_qsettings(qtbot, tmp_path):
+    from PySide6.QtCore import QSettings
+
+    from app import panels
+    from app.session import Parameters
+
+    QSettings.setPath(QSettings.IniFormat, QSettings.UserScope, str(tmp_path))
+    QSettings.setDefaultFormat(QSettings.IniFormat)
+    try:
+        p = Parameters(scales=(0.05, 0.5, 1.0), c=0.2, geodesic="heat", normalization="zscore")
+        panels.save_parameters(p)
+        assert panels.load_parameters() == p
+        dlg = panels.ParametersDialog(p)
+        assert dlg.parameters() == p
+    finally:
+        QSettings.setDefaultFormat(QSettings.NativeFormat)
