@@ -143,6 +143,7 @@ class DescriptorPlot(FigureCanvasQTAgg):
                     labels: tuple[str, str, str] = ("picked", "best match", "true match"),
                     current: Optional[float] = None, logx: bool = False) -> None:
         ax = self.ax
+        self.empty = picked is None
         ax.clear()
         ax.set_title("Descriptor of the picked vertex", fontsize=9)
         ax.tick_params(labelsize=7)

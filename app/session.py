@@ -69,13 +69,15 @@ class Session(QObject):
 
     Signals
     -------
-    meshChanged(slot), descriptorChanged(slot, kind) (a column or a whole result arrived),
+    meshChanged(slot), descriptorChanged(slot, kind) (a whole result arrived or was dropped),
+    columnAdded(slot, kind, q) (one column of a running computation),
     scaleChanged(index), kindChanged(kind), pickChanged(), displayChanged(),
     groundTruthChanged(), parametersChanged().
     """
 
     meshChanged = Signal(str)
     descriptorChanged = Signal(str, str)
+    columnAdded = Signal(str, str, int)
     scaleChanged = Signal(int)
     kindChanged = Signal(str)
     pickChanged = Signal()
@@ -146,7 +148,7 @@ class Session(QObject):
         if arr is None or q >= arr.shape[1] or len(values) != arr.shape[0]:
             return
         arr[:, q] = values
-        self.descriptorChanged.emit(slot, kind)
+        self.columnAdded.emit(slot, kind, int(q))
 
     def set_result(self, slot: str, kind: str, result) -> None:
         mesh = self.meshes[slot]

@@ -247,6 +247,7 @@ class MainWindow(QMainWindow):
         for slot in SLOTS:
             self.views[slot].vertexPicked.connect(lambda i, sl=slot: self.on_vertex_picked(sl, i))
         s.descriptorChanged.connect(self._on_descriptor_changed)
+        s.columnAdded.connect(self._on_column_added)
         s.scaleChanged.connect(lambda _i: self.refresh())
         s.kindChanged.connect(self._on_kind_changed)
         s.pickChanged.connect(self.refresh)
@@ -414,6 +415,11 @@ class MainWindow(QMainWindow):
         if kind == self.session.kind:
             self.schedule_refresh()
 
+    def _on_column_added(self, slot: str, kind: str, q: int) -> None:
+        # only the column on screen changes the picture: the GUI thread skips the others
+        if kind == self.session.kind and q == self.session.scale_index:
+            self.schedule_refresh()
+
     def _on_kind_changed(self, kind: str) -> None:
         if self.kind_box.currentData() != kind:
             self.kind_box.setCurrentIndex(KINDS.index(kind))
@@ -495,7 +501,8 @@ class MainWindow(QMainWindow):
     def _update_plot(self, best, truth) -> None:
         s = self.session
         if s.pick is None or s.values(s.pick[0]) is None:
-            self.plot.show_curves(None, None, None, None, "")
+            if not self.plot.empty:
+                self.plot.show_curves(None, None, None, None, "")
             return
         slot, i = s.pick
         x = list(s.scales()) if s.kind == "dep" else list(range(s.n_columns()))

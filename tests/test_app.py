@@ -347,3 +347,24 @@ def test_parameters_persist_in_qsettings(qtbot, tmp_path):
         assert dlg.parameters() == p
     finally:
         QSettings.setDefaultFormat(QSettings.NativeFormat)
+
+
+def test_inspect_in_polyscope_passes_a_valid_payload(qtbot, viewer, sphere_files, monkeypatch):
+    import app.polyscope_view as pv_mod
+
+    load_pair(qtbot, viewer, sphere_files)
+    viewer.session.set_pick("B", 11)
+    calls = []
+
+    def record(*args, **kwargs):
+        calls.append(pv_mod.build_payload(*args, pick_side=kwargs.pop("pick_side", "A"),
+                                          **kwargs))
+        return object()
+
+    monkeypatch.setattr(pv_mod, "launch_inspector", record)
+    viewer.inspect_in_polyscope()
+    assert len(calls) == 1
+    p = calls[0]
+    np.testing.assert_allclose(p["dissimilarity"], viewer.session.dissimilarity_map("A"))
+    assert int(p["picked"]) == 11 and str(p["pick_side"]) == "B"
+    assert p["desc_a"].shape == (642, 16) and p["matches"].shape == (642,)
