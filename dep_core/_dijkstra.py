@@ -77,7 +77,7 @@ def _sssp(indptr, indices, weights, src, dist, hd, hv):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _rows(indptr, indices, weights, sources, out, out_offset, n_parts):
+def _rows(indptr, indices, weights, sources, out, out_offset, n_parts, row_max):
     n = indptr.shape[0] - 1
     m = sources.shape[0]
     cap = indices.shape[0] + 1
@@ -90,8 +90,13 @@ def _rows(indptr, indices, weights, sources, out, out_offset, n_parts):
         for s in range(lo, hi):
             _sssp(indptr, indices, weights, sources[s], dist, hd, hv)
             row = out[out_offset + s]
+            best = 0.0
             for j in range(n):
-                row[j] = dist[j]
+                d = dist[j]
+                row[j] = d
+                if d > best and d < np.inf:
+                    best = d
+            row_max[out_offset + s] = best
 
 
 def default_jobs() -> int:
@@ -101,8 +106,9 @@ def default_jobs() -> int:
 
 def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: Optional[int] = None,
                        report: Optional[Reporter] = None,
-                       chunk_seconds: float = 0.25) -> np.ndarray:
-    """All-pairs shortest path lengths of a symmetric non-negative CSR graph."""
+                       chunk_seconds: float = 0.25) -> tuple[np.ndarray, float]:
+    """All-pairs shortest path lengths of a symmetric non-negative CSR graph, and the largest
+    finite one (the diameter, found on the way so no second pass over the matrix is needed)."""
     report = report or Reporter()
     g = sp.csr_matrix(graph)
     n = g.shape[0]
@@ -112,6 +118,7 @@ def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: Optional
     jobs = default_jobs() if jobs is None else max(1, int(jobs))
     out = np.empty((n, n), dtype=dtype)
     sources = np.arange(n, dtype=np.int64)
+    row_max = np.zeros(n, dtype=np.float64)
     old_threads = numba.get_num_threads()
     numba.set_num_threads(min(jobs, numba.config.NUMBA_NUM_THREADS))
     try:
@@ -122,7 +129,7 @@ def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: Optional
             stop = min(n, start + chunk)
             t0 = time.perf_counter()
             _rows(indptr, indices, weights, sources[start:stop], out, start,
-                  min(jobs, stop - start))
+                  min(jobs, stop - start), row_max)
             dt = time.perf_counter() - t0
             start = stop
             report(start / n, "geodesics")
@@ -131,4 +138,4 @@ def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: Optional
             chunk = int(min(max(jobs, rate * chunk_seconds), 4096))
     finally:
         numba.set_num_threads(old_threads)
-    return out
+    return out, float(row_max.max()) if n else 0.0

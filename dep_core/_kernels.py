@@ -109,53 +109,59 @@ def masked_product_f64(g, inv_diam, thr, x, y):
 # --- sparse part for the small scales -------------------------------------------------------
 #
 # For the scales whose balls hold a small fraction of the pairs, keep only the pairs within the
-# largest of them, each row sorted by distance: the pairs of scale q are then a prefix of the
-# row, ``indptr[i] : ends[q, i]``, and no mask is needed at all.
+# largest of them, each row grouped by scale shell (a counting sort, no comparison sort): the
+# pairs of scale q are then a prefix of the row, ``indptr[i] : ends[q, i]``, and no mask is
+# needed at all.
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _bucket(x, thr):
+    """Index of the first (ascending) threshold >= x: the smallest scale whose ball holds x."""
+    lo = 0
+    hi = thr.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if thr[mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def count_within(g, thr_abs):
+def count_buckets(g, thr_scales):
+    """counts[i, q] = number of j with thr[q-1] < G[i, j] <= thr[q] (thr ascending)."""
     n = g.shape[0]
-    counts = np.zeros(n, dtype=np.int64)
+    nq = thr_scales.shape[0]
+    top = thr_scales[nq - 1]
+    counts = np.zeros((n, nq), dtype=np.int64)
     for i in prange(n):
         row = g[i]
-        c = 0
         for j in range(n):
-            if row[j] <= thr_abs:
-                c += 1
-        counts[i] = c
+            x = row[j]
+            if x <= top:
+                counts[i, _bucket(x, thr_scales)] += 1
     return counts
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def fill_within(g, thr_abs, inv_diam, indptr, thr_scales, cols, weights, ends):
-    """Fill sorted rows; ``ends[q, i]`` = end of the prefix with distance <= thr_scales[q]."""
+def fill_buckets(g, thr_scales, inv_diam, starts, cols, weights):
+    """Place the pairs of row i bucket by bucket from ``starts[i, q]`` on (a counting sort):
+    the pairs of scale q are then the prefix ``starts[i, 0] : starts[i, q + 1]`` of the row."""
     n = g.shape[0]
     nq = thr_scales.shape[0]
+    top = thr_scales[nq - 1]
     for i in prange(n):
         row = g[i]
-        lo = indptr[i]
-        cnt = indptr[i + 1] - lo
-        tmp_d = np.empty(cnt, dtype=np.float64)
-        tmp_j = np.empty(cnt, dtype=np.int32)
-        c = 0
+        nxt = starts[i].copy()
         for j in range(n):
-            if row[j] <= thr_abs:
-                tmp_d[c] = row[j]
-                tmp_j[c] = j
-                c += 1
-        order = np.argsort(tmp_d, kind="mergesort")
-        p = 0
-        for k in range(cnt):
-            o = order[k]
-            d = tmp_d[o]
-            cols[lo + k] = tmp_j[o]
-            weights[lo + k] = 1.0 - d * inv_diam
-        for q in range(nq):
-            t = thr_scales[q]
-            while p < cnt and tmp_d[order[p]] <= t:
-                p += 1
-            ends[q, i] = lo + p
+            x = row[j]
+            if x <= top:
+                b = _bucket(x, thr_scales)
+                k = nxt[b]
+                cols[k] = j
+                weights[k] = 1.0 - x * inv_diam
+                nxt[b] = k + 1
 
 
 @njit(cache=True, nogil=True, parallel=True, boundscheck=False, fastmath=_FAST)

@@ -177,22 +177,24 @@ class _DenseProduct:
 
 
 class _SparseProduct:
-    """x (W, N) -> D_δ x for the small scales, on a distance-sorted copy of the near pairs."""
+    """x (W, N) -> D_δ x for the small scales, on a copy of the near pairs grouped by shell."""
 
     def __init__(self, g, inv_diam, thr_abs):
         from . import _kernels
 
-        thr_abs = np.asarray(thr_abs, dtype=np.float64)
-        counts = _kernels.count_within(g, thr_abs.max())
+        thr_abs = np.ascontiguousarray(thr_abs, dtype=np.float64)  # ascending
+        counts = _kernels.count_buckets(g, thr_abs)  # (N, Q): pairs per scale shell
         n = g.shape[0]
+        row_len = counts.sum(axis=1)
         self.indptr = np.zeros(n + 1, dtype=np.int64)
-        np.cumsum(counts, out=self.indptr[1:])
+        np.cumsum(row_len, out=self.indptr[1:])
+        starts = self.indptr[:-1, None] + np.cumsum(counts, axis=1) - counts
+        self.ends = np.ascontiguousarray((starts + counts).T)  # (Q, N): prefix end per scale
         nnz = int(self.indptr[-1])
         self.cols = np.empty(nnz, dtype=np.int32)
         self.weights = np.empty(nnz, dtype=np.float64)
-        self.ends = np.empty((len(thr_abs), n), dtype=np.int64)
-        _kernels.fill_within(g, thr_abs.max(), inv_diam, self.indptr, thr_abs, self.cols,
-                             self.weights, self.ends)
+        _kernels.fill_buckets(g, thr_abs, inv_diam, np.ascontiguousarray(starts), self.cols,
+                              self.weights)
         self._f = _kernels.prefix_product
         self.width = len(thr_abs)
 

@@ -199,17 +199,19 @@ def cache_key(mesh: Mesh, spec: DescriptorSpec) -> dict:
 def _distance_descriptor(mesh, spec, distances, jobs, rep, on_column, timings):
     from .geodesics import geodesic_distances
 
+    diameter = None
     if distances is None:
         t0 = time.perf_counter()
-        distances = geodesic_distances(mesh, spec.geodesic, float64=spec.float64, jobs=jobs,
-                                       progress=rep.sub(0.0, 0.6), cancel=None)
+        distances, diameter = geodesic_distances(mesh, spec.geodesic, float64=spec.float64,
+                                                 jobs=jobs, progress=rep.sub(0.0, 0.6),
+                                                 return_diameter=True)
         timings["geodesics"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     sub = rep.sub(0.6, 1.0)
     if spec.kind == "dep":
         values = _dep.dep_descriptor(distances, mesh.areas, spec.scales, spec.c,
-                                     float64=spec.float64, jobs=jobs, progress=sub,
-                                     on_column=on_column)
+                                     diameter=diameter, float64=spec.float64, jobs=jobs,
+                                     progress=sub, on_column=on_column)
     else:
         fn = {"onestep": _dep.one_step, "agd": _dep.agd, "d": _dep.raw_d}[spec.kind]
         values = fn(distances, mesh.areas, spec.scales, progress=sub)

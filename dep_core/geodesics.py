@@ -61,7 +61,7 @@ def check_budget(n_vertices: int, float64: bool = False, budget: Optional[int] =
 def geodesic_distances(mesh: Mesh, method: str = "dijkstra", *, float64: bool = False,
                        jobs: Optional[int] = None, progress: Optional[ProgressCallback] = None,
                        cancel: Optional[CancelCheck] = None,
-                       budget: Optional[int] = None) -> np.ndarray:
+                       budget: Optional[int] = None, return_diameter: bool = False):
     """All-pairs geodesic distances.
 
     Parameters
@@ -76,10 +76,13 @@ def geodesic_distances(mesh: Mesh, method: str = "dijkstra", *, float64: bool = 
         ``progress(fraction, stage)``; ``cancel() -> bool`` stops with :class:`Cancelled`.
     budget : int, optional
         Memory budget in bytes (default :func:`memory_budget`).
+    return_diameter : bool
+        Also return the largest finite distance (free for Dijkstra: found on the way).
 
     Returns
     -------
-    (N, N) ndarray, symmetric, zero diagonal, ``inf`` across components.
+    (N, N) ndarray, symmetric, zero diagonal, ``inf`` across components; with
+    ``return_diameter`` a tuple ``(distances, diameter)``.
 
     Examples
     --------
@@ -96,10 +99,17 @@ def geodesic_distances(mesh: Mesh, method: str = "dijkstra", *, float64: bool = 
     if method == "dijkstra":
         from ._dijkstra import all_pairs_dijkstra
 
-        return all_pairs_dijkstra(mesh.edge_graph, dtype=dtype, jobs=jobs, report=rep)
-    if method == "heat":
-        return _heat(mesh, dtype, rep)
-    return _exact(mesh, dtype, rep)
+        g, diam = all_pairs_dijkstra(mesh.edge_graph, dtype=dtype, jobs=jobs, report=rep)
+    else:
+        g = _heat(mesh, dtype, rep) if method == "heat" else _exact(mesh, dtype, rep)
+        diam = None
+    if not return_diameter:
+        return g
+    if diam is None:
+        from .dep import finite_diameter
+
+        diam = finite_diameter(g)
+    return g, float(np.asarray(diam, dtype=g.dtype))
 
 
 def _symmetrise_inplace(g: np.ndarray) -> None:
