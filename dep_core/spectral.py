@@ -185,8 +185,13 @@ def eigenpairs(mesh: Mesh, k: int = 100, normalize_area: bool = True,
     if solver == "dense":
         evals, vecs = _dense_eigh(La, Ma, k)
     else:
+        from threadpoolctl import threadpool_limits
+
         area = float(mass.sum())
-        evals, vecs = _sparse_eigsh(La, Ma, k, SHIFT / area)
+        # ARPACK's many small BLAS calls run 5-10x slower with two BLAS threads on a shared
+        # 2-core machine than with one (measured on a 6890-vertex FAUST mesh)
+        with threadpool_limits(limits=1, user_api="blas"):
+            evals, vecs = _sparse_eigsh(La, Ma, k, SHIFT / area)
     evecs = np.zeros((mesh.n_vertices, k))
     evecs[active] = vecs
     return evals, evecs
