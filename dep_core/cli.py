@@ -70,6 +70,8 @@ def _add_compute_options(p: argparse.ArgumentParser, descriptors: Sequence[str])
     px.add_argument("--proxy", type=_positive_int, metavar="K",
                     help="compute on a proxy of K vertices")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
+    p.add_argument("--cache-geodesics", action="store_true",
+                   help="also cache the N x N geodesic distances (large; off by default)")
     p.add_argument("--float64", action="store_true",
                    help="float64 distances and products (1e-8 of the dense reference)")
 
@@ -199,7 +201,8 @@ def _compute(mesh, spec, args, label: str):
     cache = None if args.no_cache else default_cache()
     bar = _Progress(label)
     try:
-        return compute_descriptor(mesh, spec, jobs=args.jobs, cache=cache, progress=bar)
+        return compute_descriptor(mesh, spec, jobs=args.jobs, cache=cache, progress=bar,
+                                  cache_geodesics=args.cache_geodesics)
     finally:
         bar.close()
 

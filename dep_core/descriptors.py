@@ -110,6 +110,7 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
                        distances: Optional[np.ndarray] = None,
                        jobs: Optional[int] = None,
                        cache=None,
+                       cache_geodesics: bool = False,
                        progress: Optional[ProgressCallback] = None,
                        cancel: Optional[CancelCheck] = None,
                        on_column: Optional[ColumnCallback] = None) -> DescriptorResult:
@@ -125,6 +126,9 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
         Worker threads (default: all cores).
     cache : DescriptorCache or None
         Where to look up and store results; ``None`` disables caching.
+    cache_geodesics : bool
+        Also keep the N x N distances in ``cache`` (off by default: they are large), so other
+        distance-based descriptors of the same mesh skip the geodesic stage.
     progress : callable, optional
         ``progress(fraction, stage)``.
     cancel : callable, optional
@@ -157,6 +161,8 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
             return DescriptorResult(hit, spec.column_names(), spec, {}, from_cache=True)
     timings: dict[str, float] = {}
     if spec.needs_geodesics:
+        if distances is None and cache is not None and cache_geodesics:
+            distances = _cached_geodesics(mesh, spec, cache, jobs, rep.sub(0.0, 0.6), timings)
         values = _distance_descriptor(mesh, spec, distances, jobs, rep, on_column, timings)
     else:
         t0 = time.perf_counter()
@@ -194,6 +200,22 @@ def cache_key(mesh: Mesh, spec: DescriptorSpec) -> dict:
 
     return {"mesh": mesh.content_hash(), "spec": spec.to_dict(), "mode": "exact",
             "version": __version__}
+
+
+def _cached_geodesics(mesh, spec, cache, jobs, rep, timings):
+    from . import __version__
+    from .geodesics import geodesic_distances
+
+    key = {"mesh": mesh.content_hash(), "geodesic": spec.geodesic, "float64": spec.float64,
+           "version": __version__}
+    hit = cache.get_array("geodesics", key, mmap=True)
+    if hit is not None and hit.shape == (mesh.n_vertices, mesh.n_vertices):
+        return hit
+    t0 = time.perf_counter()
+    g = geodesic_distances(mesh, spec.geodesic, float64=spec.float64, jobs=jobs, progress=rep)
+    timings["geodesics"] = time.perf_counter() - t0
+    cache.put_array("geodesics", key, g)
+    return g
 
 
 def _distance_descriptor(mesh, spec, distances, jobs, rep, on_column, timings):

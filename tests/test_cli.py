@@ -104,6 +104,21 @@ def test_float64_and_cache(sphere_file, tmp_path, cache_env):
     assert "entries: 0" in run("cache", "info", env=cache_env).stdout
 
 
+def test_cached_geodesics_are_reused(sphere_file, tmp_path, cache_env):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    assert run("compute", sphere_file[0], "-o", a, "--cache-geodesics",
+               env=cache_env).returncode == 0
+    assert list((tmp_path / "cache").glob("geodesics-*.npy"))
+    r = run("compute", sphere_file[0], "-o", b, "--cache-geodesics", "--descriptor", "agd",
+            env=cache_env)
+    assert r.returncode == 0
+    assert "geodesics" not in json.loads((tmp_path / "b.json").read_text())["timings"]
+    _, plain = read_csv(a)
+    c = tmp_path / "c.csv"
+    assert run("compute", sphere_file[0], "-o", c, "--no-cache", env=cache_env).returncode == 0
+    np.testing.assert_array_equal(read_csv(c)[1], plain)
+
+
 def test_match_recovers_a_permutation(tmp_path, cache_env):
     V, F = icosphere(3)
     rng = np.random.default_rng(5)  # random bumps: no intrinsic symmetry to confuse

@@ -1,0 +1,103 @@
+"""Benchmark of `dep compute` against one plain scipy Dijkstra call (CONTRACTS §9, issue 2).
+
+    python bench/bench_compute.py [MESH] [--runs 3]
+
+Measures, in one run on the same machine:
+  * baseline: one ``scipy.sparse.csgraph.dijkstra`` call over all sources of the mesh's edge
+    graph (in-process, import and graph building excluded: the floor of an exact all-pairs
+    method on one core);
+  * ``dep compute MESH -o out.csv`` end to end (a fresh process: start-up, imports, load,
+    geodesics, DEP16, CSV), with a cold descriptor cache (a new empty DEP_CACHE_DIR each run);
+  * the same with ``--num-scales 100`` (DEP100);
+  * peak memory of each command with GNU time (``%M``; the work runs in threads of one process,
+    so that is the whole footprint), against one N x N float32 matrix.
+Prints medians of ``--runs`` runs and the ratios. A warm-up run compiles the numba kernels once
+(their compile is cached on disk and paid once per install).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+DEFAULT_MESH = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / \
+    "FAUST_orig_6890" / "tr_reg_000.off"
+
+
+def dijkstra_baseline(mesh_path: Path) -> tuple[float, int]:
+    import numpy as np
+    from scipy.sparse.csgraph import dijkstra
+
+    from dep_core import load_mesh
+
+    mesh = load_mesh(mesh_path)
+    graph = mesh.edge_graph
+    t0 = time.perf_counter()
+    dijkstra(graph, directed=False, indices=np.arange(mesh.n_vertices))
+    return time.perf_counter() - t0, mesh.n_vertices
+
+
+def timed_command(args: list[str], env: dict) -> tuple[float, int]:
+    """Wall seconds and peak RSS (KiB) of a command, via GNU time."""
+    gnu_time = shutil.which("time") or "/usr/bin/time"
+    with tempfile.NamedTemporaryFile("r", suffix=".time") as tf:
+        t0 = time.perf_counter()
+        proc = subprocess.run([gnu_time, "-f", "%M", "-o", tf.name, *args], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        wall = time.perf_counter() - t0
+        if proc.returncode != 0:
+            sys.exit(f"command failed ({proc.returncode}): {' '.join(args)}\n{proc.stderr}")
+        peak = int(tf.read().strip().splitlines()[-1])
+    return wall, peak
+
+
+def dep_command(mesh: Path, out: Path, extra: list[str]) -> list[str]:
+    return [sys.executable, "-m", "dep_core", "compute", str(mesh), "-o", str(out), *extra]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("mesh", nargs="?", default=str(DEFAULT_MESH))
+    ap.add_argument("--runs", type=int, default=3)
+    args = ap.parse_args()
+    mesh = Path(args.mesh).resolve()
+    if not mesh.exists():
+        sys.exit(f"{mesh}: not found (the FAUST data lives in ../shared/data)")
+    work = Path(tempfile.mkdtemp(prefix="dep-bench-"))
+    env = dict(os.environ)
+    try:
+        env["DEP_CACHE_DIR"] = str(work / "warm")
+        timed_command(dep_command(mesh, work / "warm.csv", []), env)  # JIT warm-up
+        rows: dict[str, list[tuple[float, int]]] = {"baseline": [], "dep16": [], "dep100": []}
+        n = 0
+        for r in range(args.runs):  # interleave, so load changes hit all three alike
+            base, n = dijkstra_baseline(mesh)
+            rows["baseline"].append((base, 0))
+            for name, extra in (("dep16", []), ("dep100", ["--num-scales", "100"])):
+                env["DEP_CACHE_DIR"] = str(work / f"cache-{name}-{r}")  # cold cache
+                rows[name].append(timed_command(dep_command(mesh, work / f"{name}.csv",
+                                                            extra), env))
+        nn_f32 = n * n * 4
+        base = statistics.median(t for t, _ in rows["baseline"])
+        print(f"mesh: {mesh.name} ({n} vertices); {args.runs} runs; medians")
+        print(f"  scipy dijkstra, all sources (baseline): {base:7.2f} s")
+        for name, limit_t in (("dep16", 1.0), ("dep100", 1.5)):
+            t = statistics.median(x for x, _ in rows[name])
+            m = statistics.median(p for _, p in rows[name]) * 1024
+            print(f"  dep compute {name:<6}: {t:7.2f} s = {t / base:4.2f} x baseline "
+                  f"(target <= {limit_t}); peak {m / 2**20:6.0f} MiB = "
+                  f"{m / nn_f32:4.2f} x N^2 float32 (target <= 3)")
+        print("  all runs (s): " + "; ".join(
+            f"{k} " + ", ".join(f"{t:.2f}" for t, _ in v) for k, v in rows.items()))
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
