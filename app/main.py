@@ -54,7 +54,30 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     else:
         window.open_demo()
     window.slider.setFocus()
-    return _finish(app.exec())
+    interrupted = _quit_on_ctrl_c(app, window)
+    code = app.exec()
+    return _finish(130 if interrupted else code)
+
+
+def _quit_on_ctrl_c(app, window) -> list:
+    """Ctrl-C in the terminal closes the window (exit 130) instead of a traceback."""
+    import signal
+
+    from PySide6.QtCore import QTimer
+
+    flag: list = []
+
+    def handler(*_args):
+        flag.append(True)
+        window.close()
+        app.quit()
+
+    signal.signal(signal.SIGINT, handler)
+    # Qt's loop runs in C++: wake the interpreter now and then so it can run the handler
+    timer = QTimer(window)
+    timer.timeout.connect(lambda: None)
+    timer.start(200)
+    return flag
 
 
 def _application():

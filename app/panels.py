@@ -68,7 +68,8 @@ class ParametersDialog(QDialog):
         self.q = QSpinBox()
         self.q.setRange(1, 1000)
         self.q.setValue(params.num_scales or 100)
-        self.custom = QLineEdit(",".join(f"{x:g}" for x in (params.scales or dep_core.PAPER_SCALES)))
+        shown = params.scales or dep_core.PAPER_SCALES
+        self.custom = QLineEdit(",".join(f"{x:g}" for x in shown))
         self.custom.setPlaceholderText("0.01, 0.05, 0.1, 1")
         self.c = QDoubleSpinBox()
         self.c.setDecimals(4)
@@ -120,7 +121,8 @@ class ParametersDialog(QDialog):
                 scales = tuple(float(t) for t in self.custom.text().replace(";", ",").split(",")
                                if t.strip())
             except ValueError:
-                raise dep_core.ParameterError(f"cannot read the δ list {self.custom.text()!r}")
+                raise dep_core.ParameterError(
+                    f"cannot read the δ list {self.custom.text()!r}") from None
         p = Parameters(scales=scales, num_scales=q, c=float(self.c.value()),
                        geodesic=self.geodesic.currentText(),
                        normalization=self.norm.currentText())

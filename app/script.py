@@ -7,11 +7,22 @@ Everything that can be checked without a window (the arguments, the scale, the m
 is checked before Qt starts, so bad input exits 2 with exactly one line on stderr. The actions
 then drive the same window a user sees: load, compute (through the worker), set the scale, pick,
 screenshot, export. Scripted runs ignore QSettings and use the library defaults.
+
+Choices where CONTRACTS §7 is silent:
+
+* no mesh: the bundled demo pair (``resources/demo_a.ply``, ``demo_b.ply``) with its identity
+  ground truth loaded, exactly as the interactive viewer opens it; one mesh: exit 2.
+* ``--scale`` names a DEP scale δ (of the paper's 16); with ``--descriptor hks|wks`` it is bad
+  usage (exit 2). ``--descriptor`` selects the descriptor of the maps, the heatmap and the CSVs
+  (default ``dep``: then the CSVs equal ``dep compute``'s).
+* the screenshot is the whole window at :data:`app.window.DEFAULT_SIZE` (1400 x 820), with the 3D
+  views' GL content painted in; ``--export-csv`` also writes ``dep_core``'s JSON sidecars.
+* without ``--exit`` the window stays open after the actions. Ctrl-C in the terminal closes the
+  window and exits 130; a job still running is cancelled and never waited for more than 1 s.
 """
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -215,4 +226,4 @@ def fail(message: str) -> int:
 
 
 __all__ = ["ScriptError", "Plan", "build_parser", "parse_args", "is_scripted", "nearest_scale",
-           "parse_pick", "prepare", "run", "fail", "os"]
+           "parse_pick", "prepare", "run", "fail", "DEMO_PAIR"]

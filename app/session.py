@@ -7,7 +7,7 @@ so a test can compare the view's scalars with ``dep_core.dissimilarity`` directl
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
@@ -336,4 +336,4 @@ def nearest(desc_a: np.ndarray, desc_b: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 
 __all__ = ["Session", "Parameters", "SLOTS", "KINDS", "KIND_LABELS", "COLORMAPS",
-           "NORMALIZATIONS", "other", "nearest", "normalization_for", "replace"]
+           "NORMALIZATIONS", "other", "nearest", "normalization_for"]

@@ -22,7 +22,7 @@ def icosphere(subdivisions: int = 3):
     for _ in range(subdivisions):
         cache: dict = {}
 
-        def mid(a, b):
+        def mid(a, b, cache=cache):
             key = (min(a, b), max(a, b))
             if key not in cache:
                 p = verts[a] + verts[b]
