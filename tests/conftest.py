@@ -54,6 +54,14 @@ def write_off(path, vertices, faces) -> str:
 
 
 @pytest.fixture(scope="session")
+def shapes():
+    """The mesh builders of this file, for tests that need other sizes: shapes.icosphere(s)."""
+    import types
+
+    return types.SimpleNamespace(icosphere=icosphere, deformed=deformed, write_off=write_off)
+
+
+@pytest.fixture(scope="session")
 def sphere_pair():
     """Two dep_core meshes: an icosphere (642 vertices) and its deformed copy."""
     from dep_core.mesh import mesh_from_arrays

@@ -208,14 +208,14 @@ def test_cancel_stops_the_computation(qtbot, viewer, sphere_pair, dialogs):
     assert viewer.session.result("A") is not None
 
 
-def test_new_mesh_during_computation_replaces_the_job(qtbot, viewer, sphere_pair, dialogs):
+def test_new_mesh_during_computation_replaces_the_job(qtbot, viewer, sphere_pair, dialogs,
+                                                      shapes):
     _slow_params(viewer, 200)
     viewer.set_mesh("A", sphere_pair[0])
     qtbot.waitUntil(lambda: viewer.progress.value() > 0, timeout=WAIT)
     from dep_core.mesh import mesh_from_arrays
-    from tests.conftest import icosphere
 
-    v, f = icosphere(2)
+    v, f = shapes.icosphere(2)
     small = mesh_from_arrays(v, f, name="small")
     viewer.set_mesh("A", small)
     wait_idle(qtbot, viewer)
@@ -242,15 +242,14 @@ def test_close_during_computation_returns_at_once(qtbot, viewer, sphere_pair):
     assert viewer.queue.wait(10.0)
 
 
-def test_gui_stays_responsive_while_computing(qtbot, viewer):
+def test_gui_stays_responsive_while_computing(qtbot, viewer, shapes):
     """A 10 ms timer never sees a gap over 1 s while a ~3000-vertex mesh computes."""
     from dep_core.mesh import mesh_from_arrays
-    from tests.conftest import deformed, icosphere
 
+    icosphere, deformed = shapes.icosphere, shapes.deformed
     v, f = icosphere(2)  # warm up (JIT caches, imports) outside the measurement
     dep_core.compute_descriptor(mesh_from_arrays(v, f), dep_core.DescriptorSpec())
-    # a 2562-vertex icosphere with ~500 extra vertices: split the faces of one cap
-    v, f = icosphere(4)
+    v, f = icosphere(4)  # 2562 vertices
     mesh = mesh_from_arrays(deformed(v) * 1.0, f, name="big")
     assert mesh.n_vertices >= 2500
     ticks = []
