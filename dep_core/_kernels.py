@@ -25,37 +25,6 @@ def finite_max(a):
     return best.max() if n else 0.0
 
 
-# --- the multi-scale masked product (dense scales) ------------------------------------------
-#
-# Y[i, q] = sum_j [G[i, j] <= thr[q]] * (1 - G[i, j] * inv_diam) * X[j, q]
-#
-# for every scale q of a group at once: one pass over the distance matrix feeds every scale.
-# The inner loop over q has a fixed width (LANES) and no branch per entry (the mask is a
-# select), so LLVM vectorises it; rows are shared among threads with prange.
-
-LANES = 8
-
-
-@njit(cache=True, nogil=True, parallel=True, fastmath=False, boundscheck=False)
-def masked_multiscale_product(g, inv_diam, thr, x, y):
-    """y (N, W) = masked products for W = x.shape[1] (a multiple of LANES) scales."""
-    n = g.shape[0]
-    width = x.shape[1]
-    for i in prange(n):
-        row = g[i]
-        for q0 in range(0, width, LANES):
-            acc = np.zeros(LANES, dtype=np.float64)
-            t = thr[q0:q0 + LANES]
-            for j in range(n):
-                gij = row[j]
-                w = 1.0 - gij * inv_diam
-                xj = x[j, q0:q0 + LANES]
-                for q in range(LANES):
-                    acc[q] += (w if gij <= t[q] else 0.0) * xj[q]
-            for q in range(LANES):
-                y[i, q0 + q] = acc[q]
-
-
 # --- dense masked product, scale-major layout -----------------------------------------------
 #
 # Y[q, i] = sum_j [G[i, j] <= thr[q]] * (1 - G[i, j] / diam) * X[q, j]
@@ -63,47 +32,67 @@ def masked_multiscale_product(g, inv_diam, thr, x, y):
 # One row of G (a few tens of KB) stays in L1 while every scale of the group sweeps it; the
 # reduction over j has no branch (the mask is a select) and may be reassociated, so LLVM
 # vectorises it (AVX2/AVX-512). Infinite distances (other components) fail the mask and add 0.
-# This ran ~4x faster than the lane-inner layout above and ~10x faster than a per-entry branch.
+# This ran ~4x faster than a lane-inner layout (scales innermost, Y[i, :] += w * X[j, :]).
 
 _FAST = {"reassoc", "contract", "nsz", "arcp"}
 
 
 @njit(cache=True, nogil=True, parallel=True, boundscheck=False, fastmath=_FAST)
-def masked_product_f32(g, inv_diam, thr, x, y):
+def masked_product(g, inv_diam, thr, x, y):
+    """Y[q, i] for a group of dense scales; ``g``, ``inv_diam`` (shape (1,)), ``thr`` and ``x``
+    share one dtype (float32 by default, float64 for the 1e-8 mode) and set the arithmetic.
+
+    Four rows at a time: each scale's x (for ~90 scales, more than a core's L2) is then read
+    once per four rows, which made a DEP100 pass 1.6x faster than one row at a time.
+    """
     n = g.shape[0]
     width = x.shape[0]
-    idf = np.float32(inv_diam)
-    zero = np.float32(0.0)
-    for i in prange(n):
-        row = g[i]
-        wrow = np.empty(n, dtype=np.float32)
-        for j in range(n):
-            wrow[j] = np.float32(1.0) - row[j] * idf
-        for q in range(width):
-            t = np.float32(thr[q])
-            xq = x[q]
-            s = zero
+    idf = inv_diam[0]
+    one = idf - idf + 1
+    zero = idf - idf
+    for b in prange((n + 3) // 4):
+        i0 = 4 * b
+        if i0 + 4 <= n:
+            r0 = g[i0]
+            r1 = g[i0 + 1]
+            r2 = g[i0 + 2]
+            r3 = g[i0 + 3]
+            w0 = np.empty(n, dtype=x.dtype)
+            w1 = np.empty(n, dtype=x.dtype)
+            w2 = np.empty(n, dtype=x.dtype)
+            w3 = np.empty(n, dtype=x.dtype)
             for j in range(n):
-                s += (wrow[j] if row[j] <= t else zero) * xq[j]
-            y[q, i] = s
-
-
-@njit(cache=True, nogil=True, parallel=True, boundscheck=False, fastmath=_FAST)
-def masked_product_f64(g, inv_diam, thr, x, y):
-    n = g.shape[0]
-    width = x.shape[0]
-    for i in prange(n):
-        row = g[i]
-        wrow = np.empty(n, dtype=np.float64)
-        for j in range(n):
-            wrow[j] = 1.0 - row[j] * inv_diam
-        for q in range(width):
-            t = thr[q]
-            xq = x[q]
-            s = 0.0
-            for j in range(n):
-                s += (wrow[j] if row[j] <= t else 0.0) * xq[j]
-            y[q, i] = s
+                w0[j] = one - r0[j] * idf
+                w1[j] = one - r1[j] * idf
+                w2[j] = one - r2[j] * idf
+                w3[j] = one - r3[j] * idf
+            for q in range(width):
+                t = thr[q]
+                xq = x[q]
+                s0 = zero
+                s1 = zero
+                s2 = zero
+                s3 = zero
+                for j in range(n):
+                    xj = xq[j]
+                    s0 += (w0[j] if r0[j] <= t else zero) * xj
+                    s1 += (w1[j] if r1[j] <= t else zero) * xj
+                    s2 += (w2[j] if r2[j] <= t else zero) * xj
+                    s3 += (w3[j] if r3[j] <= t else zero) * xj
+                y[q, i0] = s0
+                y[q, i0 + 1] = s1
+                y[q, i0 + 2] = s2
+                y[q, i0 + 3] = s3
+        else:  # the last n % 4 rows
+            for i in range(i0, n):
+                row = g[i]
+                for q in range(width):
+                    t = thr[q]
+                    xq = x[q]
+                    s = zero
+                    for j in range(n):
+                        s += ((one - row[j] * idf) if row[j] <= t else zero) * xq[j]
+                    y[q, i] = s
 
 
 # --- sparse part for the small scales -------------------------------------------------------

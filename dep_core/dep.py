@@ -162,15 +162,16 @@ class _DenseProduct:
         from . import _kernels
 
         self.g = g
-        self.inv_diam = inv_diam
-        self.thr = np.asarray(thr_abs, dtype=np.float64)
-        self.float64 = float64
-        self._f = _kernels.masked_product_f64 if float64 else _kernels.masked_product_f32
+        self.dtype = np.float64 if float64 else np.float32
+        assert g.dtype == self.dtype
+        self.inv_diam = np.array([inv_diam], dtype=self.dtype)
+        self.thr = np.asarray(thr_abs, dtype=self.dtype)
+        self._f = _kernels.masked_product
         self.width = len(self.thr)
 
     def __call__(self, x, active):
         thr = np.ascontiguousarray(self.thr[active])
-        xx = np.ascontiguousarray(x, dtype=np.float64 if self.float64 else np.float32)
+        xx = np.ascontiguousarray(x, dtype=self.dtype)
         y = np.empty((len(thr), self.g.shape[0]), dtype=np.float64)
         self._f(self.g, self.inv_diam, thr, xx, y)
         return y
@@ -373,7 +374,7 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
     thr_abs = ball_threshold(uniq, diam, g.dtype)
     columns_of = {float(s): [q for q, t in enumerate(scales) if t == s] for s in uniq}
     out = np.empty((n, len(scales)))
-    tol_rho, tol_solve = (1e-13, 1e-13) if float64 else (1e-8, 1e-9)
+    tol_rho, tol_solve = (1e-13, 1e-13) if float64 else (1e-7, 1e-9)
     sqrt_w = np.sqrt(w)
     generic_f0 = f0 is not None and not np.all(f == 1.0)
     b_rho = sqrt_w.copy()  # Ω^½ e: a positive start, whatever f0 is
