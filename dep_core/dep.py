@@ -87,15 +87,20 @@ def _check_inputs(distances, areas, f0):
     return g, w, f
 
 
-#: Ĝ ≤ δ is tested as G ≤ δ·diam·(1 + BALL_SLACK·eps): a pair at exactly δ (a regular grid
-#: has many) is inside whatever the rounding of G / diam, in every code path alike.
+#: Ĝ ≤ δ is tested as G ≤ δ·diam·(1 + BALL_SLACK·eps64): a pair at exactly δ (a regular
+#: grid has many) is inside whatever the float64 rounding of G / diam, in every code path
+#: alike. The float32 path compares its float32 distances with this threshold rounded to
+#: float32, so it differs from the float64 reference only for pairs within an ulp of it.
 BALL_SLACK = 4
 
 
 def ball_threshold(delta, diameter: float, dtype=np.float64):
-    """The raw-distance threshold of the ball Ĝ ≤ δ (inclusive, robust to rounding)."""
+    """The raw-distance threshold of the ball Ĝ ≤ δ (inclusive, robust to rounding).
+
+    ``dtype`` is accepted for the callers' symmetry; the slack is always float64's, so a
+    float32 path does not widen the ball beyond rounding."""
     return np.asarray(delta, dtype=np.float64) * diameter * (
-        1.0 + BALL_SLACK * np.finfo(dtype).eps)
+        1.0 + BALL_SLACK * np.finfo(np.float64).eps)
 
 
 def relation_matrix(normalized: np.ndarray, delta: float) -> np.ndarray:

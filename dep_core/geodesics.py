@@ -109,7 +109,7 @@ def geodesic_distances(mesh: Mesh, method: str = "dijkstra", *, float64: bool = 
         from .dep import finite_diameter
 
         diam = finite_diameter(g)
-    return g, float(np.asarray(diam, dtype=g.dtype))
+    return g, float(diam)
 
 
 def _symmetrise_inplace(g: np.ndarray) -> None:
