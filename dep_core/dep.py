@@ -438,13 +438,13 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
 
 # --- ablations of Section 7.5 (CONTRACTS §1) -------------------------------------------------
 
-def _masked_sums(distances, areas, scales, x_of_w, progress=None):
+def _masked_sums(distances, areas, scales, x_of_w, progress=None, diameter=None):
     from . import _kernels
     from .progress import Reporter
 
     g, w, _ = _check_inputs(distances, areas, None)
     scales = validate_scales(scales)
-    diam = finite_diameter(g)
+    diam = float(diameter) if diameter is not None else finite_diameter(g)
     g = np.ascontiguousarray(g)
     thr = ball_threshold(scales, diam, g.dtype)
     n = g.shape[0]
@@ -456,19 +456,23 @@ def _masked_sums(distances, areas, scales, x_of_w, progress=None):
     return [y.T.copy() for y in ys]
 
 
-def one_step(distances, areas, scales: Sequence[float] = PAPER_SCALES, progress=None):
+def one_step(distances, areas, scales: Sequence[float] = PAPER_SCALES, progress=None,
+             diameter=None):
     """1-step score A_δ e = D_δ Ω e per scale: (N, Q)."""
-    return _masked_sums(distances, areas, scales, lambda w: w, progress)[0]
+    return _masked_sums(distances, areas, scales, lambda w: w, progress, diameter)[0]
 
 
-def raw_d(distances, areas, scales: Sequence[float] = PAPER_SCALES, progress=None):
+def raw_d(distances, areas, scales: Sequence[float] = PAPER_SCALES, progress=None,
+          diameter=None):
     """D_δ e per scale (no areas): (N, Q). ``areas`` is only checked for shape."""
-    return _masked_sums(distances, areas, scales, lambda w: np.ones_like(w), progress)[0]
+    return _masked_sums(distances, areas, scales, lambda w: np.ones_like(w), progress,
+                        diameter)[0]
 
 
-def agd(distances, areas, scales: Sequence[float] = PAPER_SCALES, progress=None):
+def agd(distances, areas, scales: Sequence[float] = PAPER_SCALES, progress=None,
+        diameter=None):
     """Average geodesic distance in the ball: Σ Ω_j Ĝ(i,j) / Σ Ω_j over Ĝ(i,j) ≤ δ: (N, Q)."""
-    _, dist, mass = _masked_sums(distances, areas, scales, lambda w: w, progress)
+    _, dist, mass = _masked_sums(distances, areas, scales, lambda w: w, progress, diameter)
     with np.errstate(invalid="ignore", divide="ignore"):
         out = np.where(mass > 0, dist / np.where(mass > 0, mass, 1.0), 0.0)
     return out

@@ -161,9 +161,12 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
             return DescriptorResult(hit, spec.column_names(), spec, {}, from_cache=True)
     timings: dict[str, float] = {}
     if spec.needs_geodesics:
+        diameter = None
         if distances is None and cache is not None and cache_geodesics:
-            distances = _cached_geodesics(mesh, spec, cache, jobs, rep.sub(0.0, 0.6), timings)
-        values = _distance_descriptor(mesh, spec, distances, jobs, rep, on_column, timings)
+            distances, diameter = _cached_geodesics(mesh, spec, cache, jobs, rep.sub(0.0, 0.6),
+                                                    timings)
+        values = _distance_descriptor(mesh, spec, distances, diameter, jobs, rep, on_column,
+                                      timings)
     else:
         t0 = time.perf_counter()
         from . import spectral
@@ -209,19 +212,22 @@ def _cached_geodesics(mesh, spec, cache, jobs, rep, timings):
     key = {"mesh": mesh.content_hash(), "geodesic": spec.geodesic, "float64": spec.float64,
            "version": __version__}
     hit = cache.get_array("geodesics", key, mmap=True)
-    if hit is not None and hit.shape == (mesh.n_vertices, mesh.n_vertices):
-        return hit
+    diam = cache.get_array("diameter", key)  # float64, exact: float32 storage would round it
+    if (hit is not None and hit.shape == (mesh.n_vertices, mesh.n_vertices)
+            and diam is not None and diam.shape == (1,)):
+        return hit, float(diam[0])
     t0 = time.perf_counter()
-    g = geodesic_distances(mesh, spec.geodesic, float64=spec.float64, jobs=jobs, progress=rep)
+    g, d = geodesic_distances(mesh, spec.geodesic, float64=spec.float64, jobs=jobs,
+                              progress=rep, return_diameter=True)
     timings["geodesics"] = time.perf_counter() - t0
     cache.put_array("geodesics", key, g)
-    return g
+    cache.put_array("diameter", key, np.array([d]))
+    return g, d
 
 
-def _distance_descriptor(mesh, spec, distances, jobs, rep, on_column, timings):
+def _distance_descriptor(mesh, spec, distances, diameter, jobs, rep, on_column, timings):
     from .geodesics import geodesic_distances
 
-    diameter = None
     if distances is None:
         t0 = time.perf_counter()
         distances, diameter = geodesic_distances(mesh, spec.geodesic, float64=spec.float64,
@@ -236,7 +242,7 @@ def _distance_descriptor(mesh, spec, distances, jobs, rep, on_column, timings):
                                      progress=sub, on_column=on_column)
     else:
         fn = {"onestep": _dep.one_step, "agd": _dep.agd, "d": _dep.raw_d}[spec.kind]
-        values = fn(distances, mesh.areas, spec.scales, progress=sub)
+        values = fn(distances, mesh.areas, spec.scales, progress=sub, diameter=diameter)
         if on_column is not None:
             for q in range(values.shape[1]):
                 on_column(q, values[:, q])
