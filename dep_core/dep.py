@@ -592,10 +592,27 @@ def dep_from_relation(relation, areas, c: float = DEFAULT_C, f0=None) -> np.ndar
     function"; e.g. the HKS-derived D_f of Section 6): v = (I − r D Ω)⁻¹ f0, r = c / ρ(D Ω).
 
     ``relation`` is a dense (N, N) array (no thresholding, no normalisation: it is used as
-    given). ρ is the spectral radius (largest |λ|), found from the symmetric form when D is
-    symmetric.
+    given), or a callable ``relation(i, j) -> values`` evaluated on broadcast index arrays
+    (``i`` of shape (B, 1), ``j`` of shape (1, N)), e.g. ``lambda i, j: np.exp(-d[i, j])``.
+    ρ is the spectral radius (largest |λ|), found from the symmetric form when D is symmetric.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = np.array([0.0, 1.0, 3.0])
+    >>> v = dep_from_relation(lambda i, j: 1.0 / (1.0 + abs(p[i] - p[j])), np.ones(3))
+    >>> bool((v > 1).all())
+    True
     """
-    d = np.asarray(relation, dtype=np.float64)
+    if callable(relation):
+        n = len(np.asarray(areas))
+        cols = np.arange(n)[None, :]
+        d = np.empty((n, n))
+        for lo in range(0, n, 1024):
+            rows = np.arange(lo, min(n, lo + 1024))[:, None]
+            d[lo:lo + 1024] = np.broadcast_to(relation(rows, cols), (rows.shape[0], n))
+    else:
+        d = np.asarray(relation, dtype=np.float64)
     n = d.shape[0]
     if d.shape != (n, n):
         raise ParameterError(f"relation must be a square matrix, got shape {d.shape}")

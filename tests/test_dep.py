@@ -221,6 +221,8 @@ def test_dep_from_relation_and_distance_like_relations():
     rel = D.relation_matrix(g / D.finite_diameter(g), 0.3)
     ref = D.dep_reference(g, mesh.areas, [0.3])[:, 0]
     np.testing.assert_allclose(D.dep_from_relation(rel, mesh.areas), ref, rtol=1e-10)
+    as_callable = D.dep_from_relation(lambda i, j: rel[i, j], mesh.areas)  # a user callable
+    np.testing.assert_allclose(as_callable, ref, rtol=1e-10)
     # any distance-like matrix works in place of geodesics (Section 7.5), e.g. Euclidean
     e = np.linalg.norm(mesh.vertices[:, None] - mesh.vertices[None], axis=2)
     np.testing.assert_allclose(D.dep_descriptor(e, mesh.areas, [0.5], float64=True),
