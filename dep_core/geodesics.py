@@ -88,7 +88,7 @@ def geodesic_distances(mesh: Mesh, method: str = "dijkstra", *, float64: bool = 
     --------
     >>> import numpy as np, dep_core
     >>> m = dep_core.mesh_from_arrays([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
-    >>> geodesic_distances(m)[1, 2].round(4)
+    >>> round(float(geodesic_distances(m)[1, 2]), 4)
     1.4142
     """
     if method not in METHODS:
