@@ -8,34 +8,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import meshgen
+from meshgen import icosphere  # noqa: F401 (re-exported to the app tests)
 
-def icosphere(subdivisions: int = 3):
-    """(vertices, faces) of a unit icosphere (10 * 4**s + 2 vertices)."""
-    t = (1.0 + 5 ** 0.5) / 2.0
-    v = [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
-         [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]]
-    f = [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
-         [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
-         [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]]
-    verts = [np.array(p, dtype=float) / np.linalg.norm(p) for p in v]
-    faces = f
-    for _ in range(subdivisions):
-        cache: dict = {}
 
-        def mid(a, b, cache=cache):
-            key = (min(a, b), max(a, b))
-            if key not in cache:
-                p = verts[a] + verts[b]
-                verts.append(p / np.linalg.norm(p))
-                cache[key] = len(verts) - 1
-            return cache[key]
-
-        new = []
-        for a, b, c in faces:
-            ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
-            new += [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
-        faces = new
-    return np.array(verts), np.array(faces, dtype=np.int64)
+def write_off(path, vertices, faces) -> str:
+    """meshgen's exact OFF writer, returning the path as a string (what the viewer stores)."""
+    return str(meshgen.write_off(path, vertices, faces))
 
 
 def deformed(vertices: np.ndarray) -> np.ndarray:
@@ -43,14 +22,6 @@ def deformed(vertices: np.ndarray) -> np.ndarray:
     v = vertices * np.array([1.25, 1.0, 0.85])
     v[:, 0] += 0.15 * np.sin(2.0 * v[:, 1])
     return v
-
-
-def write_off(path, vertices, faces) -> str:
-    lines = ["OFF", f"{len(vertices)} {len(faces)} 0"]
-    lines += [" ".join(repr(float(x)) for x in p) for p in vertices]
-    lines += ["3 " + " ".join(str(int(i)) for i in f) for f in faces]
-    path.write_text("\n".join(lines) + "\n")
-    return str(path)
 
 
 @pytest.fixture(scope="session")

@@ -17,6 +17,7 @@ import pytest
 from dep_core.errors import ParameterError
 from dep_core.mesh import mesh_from_arrays
 
+import meshgen
 from app import polyscope_view as pv
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -24,32 +25,9 @@ CHILD_TIMEOUT = 60
 
 
 def icosphere(subdivisions: int = 2, center=(0.0, 0.0, 0.0), radius: float = 1.0):
-    """Unit icosahedron, loop-subdivided and projected on the sphere (162 vertices at 2)."""
-    t = (1.0 + 5 ** 0.5) / 2.0
-    v = [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t],
-         [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]]
-    f = [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
-         [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
-         [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]]
-    verts = [np.array(p, float) / np.linalg.norm(p) for p in v]
-    faces = f
-    for _ in range(subdivisions):
-        mid: dict[tuple[int, int], int] = {}
-
-        def midpoint(i, j):
-            key = (min(i, j), max(i, j))
-            if key not in mid:
-                p = verts[i] + verts[j]
-                verts.append(p / np.linalg.norm(p))
-                mid[key] = len(verts) - 1
-            return mid[key]
-
-        new = []
-        for a, b, c in faces:
-            ab, bc, ca = midpoint(a, b), midpoint(b, c), midpoint(c, a)
-            new += [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
-        faces = new
-    return np.array(verts) * radius + np.asarray(center), np.array(faces, dtype=np.int64)
+    """meshgen's icosphere, scaled and moved."""
+    v, f = meshgen.icosphere(subdivisions, radius)
+    return v + np.asarray(center), f
 
 
 @pytest.fixture(scope="module")

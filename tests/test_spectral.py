@@ -15,40 +15,12 @@ from scipy.spatial.distance import cdist
 
 import dep_core
 from dep_core import spectral
+from meshgen import icosphere
 from dep_core.errors import MeshError, ParameterError
 
 # ---------------------------------------------------------------------------------------------
 # test meshes
 # ---------------------------------------------------------------------------------------------
-
-def icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
-    """Unit sphere: an icosahedron, each triangle split in four ``subdivisions`` times."""
-    p = (1 + 5 ** 0.5) / 2
-    v = [[-1, p, 0], [1, p, 0], [-1, -p, 0], [1, -p, 0], [0, -1, p], [0, 1, p], [0, -1, -p],
-         [0, 1, -p], [p, 0, -1], [p, 0, 1], [-p, 0, -1], [-p, 0, 1]]
-    f = [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
-         [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
-         [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]]
-    verts = [np.array(x, float) / np.linalg.norm(x) for x in v]
-    faces = np.array(f)
-    for _ in range(subdivisions):
-        cache: dict = {}
-
-        def mid(a, b, cache=cache):
-            key = (min(a, b), max(a, b))
-            if key not in cache:
-                m = verts[a] + verts[b]
-                verts.append(m / np.linalg.norm(m))
-                cache[key] = len(verts) - 1
-            return cache[key]
-
-        new = []
-        for a, b, c in faces:
-            ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
-            new += [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
-        faces = np.array(new)
-    return np.array(verts), faces
-
 
 def torus(nu: int = 15, nv: int = 20, R: float = 1.0, r: float = 0.4,
           noise: float = 0.0, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
