@@ -221,3 +221,14 @@ def test_ctrl_c_exits_130_without_partial_file(tmp_path, cache_env):
     assert "Traceback" not in err
     assert not out.exists() and not list(tmp_path.glob("big.*json"))
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp files
+
+
+def test_the_cli_path_imports_no_gui(sphere_file, tmp_path, cache_env):
+    code = ("import sys, dep_core.cli as c; rc = c.main(['compute', sys.argv[1], '-o', "
+            "sys.argv[2]]); bad = [m for m in sys.modules if m.split('.')[0] in "
+            "('PySide6', 'pyvista', 'pyvistaqt', 'vtk', 'vtkmodules', 'matplotlib', "
+            "'polyscope', 'app')]; print(bad); sys.exit(rc or (3 if bad else 0))")
+    r = subprocess.run([sys.executable, "-c", code, str(sphere_file[0]),
+                        str(tmp_path / "o.csv")], env=dict(os.environ, **cache_env),
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
