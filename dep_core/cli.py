@@ -149,10 +149,8 @@ def _check_output(path: str, allowed: Sequence[str]) -> Path:
 
 
 def _check_proxy(args) -> None:
-    if args.proxy:
-        from .errors import DepError
-
-        raise DepError("--proxy: the large-mesh proxy path is not available in this version")
+    if args.proxy is not None and args.proxy < 4:
+        raise UsageError(f"--proxy: a proxy needs at least 4 vertices, got {args.proxy}")
 
 
 class _Progress:
@@ -175,11 +173,11 @@ class _Progress:
         self.bar.close()
 
 
-def _announce(mesh, spec) -> None:
+def _announce(mesh, spec, n: Optional[int] = None) -> None:
     from .descriptors import estimate_seconds
     from .geodesics import estimate_bytes
 
-    n = mesh.n_vertices
+    n = mesh.n_vertices if n is None else n  # the proxy's size on the proxy path
     secs = estimate_seconds(n, spec)
     if secs < 2.0:
         return
@@ -191,20 +189,42 @@ def _announce(mesh, spec) -> None:
 def _compute(mesh, spec, args, label: str):
     from .cache import default_cache
     from .descriptors import compute_descriptor
-    from .geodesics import check_budget
+    from .proxy import build_proxy, choose_proxy
 
-    if spec.needs_geodesics:
-        check_budget(mesh.n_vertices, spec.float64)
+    # CONTRACTS §5: exact if the N x N work fits the budget, else a proxy; --exact / --proxy K
+    k = choose_proxy(mesh.n_vertices, distance_based=spec.needs_geodesics,
+                     float64=spec.float64, exact=args.exact, proxy=args.proxy)
     for w in mesh.warnings:
         _note(f"{mesh.name}: warning: {w}")
-    _announce(mesh, spec)
     cache = None if args.no_cache else default_cache()
     bar = _Progress(label)
     try:
+        px = None
+        if k is not None:
+            px = build_proxy(mesh, k, progress=lambda f, s: bar(0.05 * f, s))
+            _proxy_note(mesh, spec, px.size, forced=args.proxy is not None)
+        _announce(mesh, spec, px.size if px is not None else None)
         return compute_descriptor(mesh, spec, jobs=args.jobs, cache=cache, progress=bar,
-                                  cache_geodesics=args.cache_geodesics)
+                                  cache_geodesics=args.cache_geodesics, proxy=px)
     finally:
         bar.close()
+
+
+def _proxy_note(mesh, spec, size: int, forced: bool) -> None:
+    """The one line saying a proxy is used (a warning when it was not asked for)."""
+    if forced:
+        _note(f"{mesh.name}: computing on a proxy of {size} vertices (--proxy), "
+              f"interpolated to all {mesh.n_vertices}")
+        return
+    from .geodesics import estimate_bytes, memory_budget
+
+    need, budget = estimate_bytes(mesh.n_vertices, spec.float64), memory_budget()
+    def human(n: int) -> str:
+        return f"{n / 1024**3:.1f} GiB" if n >= 1024**3 else f"{n / 1024**2:.1f} MiB"
+
+    _note(f"{mesh.name}: warning: {mesh.n_vertices} vertices need about {human(need)} on "
+          f"the exact path, over the memory budget of {human(budget)}: computing on a proxy "
+          f"of {size} vertices, interpolated to every vertex (--exact forces the exact path)")
 
 
 def _set_threads(jobs: Optional[int]) -> None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field
-from typing import Callable, Optional, Sequence
+from typing import TYPE_CHECKING, Callable, Optional, Sequence, Union
 
 import numpy as np
 
@@ -16,6 +16,9 @@ from . import dep as _dep
 from .errors import ParameterError
 from .mesh import Mesh
 from .progress import CancelCheck, ProgressCallback, Reporter
+
+if TYPE_CHECKING:
+    from .proxy import Proxy
 
 #: DEP and its ablations (need geodesics) and the spectral baselines.
 DISTANCE_KINDS = ("dep", "onestep", "agd", "d")
@@ -113,7 +116,8 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
                        cache_geodesics: bool = False,
                        progress: Optional[ProgressCallback] = None,
                        cancel: Optional[CancelCheck] = None,
-                       on_column: Optional[ColumnCallback] = None) -> DescriptorResult:
+                       on_column: Optional[ColumnCallback] = None,
+                       proxy: Union[int, str, "Proxy", None] = None) -> DescriptorResult:
     """Compute a descriptor for every vertex of ``mesh``.
 
     Parameters
@@ -135,6 +139,12 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
         ``cancel() -> bool``; True stops the work with :class:`dep_core.Cancelled`.
     on_column : callable, optional
         ``on_column(q, values)`` as soon as column ``q`` is final (scale by scale).
+    proxy : int, 'auto', Proxy or None
+        ``None`` (default): the exact path. ``K``: compute on a proxy of about K vertices and
+        interpolate to every vertex (the exact path if K >= N). ``'auto'``: the exact path if its
+        N x N work fits the memory budget, a proxy otherwise (CONTRACTS §5,
+        :func:`dep_core.proxy.choose_proxy`). A :class:`dep_core.proxy.Proxy` built from this
+        mesh is used as it is. ``result.proxy_size`` is the proxy's vertex count (None: exact).
 
     Returns
     -------
@@ -149,6 +159,12 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
     ((2562, 16), 'dep_0.01')
     """
     rep = Reporter(progress, cancel)
+    k, built = _resolve_proxy(mesh, spec, proxy)
+    if k is not None:
+        if distances is not None:
+            raise ParameterError(f"{mesh.name}: precomputed distances and a proxy exclude "
+                                 "each other")
+        return _proxy_descriptor(mesh, spec, k, built, jobs, cache, rep, cancel, on_column)
     key = None
     if cache is not None:
         key = cache_key(mesh, spec)
@@ -198,11 +214,67 @@ def estimate_seconds(n_vertices: int, spec: DescriptorSpec = DescriptorSpec()) -
     return geo + 0.2e-7 * n * n * max(1.0, len(spec.scales) / 16.0)
 
 
-def cache_key(mesh: Mesh, spec: DescriptorSpec) -> dict:
+def cache_key(mesh: Mesh, spec: DescriptorSpec, mode: str = "exact") -> dict:
+    """The cache key: mesh content, parameters, mode (``'exact'`` or ``'proxy-K'``), version."""
     from . import __version__
 
-    return {"mesh": mesh.content_hash(), "spec": spec.to_dict(), "mode": "exact",
+    return {"mesh": mesh.content_hash(), "spec": spec.to_dict(), "mode": mode,
             "version": __version__}
+
+
+def _resolve_proxy(mesh: Mesh, spec: DescriptorSpec, proxy) -> tuple[Optional[int], object]:
+    """(K or None for exact, a prebuilt Proxy or None) from the ``proxy`` argument."""
+    from .proxy import Proxy, choose_proxy
+
+    if proxy is None:
+        return None, None
+    if isinstance(proxy, Proxy):
+        if proxy.corners.shape[0] != mesh.n_vertices:
+            raise ParameterError(f"{mesh.name}: the proxy given was built for another mesh")
+        return (None, None) if proxy.target >= mesh.n_vertices else (proxy.target, proxy)
+    if isinstance(proxy, str):
+        if proxy != "auto":
+            raise ParameterError(f"proxy must be an int, 'auto' or None, got {proxy!r}")
+        return choose_proxy(mesh.n_vertices, distance_based=spec.needs_geodesics,
+                            float64=spec.float64), None
+    k = int(proxy)
+    if k < 4:
+        raise ParameterError(f"{mesh.name}: a proxy needs at least 4 vertices, got {k}")
+    return (k if k < mesh.n_vertices else None), None
+
+
+def _proxy_descriptor(mesh, spec, k, built, jobs, cache, rep, cancel, on_column) -> DescriptorResult:
+    """The descriptor computed on a proxy of about ``k`` vertices, carried to every vertex."""
+    from .proxy import build_proxy
+
+    columns = spec.column_names()
+    key = cache_key(mesh, spec, mode=f"proxy-{k}") if cache is not None else None
+    if cache is not None:
+        hit = cache.get(key)
+        size = cache.get_array("proxy_size", key)
+        if (hit is not None and hit.shape == (mesh.n_vertices, len(columns))
+                and size is not None and size.shape == (1,)):
+            rep(1.0, "cached")
+            if on_column is not None:
+                for q in range(hit.shape[1]):
+                    on_column(q, hit[:, q])
+            return DescriptorResult(hit, columns, spec, {}, from_cache=True,
+                                    proxy_size=int(size[0]))
+    timings: dict[str, float] = {}
+    px = built if built is not None else build_proxy(mesh, k, progress=rep.sub(0.0, 0.1))
+    timings["proxy"] = px.seconds
+    carried = None if on_column is None else (lambda q, v: on_column(q, px.carry(v)))
+    sub = compute_descriptor(px.mesh, spec, jobs=jobs, cache=None, progress=rep.sub(0.1, 0.98),
+                             cancel=cancel, on_column=carried)
+    timings.update(sub.timings)
+    t0 = time.perf_counter()
+    values = px.carry(sub.values)
+    timings["interpolation"] = time.perf_counter() - t0
+    rep(1.0, "done")
+    if cache is not None:
+        cache.put(key, values)
+        cache.put_array("proxy_size", key, np.array([px.size], dtype=np.int64))
+    return DescriptorResult(values, columns, spec, timings, proxy_size=px.size)
 
 
 def _cached_geodesics(mesh, spec, cache, jobs, rep, timings):
