@@ -21,8 +21,6 @@ import dep_core
 
 #: Progress signals at most this often (seconds): the GUI thread stays idle between them.
 PROGRESS_INTERVAL = 0.05
-#: First guess of the DEP wall time per vertex pair (seconds), see :func:`estimate`.
-SECONDS_PER_PAIR = 1.5e-7
 
 # Jobs still running after their window closed: kept referenced so Python does not delete a
 # QThread that is still running (which aborts the process).
@@ -35,12 +33,13 @@ def estimate(n_vertices: int, kind: str) -> tuple[float, Optional[int]]:
     Examples
     --------
     >>> t, b = estimate(1000, "dep")
-    >>> round(t, 2), b > 0
-    (0.15, True)
+    >>> 0 < t < 1, b > 0
+    (True, True)
     """
+    seconds = dep_core.estimate_seconds(n_vertices, dep_core.DescriptorSpec(kind=kind))
     if kind in ("hks", "wks"):
-        return 1e-3 * n_vertices ** 1.2 / 100 + 0.5, None
-    return SECONDS_PER_PAIR * n_vertices ** 2, int(dep_core.estimate_bytes(n_vertices))
+        return seconds, None
+    return seconds, int(dep_core.estimate_bytes(n_vertices))
 
 
 def format_seconds(seconds: float) -> str:
