@@ -24,7 +24,7 @@ from . import panels
 from .mesh_view import MeshView
 from .script import DEMO_PAIR
 from .session import COLORMAPS, KIND_LABELS, KINDS, SLOTS, Session, other
-from .worker import ComputeQueue, estimate, format_bytes, format_seconds
+from .worker import ComputeQueue, estimate, format_bytes, format_seconds, proxy_size
 
 MESH_FILTER = "Meshes (*.ply *.off *.obj *.stl *.vtk *.mesh *.msh);;All files (*)"
 MAX_RECENT = 8
@@ -365,6 +365,10 @@ class MainWindow(QMainWindow):
         mem = max((estimate(k, kind)[1] or 0) for k in n)
         msg = f"Computing {KIND_LABELS[kind]} for {' and '.join(todo)}: estimated " \
               f"~{format_seconds(secs)}"
+        proxies = [(s, proxy_size(k, kind)) for s, k in zip(todo, n)]
+        if any(p for _s, p in proxies):
+            msg += " on a proxy of about " + ", ".join(
+                f"{p} vertices for {s}" for s, p in proxies if p) + " (over the memory budget)"
         if mem:
             msg += f", {format_bytes(mem)} of memory"
         self.info.setText(msg)
@@ -400,7 +404,10 @@ class MainWindow(QMainWindow):
         self._apply_demo_pick()
         src = "from the cache" if result.from_cache else \
             f"in {format_seconds(sum(result.timings.values()))}"
-        self.info.setText(f"{KIND_LABELS.get(kind, kind)} of {slot} ready {src}.")
+        via = "" if not result.proxy_size else \
+            f", computed on a proxy of {result.proxy_size} vertices and interpolated to all " \
+            f"{self.session.meshes[slot].n_vertices}"
+        self.info.setText(f"{KIND_LABELS.get(kind, kind)} of {slot} ready {src}{via}.")
 
     def _on_job_failed(self, slot: str, kind: str, message: str) -> None:
         self.session.partial.pop((slot, kind), None)
@@ -530,6 +537,9 @@ class MainWindow(QMainWindow):
         if vals is not None and s.scale_index < vals.shape[1]:
             at = f"DEP at {s.scale_label()}" if s.kind == "dep" else s.scale_label()
             parts.append(f"{at}: {vals[i, s.scale_index]:.6g}")
+            res = s.result(slot)
+            if res is not None and res.proxy_size:
+                parts.append(f"(on a proxy of {res.proxy_size} vertices)")
         if best is not None:
             parts.append(f"best match {best[0]}:{best[1]} (distance {best[2]:.4g})")
         if truth is not None:

@@ -36,10 +36,27 @@ def estimate(n_vertices: int, kind: str) -> tuple[float, Optional[int]]:
     >>> 0 < t < 1, b > 0
     (True, True)
     """
-    seconds = dep_core.estimate_seconds(n_vertices, dep_core.DescriptorSpec(kind=kind))
     if kind in ("hks", "wks"):
-        return seconds, None
-    return seconds, int(dep_core.estimate_bytes(n_vertices))
+        return dep_core.estimate_seconds(n_vertices, dep_core.DescriptorSpec(kind=kind)), None
+    k = proxy_size(n_vertices, kind) or n_vertices  # above the budget the work is the proxy's
+    seconds = dep_core.estimate_seconds(k, dep_core.DescriptorSpec(kind=kind))
+    return seconds, int(dep_core.estimate_bytes(k))
+
+
+def proxy_size(n_vertices: int, kind: str) -> Optional[int]:
+    """The proxy size ``compute_descriptor(..., proxy="auto")`` will use, or None (exact).
+
+    Examples
+    --------
+    >>> proxy_size(1000, "dep") is None, proxy_size(200_000, "dep")
+    (True, 8000)
+    """
+    from dep_core.proxy import choose_proxy
+
+    try:
+        return choose_proxy(n_vertices, distance_based=kind not in ("hks", "wks"))
+    except dep_core.DepError:  # not even a proxy fits: the job itself will say so
+        return None
 
 
 def format_seconds(seconds: float) -> str:
@@ -94,7 +111,8 @@ class DescriptorJob(QThread):
         try:
             result = dep_core.compute_descriptor(
                 self.mesh, self.spec, jobs=self.jobs, cache=self.cache,
-                progress=self._progress, cancel=self.stop_event.is_set, on_column=self._column)
+                progress=self._progress, cancel=self.stop_event.is_set, on_column=self._column,
+                proxy="auto")  # over the memory budget: a proxy (CONTRACTS §5), as the CLI
         except dep_core.Cancelled:
             self.cancelled.emit()
         except dep_core.DepError as err:
