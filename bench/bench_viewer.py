@@ -1,0 +1,578 @@
+"""Benchmark of the viewer's responsiveness (issue 3) and its load / click targets (issue 6).
+
+    xvfb-run -a -s "-screen 0 1600x900x24" .venv/bin/python bench/bench_viewer.py \
+        [--mesh PATH] [--mesh-b PATH] [--runs 3] [--clicks 20] [--json OUT.json]
+
+Each run is a fresh process (imports, GL start-up and the numba cache load are paid in it, as a
+user pays them) with a cold descriptor cache (a new empty ``DEP_CACHE_DIR``, CONTRACTS §9). In
+one run, on the real ``MainWindow`` (``app.window``) under Xvfb:
+
+1. *Load + first render*: ``open_mesh("A", mesh)`` then ``open_mesh("B", mesh_b)`` (file read,
+   ``dep_core.load_mesh``, the VTK surface, the first frame) until both render windows finished a
+   frame showing their new mesh (VTK ``EndEvent`` + ``WaitForCompletion``: glFinish). The
+   descriptor jobs are held back during this phase ("descriptors aside", issue 6).
+   Baseline: ``dep_core.load_mesh`` of the two files alone.
+2. *Event-loop gaps*: a 10 ms ``QTimer`` records ``time.perf_counter()`` at each tick while the
+   window computes DEP (its own worker, ``dep_core.compute_descriptor``) for both views, from the
+   job submission until the queue is idle and the last refresh ran; then the same for HKS and
+   WKS (the descriptor box switched to them). Largest gap, 99th percentile, and the worker stage
+   (the last progress stage reported before the gap) and GUI events seen during the largest gap.
+   B is the same file as A by default: its job is a descriptor-cache hit once A's result is
+   stored, as in the viewer. Baseline: the same timer with the window idle for 1.5 s.
+3. *Click latency*: ``--clicks`` real clicks (``QTest.mouseClick`` on the interactor widget, at
+   the projected position of a visible vertex, alternating A and B) once the descriptors are
+   ready; the time from the click to the end of the other view's completed frame that shows
+   the new heatmap (pick, dissimilarity, recolour, markers, render). The heatmap shown is checked
+   against ``Session.dissimilarity_map``. Baseline: a plain re-render of the same view.
+
+The medians over runs are printed with the machine and written as JSON with ``--json``.
+A warm-up process compiles the numba kernels first (cached on disk, paid once per install).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_MESH = ROOT / ".." / "shared" / "data" / "FAUST_orig_6890" / "tr_reg_000.off"
+TICK_MS = 10
+GAP_GOAL = 0.250  # s, issue 3
+CLICK_GOAL = 0.100  # s, issue 6 (median, on a 163,842-vertex mesh)
+LOAD_GOAL = 10.0  # s, issue 6 (163,842 vertices)
+
+
+# ==================================================================================== machine
+def machine() -> dict:
+    model = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = float("nan")
+    return {"nproc": os.cpu_count(), "cpu": model, "python": platform.python_version(),
+            "load_avg_1min_at_start": round(load, 2)}
+
+
+# ==================================================================================== child
+class Child:
+    """One measurement run inside a fresh process (``--child``)."""
+
+    def __init__(self, args):
+        from PySide6.QtWidgets import QApplication
+
+        self.args = args
+        self.qapp = QApplication.instance() or QApplication(["bench_viewer"])
+        self.out: dict = {}
+        self.frames: dict[str, list[tuple[float, object]]] = {"A": [], "B": []}
+        self.sampler = StackSampler().start() if args.profile else None
+
+    # ------------------------------------------------------------------ event-loop helpers
+    def spin(self, seconds: float) -> None:
+        """Run the event loop for ``seconds`` (no sleeping on the GUI thread)."""
+        from PySide6.QtCore import QEventLoop, QTimer
+
+        loop = QEventLoop()
+        QTimer.singleShot(int(seconds * 1000), loop.quit)
+        loop.exec()
+
+    def spin_until(self, cond, timeout: float, what: str) -> None:
+        from PySide6.QtCore import QEventLoop, QTimer
+
+        if cond():
+            return
+        loop = QEventLoop()
+        deadline = time.perf_counter() + timeout
+        check = QTimer()
+        check.setInterval(5)
+
+        def poll():
+            if cond() or time.perf_counter() > deadline:
+                loop.quit()
+
+        check.timeout.connect(poll)
+        check.start()
+        loop.exec()
+        check.stop()
+        if not cond():
+            raise SystemExit(f"bench_viewer: timed out after {timeout:.0f} s waiting for {what}")
+
+    def drain(self) -> None:
+        """Process what is queued now (a few rounds: handlers may post more)."""
+        for _ in range(5):
+            self.qapp.processEvents()
+
+    # ------------------------------------------------------------------ frame observers
+    def watch_frames(self) -> None:
+        """Record (end time, mesh shown) of every frame of both views, GL work included."""
+        for slot, view in self.win.views.items():
+            rw = view.plotter.render_window
+
+            def on_end(_obj, _ev, slot=slot, view=view, rw=rw):
+                rw.WaitForCompletion()  # glFinish: the frame is really done
+                self.frames[slot].append((time.perf_counter(), view.mesh))
+
+            rw.AddObserver("EndEvent", on_end)
+
+    def first_frame_after(self, slot: str, t0: float, mesh=None) -> float | None:
+        for t, m in self.frames[slot]:
+            if t >= t0 and (mesh is None or m is mesh):
+                return t
+        return None
+
+    # ------------------------------------------------------------------ phases
+    def setup(self) -> None:
+        t0 = time.perf_counter()
+        from app.window import MainWindow  # noqa: the import is part of the start-up
+
+        t1 = time.perf_counter()
+        self.win = MainWindow(use_settings=False, interactive=False, cache="default")
+        self.win.show()
+        self.spin_until(lambda: self.win.isVisible() and self.win.windowHandle() is not None
+                        and self.win.windowHandle().isExposed(), 20, "the window")
+        self.spin(0.3)
+        self.out["startup"] = {"import_app_s": t1 - t0,
+                               "window_shown_s": time.perf_counter() - t1}
+        self.watch_frames()
+
+    def phase_load(self) -> None:
+        import dep_core
+
+        a, b = self.args.mesh, self.args.mesh_b
+        for p in (a, b):  # warm the OS file cache for both the baseline and the viewer
+            Path(p).read_bytes()
+        tb = time.perf_counter()
+        dep_core.load_mesh(a)
+        dep_core.load_mesh(b)
+        base = time.perf_counter() - tb
+        win = self.win
+        win.compute_missing = lambda: None  # descriptors aside: jobs are held back here
+        t0 = time.perf_counter()
+        ok = win.open_mesh("A", a) and win.open_mesh("B", b)
+        t_call = time.perf_counter() - t0
+        if not ok:
+            raise SystemExit(f"bench_viewer: cannot open the meshes: {win.errors}")
+        ma, mb = win.session.meshes["A"], win.session.meshes["B"]
+        self.spin_until(lambda: self.first_frame_after("A", t0, ma) is not None
+                        and self.first_frame_after("B", t0, mb) is not None, 60,
+                        "the first frames")
+        t_end = max(self.first_frame_after("A", t0, ma), self.first_frame_after("B", t0, mb))
+        del win.compute_missing  # back to the class's method
+        self.out["mesh"] = {"A": str(a), "B": str(b), "n_vertices": [ma.n_vertices, mb.n_vertices],
+                            "n_faces": [ma.n_faces, mb.n_faces]}
+        self.out["load"] = {"load_and_first_render_s": t_end - t0, "open_calls_s": t_call,
+                            "baseline_load_mesh_s": base}
+        self.spin(0.3)
+
+    def _tick_recorder(self):
+        from PySide6.QtCore import Qt, QTimer
+
+        ticks: list[float] = []
+        timer = QTimer()
+        timer.setTimerType(Qt.PreciseTimer)
+        timer.setInterval(TICK_MS)
+        timer.timeout.connect(lambda: ticks.append(time.perf_counter()))
+        return timer, ticks
+
+    def phase_idle(self) -> None:
+        timer, ticks = self._tick_recorder()
+        timer.start()
+        self.spin(1.5)
+        timer.stop()
+        self.out["idle"] = gap_stats(ticks, [])
+
+    def phase_gaps(self, kind: str) -> None:
+        win = self.win
+        events: list[tuple[float, str]] = []
+        q = win.queue
+        conns = [
+            (q.started, lambda s, k, n: events.append((time.perf_counter(),
+                                                       f"{s} {k}: job started"))),
+            (q.progress, lambda s, k, f, st, left: events.append(
+                (time.perf_counter(), f"{s} {k}: {st} ({f:.0%})"))),
+            (q.column, lambda s, k, i, v: events.append((time.perf_counter(),
+                                                         f"{s} {k}: column {i} arrived"))),
+            (q.finished, lambda s, k, r: events.append(
+                (time.perf_counter(), f"{s} {k}: result arrived"
+                                      f"{' (from cache)' if r.from_cache else ''}"))),
+        ]
+        for sig, fn in conns:
+            sig.connect(fn)
+        timer, ticks = self._tick_recorder()
+        timer.start()
+        self.spin(0.1)
+        t0 = time.perf_counter()
+        if kind == "dep":
+            win.compute_missing()
+        else:
+            win.session.set_kind(kind)  # the descriptor box: queues it for both views
+        if not q.busy:
+            raise SystemExit(f"bench_viewer: no {kind} job was queued")
+        self.spin_until(lambda: not q.busy, 1800, f"the {kind} jobs")
+        t_done = time.perf_counter()
+        self.spin(0.3)  # the final refresh runs after the queue went idle
+        timer.stop()
+        for sig, fn in conns:
+            sig.disconnect(fn)
+        res = [win.session.result(s, kind) for s in "AB"]
+        if any(r is None for r in res):
+            raise SystemExit(f"bench_viewer: the {kind} job failed: {win.errors}")
+        st = gap_stats([t for t in ticks if t >= t0 - TICK_MS / 1000], events, self.sampler)
+        st["compute_s"] = t_done - t0
+        st["from_cache"] = [bool(r.from_cache) for r in res]
+        self.out[f"gaps_{kind}"] = st
+
+    def _targets(self, view, n: int, rng) -> list[tuple[int, int, int]]:
+        """(qt x, qt y, expected vertex) of visible vertices, picked as the view will pick."""
+
+        widget = view.plotter.interactor
+        ratio = widget.devicePixelRatioF()
+        w, h = widget.width(), widget.height()
+        out: list[tuple[int, int, int]] = []
+        for i in rng.permutation(view.mesh.n_vertices):
+            x, y = view.world_to_display(view.mesh.vertices[i])
+            qx, qy = int(round(x / ratio)), int(round(h - y / ratio))
+            if not (10 <= qx < w - 10 and 10 <= qy < h - 10):
+                continue
+            vx, vy = int(round(qx * ratio)), int(round((h - qy) * ratio)) - 1  # as MeshView
+            j = view.pick_at(vx, vy)
+            if j is None or np.linalg.norm(view.mesh.vertices[j] - view.mesh.vertices[i]) > \
+                    3 * view._radius:  # noqa: SLF001 - a hidden vertex: the hit is elsewhere
+                continue
+            if any(j == t[2] for t in out):
+                continue
+            out.append((qx, qy, int(j)))
+            if len(out) == n:
+                break
+        return out
+
+    def phase_clicks(self) -> None:
+        from PySide6.QtCore import QPoint, Qt
+        from PySide6.QtTest import QTest
+
+        win, s = self.win, self.win.session
+        if s.kind != "dep":
+            s.set_kind("dep")
+        if s.missing("dep") and not win.queue.busy:
+            win.compute_missing()  # --no-gaps: nothing has computed them yet
+        self.spin_until(lambda: not win.queue.busy and s.normalized() is not None, 1800,
+                        "both DEP descriptors")
+        self.spin(0.3)
+        n = self.args.clicks
+        rng = np.random.default_rng(0)
+        targets = {slot: self._targets(win.views[slot], (n + 1) // 2, rng) for slot in "AB"}
+        order = [("A" if k % 2 == 0 else "B") for k in range(n)]
+        lat, settle, misses, errs, spans = [], [], 0, [], []
+        for k, slot in enumerate(order):
+            qx, qy, expect = targets[slot][k // 2]
+            other = "B" if slot == "A" else "A"
+            widget = win.views[slot].plotter.interactor
+            self.spin(0.05)
+            t0 = time.perf_counter()
+            QTest.mouseClick(widget, Qt.LeftButton, Qt.KeyboardModifier.NoModifier,
+                             QPoint(qx, qy))
+            self.spin_until(lambda: s.pick == (slot, expect) and
+                            self.first_frame_after(other, t0) is not None, 30,
+                            f"the redraw after click {k}")
+            t_frame = self.first_frame_after(other, t0)
+            self.drain()  # what else the click queued (nothing is deferred today)
+            t_settle = time.perf_counter()
+            spans.append((t0, t_settle))
+            shown = win.views[other].displayed_values()
+            want = s.dissimilarity_map(other)
+            errs.append(float(np.max(np.abs(shown - want))))
+            lat.append(t_frame - t0)
+            settle.append(t_settle - t0)
+        if max(errs) > 1e-9:
+            raise SystemExit(f"bench_viewer: the heatmap differs from the dissimilarity "
+                             f"({max(errs):.3g})")
+        # baseline: a plain re-render of a view (same scene, nothing changed)
+        base = []
+        for k in range(n):
+            view = win.views["AB"[k % 2]]
+            t0 = time.perf_counter()
+            view.plotter._render()  # noqa: SLF001 - pyvistaqt's synchronous render
+            base.append(self.frames[view.slot][-1][0] - t0)
+        if self.sampler is not None:
+            self.out["click_profile"] = self.sampler.where(spans)
+        self.out["clicks"] = {
+            "n": n, "misses": misses, "latency_s": lat, "settled_s": settle,
+            "median_s": statistics.median(lat), "max_s": max(lat),
+            "median_settled_s": statistics.median(settle),
+            "baseline_render_median_s": statistics.median(base),
+            "max_heatmap_error": max(errs)}
+
+    def run(self) -> dict:
+        self.setup()
+        self.phase_load()
+        self.phase_idle()
+        if not self.args.no_gaps:
+            self.phase_gaps("dep")
+            for kind in ("hks", "wks"):
+                self.phase_gaps(kind)
+        self.phase_clicks()
+        self.win.close()
+        self.win.queue.wait(5.0)
+        return self.out
+
+
+class StackSampler:
+    """Samples the GUI thread's Python stack every few ms (``--profile``): what blocks it."""
+
+    def __init__(self, interval: float = 0.003):
+        import threading
+
+        self.interval = interval
+        self.gui = threading.get_ident()
+        self.samples: list[tuple[float, tuple[str, ...]]] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True, name="stack-sampler")
+
+    def start(self) -> "StackSampler":
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(1.0)
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.interval):
+            frame = sys._current_frames().get(self.gui)  # noqa: SLF001 - a profiler's tool
+            stack = []
+            while frame is not None and len(stack) < 40:
+                code = frame.f_code
+                stack.append(f"{Path(code.co_filename).name}:{code.co_name}:{frame.f_lineno}")
+                frame = frame.f_back
+            self.samples.append((time.perf_counter(), tuple(stack)))
+
+    def where(self, spans: list[tuple[float, float]], file: str = "window.py") -> list[dict]:
+        """Share of the samples in ``spans`` per line of ``file`` running then (innermost)."""
+        import linecache
+        from collections import Counter
+
+        cnt: Counter = Counter()
+        total = 0
+        for t, st in self.samples:
+            if not any(a < t < b for a, b in spans):
+                continue
+            total += 1
+            hit = next((f for f in st if f.startswith(file + ":")), "(outside " + file + ")")
+            cnt[hit] += 1
+        src = {"window.py": ROOT / "app" / "window.py"}.get(file)
+        out = []
+        for key, n in cnt.most_common(8):
+            line = ""
+            if src is not None and key.count(":") == 2:
+                line = linecache.getline(str(src), int(key.rsplit(":", 1)[1])).strip()
+            out.append({"share": round(n / max(total, 1), 3), "at": key, "code": line})
+        return out
+
+    def during(self, a: float, b: float, depth: int = 14) -> list[dict]:
+        """The GUI thread's stacks sampled in (a, b), most frequent first (innermost first)."""
+        from collections import Counter
+
+        inside = [st for t, st in self.samples if a < t < b]
+        cnt = Counter(st[:depth] for st in inside)
+        times = [t for t, _ in self.samples if a < t < b]
+        lag = max(np.diff([a, *times, b])) if times else b - a
+        return [{"share": n / len(inside), "stack": list(st)} for st, n in cnt.most_common(3)] \
+            + [{"samples": len(inside), "largest_sampler_lag_s": float(lag)}]
+
+
+def gap_stats(ticks: list[float], events: list[tuple[float, str]], sampler=None) -> dict:
+    """Largest gap, 99th percentile, and what was reported around the largest gap."""
+
+    t = np.asarray(ticks)
+    if t.size < 3:
+        return {"n_ticks": int(t.size), "max_gap_s": float("nan"), "p99_gap_s": float("nan")}
+    g = np.diff(t)
+    j = int(np.argmax(g))
+    a, b = t[j], t[j + 1]
+    before = [e for te, e in events if te <= a]
+    during = [e for te, e in events if a < te <= b]
+    top = np.argsort(g)[::-1][:5]
+    extra = {}
+    if sampler is not None:
+        extra["gui_stacks_top3_gaps"] = [
+            {"gap_s": float(g[i]), "stacks": sampler.during(t[i], t[i + 1])} for i in top[:3]]
+    return {**extra, "n_ticks": int(t.size), "span_s": float(t[-1] - t[0]),
+            "max_gap_s": float(g[j]), "p99_gap_s": float(np.percentile(g, 99)),
+            "median_gap_s": float(np.median(g)),
+            "max_gap_at_s": float(a - t[0]),
+            "stage_at_max_gap": before[-1] if before else "(before the first progress report)",
+            "events_during_max_gap": during[:6],
+            "top5_gaps": [{"gap_s": float(g[i]), "at_s": float(t[i] - t[0]),
+                           "stage": next((e for te, e in reversed(events) if te <= t[i]), "")}
+                          for i in top]}
+
+
+def child_main(args) -> None:
+    out = Child(args).run()
+    Path(args.child_out).write_text(json.dumps(out))
+    os._exit(0)  # skip VTK/Qt teardown (irrelevant to the figures, and slow under Xvfb)
+
+
+# ==================================================================================== parent
+def warm_up() -> None:
+    """Compile (or load) the numba kernels once, outside the measurement."""
+    code = ("import numpy as np, dep_core, tempfile\n"
+            "from dep_core.mesh import mesh_from_arrays\n"
+            "sys_path = __import__('sys').path.insert(0, 'tests')\n"
+            "from meshgen import icosphere\n"
+            "v, f = icosphere(3)\n"
+            "m = mesh_from_arrays(v * np.array([1.0, 1.2, 0.9]), f, name='warm')\n"
+            "for k in ('dep', 'hks', 'wks'):\n"
+            "    dep_core.compute_descriptor(m, dep_core.DescriptorSpec(kind=k))\n")
+    subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True)
+
+
+def med(runs: list[dict], *path) -> float:
+    vals = []
+    for r in runs:
+        v = r
+        for p in path:
+            v = v[p]
+        vals.append(v)
+    return statistics.median(vals)
+
+
+def summarize(runs: list[dict], mach: dict, args) -> dict:
+    r0 = runs[0]
+    summ: dict = {"machine": mach, "mesh": r0["mesh"], "runs": len(runs),
+                  "load": {"median_s": med(runs, "load", "load_and_first_render_s"),
+                           "baseline_load_mesh_median_s": med(runs, "load",
+                                                              "baseline_load_mesh_s"),
+                           "all_s": [r["load"]["load_and_first_render_s"] for r in runs]},
+                  "idle_max_gap_median_s": med(runs, "idle", "max_gap_s"),
+                  "startup_import_app_median_s": med(runs, "startup", "import_app_s")}
+    for kind in ("dep", "hks", "wks"):
+        key = f"gaps_{kind}"
+        if key not in r0:
+            continue
+        worst = max(runs, key=lambda r: r[key]["max_gap_s"])
+        summ[key] = {"max_gap_median_s": med(runs, key, "max_gap_s"),
+                     "p99_gap_median_s": med(runs, key, "p99_gap_s"),
+                     "compute_median_s": med(runs, key, "compute_s"),
+                     "max_gap_all_s": [r[key]["max_gap_s"] for r in runs],
+                     "stage_at_max_gap_each_run": [r[key]["stage_at_max_gap"] for r in runs],
+                     "worst_run_top5": worst[key]["top5_gaps"],
+                     "worst_run_events_during_max_gap": worst[key]["events_during_max_gap"],
+                     "b_from_cache": r0[key]["from_cache"][1]}
+    summ["clicks"] = {"n_per_run": r0["clicks"]["n"],
+                      "median_s": med(runs, "clicks", "median_s"),
+                      "max_median_s": med(runs, "clicks", "max_s"),
+                      "max_all_s": [r["clicks"]["max_s"] for r in runs],
+                      "settled_median_s": med(runs, "clicks", "median_settled_s"),
+                      "baseline_render_median_s": med(runs, "clicks",
+                                                      "baseline_render_median_s"),
+                      "max_heatmap_error": max(r["clicks"]["max_heatmap_error"] for r in runs)}
+    summ["raw_runs"] = runs
+    return summ
+
+
+def ms(x: float) -> str:
+    return f"{x * 1000:.0f} ms"
+
+
+def print_summary(s: dict) -> None:
+    m, mesh = s["machine"], s["mesh"]
+    print(f"machine: {m['nproc']} cores, {m['cpu']}, Python {m['python']}, "
+          f"load avg {m['load_avg_1min_at_start']} at start")
+    print(f"mesh A: {Path(mesh['A']).name}, B: {Path(mesh['B']).name} "
+          f"({mesh['n_vertices'][0]:,} / {mesh['n_vertices'][1]:,} vertices); "
+          f"{s['runs']} runs (fresh process, cold descriptor cache each); medians")
+    ld = s["load"]
+    print(f"  load + first render (pair, descriptors aside): {ld['median_s']:.2f} s = "
+          f"{ld['median_s'] / ld['baseline_load_mesh_median_s']:.1f} x dep_core.load_mesh "
+          f"alone ({ld['baseline_load_mesh_median_s']:.2f} s); target <= {LOAD_GOAL:.0f} s "
+          f"at 163,842 vertices; runs: " + ", ".join(f"{x:.2f}" for x in ld["all_s"]))
+    print(f"  event-loop gaps (10 ms timer); idle baseline: largest "
+          f"{ms(s['idle_max_gap_median_s'])}")
+    for kind in ("dep", "hks", "wks"):
+        g = s.get(f"gaps_{kind}")
+        if not g:
+            continue
+        verdict = "ok" if g["max_gap_median_s"] < GAP_GOAL else "OVER"
+        print(f"    {kind.upper():<4} largest {ms(g['max_gap_median_s']):>7} ({verdict}, goal "
+              f"< {ms(GAP_GOAL)}), p99 {ms(g['p99_gap_median_s'])}, over "
+              f"{g['compute_median_s']:.1f} s of compute (B from cache: {g['b_from_cache']}); "
+              f"runs: " + ", ".join(ms(x) for x in g["max_gap_all_s"]))
+        print(f"         stage at the largest gap: " + " | ".join(g["stage_at_max_gap_each_run"]))
+    c = s["clicks"]
+    print(f"  click -> heatmap on the other view rendered ({c['n_per_run']} clicks/run): median "
+          f"{ms(c['median_s'])}, max {ms(c['max_median_s'])} (runs: "
+          + ", ".join(ms(x) for x in c["max_all_s"]) + f"); "
+          f"{c['median_s'] / c['baseline_render_median_s']:.1f} x a plain re-render "
+          f"({ms(c['baseline_render_median_s'])}); target <= {ms(CLICK_GOAL)} median at "
+          f"163,842 vertices")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--mesh", default=str(DEFAULT_MESH))
+    ap.add_argument("--mesh-b", default=None, help="mesh of view B (default: the same file)")
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--clicks", type=int, default=20)
+    ap.add_argument("--json", default=None, help="write the summary (and every run) here")
+    ap.add_argument("--no-gaps", action="store_true",
+                    help="skip the HKS/WKS/DEP gap phases (DEP is still computed for clicks)")
+    ap.add_argument("--profile", action="store_true",
+                    help="sample the GUI thread's stack (perturbs the figures a little) and "
+                         "put the stacks seen during the largest gaps in the JSON")
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--child-out", default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    args.mesh = str(Path(args.mesh).resolve())
+    args.mesh_b = str(Path(args.mesh_b).resolve()) if args.mesh_b else args.mesh
+    if args.child:
+        sys.path.insert(0, str(ROOT))
+        child_main(args)
+        return
+    for p in {args.mesh, args.mesh_b}:
+        if not Path(p).is_file():
+            sys.exit(f"{p}: not found (the FAUST data lives in ../shared/data)")
+    if not os.environ.get("DISPLAY") and os.environ.get("QT_QPA_PLATFORM") != "offscreen":
+        sys.exit('no display: run under xvfb-run -a -s "-screen 0 1600x900x24"')
+    mach = machine()
+    work = Path(tempfile.mkdtemp(prefix="dep-bench-viewer-"))
+    try:
+        warm_up()
+        runs = []
+        for r in range(args.runs):
+            env = dict(os.environ, DEP_CACHE_DIR=str(work / f"cache-{r}"))  # cold cache
+            out = work / f"run-{r}.json"
+            cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "--child-out",
+                   str(out), "--mesh", args.mesh, "--mesh-b", args.mesh_b,
+                   "--clicks", str(args.clicks)] + (["--no-gaps"] if args.no_gaps else []) \
+                + (["--profile"] if args.profile else [])
+            proc = subprocess.run(cmd, env=env, cwd=ROOT)
+            if proc.returncode != 0 or not out.exists():
+                sys.exit(f"bench_viewer: run {r} failed ({proc.returncode})")
+            runs.append(json.loads(out.read_text()))
+        summ = summarize(runs, mach, args)
+        print_summary(summ)
+        if args.json:
+            Path(args.json).write_text(json.dumps(summ, indent=1))
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
