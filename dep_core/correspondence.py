@@ -207,3 +207,110 @@ def geodesic_error(mesh_b: Mesh, predicted: Sequence[int] | np.ndarray,
         for tt in targets:
             err[rows] = np.minimum(err[rows], dist[inv[rows] - start, tt[rows]])
     return err / np.sqrt(mesh_b.total_area)
+
+
+class TruthDistances:
+    """Geodesic distances from the true target vertices of a correspondence, for many errors.
+
+    The geodesic error of CONTRACTS §8 needs d_B(p, t) for a predicted vertex p and a true
+    vertex t (and the symmetric one s). Every prediction of a pair is scored against the same
+    true vertices, so Dijkstra is run once, from the distinct true (and symmetric) vertices
+    only, and :meth:`errors` then scores any number of predictions (one per descriptor) by
+    table look-ups. The graph is undirected, so ``d(t, p) = d(p, t)``.
+
+    Parameters
+    ----------
+    mesh_b : Mesh
+        The target mesh.
+    truth : (K,) int array
+        True target vertices of the K ground-truth points.
+    symmetric : (K,) int array, optional
+        Symmetric ground truth (``.sym.vts``); the error is the smaller of the two.
+    distances : (N, N) array, optional
+        All-pairs Dijkstra distances of ``mesh_b`` that already exist (e.g. those just computed
+        for its descriptors); used as they are, nothing is recomputed.
+    full_above : float
+        When more than this share of B's vertices are true targets and ``distances`` is not
+        given, the all-pairs matrix is computed with :func:`dep_core.geodesic_distances` (the
+        same Dijkstra, multi-threaded) instead of scipy's one row at a time.
+
+    Examples
+    --------
+    >>> import dep_core
+    >>> m = dep_core.mesh_from_arrays([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    >>> td = TruthDistances(m, [0, 0])
+    >>> td.errors([1, 0]).round(4).tolist()             # 1 / sqrt(0.5), then 0
+    [1.4142, 0.0]
+    """
+
+    def __init__(self, mesh_b: Mesh, truth, symmetric=None,
+                 distances: Optional[np.ndarray] = None, full_above: float = 0.5):
+        n = mesh_b.n_vertices
+        self.truth = np.asarray(truth, dtype=np.int64).ravel()
+        self.symmetric = None if symmetric is None else \
+            np.asarray(symmetric, dtype=np.int64).ravel()
+        if self.symmetric is not None and self.symmetric.shape != self.truth.shape:
+            raise ParameterError("symmetric ground truth must have the length of truth")
+        for name, arr in (("truth", self.truth), ("symmetric", self.symmetric)):
+            if arr is not None and arr.size and (arr.min() < 0 or arr.max() >= n):
+                raise ParameterError(f"{name} vertex indices must lie in [0, {n})")
+        self.n_vertices = n
+        self.scale = 1.0 / np.sqrt(mesh_b.total_area)
+        need = self.truth if self.symmetric is None else \
+            np.concatenate([self.truth, self.symmetric])
+        rows = np.unique(need)
+        if distances is not None:
+            if distances.shape != (n, n):
+                raise ParameterError(f"distances must be ({n}, {n}), got {distances.shape}")
+            self.table, self.row_of = distances, np.arange(n)
+            self.method = "given"
+        elif rows.size > full_above * n:
+            from .geodesics import geodesic_distances
+
+            self.table, self.row_of = geodesic_distances(mesh_b), np.arange(n)
+            self.method = "all-pairs"
+        else:
+            from scipy.sparse.csgraph import dijkstra
+
+            self.table = dijkstra(mesh_b.edge_graph, directed=False, indices=rows)
+            self.row_of = np.full(n, -1, dtype=np.int64)
+            self.row_of[rows] = np.arange(rows.size)
+            self.method = "rows"
+        self.rows = rows
+
+    def errors(self, predicted) -> np.ndarray:
+        """``(K,)`` geodesic errors of predicted target vertices, in units of sqrt(area of B).
+
+        ``inf`` where prediction and truth lie in different components.
+        """
+        p = np.asarray(predicted, dtype=np.int64).ravel()
+        if p.shape != self.truth.shape:
+            raise ParameterError(f"predicted ({p.size}) and truth ({self.truth.size}) differ "
+                                 "in length")
+        if p.size and (p.min() < 0 or p.max() >= self.n_vertices):
+            raise ParameterError(f"predicted vertex indices must lie in [0, {self.n_vertices})")
+        err = np.asarray(self.table[self.row_of[self.truth], p], dtype=np.float64)
+        if self.symmetric is not None:
+            sym = np.asarray(self.table[self.row_of[self.symmetric], p], dtype=np.float64)
+            err = np.minimum(err, sym)
+        return err * self.scale
+
+
+def load_symmetric(path_a: str, path_sym_b: str, *, n_a: Optional[int] = None,
+                   n_b: Optional[int] = None) -> tuple[np.ndarray, np.ndarray]:
+    """The symmetric ground truth A -> B: A's ``.vts`` against B's ``.sym.vts`` (1-based).
+
+    Line k of ``B.sym.vts`` is the left-right mirror image on B of the point on line k of
+    ``B.vts``, so it pairs with line k of ``A.vts`` exactly as :func:`load_correspondence`
+    pairs two ``.vts`` files.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> d = tempfile.mkdtemp()
+    >>> for name, v in (("a.vts", "1\\n2\\n"), ("b.sym.vts", "3\\n1\\n")):
+    ...     _ = open(os.path.join(d, name), "w").write(v)
+    >>> [x.tolist() for x in load_symmetric(os.path.join(d, "a.vts"), os.path.join(d, "b.sym.vts"))]
+    [[0, 1], [2, 0]]
+    """
+    return load_correspondence(path_a, path_sym_b, "vts", n_a=n_a, n_b=n_b)

@@ -1,0 +1,261 @@
+"""dep_core.evaluate: the CONTRACTS §8 protocol on small generated meshes (never the real data).
+
+A bumpy icosphere and its permuted, rigidly moved copy have identical DEP descriptors up to
+rounding, so every source's true match beats every other target vertex: the AUC is exactly
+1 - 1/2 * (share of negatives that are the true match itself), and the geodesic error is 0.
+"""
+import argparse
+
+import numpy as np
+import pytest
+
+from meshgen import icosphere, write_off
+
+from dep_core import evaluate as ev
+from dep_core.correspondence import TruthDistances
+from dep_core.descriptors import DescriptorSpec, compute_descriptor
+from dep_core.errors import DepError
+from dep_core.mesh import mesh_from_arrays
+
+
+def bumpy(level=2):
+    v, f = icosphere(level)
+    # asymmetric bumps, so that no two vertices look alike
+    r = (1.0 + 0.25 * np.sin(3 * v[:, 0] + 1.0) * np.cos(2 * v[:, 1] + 0.5)
+         + 0.15 * v[:, 2] ** 3 + 0.1 * v[:, 0] * v[:, 1])
+    return v * r[:, None], f
+
+
+def moved_copy(v, f, seed=3):
+    """Permuted vertices (B's vertex perm_inv[i] is A's vertex i), rotated and translated."""
+    rng = np.random.default_rng(seed)
+    perm = rng.permutation(len(v))          # B vertex j = A vertex perm[j]
+    inv = np.argsort(perm)                  # A vertex i -> B vertex inv[i]
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    vb = v[perm] @ q.T + np.array([3.0, -1.0, 2.0])
+    return vb, inv[f], inv
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    d = tmp_path_factory.mktemp("pair")
+    va, fa = bumpy(2)
+    vb, fb, a_to_b = moved_copy(va, fa)
+    write_off(d / "a.off", va, fa)
+    write_off(d / "b.off", vb, fb)
+    (d / "a2b.map").write_text("\n".join(str(int(i)) for i in a_to_b) + "\n")
+    return d, mesh_from_arrays(va, fa, name="a"), mesh_from_arrays(vb, fb, name="b"), a_to_b
+
+
+def _dataset(d):
+    p = ev.Pair("toy", "a", "b", ("map", str(d / "a2b.map")))
+    return ev.Dataset("toy", "toy", {"a": d / "a.off", "b": d / "b.off"}, [p])
+
+
+def test_permuted_moved_copy_auc_one_and_zero_error(pair):
+    d, a, b, a_to_b = pair
+    ds = _dataset(d)
+    ds.ablations = False
+    variants = [v for v in ev.MAIN_VARIANTS if v.name in ("DEP16", "DEP100", "HKS100")]
+    run = ev.Evaluation([ds], cache=None, variants=variants).run()
+    res = run.results()["table"]["toy"]
+    sources, negatives = ev.sample_auc(np.arange(a.n_vertices), b.n_vertices)
+    ties = (negatives == a_to_b[sources][:, None]).mean()   # y = gt(x) itself counts 1/2
+    assert ties > 0
+    for name in ("DEP16", "DEP100"):
+        assert res[name]["auc"] == pytest.approx(1.0 - 0.5 * ties, abs=1e-12)
+        assert res[name]["mean_error"] == 0.0
+        assert res[name]["curve"][0] == 1.0
+    assert res["HKS100"]["auc"] > 0.99
+
+
+def test_sampling_protocol_seeds():
+    src = np.array([7, 3, 3, 9] + list(range(10, 3000)))
+    s, y = ev.sample_auc(src, 500)
+    cand = np.unique(src)
+    np.testing.assert_array_equal(
+        s, np.random.default_rng(0).choice(cand, 1000, replace=False))
+    np.testing.assert_array_equal(
+        y, np.random.default_rng(1).integers(0, 500, (1000, 200)))
+    s2, y2 = ev.sample_auc(src, 500)                     # reproducible
+    np.testing.assert_array_equal(s, s2)
+    np.testing.assert_array_equal(y, y2)
+    few, yf = ev.sample_auc([5, 2, 2, 8], 10)             # fewer than 1000: all, sorted
+    assert few.tolist() == [2, 5, 8] and yf.shape == (3, 200)
+    assert yf.max() < 10
+
+
+def test_ties_count_one_half():
+    fa = np.array([[0.0], [1.0]])
+    fb = np.array([[0.0], [2.0], [1.0], [3.0]])
+    # source 0: true 0 (d 0): negatives 0 (tie), 1 (win), 3 (win) -> 5 of 6
+    # source 1: true 2 (d 0): negatives 2 (tie), 0 (win: d 1 > 0) , 2 (tie) -> 4 of 6
+    w, dp, dn = ev.auc_wins(fa, fb, [0, 1], [0, 2], np.array([[0, 1, 3], [2, 0, 2]]))
+    assert w.tolist() == [5, 4]
+    hist = np.bincount(w, minlength=7)
+    assert ev.auc_from_wins(hist) == pytest.approx(9 / 12)
+    assert ev.pooled_threshold_auc(np.array([1.0]), np.array([1.0, 0.0, 2.0])) == 0.5
+
+
+def test_roc_area_is_the_auc():
+    rng = np.random.default_rng(5)
+    hist = rng.integers(0, 20, 2 * ev.N_NEGATIVES + 1).astype(float)
+    fpr, tpr = ev.roc_curve(hist)
+    assert np.all(np.diff(fpr) >= 0) and np.all(np.diff(tpr) >= 0)
+    area = np.sum(np.diff(fpr) * tpr[1:])                 # right-continuous step curve
+    assert area == pytest.approx(ev.auc_from_wins(hist), abs=1.0 / (2 * ev.N_NEGATIVES) + 1e-12)
+
+
+def test_error_curve_monotone_from_zero():
+    err = np.array([0.0, 0.0, 0.01, 0.2, 0.3, np.inf])
+    c = ev.error_curve(err)
+    assert c[0] == pytest.approx(2 / 6)                   # exact hits at τ = 0
+    assert np.all(np.diff(c) >= 0)
+    assert c[-1] == pytest.approx(4 / 6)                  # 0.3 and inf never within 0.25
+    st = ev.Stats()
+    st.add_errors(err)
+    s = st.summary()
+    assert s["unreachable"] == 1 and s["mean_error"] == pytest.approx(0.51 / 5)
+
+
+def _grid(n=5):
+    xs, ys = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float), indexing="ij")
+    v = np.column_stack([xs.ravel(), ys.ravel(), np.zeros(n * n)])
+    f = []
+    for i in range(n - 1):
+        for j in range(n - 1):
+            a, b, c, d = i * n + j, (i + 1) * n + j, (i + 1) * n + j + 1, i * n + j + 1
+            f += [[a, b, c], [a, c, d]]
+    return mesh_from_arrays(v, np.array(f))
+
+
+def test_vts_map_and_symmetric_readers(tmp_path):
+    (tmp_path / "a.vts").write_text("1\n3\n5\n")
+    (tmp_path / "b.vts").write_text("2\n2\n25\n")
+    (tmp_path / "b.sym.vts").write_text("24\n4\n1\n")
+    p = ev.Pair("x", "a", "b", ("vts", str(tmp_path / "a.vts"), str(tmp_path / "b.vts"),
+                                str(tmp_path / "b.sym.vts")))
+    gt = ev.pair_ground_truth(p, 5, 25)
+    assert gt.src.tolist() == [0, 2, 4] and gt.tgt.tolist() == [1, 1, 24]
+    assert gt.sym.tolist() == [23, 3, 0]
+    (tmp_path / "m.map").write_text("3\n-1\n0\n")
+    gm = ev.pair_ground_truth(ev.Pair("x", "a", "b", ("map", str(tmp_path / "m.map"))), 3, 4)
+    assert gm.src.tolist() == [0, 2] and gm.tgt.tolist() == [3, 0] and gm.sym is None
+    with pytest.raises(DepError, match="m.map"):
+        ev.pair_ground_truth(ev.Pair("x", "a", "b", ("map", str(tmp_path / "m.map"))), 4, 4)
+
+
+def test_symmetric_ground_truth_takes_the_minimum():
+    mesh = _grid(5)
+    pred, truth, sym = np.array([0, 0, 12]), np.array([24, 1, 12]), np.array([2, 24, 0])
+    both = TruthDistances(mesh, truth, sym).errors(pred)
+    one = TruthDistances(mesh, truth).errors(pred)
+    other = TruthDistances(mesh, sym).errors(pred)
+    np.testing.assert_allclose(both, np.minimum(one, other))
+    assert both[0] < one[0] and both[1] == one[1] and both[2] == 0.0
+    # the same numbers from the all-pairs path and the per-row Dijkstra path
+    full = TruthDistances(mesh, truth, sym, full_above=0.0)
+    rows = TruthDistances(mesh, truth, sym, full_above=1.0)
+    assert full.method == "all-pairs" and rows.method == "rows"
+    np.testing.assert_allclose(full.errors(pred), rows.errors(pred), rtol=1e-6)
+    assert one[0] == pytest.approx(np.sqrt(2) * 4 / 4.0, rel=1e-6)  # diagonal / sqrt(area 16)
+
+
+def test_nearest_indices_exact():
+    rng = np.random.default_rng(1)
+    for dim in (8, 60, 216):
+        a = rng.normal(size=(300, dim)) + 5.0
+        b = rng.normal(size=(400, dim)) + 5.0
+        b[7] = a[3]                                     # an exact hit
+        ref = np.argmin(((a[:, None] - b[None]) ** 2).sum(-1), axis=1)
+        got = ev.nearest_indices(a, b, block=128)
+        np.testing.assert_array_equal(got, ref)
+        assert got[3] == 7
+
+
+def test_unscaled_hks_wks_equal_the_unnormalised_area_computation(pair):
+    from dep_core import spectral
+
+    _, a, _, _ = pair
+    big = mesh_from_arrays(a.vertices * 3.0, a.faces)     # area 9x
+    for kind in ("hks", "wks"):
+        fn = getattr(spectral, kind)
+        scaled = fn(big, n=20, k=30)
+        direct = fn(big, n=20, k=30, normalize_area=False)
+        np.testing.assert_allclose(scaled / big.total_area, direct, rtol=1e-6, atol=1e-12)
+
+
+def test_shape_descriptors_equal_compute_descriptor(pair):
+    _, a, _, _ = pair
+    names = ["dep16", "onestep", "hks", "wks"]
+    got, geo = ev.shape_descriptors(a, names)
+    assert geo is not None and geo.shape == (a.n_vertices, a.n_vertices)
+    for name in names:
+        ref = compute_descriptor(a, ev._spec(name)).values
+        np.testing.assert_allclose(got[name], ref, rtol=1e-12, atol=0)
+
+
+def test_combined_blocks_weigh_the_same():
+    rng = np.random.default_rng(2)
+    ra = {"dep16": rng.normal(size=(50, 16)) * 0.01 + 1, "wks": rng.normal(size=(50, 100))}
+    rb = {"dep16": rng.normal(size=(40, 16)) * 0.01 + 1, "wks": rng.normal(size=(40, 100))}
+    fa, fb = ev.pair_features(ev.Variant("c", ("dep16", "wks")), ra, rb)
+    pooled = np.vstack([fa, fb])
+    assert pooled[:, :16].var(0).sum() == pytest.approx(1.0)
+    assert pooled[:, 16:].var(0).sum() == pytest.approx(1.0)
+
+
+def test_faust_pairs_and_process_order(tmp_path):
+    for i in (0, 1, 2, 80, 81, 95):
+        (tmp_path / f"tr_reg_{i:03d}.off").write_text("")
+    ds = ev.faust_orig(tmp_path)
+    assert len(ds.pairs) == 15
+    intra = {(p.source, p.target) for p in ds.pairs if p.group == "intra"}
+    assert intra == {("tr_reg_000", "tr_reg_001"), ("tr_reg_000", "tr_reg_002"),
+                     ("tr_reg_001", "tr_reg_002"), ("tr_reg_080", "tr_reg_081")}
+    order = ev._process_order(ds)
+    pos = {n: i for i, n in enumerate(order)}
+    assert all(pos[p.source] < pos[p.target] for p in ds.pairs)
+    cyc = ev.Dataset("c", "c", {"x": None, "y": None},
+                     [ev.Pair("c", "x", "y", ()), ev.Pair("c", "y", "x", ())])
+    assert sorted(ev._process_order(cyc)) == ["x", "y"]
+
+
+def test_bcicp_keeps_present_pairs(tmp_path):
+    vtx = tmp_path / "vtx_5k"
+    (vtx / "corres").mkdir(parents=True)
+    for n in ("cat0", "cat1", "dog0"):
+        (vtx / f"{n}.off").write_text("")
+    (vtx / "corres" / "cat1.sym.vts").write_text("1\n")
+    (tmp_path / "test_pairs.txt").write_text("cat0\tcat1\ncat0\tcat9\ndog0\tcat0\n\n")
+    ds = ev.bcicp(tmp_path, "tosca")
+    assert [(p.source, p.target) for p in ds.pairs] == [("cat0", "cat1"), ("dog0", "cat0")]
+    assert ds.pairs[0].gt[3].endswith("cat1.sym.vts") and ds.pairs[1].gt[3] is None
+    with pytest.raises(DepError, match="test_pairs.txt"):
+        (tmp_path / "test_pairs.txt").write_text("cat0 cat1 cat2\n")
+        ev.bcicp(tmp_path, "tosca")
+
+
+def test_command_line_end_to_end(pair, tmp_path):
+    d, a, b, a_to_b = pair
+    data = tmp_path / "data" / "cat_lion_pyFM"
+    data.mkdir(parents=True)
+    write_off(data / "lion-00.off", a.vertices, a.faces)
+    write_off(data / "cat-00.off", b.vertices, b.faces)
+    (data / "lion2cat").write_text("\n".join(str(int(i)) for i in a_to_b) + "\n")
+    parser = argparse.ArgumentParser()
+    ev.add_parser(parser.add_subparsers(dest="command"))
+    out = tmp_path / "out"
+    args = parser.parse_args(["evaluate", "--data", str(tmp_path / "data"), "--datasets",
+                              "catlion", "--out", str(out), "--no-cache", "--no-sweep",
+                              "--no-plots"])
+    assert ev.run(args) == 0
+    md = (out / "results.md").read_text()
+    assert "cat-lion" in md and "DEP16" in md
+    import json
+
+    res = json.loads((out / "results.json").read_text())
+    assert res["table"]["catlion"]["DEP16"]["mean_error"] == 0.0
+    bad = parser.parse_args(["evaluate", "--data", str(tmp_path / "nope"), "--no-cache"])
+    with pytest.raises(DepError, match="nope"):
+        ev.run(bad)
