@@ -221,7 +221,7 @@ DATASETS = ("faust", "faust5k", "tosca", "catlion", "shrec16")
 TITLES = {"faust": "FAUST_orig_6890", "faust5k": "FAUST_5k_BCICP",
           "tosca": "TOSCA_Isometric_5k_BCICP", "catlion": "cat_lion_pyFM",
           "shrec16": "SHREC16_cuts_sample_DPFM"}
-ROW_TITLES = {"faust": "FAUST_orig (435 pairs)", "faust:intra": "FAUST_orig intra",
+ROW_TITLES = {"faust": "FAUST_orig (all pairs)", "faust:intra": "FAUST_orig intra",
               "faust:inter": "FAUST_orig inter (paper: extra)", "faust5k": "FAUST_5k",
               "faust5k:intra": "FAUST_5k intra", "faust5k:inter": "FAUST_5k inter",
               "tosca": "TOSCA_Isometric_5k", "catlion": "cat-lion (non-isometric)",
