@@ -18,7 +18,7 @@ corresponds to ``tgt_idx[k]`` on B. The geodesic error follows CONTRACTS §8.
 from __future__ import annotations
 
 import os
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -49,7 +49,7 @@ def _read_indices(path: str) -> np.ndarray:
     return values.astype(np.int64)
 
 
-def _check_range(idx: np.ndarray, n: Optional[int], path: str, base: int) -> None:
+def _check_range(idx: np.ndarray, n: int | None, path: str, base: int) -> None:
     if idx.size and idx.min() < 0:
         raise DepError(f"{path}: vertex index {int(idx.min()) + base} is below {base} "
                        f"(this file is read as {base}-based)")
@@ -58,7 +58,7 @@ def _check_range(idx: np.ndarray, n: Optional[int], path: str, base: int) -> Non
                        f"mesh of {n} vertices (read as {base}-based)")
 
 
-def guess_kind(path_a: Optional[str], path_b: Optional[str] = None) -> str:
+def guess_kind(path_a: str | None, path_b: str | None = None) -> str:
     """The convention a file name suggests: ``.vts`` -> 'vts', no file -> 'identity', else 'map'.
 
     Examples
@@ -72,9 +72,9 @@ def guess_kind(path_a: Optional[str], path_b: Optional[str] = None) -> str:
     return "vts" if name.endswith(".vts") else "map"
 
 
-def load_correspondence(path_a: Optional[str], path_b: Optional[str] = None,
-                        kind: Optional[str] = None, *, n_a: Optional[int] = None,
-                        n_b: Optional[int] = None) -> tuple[np.ndarray, np.ndarray]:
+def load_correspondence(path_a: str | None, path_b: str | None = None,
+                        kind: str | None = None, *, n_a: int | None = None,
+                        n_b: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Read a ground-truth correspondence A -> B as index pairs.
 
     Parameters
@@ -154,7 +154,7 @@ def correspondence_lookup(src_idx: np.ndarray, tgt_idx: np.ndarray, n: int) -> n
 
 def geodesic_error(mesh_b: Mesh, predicted: Sequence[int] | np.ndarray,
                    truth: Sequence[int] | np.ndarray,
-                   symmetric: Optional[Sequence[int] | np.ndarray] = None) -> np.ndarray:
+                   symmetric: Sequence[int] | np.ndarray | None = None) -> np.ndarray:
     """Geodesic error of predicted target vertices, in units of sqrt(area) (CONTRACTS §8).
 
     Parameters
@@ -244,7 +244,7 @@ class TruthDistances:
     """
 
     def __init__(self, mesh_b: Mesh, truth, symmetric=None,
-                 distances: Optional[np.ndarray] = None, full_above: float = 0.5):
+                 distances: np.ndarray | None = None, full_above: float = 0.5):
         n = mesh_b.n_vertices
         self.truth = np.asarray(truth, dtype=np.int64).ravel()
         self.symmetric = None if symmetric is None else \
@@ -296,8 +296,8 @@ class TruthDistances:
         return err * self.scale
 
 
-def load_symmetric(path_a: str, path_sym_b: str, *, n_a: Optional[int] = None,
-                   n_b: Optional[int] = None) -> tuple[np.ndarray, np.ndarray]:
+def load_symmetric(path_a: str, path_sym_b: str, *, n_a: int | None = None,
+                   n_b: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The symmetric ground truth A -> B: A's ``.vts`` against B's ``.sym.vts`` (1-based).
 
     Line k of ``B.sym.vts`` is the left-right mirror image on B of the point on line k of

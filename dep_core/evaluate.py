@@ -34,9 +34,9 @@ import os
 import sys
 import time
 from collections import defaultdict
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Optional, Sequence
 
 import numpy as np
 
@@ -91,7 +91,7 @@ class Variant:
 
     name: str
     blocks: tuple[str, ...]
-    normalization: Optional[str] = None   # None: CONTRACTS §3 default of the kind
+    normalization: str | None = None   # None: CONTRACTS §3 default of the kind
     unscaled: bool = False                # HKS/WKS on the mesh as given (area not 1)
     weighted: bool = True
     curves: bool = True                   # also geodesic-error curves (needs NN matching)
@@ -197,7 +197,7 @@ class Pair:
     source: str
     target: str
     gt: tuple
-    group: Optional[str] = None   # 'intra' / 'inter' for FAUST
+    group: str | None = None   # 'intra' / 'inter' for FAUST
 
 
 @dataclass
@@ -238,7 +238,7 @@ def _faust_index(name: str) -> int:
     return int(name.rsplit("_", 1)[1])
 
 
-def faust_orig(root, only: Optional[Sequence[str]] = None) -> Dataset:
+def faust_orig(root, only: Sequence[str] | None = None) -> Dataset:
     """FAUST_orig_6890: every unordered pair ``i < j`` of the shapes present, identity GT.
 
     Examples
@@ -284,7 +284,7 @@ def read_test_pairs(path) -> list[tuple[str, str]]:
     return out
 
 
-def bcicp(root, key: str, limit: Optional[int] = None) -> Dataset:
+def bcicp(root, key: str, limit: int | None = None) -> Dataset:
     """A BCICP dataset (FAUST_5k, TOSCA_Isometric_5k): the test pairs whose shapes are present,
     ground truth ``A.vts`` <-> ``B.vts`` with ``B.sym.vts`` as the symmetric one."""
     root = _need(Path(root))
@@ -388,7 +388,7 @@ class GroundTruth:
 
     src: np.ndarray
     tgt: np.ndarray
-    sym: Optional[np.ndarray] = None
+    sym: np.ndarray | None = None
 
 
 def pair_ground_truth(pair: Pair, n_a: int, n_b: int) -> GroundTruth:
@@ -714,16 +714,16 @@ class _GeodesicMemo:
         elif self.inner is not None:
             self.inner.put_array(kind, key, array)
 
-    def geodesics(self) -> Optional[np.ndarray]:
+    def geodesics(self) -> np.ndarray | None:
         for (kind, _), arr in self.arrays.items():
             if kind == "geodesics":
                 return arr
         return None
 
 
-def shape_descriptors(mesh, names: Iterable[str], cache=None, jobs: Optional[int] = None,
-                      timer: Optional[Timer] = None, geodesic: str = "dijkstra"
-                      ) -> tuple[dict, Optional[np.ndarray]]:
+def shape_descriptors(mesh, names: Iterable[str], cache=None, jobs: int | None = None,
+                      timer: Timer | None = None, geodesic: str = "dijkstra"
+                      ) -> tuple[dict, np.ndarray | None]:
     """Raw descriptors of one mesh by name (:data:`RAW`), computed once, from the cache if there.
 
     The DEP-family ones share one geodesic computation; HKS and WKS share one eigensolve
@@ -794,9 +794,9 @@ class Evaluation:
         Pairs on which the normalisation sweep variants are evaluated too.
     """
 
-    def __init__(self, datasets: Sequence[Dataset], cache=None, jobs: Optional[int] = None,
-                 variants: Sequence[Variant] = MAIN_VARIANTS, sweep: Optional[set] = None,
-                 log: Optional[Log] = None):
+    def __init__(self, datasets: Sequence[Dataset], cache=None, jobs: int | None = None,
+                 variants: Sequence[Variant] = MAIN_VARIANTS, sweep: set | None = None,
+                 log: Log | None = None):
         self.datasets = list(datasets)
         self.cache = cache
         self.jobs = jobs
@@ -810,7 +810,7 @@ class Evaluation:
 
     # -- one dataset -------------------------------------------------------------------------
 
-    def run(self) -> "Evaluation":
+    def run(self) -> Evaluation:
         for ds in self.datasets:
             self._run_dataset(ds)
         return self
@@ -960,7 +960,7 @@ def _process_order(ds: Dataset) -> list[str]:
 # the geodesic-method experiment
 # ---------------------------------------------------------------------------------------------
 
-def geodesic_method_experiment(data_dir, cache=None, jobs=None, log: Optional[Log] = None,
+def geodesic_method_experiment(data_dir, cache=None, jobs=None, log: Log | None = None,
                                methods: Sequence[str] = ("dijkstra", "heat")) -> dict:
     """DEP16 with Dijkstra vs heat-method geodesics on 4 FAUST_orig shapes (6 pairs): AUC and
     mean geodesic error (the errors themselves are always measured with Dijkstra)."""
@@ -1151,7 +1151,7 @@ def write_results(res: dict, out_dir, command: str, wall: float, plots: bool = T
     with atomic_open(out / "results.json", "w") as fh:
         json.dump({**res, "command": command, "wall_seconds": wall}, fh, indent=1,
                   default=lambda o: o.tolist() if isinstance(o, np.ndarray) else str(o))
-    md = [f"# Evaluation results (generated)\n",
+    md = ["# Evaluation results (generated)\n",
           f"Command: `{command}`  \nWall time: {wall:.0f} s ({wall / 60:.1f} min)\n",
           "## Our AUC beside the paper's Table 2\n", paper_comparison(res),
           "## All datasets\n", markdown_tables(res)]
@@ -1273,7 +1273,7 @@ def _argv_of(args) -> list[str]:
     return out
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Stand-alone entry point (``python -m dep_core.evaluate``) until the CLI wires it in."""
     parser = argparse.ArgumentParser(prog="dep")
     sub = parser.add_subparsers(dest="command")

@@ -8,12 +8,11 @@ import argparse
 
 import numpy as np
 import pytest
-
 from meshgen import icosphere, write_off
 
 from dep_core import evaluate as ev
 from dep_core.correspondence import TruthDistances
-from dep_core.descriptors import DescriptorSpec, compute_descriptor
+from dep_core.descriptors import compute_descriptor
 from dep_core.errors import DepError
 from dep_core.mesh import mesh_from_arrays
 
