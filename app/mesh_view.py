@@ -78,6 +78,7 @@ class MeshView(QWidget):
         self.actor = None
         self._press: Optional[tuple[int, int]] = None
         self._radius = 0.01
+        self._gl_checked = False
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.setSpacing(2)
@@ -205,6 +206,26 @@ class MeshView(QWidget):
 
     def render(self) -> None:
         self.plotter.render()
+        if not self._gl_checked:
+            self._fit_to_gl()
+
+    def _fit_to_gl(self) -> None:
+        """Multisampling off on a software OpenGL (Mesa llvmpipe: Xvfb, VMs, remote desktops).
+
+        There 4x MSAA makes every frame ~3.5x slower (a 6890-vertex view: 74 -> 19 ms), and
+        frames are drawn on the GUI thread. Checked after the first frame (the GL context
+        exists then); a hardware GL keeps pyvista's default.
+        """
+        rw = self.plotter.render_window
+        try:
+            caps = (rw.ReportCapabilities() or "").lower()
+        except Exception:  # no context yet (not shown): try again at the next frame
+            return
+        if "renderer string" not in caps:
+            return
+        self._gl_checked = True
+        if any(s in caps for s in ("llvmpipe", "softpipe", "swrast", "software rasterizer")):
+            rw.SetMultiSamples(0)
 
     def reset_view(self, render: bool = True) -> None:
         """A front view (see :func:`default_camera`), the mesh filling most of the view."""

@@ -471,7 +471,8 @@ class MainWindow(QMainWindow):
                 clim = _finite_range(vals)
             self.views[slot].set_scalars(vals, clim, s.colormap, title)
         best, truth = s.best_match(), s.true_match()
-        for slot in SLOTS:
+        # the heatmap's view first: a click's answer is on screen after one frame, not two
+        for slot in (SLOTS if s.pick is None or s.pick[0] == "B" else SLOTS[::-1]):
             view = self.views[slot]
             if s.meshes[slot] is None:
                 continue
