@@ -139,7 +139,7 @@ class Child:
     # ------------------------------------------------------------------ phases
     def setup(self) -> None:
         t0 = time.perf_counter()
-        from app.window import MainWindow  # noqa: the import is part of the start-up
+        from app.window import MainWindow  # the import is part of the start-up
 
         t1 = time.perf_counter()
         self.win = MainWindow(use_settings=False, interactive=False, cache="default")
@@ -253,7 +253,7 @@ class Child:
             vx, vy = int(round(qx * ratio)), int(round((h - qy) * ratio)) - 1  # as MeshView
             j = view.pick_at(vx, vy)
             if j is None or np.linalg.norm(view.mesh.vertices[j] - view.mesh.vertices[i]) > \
-                    3 * view._radius:  # noqa: SLF001 - a hidden vertex: the hit is elsewhere
+                    3 * view._radius:  # a hidden vertex: the hit is elsewhere
                 continue
             if any(j == t[2] for t in out):
                 continue
@@ -278,7 +278,7 @@ class Child:
         rng = np.random.default_rng(0)
         targets = {slot: self._targets(win.views[slot], (n + 1) // 2, rng) for slot in "AB"}
         order = [("A" if k % 2 == 0 else "B") for k in range(n)]
-        lat, settle, misses, errs, spans = [], [], 0, [], []
+        lat, settle, errs, spans = [], [], [], []  # a click that misses its vertex fails
         for k, slot in enumerate(order):
             qx, qy, expect = targets[slot][k // 2]
             other = "B" if slot == "A" else "A"
@@ -287,11 +287,12 @@ class Child:
             t0 = time.perf_counter()
             QTest.mouseClick(widget, Qt.LeftButton, Qt.KeyboardModifier.NoModifier,
                              QPoint(qx, qy))
-            self.spin_until(lambda: s.pick == (slot, expect) and
+            self.spin_until(lambda slot=slot, expect=expect, other=other, t0=t0:
+                            s.pick == (slot, expect) and
                             self.first_frame_after(other, t0) is not None, 30,
                             f"the redraw after click {k}")
             t_frame = self.first_frame_after(other, t0)
-            self.drain()  # what else the click queued (nothing is deferred today)
+            self.drain()  # what the click queued: the plot's draw_idle, the camera's release
             t_settle = time.perf_counter()
             spans.append((t0, t_settle))
             shown = win.views[other].displayed_values()
@@ -307,12 +308,13 @@ class Child:
         for k in range(n):
             view = win.views["AB"[k % 2]]
             t0 = time.perf_counter()
-            view.plotter._render()  # noqa: SLF001 - pyvistaqt's synchronous render
+            view.plotter._render()  # pyvistaqt's synchronous render
             base.append(self.frames[view.slot][-1][0] - t0)
         if self.sampler is not None:
             self.out["click_profile"] = self.sampler.where(spans)
+            self.out["click_stacks"] = self.sampler.common(spans)
         self.out["clicks"] = {
-            "n": n, "misses": misses, "latency_s": lat, "settled_s": settle,
+            "n": n, "latency_s": lat, "settled_s": settle,
             "median_s": statistics.median(lat), "max_s": max(lat),
             "median_settled_s": statistics.median(settle),
             "baseline_render_median_s": statistics.median(base),
@@ -344,7 +346,7 @@ class StackSampler:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True, name="stack-sampler")
 
-    def start(self) -> "StackSampler":
+    def start(self) -> StackSampler:
         self._thread.start()
         return self
 
@@ -354,7 +356,7 @@ class StackSampler:
 
     def _run(self) -> None:
         while not self._stop.wait(self.interval):
-            frame = sys._current_frames().get(self.gui)  # noqa: SLF001 - a profiler's tool
+            frame = sys._current_frames().get(self.gui)  # a profiler's tool
             stack = []
             while frame is not None and len(stack) < 40:
                 code = frame.f_code
@@ -383,6 +385,15 @@ class StackSampler:
                 line = linecache.getline(str(src), int(key.rsplit(":", 1)[1])).strip()
             out.append({"share": round(n / max(total, 1), 3), "at": key, "code": line})
         return out
+
+    def common(self, spans: list[tuple[float, float]], depth: int = 8) -> list[dict]:
+        """The most frequent innermost ``depth`` frames of the samples in ``spans``."""
+        from collections import Counter
+
+        inside = [st[:depth] for t, st in self.samples if any(a < t < b for a, b in spans)]
+        cnt = Counter(inside)
+        return [{"share": round(n / len(inside), 3), "stack": list(st)}
+                for st, n in cnt.most_common(6)]
 
     def during(self, a: float, b: float, depth: int = 14) -> list[dict]:
         """The GUI thread's stacks sampled in (a, b), most frequent first (innermost first)."""
@@ -514,7 +525,7 @@ def print_summary(s: dict) -> None:
               f"< {ms(GAP_GOAL)}), p99 {ms(g['p99_gap_median_s'])}, over "
               f"{g['compute_median_s']:.1f} s of compute (B from cache: {g['b_from_cache']}); "
               f"runs: " + ", ".join(ms(x) for x in g["max_gap_all_s"]))
-        print(f"         stage at the largest gap: " + " | ".join(g["stage_at_max_gap_each_run"]))
+        print("         stage at the largest gap: " + " | ".join(g["stage_at_max_gap_each_run"]))
     c = s["clicks"]
     print(f"  click -> heatmap on the other view rendered ({c['n_per_run']} clicks/run): median "
           f"{ms(c['median_s'])}, max {ms(c['max_median_s'])} (runs: "
@@ -522,6 +533,8 @@ def print_summary(s: dict) -> None:
           f"{c['median_s'] / c['baseline_render_median_s']:.1f} x a plain re-render "
           f"({ms(c['baseline_render_median_s'])}); target <= {ms(CLICK_GOAL)} median at "
           f"163,842 vertices")
+    print(f"    until the GUI is idle again (picked view redrawn twice, descriptor plot): "
+          f"median {ms(c['settled_median_s'])}")
 
 
 def main() -> None:
@@ -562,7 +575,7 @@ def main() -> None:
                    str(out), "--mesh", args.mesh, "--mesh-b", args.mesh_b,
                    "--clicks", str(args.clicks)] + (["--no-gaps"] if args.no_gaps else []) \
                 + (["--profile"] if args.profile else [])
-            proc = subprocess.run(cmd, env=env, cwd=ROOT)
+            proc = subprocess.run(cmd, env=env, cwd=ROOT, check=False)
             if proc.returncode != 0 or not out.exists():
                 sys.exit(f"bench_viewer: run {r} failed ({proc.returncode})")
             runs.append(json.loads(out.read_text()))
