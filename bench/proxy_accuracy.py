@@ -10,7 +10,7 @@
    the error relative to the column's spread over the surface (median |p - e| / std(e)) and the
    correlation of p with e.
 2. *Matching*: AUC (CONTRACTS §8, ``dep_core.evaluate.sample_auc`` / ``auc_wins``: 1000 sources,
-   200 negatives, ties 1/2) on FAUST_orig_6890 pairs (000 -> 001 same subject, 000 -> 010 another
+   200 negatives, ties 1/2) on FAUST_orig_6890 pairs (000 -> 001 same subject, 000 -> 080 another
    subject; identity ground truth), raw DEP16, exact vs both shapes on 2000-vertex proxies.
 
 The research data is read, never copied. Prints tables; ``--json`` keeps the numbers.
@@ -108,6 +108,7 @@ def main(argv=None) -> int:
     ap.add_argument("--data", type=Path, default=ROOT / ".." / "shared" / "data")
     ap.add_argument("--json", default=None)
     ap.add_argument("--skip-faust-fine", action="store_true")
+    ap.add_argument("--skip-sphere", action="store_true")
     args = ap.parse_args(argv)
     import os
 
@@ -118,11 +119,12 @@ def main(argv=None) -> int:
     from make_large import bumpy_icosphere
 
     result: dict = {}
-    V, F = bumpy_icosphere(5)
-    result["sphere"] = study_errors(dep_core.mesh_from_arrays(V, F, name="bumpy5"),
-                                    (2000, 4000, 8000), "bumpy icosphere level 5")
+    if not args.skip_sphere:
+        V, F = bumpy_icosphere(5)
+        result["sphere"] = study_errors(dep_core.mesh_from_arrays(V, F, name="bumpy5"),
+                                        (2000, 4000, 8000), "bumpy icosphere level 5")
     result["auc"] = study_auc(args.data, [("tr_reg_000", "tr_reg_001"),
-                                          ("tr_reg_000", "tr_reg_010")], 2000)
+                                          ("tr_reg_000", "tr_reg_080")], 2000)
     if not args.skip_faust_fine:
         m = dep_core.load_mesh(args.data / "FAUST_orig_6890" / "tr_reg_000.off")
         U, G = igl.upsample(m.vertices, m.faces)
