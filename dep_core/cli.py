@@ -111,6 +111,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("cache", help="the descriptor cache")
     p.add_argument("action", choices=("info", "clear"))
     p.set_defaults(func=cmd_cache)
+
+    from . import evaluate  # argparse set-up only; the evaluation imports its numerics lazily
+
+    evaluate.add_parser(sub).set_defaults(func=evaluate.run)
     return parser
 
 
