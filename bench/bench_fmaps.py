@@ -1,0 +1,388 @@
+"""Functional maps (issue 5): quality on FAUST_5k_BCICP inter-subject pairs, the pyFM peer side by
+side, the paper's Fig. 9 / Fig. 11 experiments, and the pipeline's speed.
+
+Usage (from the repository root, venv active)::
+
+    python bench/bench_fmaps.py quality            # ours on the 11 FAUST inter pairs (table row)
+    python bench/bench_fmaps.py peer               # pyFM (pip install pyfmaps) on the same pairs
+    python bench/bench_fmaps.py table              # both + docs/results/fmaps/comparison.md
+    python bench/bench_fmaps.py speed              # pipeline time on two ~5000-vertex meshes
+    python bench/bench_fmaps.py figures [--pairs 4]   # Figs 9 / 11 curves -> docs/results/fmaps/
+
+Data are read from ``DEP_DATA`` (default ``/work/shared/data``); nothing of it is written out
+except error statistics. Ground truth (FAUST_5k_BCICP SOURCE.md): ``A.vts`` line k and ``B.vts``
+line k are the same point, 1-based; ``*.sym.vts`` is the left-right symmetric ground truth.
+The error is CONTRACTS §8's: Dijkstra distance on the target's edge graph / sqrt(target area),
+the mean over the ground-truth points.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import dep_core  # noqa: E402
+from dep_core.correspondence import geodesic_error  # noqa: E402
+
+DATA = Path(os.environ.get("DEP_DATA", "/work/shared/data"))
+OUT = ROOT / "docs" / "results" / "fmaps"
+TAUS = np.linspace(0.0, 0.25, 101)
+
+
+# ------------------------------------------------------------------------------------------------
+# datasets
+# ------------------------------------------------------------------------------------------------
+
+def _subject(name: str) -> int:
+    return int(name.rsplit("_", 1)[1]) // 10
+
+
+def _bcicp_pairs(folder: str) -> list[tuple[str, str]]:
+    root = DATA / folder
+    have = {p.stem for p in (root / "vtx_5k").glob("*.off")}
+    pairs = []
+    for line in (root / "test_pairs.txt").read_text().split("\n"):
+        parts = line.split()
+        if len(parts) == 2 and parts[0] in have and parts[1] in have:
+            pairs.append((parts[0], parts[1]))
+    return pairs
+
+
+def faust_pairs(kind: str) -> list[tuple[str, str]]:
+    """FAUST_5k_BCICP test pairs present here; kind 'inter' | 'intra'."""
+    pairs = _bcicp_pairs("FAUST_5k_BCICP")
+    inter = [p for p in pairs if _subject(p[0]) != _subject(p[1])]
+    return inter if kind == "inter" else [p for p in pairs if p not in inter]
+
+
+def _vts(folder: str, name: str, sym: bool = False) -> np.ndarray:
+    path = DATA / folder / "vtx_5k" / "corres" / f"{name}{'.sym' if sym else ''}.vts"
+    return np.loadtxt(path, dtype=np.int64).ravel() - 1  # 1-based on disk
+
+
+class Pair:
+    """Source, target, ground truth (src_idx, tgt_idx, sym_idx or None) of one test pair."""
+
+    def __init__(self, label, path_a, path_b, src, tgt, sym):
+        self.label, self.path_a, self.path_b = label, str(path_a), str(path_b)
+        self.src, self.tgt, self.sym = src, tgt, sym
+        self._meshes = None
+
+    def meshes(self):
+        if self._meshes is None:
+            self._meshes = dep_core.load_mesh(self.path_a), dep_core.load_mesh(self.path_b)
+        return self._meshes
+
+
+def bcicp_pair(folder: str, a: str, b: str) -> Pair:
+    src = _vts(folder, a)
+    tgt = _vts(folder, b)
+    sym_path = DATA / folder / "vtx_5k" / "corres" / f"{b}.sym.vts"
+    sym = _vts(folder, b, sym=True) if sym_path.exists() else None
+    root = DATA / folder / "vtx_5k"
+    return Pair(f"{a}-{b}", root / f"{a}.off", root / f"{b}.off", src, tgt, sym)
+
+
+def cat_lion_pair() -> Pair:
+    root = DATA / "cat_lion_pyFM"
+    tgt = np.loadtxt(root / "lion2cat", dtype=np.int64).ravel()
+    src = np.arange(tgt.size)
+    return Pair("lion-cat", root / "lion-00.off", root / "cat-00.off", src, tgt, None)
+
+
+def dataset(name: str, n_pairs: int | None = None) -> list[Pair]:
+    if name in ("faust_inter", "faust_intra"):
+        pairs = [bcicp_pair("FAUST_5k_BCICP", a, b) for a, b in faust_pairs(name[6:])]
+    elif name == "tosca":
+        pairs = [bcicp_pair("TOSCA_Isometric_5k_BCICP", a, b)
+                 for a, b in _bcicp_pairs("TOSCA_Isometric_5k_BCICP")]
+        if n_pairs:  # one pair per class first, so a small run still spans the classes
+            seen, first, rest = set(), [], []
+            for p in pairs:
+                cls = p.label.rstrip("-0123456789").split("-")[0].rstrip("0123456789")
+                (rest if cls in seen else first).append(p)
+                seen.add(cls)
+            pairs = first + rest
+    elif name == "cat_lion":
+        pairs = [cat_lion_pair()]
+    else:
+        raise SystemExit(f"unknown dataset {name!r}")
+    return pairs[:n_pairs] if n_pairs else pairs
+
+
+def errors_of(pair: Pair, target_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """Per ground-truth point errors without and (if available) with the symmetric GT."""
+    _, mesh_b = pair.meshes()
+    pred = np.asarray(target_idx)[pair.src]
+    plain = geodesic_error(mesh_b, pred, pair.tgt)
+    sym = geodesic_error(mesh_b, pred, pair.tgt, pair.sym) if pair.sym is not None else None
+    return plain, sym
+
+
+def curve(err: np.ndarray) -> np.ndarray:
+    return (err[:, None] <= TAUS[None, :]).mean(axis=0)
+
+
+# ------------------------------------------------------------------------------------------------
+# methods
+# ------------------------------------------------------------------------------------------------
+
+_CACHE = None
+
+
+def _cache():
+    global _CACHE
+    if _CACHE is None:
+        _CACHE = dep_core.default_cache()
+    return _CACHE
+
+
+def descriptors(mesh, kind: str, n_keep: int | None = None, distances=None):
+    """Descriptor of one mesh (cached on disk); DEP16 by default, HKS/WKS 100 dims.
+
+    ``n_keep``: the paper's Fig. 9 choice, 6 equally spaced columns (first, last and the
+    multiples of 20 of DEP100 / HKS100 / WKS100)."""
+    if kind == "dep":
+        spec = dep_core.DescriptorSpec(kind="dep")
+    elif kind == "dep100":
+        spec = dep_core.DescriptorSpec(kind="dep", scales=dep_core.uniform_scales(100))
+    else:
+        spec = dep_core.DescriptorSpec(kind=kind)
+    vals = dep_core.compute_descriptor(mesh, spec, cache=_cache(), distances=distances).values
+    if n_keep:
+        cols = np.unique(np.linspace(0, vals.shape[1] - 1, n_keep).round().astype(int))
+        vals = vals[:, cols]
+    return vals
+
+
+def run_ours(pair: Pair, descriptor="wks+dep", **options):
+    """Our pipeline; returns (target_idx, seconds after descriptors)."""
+    from dep_core import fmaps
+
+    mesh_a, mesh_b = pair.meshes()
+    need_g = options.get("operator", fmaps.DEFAULT_OPERATOR) not in ("lbo",)
+    g_a = g_b = None
+    if need_g:
+        g_a = dep_core.geodesic_distances(mesh_a)
+        g_b = dep_core.geodesic_distances(mesh_b)
+    parts_a, parts_b = [], []
+    for kind in descriptor.split("+"):
+        parts_a.append(descriptors(mesh_a, kind, distances=g_a))
+        parts_b.append(descriptors(mesh_b, kind, distances=g_b))
+    da, db = np.hstack(parts_a), np.hstack(parts_b)
+    t0 = time.perf_counter()
+    tgt, _ = fmaps.fmap_match(mesh_a, mesh_b, da, db, distances_a=g_a, distances_b=g_b,
+                              **options)
+    return tgt, time.perf_counter() - t0
+
+
+def run_peer(pair: Pair, orient: bool = True):
+    """pyFM's own pipeline (README quickstart): WKS, its orientation term, ZoomOut 30 -> 110."""
+    from pyFM.functional import FunctionalMapping
+    from pyFM.mesh import TriMesh
+
+    # FunctionalMapping(mesh1, mesh2).get_p2p() maps mesh2 -> mesh1, so mesh1 = target (B)
+    m1 = TriMesh.load(pair.path_b, area_normalize=True, center=True)
+    m2 = TriMesh.load(pair.path_a, area_normalize=True, center=True)
+    t0 = time.perf_counter()
+    model = FunctionalMapping(m1, m2)
+    model.preprocess(descr_type="WKS", subsample_step=2)
+    model.fit(K=30, w_descr=1e0, w_lap=1e-1, w_dcomm=1e0, w_orient=1e0 if orient else 0.0)
+    fm = model.zoomout_refine(nit=16, step=5)
+    p2p = model.get_p2p(fm)
+    return np.asarray(p2p), time.perf_counter() - t0
+
+
+# ------------------------------------------------------------------------------------------------
+# commands
+# ------------------------------------------------------------------------------------------------
+
+def evaluate(pairs, fn, label, verbose=True):
+    rows, plain_all, sym_all, secs = [], [], [], []
+    for pair in pairs:
+        tgt, dt = fn(pair)
+        plain, sym = errors_of(pair, tgt)
+        plain_all.append(plain)
+        if sym is not None:
+            sym_all.append(sym)
+        secs.append(dt)
+        rows.append((pair.label, float(plain.mean()),
+                     float(sym.mean()) if sym is not None else float("nan"), dt))
+        if verbose:
+            print(f"  {label:28s} {pair.label:24s} plain {rows[-1][1]:.4f}  sym {rows[-1][2]:.4f}"
+                  f"  {dt:5.1f} s", flush=True)
+    plain = np.concatenate(plain_all)
+    sym = np.concatenate(sym_all) if sym_all else None
+    return {"label": label, "rows": rows, "mean_plain": float(np.mean([r[1] for r in rows])),
+            "mean_sym": float(np.mean([r[2] for r in rows])) if sym_all else float("nan"),
+            "curve_plain": curve(plain).tolist(),
+            "curve_sym": curve(sym).tolist() if sym is not None else None,
+            "seconds": float(np.median(secs))}
+
+
+def _save(name: str, result) -> None:
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / f"{name}.json").write_text(json.dumps(result, indent=1))
+
+
+def cmd_quality(args):
+    pairs = dataset("faust_inter", args.pairs)
+    opts = json.loads(args.options) if args.options else {}
+    res = evaluate(pairs, lambda p: run_ours(p, args.descriptor, **opts), "ours")
+    res["options"], res["descriptor"] = opts, args.descriptor
+    print(f"ours ({args.descriptor}, {opts}): mean plain {res['mean_plain']:.4f}  "
+          f"sym {res['mean_sym']:.4f}  median {res['seconds']:.1f} s/pair")
+    if not args.no_save:
+        _save("faust_inter_ours", res)
+    return res
+
+
+def cmd_peer(args):
+    pairs = dataset("faust_inter", args.pairs)
+    out = {}
+    for orient in (True, False):
+        label = "pyFM WKS+orient+ZoomOut" if orient else "pyFM WKS+ZoomOut (no orient)"
+        res = evaluate(pairs, lambda p: run_peer(p, orient), label)
+        print(f"{label}: mean plain {res['mean_plain']:.4f}  sym {res['mean_sym']:.4f}")
+        out["orient" if orient else "no_orient"] = res
+        if not args.no_save:
+            _save("faust_inter_peer_" + ("orient" if orient else "no_orient"), res)
+    return out
+
+
+def cmd_table(args):
+    """Markdown table from the saved JSON results of `quality` and `peer`."""
+    rows = []
+    for name, label in (("faust_inter_ours", "ours: fmap_match defaults"),
+                        ("faust_inter_peer_orient", "pyFM: WKS + orientation + ZoomOut"),
+                        ("faust_inter_peer_no_orient", "pyFM: WKS + ZoomOut, no orientation")):
+        path = OUT / f"{name}.json"
+        if not path.exists():
+            continue
+        r = json.loads(path.read_text())
+        rows.append((label, r))
+    lines = ["| method | mean error, sym. GT accepted | mean error, no sym. | s/pair |",
+             "|---|---|---|---|"]
+    for label, r in rows:
+        lines.append(f"| {label} | {r['mean_sym']:.4f} | {r['mean_plain']:.4f} | "
+                     f"{r['seconds']:.1f} |")
+    if rows:
+        lines += ["", "Per pair (plain / sym):", "",
+                  "| pair | " + " | ".join(label for label, _ in rows) + " |",
+                  "|---|" + "---|" * len(rows)]
+        for i, row in enumerate(rows[0][1]["rows"]):
+            cells = [f"{r['rows'][i][1]:.3f} / {r['rows'][i][2]:.3f}" for _, r in rows]
+            lines.append(f"| {row[0]} | " + " | ".join(cells) + " |")
+    text = "\n".join(lines) + "\n"
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / "comparison.md").write_text(text)
+    print(text)
+
+
+def cmd_speed(args):
+    """fmap_match on two ~5000-vertex FAUST_5k meshes, after descriptors and geodesics."""
+    from dep_core import fmaps
+
+    pair = dataset("faust_inter", 1)[0]
+    mesh_a, mesh_b = pair.meshes()
+    g_a, g_b = dep_core.geodesic_distances(mesh_a), dep_core.geodesic_distances(mesh_b)
+    da = np.hstack([descriptors(mesh_a, k, distances=g_a) for k in ("wks", "dep")])
+    db = np.hstack([descriptors(mesh_b, k, distances=g_b) for k in ("wks", "dep")])
+    times = []
+    for _ in range(args.runs):
+        t0 = time.perf_counter()
+        fmaps.fmap_match(mesh_a, mesh_b, da, db, distances_a=g_a, distances_b=g_b)
+        times.append(time.perf_counter() - t0)
+    # baseline (CONTRACTS §9): one scipy Dijkstra over all sources of the same graph
+    from scipy.sparse.csgraph import dijkstra
+
+    t0 = time.perf_counter()
+    dijkstra(mesh_b.edge_graph, directed=False)
+    base = time.perf_counter() - t0
+    med = float(np.median(times))
+    print(f"fmap_match {mesh_a.n_vertices} -> {mesh_b.n_vertices} vertices: median {med:.2f} s "
+          f"over {args.runs} runs (all: {', '.join(f'{t:.2f}' for t in times)}); "
+          f"one scipy all-pairs Dijkstra: {base:.2f} s; ratio {med / base:.2f}")
+
+
+FIG9_DESCRIPTORS = ("hks", "wks", "dep")
+FIG11_OPERATORS = ("lbo", "dep", "lbo+dep", "lbo+dis")
+
+
+def cmd_figures(args):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sets = args.datasets.split(",")
+    summary = {}
+    for fig, variants in (("fig9", FIG9_DESCRIPTORS), ("fig11", FIG11_OPERATORS)):
+        if args.only and fig != args.only:
+            continue
+        fig_obj, axes = plt.subplots(1, len(sets), figsize=(4.2 * len(sets), 3.6), squeeze=False)
+        for ax, ds in zip(axes[0], sets):
+            pairs = dataset(ds, args.pairs)
+            for v in variants:
+                if fig == "fig9":   # vary the descriptor (6 columns of the 100-dim version)
+                    kind = "dep100" if v == "dep" else v
+                    fn = (lambda p, kind=kind: run_ours(
+                        p, kind, operator="lbo", orientation=False, zoomout=False,
+                        n_keep=6))
+                else:               # vary the operator, HKS + WKS as the constraints
+                    fn = (lambda p, v=v: run_ours(p, "hks+wks", operator=v, orientation=False,
+                                                  zoomout=False, n_keep=6))
+                res = evaluate(pairs, fn, f"{fig} {ds} {v}")
+                key = "curve_sym" if res["curve_sym"] is not None else "curve_plain"
+                mean = res["mean_sym"] if res["curve_sym"] is not None else res["mean_plain"]
+                summary[f"{fig}/{ds}/{v}"] = {"mean": mean, "mean_plain": res["mean_plain"],
+                                             "pairs": len(pairs)}
+                ax.plot(TAUS, res[key], label=f"{v.upper()} ({mean:.3f})")
+            ax.set_title(f"{ds} ({len(pairs)} pairs)")
+            ax.set_xlabel("geodesic error / sqrt(area)")
+            ax.set_ylabel("fraction of points")
+            ax.set_ylim(0, 1)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+        fig_obj.tight_layout()
+        OUT.mkdir(parents=True, exist_ok=True)
+        fig_obj.savefig(OUT / f"{fig}.png", dpi=110)
+        print(f"wrote {OUT / (fig + '.png')}")
+    prev = OUT / "figures.json"
+    old = json.loads(prev.read_text()) if prev.exists() else {}
+    old.update(summary)
+    prev.write_text(json.dumps(old, indent=1))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    for name in ("quality", "peer"):
+        p = sub.add_parser(name)
+        p.add_argument("--pairs", type=int, default=None, help="only the first N pairs")
+        p.add_argument("--no-save", action="store_true")
+        if name == "quality":
+            p.add_argument("--descriptor", default="wks+dep")
+            p.add_argument("--options", default="", help="JSON dict of fmap_match options")
+    sub.add_parser("table")
+    p = sub.add_parser("speed")
+    p.add_argument("--runs", type=int, default=3)
+    p = sub.add_parser("figures")
+    p.add_argument("--pairs", type=int, default=4)
+    p.add_argument("--datasets", default="faust_intra,faust_inter,tosca,cat_lion")
+    p.add_argument("--only", choices=("fig9", "fig11"), default=None)
+    args = ap.parse_args(argv)
+    {"quality": cmd_quality, "peer": cmd_peer, "table": cmd_table, "speed": cmd_speed,
+     "figures": cmd_figures}[args.cmd](args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,584 @@
+"""Dense correspondence with functional maps driven by DEP (paper Section 7.2).
+
+A functional map ``C`` (``k_B x k_A``) carries functions on A, written in A's Laplace–Beltrami
+basis ``Φ_A`` (unit area, ``Φᵀ M Φ = I``), to functions on B: ``f_B ≈ Φ_B C Φ_A⁺ f_A`` with
+``Φ⁺ = Φᵀ M``. It is the minimiser of a sum of quadratic terms (each normalised to a mean
+curvature of 1, then weighted):
+
+* descriptor preservation ``‖C F_A − F_B‖²``, ``F = Φ⁺ d`` (Ovsjanikov et al. 2012);
+* descriptor commutativity ``Σ_d ‖C D_A − D_B C‖²``, ``D = Φ⁺ diag(d) Φ`` (Nogneng &
+  Ovsjanikov 2017: preserving products with the descriptors);
+* commutativity with an operator: the Laplacian (``'lbo'``, a mask on ``C_ij`` from the
+  eigenvalues: the resolvent form of Ren et al. 2019 by default), the DEP score operator
+  ``Š = (I − r A_δ)⁻¹`` (``'dep'``, Eq. 13/14, δ = 1, c = 0.1; reduced as ``Φ⁺ Š Φ = Φᵀ M (Š Φ)``
+  by k linear solves, never formed densely), the geodesic-distance operator
+  ``f ↦ ∫ G(·, y) f(y) dy`` (``'dis'``, ``Φᵀ M G M Φ`` with G in units of sqrt(area), Aflalo et al.
+  2016), or sums (``'lbo+dep'``, ``'lbo+dis'``: the paper's Fig. 11);
+* orientation preservation (Ren et al. 2018): for each descriptor f, commutativity with the
+  operator ``g ↦ ⟨n, ∇f × ∇g⟩``; intrinsic descriptors cannot tell left from right, this term
+  can (its sign flips under a mirror image).
+
+Every term is a quadratic form in ``vec(C)``; its Hessian is assembled once (Kronecker
+structure, one BLAS product per term) and the energy is minimised with scipy's L-BFGS-B on the
+free entries (the first column is fixed: constants map to constants).
+
+Point-to-point conversion (:func:`fmap_to_p2p`): vertex x of A goes to the vertex y of B whose
+transported embedding ``Φ_B[y] C`` is nearest to ``Φ_A[x]`` (the pull-back relation
+``Φ_B C ≈ Π_{B→A} Φ_A`` read from A's side). Conversely :func:`fmap_from_p2p` builds
+``C = (Φ_A⁺ Φ_B[T])ᵀ`` from a map T: A → B; both together are ZoomOut (Melzi et al. 2019):
+alternate them at growing k.
+
+Descriptors enter as functions: each column is z-scored with statistics pooled over both
+shapes (the same affine map on both, so ``d_B = d_A ∘ T`` still holds), which puts the
+columns of every kind (raw DEP, HKS, WKS) on one scale; CONTRACTS §3's matching defaults are for
+nearest neighbours in descriptor space and are not used here.
+
+See :func:`fmap_match` for the whole pipeline (the function ``dep match --method fmap`` calls).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+import scipy.optimize as sopt
+import scipy.sparse as sp
+
+from .errors import ParameterError
+from .mesh import Mesh
+
+OPERATORS = ("none", "lbo", "dep", "dis", "lbo+dep", "lbo+dis")
+DEFAULT_OPERATOR = "lbo+dep"
+ORIENTATIONS = ("preserving", "reversing", "none")
+
+#: Defaults chosen on FAUST_5k_BCICP inter-subject pairs (docs/results/fmaps/README.md).
+DEFAULTS = dict(
+    k=30,                 # basis size of the optimised map
+    k_final=110,          # ZoomOut up to this size
+    zoomout_step=5,
+    operator=DEFAULT_OPERATOR,
+    orientation="preserving",
+    w_descr=1.0,
+    w_dcomm=1.0,
+    w_lap=0.1,
+    w_op=0.1,
+    w_orient=1.0,
+    delta=1.0,
+    c=0.1,
+    max_descriptors=64,
+)
+
+
+# ------------------------------------------------------------------------------------------------
+# bases and reduced operators
+# ------------------------------------------------------------------------------------------------
+
+@dataclass
+class Basis:
+    """A unit-area Laplace–Beltrami basis of one mesh.
+
+    Attributes
+    ----------
+    mesh : Mesh
+    evals : (k,) eigenvalues (unit area), ascending
+    evecs : (N, k) M-orthonormal eigenfunctions
+    mass : (N,) barycentric areas scaled to total 1
+    scale : float, sqrt of the mesh's area (lengths are divided by it)
+    """
+
+    mesh: Mesh
+    evals: np.ndarray
+    evecs: np.ndarray
+    mass: np.ndarray
+    scale: float
+    _grads: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def k(self) -> int:
+        return self.evals.size
+
+    def project(self, f: np.ndarray, k: Optional[int] = None) -> np.ndarray:
+        """Coefficients ``Φ⁺ f = Φᵀ M f`` of functions ``f`` (N,) or (N, p) on the first k."""
+        k = self.k if k is None else k
+        f = np.asarray(f, dtype=np.float64)
+        return self.evecs[:, :k].T @ (self.mass[:, None] * f if f.ndim == 2 else self.mass * f)
+
+
+def basis(mesh: Mesh, k: int = 120) -> Basis:
+    """Unit-area Laplace–Beltrami basis (:func:`dep_core.spectral.eigenpairs`).
+
+    Examples
+    --------
+    >>> import dep_core
+    >>> from dep_core.fmaps import basis
+    >>> m = dep_core.mesh_from_arrays([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]],
+    ...                               [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    >>> b = basis(m, 3)
+    >>> bool(abs(b.mass.sum() - 1) < 1e-12), b.evecs.shape
+    (True, (4, 3))
+    """
+    from .spectral import _mass, eigenpairs
+
+    evals, evecs = eigenpairs(mesh, k)
+    mass = _mass(mesh, True)
+    return Basis(mesh, evals, evecs, mass, float(np.sqrt(mesh.total_area)))
+
+
+def descriptor_operators(b: Basis, desc: np.ndarray, k: int) -> np.ndarray:
+    """Multiplicative operators ``Φ⁺ diag(d) Φ``, ``(p, k, k)``, one per descriptor column."""
+    phi = b.evecs[:, :k]
+    # (p, N) @ (N, k²): one BLAS product for all descriptors
+    pairs = ((b.mass[:, None] * phi)[:, :, None] * phi[:, None, :]).reshape(phi.shape[0], -1)
+    return (np.asarray(desc, float).T @ pairs).reshape(-1, k, k)
+
+
+def score_operator_reduced(b: Basis, distances: np.ndarray, k: int, delta: float = 1.0,
+                           c: float = 0.1, op=None) -> np.ndarray:
+    """``Φ⁺ Š Φ = Φᵀ M (Š Φ)``, ``(k, k)``: k solves with :func:`dep_core.dep.score_operator`.
+
+    ``op`` may be a prebuilt score operator of the same mesh (its δ and c are then used).
+    Š is self-adjoint for the area inner product, so the result is symmetrised (rounding only).
+    """
+    if op is None:
+        from .dep import score_operator
+
+        op = score_operator(distances, b.mesh.areas, delta, c)
+    s_phi = op @ b.evecs[:, :k]          # one block solve for the k columns
+    red = b.evecs[:, :k].T @ (b.mass[:, None] * s_phi)
+    return 0.5 * (red + red.T)
+
+
+def distance_operator_reduced(b: Basis, distances: np.ndarray, k: int) -> np.ndarray:
+    """``Φᵀ M G M Φ``, ``(k, k)``, with G in units of sqrt(area) (the integral operator of G)."""
+    wphi = b.mass[:, None] * b.evecs[:, :k]
+    g = np.asarray(distances)
+    gw = np.empty((g.shape[0], k))
+    for s in range(0, g.shape[0], 2048):  # rows in chunks: no float64 copy of G
+        block = np.asarray(g[s:s + 2048], dtype=np.float64)
+        block[~np.isfinite(block)] = 0.0  # another component: no relation
+        gw[s:s + 2048] = block @ wphi
+    red = wphi.T @ gw / b.scale
+    return 0.5 * (red + red.T)
+
+
+def _face_gradients(b: Basis) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit-area face normals (F, 3), face areas (F,), and the per-face gradient operator as
+    the three corner gradients ``∇φ_v = n × e_v / 2A`` (F, 3, 3) (corner, xyz)."""
+    if "faces" not in b._grads:
+        V = b.mesh.vertices / b.scale
+        F = b.mesh.faces
+        x0, x1, x2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+        cr = np.cross(x1 - x0, x2 - x0)
+        dbl = np.linalg.norm(cr, axis=1)
+        good = dbl > 1e-300
+        n = np.zeros_like(cr)
+        n[good] = cr[good] / dbl[good, None]
+        inv = np.where(good, 1.0 / np.where(good, dbl, 1.0), 0.0)
+        corner = np.stack([np.cross(n, x2 - x1), np.cross(n, x0 - x2), np.cross(n, x1 - x0)],
+                          axis=1) * inv[:, None, None]
+        b._grads["faces"] = (n, 0.5 * dbl, corner)
+    return b._grads["faces"]
+
+
+def gradient(b: Basis, f: np.ndarray) -> np.ndarray:
+    """Per-face gradient of vertex functions, (F, 3) for f (N,) or (F, 3, p) for (N, p)."""
+    _, _, corner = _face_gradients(b)
+    vals = np.asarray(f, dtype=np.float64)[b.mesh.faces]   # (F, 3[, p])
+    if vals.ndim == 2:
+        return np.einsum("fc,fcd->fd", vals, corner)
+    return np.matmul(corner.transpose(0, 2, 1), vals)      # (F, xyz, p)
+
+
+def _cross_n(n: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """n × v for normals (F, 3) and fields (F, 3, c)."""
+    n0, n1, n2 = (n[:, i, None] for i in range(3))
+    return np.stack([n1 * v[:, 2] - n2 * v[:, 1], n2 * v[:, 0] - n0 * v[:, 2],
+                     n0 * v[:, 1] - n1 * v[:, 0]], axis=1)
+
+
+def orientation_operators(b: Basis, desc: np.ndarray, k: int, chunk: int = 32) -> np.ndarray:
+    """Reduced orientation operators ``Φ⁺ O_f Φ`` (p, k, k), ``O_f g = ⟨n, ∇f × ∇g⟩``.
+
+    Discretised per face (constant gradients) with lumped test functions:
+    ``(Φ⁺ O_f Φ)_ij = Σ_faces (A/3) (Σ_corners φ_i) ⟨n × ∇f, ∇φ_j⟩`` (unit-area geometry);
+    ``⟨n, ∇f × ∇g⟩ = ⟨n × ∇f, ∇g⟩``.
+    """
+    n, area, _ = _face_gradients(b)
+    phi = b.evecs[:, :k]
+    grad_phi = gradient(b, phi)                              # (F, 3, k)
+    test_t = (phi[b.mesh.faces].sum(axis=1) * (area / 3.0)[:, None]).T   # (k, F)
+    n_f = n.shape[0]
+    out = np.empty((desc.shape[1], k, k))
+    for s in range(0, desc.shape[1], chunk):
+        rot = _cross_n(n, gradient(b, desc[:, s:s + chunk]))          # (F, 3, c)
+        c = rot.shape[2]
+        val = np.matmul(rot.transpose(0, 2, 1), grad_phi)              # (F, c, k)
+        red = test_t @ val.reshape(n_f, c * k)                         # (k, c·k), one GEMM
+        out[s:s + c] = red.reshape(k, c, k).transpose(1, 0, 2)
+    return out
+
+
+# ------------------------------------------------------------------------------------------------
+# the quadratic energy
+# ------------------------------------------------------------------------------------------------
+
+def _hess_descr(F_a: np.ndarray, F_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """‖C F_a − F_b‖²: Hessian I ⊗ F_a F_aᵀ and linear term vec(F_b F_aᵀ) (row-major vec)."""
+    kb, ka = F_b.shape[0], F_a.shape[0]
+    H = np.kron(np.eye(kb), F_a @ F_a.T)
+    return H, (F_b @ F_a.T).ravel()
+
+
+def _hess_comm(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Σ_i ‖C X_i − Y_i C‖² for X (p, ka, ka), Y (p, kb, kb): its Hessian (kb·ka square).
+
+    With the row-major vec, vec(C X) = (I ⊗ Xᵀ) x and vec(Y C) = (Y ⊗ I) x, so the Hessian is
+    I ⊗ Σ X Xᵀ + Σ YᵀY ⊗ I − Σ (Y ⊗ X + Yᵀ ⊗ Xᵀ).
+    """
+    p, ka, _ = X.shape
+    kb = Y.shape[1]
+    xx = np.einsum("pij,pkj->ik", X, X)
+    yy = np.einsum("pji,pjk->ik", Y, Y)
+    # Σ_p Y_p ⊗ X_p as one BLAS product: (kb², p) @ (p, ka²), then (a, b, c, d) -> (a, c, b, d)
+    cross = (Y.reshape(p, -1).T @ X.reshape(p, -1)).reshape(kb, kb, ka, ka)
+    cross = cross.transpose(0, 2, 1, 3).reshape(kb * ka, kb * ka)
+    H = np.kron(np.eye(kb), xx) + np.kron(yy, np.eye(ka)) - cross - cross.T
+    return H
+
+
+def lbo_mask(evals_a: np.ndarray, evals_b: np.ndarray, kind: str = "resolvent",
+             gamma: float = 0.5) -> np.ndarray:
+    """Laplacian commutativity weights on C_ij, (kb, ka): ``(λ_B,i − λ_A,j)²`` ('squared') or its
+    bounded resolvent form (Ren et al. 2019), both spectra scaled by the same maximum."""
+    scale = max(np.abs(evals_a).max(), np.abs(evals_b).max(), 1e-300)
+    la, lb = np.abs(evals_a) / scale, np.abs(evals_b) / scale
+    if kind == "squared":
+        return np.square(lb[:, None] - la[None, :])
+    ga, gb = la ** gamma, lb ** gamma
+    re = ga / (ga ** 2 + 1), gb / (gb ** 2 + 1)
+    im = 1 / (ga ** 2 + 1), 1 / (gb ** 2 + 1)
+    return np.square(re[1][:, None] - re[0][None, :]) + np.square(im[1][:, None] - im[0][None, :])
+
+
+def _normalised(H: np.ndarray, b: Optional[np.ndarray] = None):
+    """A term scaled to mean Hessian diagonal 1 (so weights compare terms, not their units)."""
+    tau = float(np.trace(H)) / H.shape[0] if H.ndim == 2 else float(H.mean())
+    tau = tau if tau > 0 else 1.0
+    return (H / tau, None if b is None else b / tau)
+
+
+@dataclass
+class FmapProblem:
+    """Everything the energy needs, in reduced form (built by :func:`fmap_problem`)."""
+
+    ka: int
+    kb: int
+    H: np.ndarray
+    lin: np.ndarray
+    first_col: np.ndarray
+    terms: dict
+
+
+def _operator_pairs(name: str, basis_a, basis_b, k_a, k_b, distances_a, distances_b,
+                    delta, c, score_ops=(None, None)) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    out = []
+    for part in name.split("+"):
+        if part in ("none", "lbo"):
+            continue
+        if distances_a is None or distances_b is None:
+            raise ParameterError(f"the {part!r} operator needs the geodesic distances of both "
+                                 "meshes (distances_a, distances_b)")
+        if part == "dep":
+            oa = score_operator_reduced(basis_a, distances_a, k_a, delta, c, score_ops[0])
+            ob = score_operator_reduced(basis_b, distances_b, k_b, delta, c, score_ops[1])
+        else:
+            oa = distance_operator_reduced(basis_a, distances_a, k_a)
+            ob = distance_operator_reduced(basis_b, distances_b, k_b)
+        out.append((part, oa, ob))
+    return out
+
+
+def fmap_problem(basis_a: Basis, basis_b: Basis, desc_a: np.ndarray, desc_b: np.ndarray, *,
+                 k: int | tuple[int, int] = 30, operator: str = DEFAULT_OPERATOR,
+                 orientation: str = "preserving", distances_a=None, distances_b=None,
+                 w_descr: float = 1.0, w_dcomm: float = 1.0, w_lap: float = 0.1,
+                 w_op: float = 0.1, w_orient: float = 1.0, delta: float = 1.0,
+                 c: float = 0.1, lap: str = "resolvent", score_ops=(None, None)) -> FmapProblem:
+    """Assemble the quadratic energy of C (k_B x k_A) for descriptors already normalised."""
+    if operator not in OPERATORS:
+        raise ParameterError(f"unknown operator {operator!r}; choose one of {OPERATORS}")
+    if orientation not in ORIENTATIONS:
+        raise ParameterError(f"unknown orientation {orientation!r}; choose one of "
+                             f"{ORIENTATIONS}")
+    ka, kb = (k, k) if np.isscalar(k) else k
+    ka, kb = min(int(ka), basis_a.k), min(int(kb), basis_b.k)
+    F_a, F_b = basis_a.project(desc_a, ka), basis_b.project(desc_b, kb)
+    terms = {}
+    H_d, lin = _normalised(*_hess_descr(F_a, F_b))
+    H = w_descr * H_d
+    lin = w_descr * lin
+    terms["descr"] = w_descr
+    if w_dcomm > 0:
+        H += w_dcomm * _normalised(_hess_comm(descriptor_operators(basis_a, desc_a, ka),
+                                              descriptor_operators(basis_b, desc_b, kb)))[0]
+        terms["dcomm"] = w_dcomm
+    if "lbo" in operator.split("+") and w_lap > 0:
+        mask = lbo_mask(basis_a.evals[:ka], basis_b.evals[:kb], lap)
+        H[np.diag_indices_from(H)] += w_lap * (mask / max(mask.mean(), 1e-300)).ravel()
+        terms["lbo"] = w_lap
+    for name, oa, ob in _operator_pairs(operator, basis_a, basis_b, ka, kb, distances_a,
+                                        distances_b, delta, c, score_ops):
+        H += w_op * _normalised(_hess_comm(oa[None], ob[None]))[0]
+        terms[name] = w_op
+    if orientation != "none" and w_orient > 0:
+        wa = orientation_operators(basis_a, desc_a, ka)
+        wb = orientation_operators(basis_b, desc_b, kb)
+        if orientation == "reversing":
+            wb = -wb
+        H += w_orient * _normalised(_hess_comm(wa, wb))[0]
+        terms["orient"] = w_orient
+    # constants map to constants: C[:, 0] = ±e_0 (the sign of both first eigenvectors)
+    first = np.zeros(kb)
+    first[0] = np.sign(basis_a.evecs[:, 0].sum() * basis_b.evecs[:, 0].sum()) or 1.0
+    return FmapProblem(ka, kb, H, lin, first, terms)
+
+
+def solve_fmap(problem: FmapProblem, x0: Optional[np.ndarray] = None,
+               maxiter: int = 2000) -> np.ndarray:
+    """Minimise ``½ xᵀHx − linᵀx`` over C with the first column fixed (scipy L-BFGS-B)."""
+    ka, kb = problem.ka, problem.kb
+    free = np.ones((kb, ka), dtype=bool)
+    free[:, 0] = False
+    fi = np.flatnonzero(free.ravel())
+    fixed = np.zeros(kb * ka)
+    fixed[np.arange(kb) * ka] = problem.first_col
+    Hff = problem.H[np.ix_(fi, fi)]
+    lin_f = problem.lin[fi] - problem.H[fi] @ fixed
+    # Jacobi scaling (x = y / sqrt(diag H)): the same minimiser, far fewer L-BFGS iterations
+    d = np.sqrt(np.maximum(np.diag(Hff), 1e-12 * max(np.diag(Hff).max(), 1e-300)))
+    Hs = np.ascontiguousarray(Hff / d[:, None] / d[None, :])
+    ls = lin_f / d
+
+    def fun(y):
+        hy = Hs @ y
+        return 0.5 * y @ hy - ls @ y, hy - ls
+
+    start = np.zeros(fi.size) if x0 is None else np.asarray(x0, float).ravel()[fi] * d
+    from threadpoolctl import threadpool_limits
+
+    # small matrix-vector products: one BLAS thread is 20x faster on a shared 2-core machine
+    with threadpool_limits(limits=1, user_api="blas"):
+        res = sopt.minimize(fun, start, jac=True, method="L-BFGS-B",
+                            options=dict(maxiter=maxiter, ftol=1e-14, gtol=1e-9))
+    problem.terms["lbfgs_iterations"] = int(res.nit)
+    y = res.x / d
+    x = fixed.copy()
+    x[fi] = y
+    return x.reshape(kb, ka)
+
+
+def functional_map(basis_a: Basis, basis_b: Basis, desc_a, desc_b, **options) -> np.ndarray:
+    """The functional map C (k_B x k_A) from descriptor and operator constraints.
+
+    Options are those of :func:`fmap_problem`; descriptors are used as given (see
+    :func:`fmap_match` for the pooled normalisation).
+    """
+    return solve_fmap(fmap_problem(basis_a, basis_b, np.asarray(desc_a, float),
+                                   np.asarray(desc_b, float), **options))
+
+
+# ------------------------------------------------------------------------------------------------
+# point-to-point maps
+# ------------------------------------------------------------------------------------------------
+
+def nearest_rows(query: np.ndarray, points: np.ndarray, chunk: int = 2048
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Index and Euclidean distance of the nearest row of ``points`` for each row of ``query``
+    (exact, by BLAS blocks: spectral embeddings have too many dimensions for a k-d tree)."""
+    pn = np.einsum("ij,ij->i", points, points)
+    idx = np.empty(query.shape[0], dtype=np.int64)
+    dist = np.empty(query.shape[0])
+    for s in range(0, query.shape[0], chunk):
+        q = query[s:s + chunk]
+        d2 = pn[None, :] - 2.0 * (q @ points.T)
+        j = np.argmin(d2, axis=1)
+        idx[s:s + chunk] = j
+        qn = np.einsum("ij,ij->i", q, q)
+        dist[s:s + chunk] = np.sqrt(np.maximum(d2[np.arange(j.size), j] + qn, 0.0))
+    return idx, dist
+
+
+def fmap_to_p2p(C: np.ndarray, basis_a: Basis, basis_b: Basis
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Point map A → B of a functional map C (k_B x k_A): for each vertex x of A, the vertex y
+    of B whose transported embedding ``Φ_B[y] C`` is nearest to ``Φ_A[x]``.
+
+    ``Φ_B C ≈ Π Φ_A`` is the pull-back relation of C (row y of ``Φ_B C`` is the A-embedding of
+    the point y comes from); reading it from A's side gives a map A → B (pyFM's default
+    conversion). Transporting A's embeddings instead (``Φ_A[x] Cᵀ`` against ``Φ_B``) assumes
+    an orthogonal C and is markedly worse for fitted maps, which shrink (measured on FAUST).
+
+    Returns ``(target_idx (N_A,), distance (N_A,))``, the distance in A's spectral embedding.
+    Exact for a map T built by :func:`fmap_from_p2p` with full bases and equal vertex areas
+    (e.g. a permuted copy).
+    """
+    kb, ka = C.shape
+    return nearest_rows(basis_a.evecs[:, :ka], basis_b.evecs[:, :kb] @ C)
+
+
+def fmap_from_p2p(target_idx: np.ndarray, basis_a: Basis, basis_b: Basis, ka: int,
+                  kb: int) -> np.ndarray:
+    """C (k_B x k_A) of a point map T: A → B, ``C = (Φ_A⁺ Φ_B[T])ᵀ``: the adjoint of the
+    pull-back ``f ↦ f ∘ T``, so that :func:`fmap_to_p2p` inverts it."""
+    return basis_a.project(basis_b.evecs[np.asarray(target_idx), :kb], ka).T
+
+
+def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, step: int = 5
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ZoomOut (Melzi et al. 2019): p2p ↔ C at sizes growing by ``step`` up to ``k_final``.
+
+    Returns ``(C, target_idx, distance)`` at the final size.
+    """
+    kb, ka = C.shape
+    k_final = min(k_final, basis_a.k, basis_b.k)
+    tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+    k = min(ka, kb)
+    while k < k_final:
+        k = min(k + step, k_final)
+        C = fmap_from_p2p(tgt, basis_a, basis_b, k, k)
+        tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+    return C, tgt, dist
+
+
+def icp_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, iters: int = 10
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Spectral ICP (Ovsjanikov et al. 2012) at fixed size: p2p, then the nearest orthogonal
+    C (Procrustes through an SVD) of ``fmap_from_p2p``; returns ``(C, target_idx, distance)``."""
+    kb, ka = C.shape
+    tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+    for _ in range(iters):
+        u, _, vt = np.linalg.svd(fmap_from_p2p(tgt, basis_a, basis_b, ka, kb),
+                                 full_matrices=False)
+        C = u @ vt
+        new, dist = fmap_to_p2p(C, basis_a, basis_b)
+        if np.array_equal(new, tgt):
+            break
+        tgt = new
+    return C, tgt, dist
+
+
+# ------------------------------------------------------------------------------------------------
+# the pipeline
+# ------------------------------------------------------------------------------------------------
+
+def _prepare_descriptors(desc_a, desc_b, max_descriptors: int):
+    from .matching import normalize_descriptors
+
+    a, b = normalize_descriptors(desc_a, desc_b, "zscore")
+    keep = np.flatnonzero(np.abs(a).sum(0) + np.abs(b).sum(0) > 0)  # drop constant columns
+    if max_descriptors and keep.size > max_descriptors:
+        keep = keep[np.unique(np.linspace(0, keep.size - 1, max_descriptors).round()
+                              .astype(int))]
+    return a[:, keep], b[:, keep]
+
+
+def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
+               distances_a: Optional[np.ndarray] = None,
+               distances_b: Optional[np.ndarray] = None,
+               k: int = DEFAULTS["k"], k_final: int = DEFAULTS["k_final"],
+               zoomout_step: int = DEFAULTS["zoomout_step"], zoomout: bool = True,
+               icp: bool = False,
+               operator: str = DEFAULTS["operator"],
+               orientation: str = DEFAULTS["orientation"],
+               w_descr: float = DEFAULTS["w_descr"], w_dcomm: float = DEFAULTS["w_dcomm"],
+               w_lap: float = DEFAULTS["w_lap"], w_op: float = DEFAULTS["w_op"],
+               w_orient: float = DEFAULTS["w_orient"], delta: float = DEFAULTS["delta"],
+               c: float = DEFAULTS["c"], max_descriptors: int = DEFAULTS["max_descriptors"],
+               n_keep: Optional[int] = None, bases: Optional[tuple[Basis, Basis]] = None,
+               info: Optional[dict] = None) -> tuple[np.ndarray, np.ndarray]:
+    """Dense map A → B by a functional map from descriptors (the whole pipeline).
+
+    Parameters
+    ----------
+    mesh_a, mesh_b : Mesh
+    desc_a, desc_b : (N_A, D), (N_B, D) raw descriptors (any kinds, the same columns on both),
+        e.g. WKS and DEP16 side by side. Pooled z-scoring is applied here.
+    distances_a, distances_b : (N, N) geodesic distances
+        Needed by the 'dep' and 'dis' operators (:func:`dep_core.geodesic_distances`).
+    k : int
+        Size of the optimised map (both sides).
+    k_final, zoomout_step, zoomout : ZoomOut refinement from k to k_final (on by default).
+    icp : bool
+        Spectral ICP at size k before ZoomOut (off by default).
+    operator : {'lbo', 'dep', 'dis', 'lbo+dep', 'lbo+dis', 'none'}
+        Commutativity operator(s); 'dep' is Š with (delta, c).
+    orientation : {'preserving', 'reversing', 'none'}
+        Ren et al.'s orientation term; 'reversing' expects B to be a mirror image of A.
+    w_descr, w_dcomm, w_lap, w_op, w_orient : float
+        Weights of the normalised terms (descriptors, descriptor commutativity, Laplacian,
+        the 'dep'/'dis' operator, orientation).
+    max_descriptors : int
+        At most this many descriptor columns (evenly spaced) enter the operators.
+    n_keep : int, optional
+        Keep only n evenly spaced columns of each descriptor first (the paper's Fig. 9 uses 6).
+    bases : (Basis, Basis), optional
+        Precomputed bases of at least k_final functions.
+    info : dict, optional
+        Filled with timings and the final functional map ``info['C']``.
+
+    Returns
+    -------
+    target_idx : (N_A,) int64, the vertex of B matched to each vertex of A
+    distance : (N_A,) float64, the distance in the final spectral embedding
+
+    Examples
+    --------
+    >>> import numpy as np, dep_core
+    >>> from dep_core.fmaps import fmap_match
+    >>> m = dep_core.load_mesh("resources/demo_a.ply")                      # doctest: +SKIP
+    >>> d = dep_core.compute_descriptor(m, dep_core.DescriptorSpec("wks")).values  # doctest: +SKIP
+    >>> tgt, dist = fmap_match(m, m, d, d, operator="lbo")                 # doctest: +SKIP
+    >>> bool((tgt == np.arange(m.n_vertices)).mean() > 0.99)                # doctest: +SKIP
+    True
+    """
+    t = {}
+    t0 = time.perf_counter()
+    desc_a = np.asarray(desc_a, dtype=np.float64)
+    desc_b = np.asarray(desc_b, dtype=np.float64)
+    for mesh, d, what in ((mesh_a, desc_a, "A"), (mesh_b, desc_b, "B")):
+        if d.ndim != 2 or d.shape[0] != mesh.n_vertices:
+            raise ParameterError(f"{mesh.name}: descriptor {what} has shape {d.shape}, expected "
+                                 f"({mesh.n_vertices}, D)")
+    if desc_a.shape[1] != desc_b.shape[1]:
+        raise ParameterError(f"{mesh_a.name} / {mesh_b.name}: descriptors differ in width "
+                             f"({desc_a.shape[1]} vs {desc_b.shape[1]})")
+    if n_keep:
+        cols = np.unique(np.linspace(0, desc_a.shape[1] - 1, n_keep).round().astype(int))
+        desc_a, desc_b = desc_a[:, cols], desc_b[:, cols]
+    da, db = _prepare_descriptors(desc_a, desc_b, max_descriptors)
+    kk = max(k, k_final if zoomout else k)
+    if bases is None:
+        bases = (basis(mesh_a, kk), basis(mesh_b, kk))
+    ba, bb = bases
+    t["basis"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    prob = fmap_problem(ba, bb, da, db, k=k, operator=operator, orientation=orientation,
+                        distances_a=distances_a, distances_b=distances_b, w_descr=w_descr,
+                        w_dcomm=w_dcomm, w_lap=w_lap, w_op=w_op, w_orient=w_orient,
+                        delta=delta, c=c)
+    t["assemble"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    C = solve_fmap(prob)
+    t["solve"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    if icp:
+        C, tgt, dist = icp_refine(C, ba, bb)
+    if zoomout and k_final > min(C.shape):
+        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, zoomout_step)
+    elif not icp:
+        tgt, dist = fmap_to_p2p(C, ba, bb)
+    t["refine"] = time.perf_counter() - t0
+    if info is not None:
+        info.update(timings=t, C=C, terms=prob.terms)
+    return tgt, dist
