@@ -200,10 +200,11 @@ def test_bad_usage_exit_2(sphere_file, tmp_path, cache_env):
     assert not list(tmp_path.glob("o.*")) and not (tmp_path / "m.csv").exists()
 
 
-def test_memory_budget_exit_2(sphere_file, tmp_path, cache_env):
+def test_memory_budget_exit_2_with_exact(sphere_file, tmp_path, cache_env):
+    # above the budget the proxy path is automatic (tests/test_proxy.py); --exact refuses
     env = dict(cache_env, DEP_MEMORY_BUDGET="100K")
     out = tmp_path / "o.csv"
-    _one_line_error(run("compute", sphere_file[0], "-o", out, env=env), "budget")
+    _one_line_error(run("compute", sphere_file[0], "-o", out, "--exact", env=env), "budget")
     assert not out.exists()
 
 
