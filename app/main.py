@@ -32,6 +32,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             return script.fail(str(err))
         script.quiet_qt_messages()
     app = _application()
+    import dep_core
+
+    # load the numba kernels and the eigensolver now: their first call holds the GIL for
+    # 0.1-0.25 s each, which would otherwise stall the window in the middle of a computation
+    dep_core.warm_up()
     from .window import MainWindow
 
     window = MainWindow(use_settings=not scripted, interactive=not scripted)

@@ -69,9 +69,7 @@ def format_seconds(seconds: float) -> str:
 
 
 def format_bytes(n: int) -> str:
-    if n < 1024 ** 3:
-        return f"{n / 1024 ** 2:.0f} MiB"
-    return f"{n / 1024 ** 3:.1f} GiB"
+    return dep_core.format_size(n)
 
 
 class DescriptorJob(QThread):

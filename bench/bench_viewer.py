@@ -139,8 +139,10 @@ class Child:
     # ------------------------------------------------------------------ phases
     def setup(self) -> None:
         t0 = time.perf_counter()
+        import dep_core
         from app.window import MainWindow  # the import is part of the start-up
 
+        dep_core.warm_up()  # as app.main does before it builds the window
         t1 = time.perf_counter()
         self.win = MainWindow(use_settings=False, interactive=False, cache="default")
         self.win.show()
@@ -443,15 +445,8 @@ def child_main(args) -> None:
 # ==================================================================================== parent
 def warm_up() -> None:
     """Compile (or load) the numba kernels once, outside the measurement."""
-    code = ("import numpy as np, dep_core, tempfile\n"
-            "from dep_core.mesh import mesh_from_arrays\n"
-            "sys_path = __import__('sys').path.insert(0, 'tests')\n"
-            "from meshgen import icosphere\n"
-            "v, f = icosphere(3)\n"
-            "m = mesh_from_arrays(v * np.array([1.0, 1.2, 0.9]), f, name='warm')\n"
-            "for k in ('dep', 'hks', 'wks'):\n"
-            "    dep_core.compute_descriptor(m, dep_core.DescriptorSpec(kind=k))\n")
-    subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True)
+    subprocess.run([sys.executable, "-c", "import dep_core; dep_core.warm_up(float64=True)"],
+                   cwd=ROOT, check=True)
 
 
 def med(runs: list[dict], *path) -> float:

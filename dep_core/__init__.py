@@ -27,7 +27,7 @@ _EXPORTS = {
     "load_mesh": "mesh_io",
     # geodesics
     "geodesic_distances": "geodesics", "memory_budget": "geodesics",
-    "check_budget": "geodesics", "estimate_bytes": "geodesics",
+    "check_budget": "geodesics", "estimate_bytes": "geodesics", "format_size": "geodesics",
     # DEP
     "PAPER_SCALES": "dep", "DEFAULT_C": "dep", "uniform_scales": "dep",
     "dep_descriptor": "dep", "dep_reference": "dep", "one_step": "dep", "agd": "dep",
@@ -36,6 +36,7 @@ _EXPORTS = {
     # one entry point
     "DescriptorSpec": "descriptors", "DescriptorResult": "descriptors",
     "compute_descriptor": "descriptors", "estimate_seconds": "descriptors",
+    "warm_up": "descriptors", "icosphere": "mesh",
     # spectral
     "laplacian": "spectral", "eigenpairs": "spectral", "hks": "spectral", "wks": "spectral",
     "diffusion_distances": "spectral", "hks_relation": "spectral",

@@ -179,7 +179,7 @@ class _Progress:
 
 def _announce(mesh, spec, n: Optional[int] = None) -> None:
     from .descriptors import estimate_seconds
-    from .geodesics import estimate_bytes
+    from .geodesics import estimate_bytes, format_size
 
     n = mesh.n_vertices if n is None else n  # the proxy's size on the proxy path
     secs = estimate_seconds(n, spec)
@@ -187,7 +187,7 @@ def _announce(mesh, spec, n: Optional[int] = None) -> None:
         return
     mem = estimate_bytes(n, spec.float64) if spec.needs_geodesics else 0
     _note(f"{mesh.name}: {n} vertices: about {secs:.0f} s"
-          + (f" and {mem / 1024**3:.2f} GiB" if mem else ""))
+          + (f" and {format_size(mem)}" if mem else ""))
 
 
 def _compute(mesh, spec, args, label: str):
@@ -220,14 +220,11 @@ def _proxy_note(mesh, spec, size: int, forced: bool) -> None:
         _note(f"{mesh.name}: computing on a proxy of {size} vertices (--proxy), "
               f"interpolated to all {mesh.n_vertices}")
         return
-    from .geodesics import estimate_bytes, memory_budget
+    from .geodesics import estimate_bytes, format_size, memory_budget
 
     need, budget = estimate_bytes(mesh.n_vertices, spec.float64), memory_budget()
-    def human(n: int) -> str:
-        return f"{n / 1024**3:.1f} GiB" if n >= 1024**3 else f"{n / 1024**2:.1f} MiB"
-
-    _note(f"{mesh.name}: warning: {mesh.n_vertices} vertices need about {human(need)} on "
-          f"the exact path, over the memory budget of {human(budget)}: computing on a proxy "
+    _note(f"{mesh.name}: warning: {mesh.n_vertices} vertices need about {format_size(need)} on "
+          f"the exact path, over the memory budget of {format_size(budget)}: computing on a proxy "
           f"of {size} vertices, interpolated to every vertex (--exact forces the exact path)")
 
 

@@ -201,6 +201,32 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
     return DescriptorResult(values, spec.column_names(), spec, timings)
 
 
+def warm_up(float64: bool = False, spectral: bool = True) -> float:
+    """Load (or, after an install, compile) every numba kernel and the eigensolver once.
+
+    Numba's compiled code is cached on disk, but the first call in each process still loads
+    it while holding the GIL (0.1–0.25 s per kernel); the viewer calls this at start-up so
+    those pauses do not fall in the middle of a computation. Returns the seconds it took.
+
+    Examples
+    --------
+    >>> warm_up(spectral=False) >= 0.0
+    True
+    """
+    from .mesh import icosphere, mesh_from_arrays
+
+    t0 = time.perf_counter()
+    v, f = icosphere(2)
+    mesh = mesh_from_arrays(v * np.array([1.0, 1.2, 0.9]), f, name="warm-up")
+    specs = [DescriptorSpec()] + ([DescriptorSpec(float64=True)] if float64 else [])
+    specs += [DescriptorSpec(kind="onestep")]
+    if spectral:
+        specs.append(DescriptorSpec(kind="hks", dim=4, eigs=8))
+    for spec in specs:
+        compute_descriptor(mesh, spec, cache=None)
+    return time.perf_counter() - t0
+
+
 def estimate_seconds(n_vertices: int, spec: DescriptorSpec = DescriptorSpec()) -> float:
     """A rough wall-time estimate on a 2-core machine (for the "about N s" notice).
 

@@ -53,9 +53,17 @@ def check_budget(n_vertices: int, float64: bool = False, budget: Optional[int] =
     need = estimate_bytes(n_vertices, float64)
     if need > budget:
         raise MemoryBudgetError(
-            f"{n_vertices} vertices need about {need / 1024**3:.1f} GiB for the all-pairs "
-            f"distances, over the memory budget of {budget / 1024**3:.1f} GiB "
+            f"{n_vertices} vertices need about {format_size(need)} for the all-pairs "
+            f"distances, over the memory budget of {format_size(budget)} "
             "(set DEP_MEMORY_BUDGET, e.g. 8G, to allow more)")
+
+
+def format_size(n: int) -> str:
+    """'3.2 GiB', '512 MiB', '900 KiB'."""
+    for unit, size in (("GiB", 1024**3), ("MiB", 1024**2)):
+        if n >= size:
+            return f"{n / size:.1f} {unit}"
+    return f"{n / 1024:.0f} KiB"
 
 
 def geodesic_distances(mesh: Mesh, method: str = "dijkstra", *, float64: bool = False,

@@ -325,3 +325,35 @@ def diagnose(mesh: Mesh) -> list[str]:
         out.append(f"{nb} boundary edges in {loops} boundary loop{'s' if loops != 1 else ''} "
                    "(an open or partial shape)")
     return out
+
+
+def icosphere(level: int = 2, radius: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """A unit icosahedron subdivided ``level`` times and projected to the sphere.
+
+    ``10 * 4**level + 2`` vertices; closed, genus 0, outward-oriented. Deterministic: for
+    warm-ups, examples, benchmarks' generated meshes.
+
+    Examples
+    --------
+    >>> V, F = icosphere(2)
+    >>> V.shape, F.shape
+    ((162, 3), (320, 3))
+    """
+    t = (1.0 + 5.0 ** 0.5) / 2.0
+    v = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
+                  [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]],
+                 dtype=np.float64)
+    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9],
+                  [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2],
+                  [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10],
+                  [8, 6, 7], [9, 8, 1]], dtype=np.int64)
+    for _ in range(int(level)):
+        e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+        edges, inv = np.unique(e, axis=0, return_inverse=True)
+        mid = len(v) + inv.reshape(3, -1).T  # the new vertex on edges 01, 12, 20 of each face
+        v = np.vstack([v, (v[edges[:, 0]] + v[edges[:, 1]]) / 2])
+        a, b, c = f.T
+        ab, bc, ca = mid.T
+        f = np.concatenate([np.stack(x, 1) for x in
+                            ((a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca))])
+    return radius * v / np.linalg.norm(v, axis=1, keepdims=True), f

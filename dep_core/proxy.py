@@ -99,7 +99,7 @@ def choose_proxy(n_vertices: int, *, distance_based: bool = True, float64: bool 
     >>> choose_proxy(5000, proxy=1000)
     1000
     """
-    from .geodesics import check_budget, estimate_bytes, memory_budget
+    from .geodesics import check_budget, estimate_bytes, memory_budget, format_size
 
     if exact and proxy:
         raise ParameterError("--exact and --proxy K exclude each other")
@@ -119,7 +119,7 @@ def choose_proxy(n_vertices: int, *, distance_based: bool = True, float64: bool 
     if estimate_bytes(k, float64) > budget:
         raise MemoryBudgetError(
             f"{n} vertices: not even a proxy of {MIN_PROXY_SIZE} vertices fits the memory "
-            f"budget of {budget / 1024**2:.1f} MiB (set DEP_MEMORY_BUDGET, e.g. 8G)")
+            f"budget of {format_size(budget)} (set DEP_MEMORY_BUDGET, e.g. 8G)")
     return k
 
 
