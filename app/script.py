@@ -17,6 +17,10 @@ Choices where CONTRACTS §7 is silent:
   (default ``dep``: then the CSVs equal ``dep compute``'s).
 * the screenshot is the whole window at :data:`app.window.DEFAULT_SIZE` (1400 x 820), with the 3D
   views' GL content painted in; ``--export-csv`` also writes ``dep_core``'s JSON sidecars.
+* ``--map`` computes the dense correspondence A → B (a functional map from the descriptor,
+  ``dep_core.fmaps.fmap_match``) after the descriptors and shows it: A's checkerboard pattern
+  on A and carried to B (on A the per-vertex geodesic error instead, when a ground truth is
+  loaded, e.g. the demo pair's identity).
 * without ``--exit`` the window stays open after the actions. Ctrl-C in the terminal closes the
   window and exits 130; a job still running is cancelled and never waited for more than 1 s.
 """
@@ -73,7 +77,8 @@ def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
 def is_scripted(args: argparse.Namespace) -> bool:
     """True when any scripted action is asked for (then QSettings are ignored)."""
     return any(getattr(args, k) not in (None, False)
-               for k in ("scale", "pick", "descriptor", "screenshot", "export_csv", "exit"))
+               for k in ("scale", "pick", "descriptor", "screenshot", "export_csv", "exit",
+                         "map"))
 
 
 def nearest_scale(value: float, scales: Sequence[float]) -> int:
@@ -123,17 +128,16 @@ class Plan:
     screenshot: Optional[str] = None
     export_dir: Optional[str] = None
     exit: bool = False
+    map: bool = False
 
 
 def prepare(args: argparse.Namespace, demo: Sequence[Path]) -> Plan:
     """Check everything that needs no window: scale, meshes, pick. Raises ScriptError."""
-    if args.map:
-        raise ScriptError("--map (functional-map correspondence) is not available yet")
     paths = list(args.meshes) or [str(p) for p in demo]
     if len(paths) != 2:
         raise ScriptError("the scripted mode needs two meshes, A and B (or none for the demo)")
     plan = Plan(kind=args.descriptor or "dep", screenshot=args.screenshot,
-                export_dir=args.export_csv, exit=bool(args.exit))
+                export_dir=args.export_csv, exit=bool(args.exit), map=bool(args.map))
     if args.scale is not None:
         if plan.kind != "dep":
             raise ScriptError(f"--scale selects a DEP scale δ; it cannot be used with "
@@ -188,6 +192,12 @@ def run(window, plan: Plan, app) -> None:
         window.session.set_scale_index(plan.scale_index)
     if plan.pick is not None:
         window.session.set_pick(*plan.pick)
+    if plan.map:  # the dense map A -> B, shown as A's pattern carried to B (app.fmap_view)
+        n_err = len(window.errors)
+        window.compute_correspondence(wait=True)
+        if len(window.errors) > n_err or window.fmap is None:
+            msg = window.errors[-1] if len(window.errors) > n_err else "no map was computed"
+            raise ScriptError(f"--map: {msg}".replace("\n", " "))
     window.refresh()
     for _ in range(3):
         app.processEvents()

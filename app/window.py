@@ -66,6 +66,11 @@ class MainWindow(QMainWindow):
         self.views = {s: MeshView(s) for s in SLOTS}
         self._linked = False
         self._demo_pick: Optional[int] = None
+        # dense correspondence A -> B (app.fmap_view): the result dict, its job, display flag
+        self.fmap: Optional[dict] = None
+        self._fmap_job = None
+        self._fmap_error: Optional[np.ndarray] = None
+        self.show_map = False
         self._refresh_timer = QTimer(self, singleShot=True, interval=0)
         self._refresh_timer.timeout.connect(self.refresh)
         self.setWindowTitle("DEP Viewer")
@@ -203,6 +208,14 @@ class MainWindow(QMainWindow):
                                       tip="Both meshes, every scale, the heatmap and the "
                                           "matches in a polyscope window")
         a["clear_pick"] = self._action("Clear pick", lambda: self.session.set_pick(None), "Esc")
+        a["fmap"] = self._action("Compute correspondence", self.compute_correspondence, "F6",
+                                 tip="Dense map A → B by a functional map from the computed "
+                                     "descriptors (dep_core.fmaps)")
+        a["show_map"] = self._action("Show correspondence", self.set_show_map, "M", True,
+                                     "A's pattern carried to B (and the error on A when a "
+                                     "ground truth is loaded)")
+        a["exp_fmap"] = self._action("Correspondence map A→B (CSV)…",
+                                     lambda: self.export_correspondence())
         self.actions_ = a
         mb = self.menuBar()
         f = mb.addMenu("&File")
@@ -216,13 +229,13 @@ class MainWindow(QMainWindow):
         gt.addSeparator()
         gt.addAction(a["gt_clear"])
         ex = f.addMenu("Export")
-        for k in ("exp_a", "exp_b", "exp_map", "exp_nn"):
+        for k in ("exp_a", "exp_b", "exp_map", "exp_nn", "exp_fmap"):
             ex.addAction(a[k])
         f.addAction(a["shot"])
         f.addSeparator()
         f.addAction(a["quit"])
         v = mb.addMenu("&View")
-        for k in ("link", "reset", "clear_pick"):
+        for k in ("link", "reset", "clear_pick", "show_map"):
             v.addAction(a[k])
         cm = v.addMenu("Colormap")
         self.cmap_group = QActionGroup(self)
@@ -232,7 +245,7 @@ class MainWindow(QMainWindow):
             self.cmap_group.addAction(act)
             cm.addAction(act)
         t = mb.addMenu("&Tools")
-        for k in ("params", "compute", "polyscope"):
+        for k in ("params", "compute", "fmap", "polyscope"):
             t.addAction(a[k])
         tb = self.addToolBar("Main")
         tb.setObjectName("main-toolbar")
@@ -252,7 +265,8 @@ class MainWindow(QMainWindow):
         s.kindChanged.connect(self._on_kind_changed)
         s.pickChanged.connect(self.refresh)
         s.displayChanged.connect(self.refresh)
-        s.groundTruthChanged.connect(self.refresh)
+        s.groundTruthChanged.connect(self._on_ground_truth_changed)
+        s.meshChanged.connect(lambda _slot: self.clear_correspondence())
         self.slider.valueChanged.connect(s.set_scale_index)
         self.kind_box.currentIndexChanged.connect(
             lambda i: s.set_kind(self.kind_box.itemData(i)))
@@ -444,6 +458,8 @@ class MainWindow(QMainWindow):
     def _shown(self, slot: str) -> tuple[Optional[np.ndarray], str, bool]:
         """(values, colour-bar title, is_dissimilarity) for one view."""
         s = self.session
+        if self.show_map and self.fmap is not None:
+            return self._map_shown(slot)
         pick = s.pick
         if pick is not None and (pick[0] != slot or s.self_dissimilarity):
             d = s.dissimilarity_map(slot)
@@ -501,6 +517,13 @@ class MainWindow(QMainWindow):
         both = s.normalized() is not None
         for k in ("exp_map", "exp_nn", "polyscope"):
             self.actions_[k].setEnabled(both)
+        from .fmap_view import stacked_descriptors
+
+        self.actions_["fmap"].setEnabled(stacked_descriptors(s) is not None
+                                         and self._fmap_job is None)
+        self.actions_["show_map"].setEnabled(self.fmap is not None)
+        self.actions_["show_map"].setChecked(self.show_map and self.fmap is not None)
+        self.actions_["exp_fmap"].setEnabled(self.fmap is not None)
         self.actions_["exp_a"].setEnabled(s.result("A") is not None)
         self.actions_["exp_b"].setEnabled(s.result("B") is not None)
         for k in ("gt_identity", "gt_vts", "gt_map"):
@@ -687,6 +710,117 @@ class MainWindow(QMainWindow):
                  "normalization": s.normalization()}
         return self._export("the matches", lambda: dep_core.export_matches(
             path, m[0], m[1], m[2], extra=extra))
+
+    # ================================================================= correspondence (fmaps)
+    def compute_correspondence(self, wait: bool = False) -> bool:
+        """Start the functional-map job A → B from every descriptor computed on both meshes."""
+        from .fmap_view import CorrespondenceJob, stacked_descriptors
+
+        s = self.session
+        stacked = stacked_descriptors(s)
+        if stacked is None:
+            self.error("Cannot compute the correspondence",
+                       "Load both meshes and compute their descriptors first.")
+            return False
+        if self._fmap_job is not None:
+            return False
+        job = CorrespondenceJob(s.meshes["A"], s.meshes["B"], *stacked, parent=self)
+        job.succeeded.connect(self._on_fmap_done)
+        job.failed.connect(self._on_fmap_failed)
+        job.finished.connect(self._on_fmap_finished)
+        self._fmap_job = job
+        self.info.setText(f"Computing the correspondence A → B from "
+                          f"{' + '.join(k.upper() for k in stacked[2])}…")
+        self._sync_controls()
+        job.start()
+        if wait:
+            from PySide6.QtCore import QEventLoop
+
+            loop = QEventLoop()
+            job.finished.connect(loop.quit)
+            if job.isRunning():
+                loop.exec()
+            from PySide6.QtWidgets import QApplication
+
+            QApplication.processEvents()
+        return True
+
+    def _on_fmap_done(self, result: dict) -> None:
+        self.fmap = result
+        self._fmap_error = None
+        self.show_map = True
+        t = sum(result.get("timings", {}).values())
+        self.info.setText(f"Correspondence A → B from "
+                          f"{' + '.join(k.upper() for k in result['kinds'])} in {t:.1f} s "
+                          "(functional map). View ▸ Show correspondence toggles it.")
+        self.refresh()
+
+    def _on_fmap_failed(self, message: str) -> None:
+        self.error("Correspondence failed", message)
+
+    def _on_fmap_finished(self) -> None:
+        self._fmap_job = None
+        self._sync_controls()
+
+    def clear_correspondence(self) -> None:
+        if self._fmap_job is not None:
+            self._fmap_job.stop_event.set()  # its result is dropped
+            self._fmap_job.succeeded.disconnect(self._on_fmap_done)
+        self.fmap = None
+        self._fmap_error = None
+        self.show_map = False
+
+    def set_show_map(self, on: bool) -> None:
+        self.show_map = bool(on) and self.fmap is not None
+        self.refresh()
+
+    def _on_ground_truth_changed(self) -> None:
+        self._fmap_error = None
+        self.refresh()
+
+    def correspondence_error(self) -> Optional[np.ndarray]:
+        """Per-vertex geodesic error on A of the map (NaN without ground truth), or None."""
+        s = self.session
+        if self.fmap is None or s.ground_truth is None:
+            return None
+        if self._fmap_error is None:
+            from .fmap_view import map_error
+
+            self._fmap_error = map_error(s.meshes["B"], self.fmap["target"],
+                                         s.ground_truth["A"])
+        return self._fmap_error
+
+    def _map_shown(self, slot: str):
+        from .fmap_view import pattern, pull_back
+
+        s = self.session
+        if "pattern" not in self.fmap:
+            pa = pattern(s.meshes["A"].vertices)
+            self.fmap["pattern"] = pa
+            self.fmap["pattern_b"] = pull_back(pa, self.fmap["target"], s.meshes["B"].vertices)
+        if slot == "A":
+            err = self.correspondence_error()
+            if err is not None:
+                return err, "map error\n(/sqrt area)", "map-error"
+            return self.fmap["pattern"], "pattern\non A", False
+        return self.fmap["pattern_b"], "A's pattern\nthrough the map", False
+
+    def export_correspondence(self, path: Optional[str] = None) -> bool:
+        """Write the map A → B as ``source,target,distance`` CSV (the ``dep match`` format)."""
+        if self.fmap is None:
+            self.error("Export failed", "Compute the correspondence first.")
+            return False
+        path = path or self._ask_save("Export correspondence map",
+                                      f"{self._stem('A')}_to_{self._stem('B')}_fmap.csv")
+        if not path:
+            return False
+        s = self.session
+        tgt = self.fmap["target"]
+        extra = {"A": s.paths["A"], "B": s.paths["B"], "method": "fmap",
+                 "descriptors": self.fmap["kinds"],
+                 "options": {k: v for k, v in self.fmap["options"].items()}}
+        return self._export("the correspondence", lambda: dep_core.export_matches(
+            path, np.arange(len(tgt)), tgt, self.fmap["distance"], extra=extra))
 
     def grab_image(self) -> QImage:
         """The whole window as the user sees it, with the 3D views' GL content painted in."""

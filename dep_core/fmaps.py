@@ -468,6 +468,35 @@ def icp_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, iters: int = 10
     return C, tgt, dist
 
 
+def vertex_normals(mesh: Mesh) -> np.ndarray:
+    """Area-weighted vertex normals (N, 3), unit length (0 for a vertex in no face)."""
+    V, F = mesh.vertices, mesh.faces
+    cr = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    n = np.zeros_like(V)
+    for i in range(3):
+        np.add.at(n, F[:, i], cr)
+    norm = np.linalg.norm(n, axis=1)
+    return n / np.where(norm > 0, norm, 1.0)[:, None]
+
+
+def orientation_score(mesh_a: Mesh, mesh_b: Mesh, target_idx: np.ndarray) -> float:
+    """How orientation-preserving a point map A → B is, in [−1, 1].
+
+    Each triangle of A is carried to B through the map; the sign of the carried triangle's
+    normal against B's vertex normals there says whether it kept its orientation. The result
+    is the area-weighted mean sign over the triangles that stay non-degenerate: about +1 for a
+    good orientation-preserving map, about −1 for its left-right flip.
+    """
+    t = np.asarray(target_idx)[mesh_a.faces]
+    P = mesh_b.vertices[t]
+    cr = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0])
+    nb = vertex_normals(mesh_b)
+    side = np.einsum("fd,fd->f", cr, nb[t].sum(axis=1))
+    w = mesh_a.face_areas * (np.linalg.norm(cr, axis=1) > 0)
+    total = w.sum()
+    return float((np.sign(side) * w).sum() / total) if total > 0 else 0.0
+
+
 # ------------------------------------------------------------------------------------------------
 # the pipeline
 # ------------------------------------------------------------------------------------------------

@@ -61,7 +61,6 @@ def test_scripted_hks_export(tmp_path, sphere_files):
     (["{a}", "{b}", "--scale", "0.051", "--exit"], "0.01, 0.02, 0.025"),
     (["{a}", "{b}", "--pick", "A:99999", "--exit"], "642 vertices"),
     (["{a}", "{b}", "--pick", "C:1", "--exit"], "A:i or B:i"),
-    (["{a}", "{b}", "--map", "--exit"], "not available yet"),
     (["{a}", "{b}", "--descriptor", "sift", "--exit"], "invalid choice"),
     (["{a}", "--exit"], "two meshes"),
 ])

@@ -1,0 +1,98 @@
+"""The viewer's dense correspondence (issue 5): the "Compute correspondence" action equals
+dep_core.fmaps.fmap_match called directly, the views show A's pattern and its transfer to B,
+the per-vertex error with a ground truth, the CSV export, and ``--map`` in the scripted mode.
+"""
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pytestqt")
+pytest.importorskip("pyvistaqt")
+
+import dep_core  # noqa: E402
+
+pytestmark = pytest.mark.gui
+
+WAIT = 60_000
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _load(qtbot, win, files):
+    assert win.open_mesh("A", files[0])
+    assert win.open_mesh("B", files[1])
+    qtbot.waitUntil(lambda: not win.queue.busy, timeout=WAIT)
+
+
+def _map(qtbot, win):
+    assert win.actions_["fmap"].isEnabled()
+    win.actions_["fmap"].trigger()
+    qtbot.waitUntil(lambda: win.fmap is not None, timeout=WAIT)
+    qtbot.waitUntil(lambda: win._fmap_job is None, timeout=WAIT)
+
+
+def test_correspondence_equals_fmap_match_and_is_shown(qtbot, viewer, sphere_files, dialogs):
+    from app.fmap_view import pattern, pull_back
+    from dep_core import fmaps
+
+    assert not viewer.actions_["fmap"].isEnabled()  # nothing loaded yet
+    _load(qtbot, viewer, sphere_files)
+    _map(qtbot, viewer)
+    assert not dialogs
+    s = viewer.session
+    ma, mb = s.meshes["A"], s.meshes["B"]
+    tgt, dist = fmaps.fmap_match(ma, mb, s.result("A").values, s.result("B").values,
+                                 operator="lbo")
+    np.testing.assert_array_equal(viewer.fmap["target"], tgt)
+    np.testing.assert_allclose(viewer.fmap["distance"], dist)
+    assert viewer.show_map and viewer.actions_["show_map"].isChecked()
+    pa = pattern(ma.vertices)
+    np.testing.assert_array_equal(viewer.views["A"].displayed_values(), pa)
+    np.testing.assert_array_equal(viewer.views["B"].displayed_values(),
+                                  pull_back(pa, tgt, mb.vertices))
+    # toggling the display gives the descriptor back
+    viewer.actions_["show_map"].trigger()
+    assert not viewer.show_map
+    np.testing.assert_array_equal(viewer.views["A"].displayed_values(),
+                                  s.result("A").values[:, s.scale_index])
+
+
+def test_map_error_with_ground_truth_and_export(qtbot, viewer, sphere_files, tmp_path, dialogs):
+    from dep_core.correspondence import geodesic_error
+
+    _load(qtbot, viewer, sphere_files)
+    _map(qtbot, viewer)
+    assert viewer.load_correspondence(kind="identity")
+    tgt = viewer.fmap["target"]
+    n = len(tgt)
+    err = geodesic_error(viewer.session.meshes["B"], tgt, np.arange(n))
+    np.testing.assert_allclose(viewer.views["A"].displayed_values(), err)
+    out = tmp_path / "map.csv"
+    assert viewer.export_correspondence(str(out))
+    rows = list(csv.reader(out.open()))
+    assert rows[0] == ["source", "target", "distance"] and len(rows) == n + 1
+    np.testing.assert_array_equal([int(r[1]) for r in rows[1:]], tgt)
+    ref = tmp_path / "ref.csv"
+    dep_core.export_matches(str(ref), np.arange(n), tgt, viewer.fmap["distance"])
+    assert out.read_text() == ref.read_text()
+    # a new mesh drops the map
+    assert viewer.open_mesh("B", sphere_files[0])
+    assert viewer.fmap is None and not viewer.actions_["exp_fmap"].isEnabled()
+    assert not dialogs
+
+
+def test_scripted_map_screenshot(tmp_path, sphere_files):
+    shot = tmp_path / "map.png"
+    env = dict(os.environ, DEP_CACHE_DIR=str(tmp_path / "cache"),
+               XDG_CONFIG_HOME=str(tmp_path / "config"))
+    r = subprocess.run([sys.executable, str(ROOT / "main.py"), *sphere_files, "--map",
+                        "--screenshot", str(shot), "--exit"], cwd=ROOT, env=env,
+                       capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stderr
+    assert shot.stat().st_size > 10_000
