@@ -5,7 +5,15 @@ left button is pressed and released on the surface without dragging (a drag rota
 Clicks are seen by a Qt event filter on the interactor widget, so a real mouse click (or
 ``qtbot.mouseClick``) picks exactly as a user's does.
 Picking goes through a ``vtkCellPicker`` (the first surface hit along the ray, so vertices on the
-back are never picked) and takes the vertex of the hit triangle nearest to the hit point.
+back are never picked; a ``vtkStaticCellLocator`` built once per mesh answers it) and takes the
+vertex of the hit triangle nearest to the hit point.
+
+Large meshes on a software OpenGL (Mesa llvmpipe: Xvfb, VMs, remote desktops) are *drawn* as a
+coarser display mesh (:func:`display_proxy`, vertex clustering, about :data:`DISPLAY_FACES`
+triangles): there a frame of a 327K-triangle mesh costs 0.2-0.3 s on the GUI thread. Everything
+else stays on the full mesh: a display vertex shows the value of its nearest mesh vertex, a pick
+on the display mesh is the mesh vertex nearest to the hit point, markers sit on mesh vertices,
+and :meth:`MeshView.displayed_values` are the full mesh's values.
 """
 from __future__ import annotations
 
@@ -13,9 +21,11 @@ from typing import Optional
 
 import numpy as np
 import pyvista as pv
-from PySide6.QtCore import QEvent, Qt, Signal
+from PySide6.QtCore import QEvent, Qt, QTimer, Signal
 from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
+from vtkmodules.vtkCommonDataModel import vtkStaticCellLocator
+from vtkmodules.vtkFiltersCore import vtkQuadricClustering
 from vtkmodules.vtkRenderingCore import vtkCellPicker
 from vtkmodules.vtkRenderingAnnotation import vtkScalarBarActor
 
@@ -26,11 +36,101 @@ TRUTH_COLOR = "#1fd65f"
 BACKGROUND = ("#1d2330", "#3a4458")  # bottom, top gradient: the white ball stays visible
 NAN_COLOR = "#9a9a9a"
 CLICK_SLOP = 4  # pixels a click may move and still count as a click
+#: Above this many triangles a software OpenGL draws a display mesh instead of the mesh itself
+#: (llvmpipe, 2 cores: 327,680 triangles take 0.2-0.3 s a frame, 40K about 0.05 s).
+DISPLAY_MAX_FACES = 100_000
+#: The display mesh's size, in triangles (about; vertex clustering).
+DISPLAY_FACES = 30_000
 
 
 def _faces_for_vtk(faces: np.ndarray) -> np.ndarray:
     f = np.asarray(faces, dtype=np.int64)
     return np.hstack([np.full((f.shape[0], 1), 3, dtype=np.int64), f]).ravel()
+
+
+def _surface(vertices: np.ndarray, faces: np.ndarray) -> pv.PolyData:
+    """A PolyData with point normals computed once, without splitting.
+
+    No splitting and no pyvista ``smooth_shading``: the rendered points stay the mesh's vertices
+    in file order (smooth_shading may reorder or duplicate them).
+    """
+    poly = pv.PolyData(np.asarray(vertices, dtype=np.float64), _faces_for_vtk(faces))
+    poly.compute_normals(cell_normals=False, point_normals=True, split_vertices=False,
+                         consistent_normals=False, auto_orient_normals=False, inplace=True)
+    return poly
+
+
+def display_proxy(vertices: np.ndarray, faces: np.ndarray, n_faces: int = DISPLAY_FACES
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """A coarser copy of a surface for drawing only: (points (K, 3), triangles (T, 3)).
+
+    Vertex clustering (``vtkQuadricClustering``: one vertex per occupied grid cell, placed by
+    the cell's quadric error) on a cubic grid whose spacing gives about ``n_faces`` triangles
+    for the surface's area: ~0.15 s for 327K triangles, where quadric decimation takes ~4 s.
+
+    Examples
+    --------
+    >>> import dep_core
+    >>> V, F = dep_core.icosphere(5)
+    >>> P, T = display_proxy(V, F, 2000)
+    >>> 1000 < len(T) < 4000 and bool(T.max() < len(P))
+    True
+    """
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces, dtype=np.int64)
+    e1, e2 = V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]
+    area = 0.5 * float(np.linalg.norm(np.cross(e1, e2), axis=1).sum())
+    lo, hi = V.min(0), V.max(0)
+    full = pv.PolyData(V, _faces_for_vtk(F))
+    # a surface crossing a cell of side h carries ~h^2 of area; one vertex per cell, two
+    # triangles per vertex
+    h = max(np.sqrt(area / max(n_faces / 2, 1)), 1e-12)
+    for _ in range(3):
+        q = vtkQuadricClustering()
+        q.SetInputData(full)
+        q.AutoAdjustNumberOfDivisionsOff()
+        divs = [int(min(max(np.ceil((hi[a] - lo[a]) / h), 1), 2048)) for a in range(3)]
+        q.SetNumberOfDivisions(*divs)
+        q.Update()
+        out = pv.wrap(q.GetOutput())
+        n = out.n_cells
+        if 0.6 * n_faces <= n <= 1.5 * n_faces or n == 0:
+            break
+        h *= np.sqrt(n / n_faces)
+    tri = np.asarray(out.faces).reshape(-1, 4)[:, 1:] if n else np.zeros((0, 3), np.int64)
+    return np.asarray(out.points, dtype=np.float64), tri.astype(np.int64)
+
+
+def closed_outward(faces: np.ndarray, vertices: np.ndarray) -> bool:
+    """Whether a triangle mesh is closed, consistently oriented and faces outward.
+
+    Then no back face is ever visible, and culling them halves a software GL's work.
+
+    Examples
+    --------
+    >>> import dep_core
+    >>> V, F = dep_core.icosphere(1)
+    >>> closed_outward(F, V), closed_outward(F[:, ::-1], V)
+    (True, False)
+    """
+    F = np.asarray(faces, dtype=np.int64)
+    if len(F) == 0:
+        return False
+    n = int(F.max()) + 1
+    half = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    key = half[:, 0] * n + half[:, 1]
+    rev = half[:, 1] * n + half[:, 0]
+    key_sorted = np.sort(key)
+    if np.any(key_sorted[1:] == key_sorted[:-1]):  # a directed edge twice: not oriented
+        return False
+    pos = np.searchsorted(key_sorted, rev)
+    pos[pos >= len(key_sorted)] = 0
+    if not np.all(key_sorted[pos] == rev):  # an edge without its twin: a boundary
+        return False
+    V = np.asarray(vertices, dtype=np.float64)
+    c = V.mean(0)
+    a, b, d = V[F[:, 0]] - c, V[F[:, 1]] - c, V[F[:, 2]] - c
+    return float(np.einsum("ij,ij->i", a, np.cross(b, d)).sum()) > 0.0  # signed volume
 
 
 def default_camera(vertices: np.ndarray) -> tuple[tuple, tuple, tuple]:
@@ -79,6 +179,13 @@ class MeshView(QWidget):
         self._press: Optional[tuple[int, int]] = None
         self._radius = 0.01
         self._gl_checked = False
+        self.software_gl: Optional[bool] = None  # known after the first frame
+        self._values: Optional[np.ndarray] = None  # the full mesh's values (display may differ)
+        self._shown_key: Optional[tuple] = None
+        self._to_mesh: Optional[np.ndarray] = None  # display vertex -> nearest mesh vertex
+        self._tree = None  # mesh vertices (cKDTree), picking on a display mesh
+        self._markers: dict[str, object] = {}
+        self.display_note = ""  # "" or what the display mesh is, for the status line
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.setSpacing(2)
@@ -92,6 +199,12 @@ class MeshView(QWidget):
         self.bar = self._make_scalar_bar()
         self.picker = vtkCellPicker()
         self.picker.SetTolerance(0.0005)
+        self.locator: Optional[vtkStaticCellLocator] = None
+        # render_soon(): one deferred frame, dropped if any frame is drawn before it runs
+        # (VTK's own render on a button release, a direct render())
+        self._render_timer = QTimer(self, singleShot=True, interval=0)
+        self._render_timer.timeout.connect(self.render)
+        self.plotter.render_window.AddObserver("EndEvent", lambda *_a: self._render_timer.stop())
         # Qt-level filter, not VTK observers: the camera style grabs VTK's event focus on a
         # press, so VTK observers never see the matching release
         self.plotter.interactor.installEventFilter(self)
@@ -129,29 +242,74 @@ class MeshView(QWidget):
         if self.actor is not None:
             self.plotter.remove_actor(self.actor, render=False)
         self.mesh = mesh
-        poly = pv.PolyData(np.asarray(mesh.vertices, dtype=np.float64),
-                           _faces_for_vtk(mesh.faces))
-        # our own point normals, without splitting: the rendered points stay the mesh's
-        # vertices in file order (pyvista's smooth_shading may reorder them)
-        poly.compute_normals(cell_normals=False, point_normals=True, split_vertices=False,
-                             consistent_normals=False, auto_orient_normals=False, inplace=True)
-        poly.point_data["values"] = np.full(mesh.n_vertices, np.nan)
+        self._to_mesh, self._tree, self.display_note = None, None, ""
+        if mesh.n_faces > DISPLAY_MAX_FACES and self.software_gl is not False:
+            self._use_display_proxy(mesh)
+            poly = _surface(*self._display)
+        else:
+            poly = _surface(mesh.vertices, mesh.faces)
+        self._values = np.full(mesh.n_vertices, np.nan)
+        poly.point_data["values"] = np.full(poly.n_points, np.nan)
+        self._shown_key = None
         self.actor = self.plotter.add_mesh(
             poly, scalars="values", cmap="viridis", nan_color=NAN_COLOR, show_scalar_bar=False,
             name="surface", render=False, specular=0.15, reset_camera=False, clim=(0.0, 1.0))
         self.actor.prop.interpolation = "phong"
+        if self._tree is not None and closed_outward(mesh.faces, mesh.vertices):
+            self.actor.prop.culling = "back"  # never visible there; half the raster work
         self.surface = poly
         self.bar.SetLookupTable(self.actor.mapper.lookup_table)
+        self.locator = vtkStaticCellLocator()  # built once: a pick is then a tree query
+        self.locator.SetDataSet(poly)
+        self.locator.BuildLocator()
+        self.picker.RemoveAllLocators()
+        self.picker.AddLocator(self.locator)
         self._radius = 0.012 * max(mesh.bounding_box_diagonal(), 1e-12)
-        self.title.setText(label or f"<b>{self.slot}</b>")
+        self._make_markers()
+        note = f" — <i>{self.display_note}</i>" if self.display_note else ""
+        self.title.setText((label or f"<b>{self.slot}</b>") + note)
         self.reset_view(render=False)
         self.render()
+
+    def _use_display_proxy(self, mesh) -> None:
+        """Draw a display mesh of about DISPLAY_FACES triangles (see the module docstring)."""
+        from scipy.spatial import cKDTree
+
+        P, T = display_proxy(mesh.vertices, mesh.faces, DISPLAY_FACES)
+        if len(T) == 0:  # nothing left (a degenerate mesh): draw the mesh itself
+            self._display = (mesh.vertices, mesh.faces)
+            return
+        self._tree = cKDTree(np.asarray(mesh.vertices, dtype=np.float64))
+        self._to_mesh = np.asarray(self._tree.query(P)[1], dtype=np.int64)
+        self._display = (P, T)
+        self.display_note = (f"drawn with {len(T):,} of {mesh.n_faces:,} triangles "
+                             f"(software OpenGL)")
+
+    def _make_markers(self) -> None:
+        """The three marker balls, made once per mesh and moved by :meth:`set_markers`."""
+        for name in list(self._markers):
+            self.plotter.remove_actor(name, render=False)
+        self._markers = {}
+        for name, color, scale in (("pick", PICK_COLOR, 1.0), ("best", BEST_COLOR, 1.35),
+                                   ("truth", TRUTH_COLOR, 0.9)):
+            sphere = pv.Sphere(radius=self._radius * scale, center=(0.0, 0.0, 0.0),
+                               theta_resolution=24, phi_resolution=24)
+            actor = self.plotter.add_mesh(sphere, color=color, name=name, render=False,
+                                          smooth_shading=True, pickable=False, specular=0.4,
+                                          reset_camera=False)
+            actor.SetVisibility(False)
+            self._markers[name] = actor
 
     def clear(self) -> None:
         self.clear_markers()
         if self.actor is not None:
             self.plotter.remove_actor(self.actor, render=False)
-        self.actor, self.surface, self.mesh = None, None, None
+        for name in list(self._markers):
+            self.plotter.remove_actor(name, render=False)
+        self._markers = {}
+        self.actor, self.surface, self.mesh, self._values = None, None, None, None
+        self._to_mesh, self._tree, self.locator, self.display_note = None, None, None, ""
+        self.picker.RemoveAllLocators()
         self.bar.SetVisibility(False)
         self.render()
 
@@ -160,54 +318,82 @@ class MeshView(QWidget):
         """Colour the surface by ``values`` (NaN = grey) on the range ``clim``."""
         if self.surface is None:
             return
-        n = self.surface.n_points
+        n = self.mesh.n_vertices
         vals = np.full(n, np.nan) if values is None else np.asarray(values, dtype=np.float64)
-        self.surface.point_data["values"] = vals
-        self.surface.point_data.active_scalars_name = "values"
-        lut = self.actor.mapper.lookup_table
-        lut.cmap = cmap
-        lut.nan_color = NAN_COLOR
         if clim is None or not np.all(np.isfinite(clim)):
             clim = (0.0, 1.0)
         lo, hi = float(clim[0]), float(clim[1])
         if not hi > lo:
             hi = lo + max(abs(lo) * 1e-6, 1e-12)
-        self.actor.mapper.scalar_range = (lo, hi)
-        self.bar.SetLookupTable(lut)
+        key = (cmap, lo, hi, title, values is not None)
+        same = np.array_equal(vals, self._values, equal_nan=True)
+        if same and key == self._shown_key:
+            return  # nothing changed: no upload, and the caller's frame stays cheap
+        if not same:
+            self._values = vals.copy()
+            drawn = vals if self._to_mesh is None else vals[self._to_mesh]
+            arr = self.surface.point_data["values"]
+            if len(arr) == len(drawn):
+                arr[:] = drawn  # in place: the mapper re-uploads the scalars only
+                self.surface.GetPointData().GetArray("values").Modified()
+            else:
+                self.surface.point_data["values"] = drawn
+            self.surface.point_data.active_scalars_name = "values"
+        lut = self.actor.mapper.lookup_table
+        if self._shown_key is None or self._shown_key[0] != cmap:
+            lut.cmap = cmap  # rebuilds the table: only when it changes
+            lut.nan_color = NAN_COLOR
+        if self._shown_key is None or self._shown_key[1:3] != (lo, hi):
+            self.actor.mapper.scalar_range = (lo, hi)
         self.bar.SetTitle(title)
         self.bar.SetVisibility(values is not None)
-        self.surface.Modified()
+        if not same:
+            self.surface.Modified()
+        self._shown_key = key
 
     def displayed_values(self) -> Optional[np.ndarray]:
         """The scalars on the surface now (for tests and exports)."""
-        if self.surface is None:
+        if self.surface is None or self._values is None:
             return None
-        return np.array(self.surface.point_data["values"])
+        return np.array(self._values)
 
-    def _marker(self, name: str, index: Optional[int], color: str, scale: float = 1.0) -> None:
-        self.plotter.remove_actor(name, render=False)
-        if index is None or self.mesh is None:
+    def _marker(self, name: str, index: Optional[int]) -> None:
+        actor = self._markers.get(name)
+        if actor is None:
             return
-        center = self.mesh.vertices[int(index)]
-        sphere = pv.Sphere(radius=self._radius * scale, center=center,
-                           theta_resolution=24, phi_resolution=24)
-        self.plotter.add_mesh(sphere, color=color, name=name, render=False, smooth_shading=True,
-                              pickable=False, specular=0.4, reset_camera=False)
+        if index is None or self.mesh is None:
+            actor.SetVisibility(False)
+            return
+        actor.SetPosition(*(float(c) for c in self.mesh.vertices[int(index)]))
+        actor.SetVisibility(True)
 
     def set_markers(self, pick: Optional[int] = None, best: Optional[int] = None,
                     truth: Optional[int] = None) -> None:
         """Picked vertex (red), best match (white ball), true match (green); None hides one."""
-        self._marker("pick", pick, PICK_COLOR, 1.0)
-        self._marker("best", best, BEST_COLOR, 1.35)
-        self._marker("truth", truth, TRUTH_COLOR, 0.9)
+        self._marker("pick", pick)
+        self._marker("best", best)
+        self._marker("truth", truth)
+
+    def marker_shown(self, name: str) -> bool:
+        """Whether the marker ``name`` ('pick', 'best', 'truth') is on screen."""
+        actor = self._markers.get(name)
+        return actor is not None and bool(actor.GetVisibility())
 
     def clear_markers(self) -> None:
         self.set_markers(None, None, None)
 
     def render(self) -> None:
+        self._render_timer.stop()
         self.plotter.render()
         if not self._gl_checked:
             self._fit_to_gl()
+
+    def render_soon(self) -> None:
+        """Render once the event loop runs (after what is queued), unless a frame comes first."""
+        if self.surface is None and not self._gl_checked:
+            self.render()
+            return
+        self._render_timer.start()
 
     def _fit_to_gl(self) -> None:
         """Multisampling off on a software OpenGL (Mesa llvmpipe: Xvfb, VMs, remote desktops).
@@ -224,7 +410,9 @@ class MeshView(QWidget):
         if "renderer string" not in caps:
             return
         self._gl_checked = True
-        if any(s in caps for s in ("llvmpipe", "softpipe", "swrast", "software rasterizer")):
+        self.software_gl = any(s in caps for s in ("llvmpipe", "softpipe", "swrast",
+                                                   "software rasterizer"))
+        if self.software_gl:
             rw.SetMultiSamples(0)
 
     def reset_view(self, render: bool = True) -> None:
@@ -271,10 +459,12 @@ class MeshView(QWidget):
         if not picker.Pick(x, y, 0, self.plotter.renderer) or picker.GetCellId() < 0:
             return None
         hit = np.array(picker.GetPickPosition())
-        cell = self.surface.get_cell(picker.GetCellId())
-        ids = np.asarray(cell.point_ids, dtype=np.int64)
-        if ids.size == 0:
+        if self._tree is not None:  # a display mesh: the mesh vertex nearest to the hit
+            return int(self._tree.query(hit)[1])
+        cell = int(picker.GetCellId())
+        if cell >= self.mesh.n_faces:
             return None
+        ids = np.asarray(self.mesh.faces[cell], dtype=np.int64)  # cells are the faces, in order
         d = np.linalg.norm(self.mesh.vertices[ids] - hit, axis=1)
         return int(ids[int(np.argmin(d))])
 

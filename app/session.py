@@ -101,6 +101,7 @@ class Session(QObject):
         self.ground_truth: Optional[dict[str, np.ndarray]] = None  # slot -> lookup to other
         self.gt_label = ""
         self._norm_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._dis_cache: dict[str, tuple] = {}  # target -> (desc A, desc B, pick, map)
 
     # ---------------------------------------------------------------- meshes and results
     def set_mesh(self, slot: str, mesh, path: Optional[str] = None) -> None:
@@ -268,7 +269,15 @@ class Session(QObject):
             return None
         _, row, pair = picked
         desc = pair[0] if target == "A" else pair[1]
-        return np.asarray(dep_core.dissimilarity(row, desc), dtype=np.float64)
+        # one computation per pick: a click asks for it three times (view, best match, plot);
+        # the cache holds the normalised arrays themselves, so a new pair never hits it
+        hit = self._dis_cache.get(target)
+        if hit is not None and hit[0] is pair[0] and hit[1] is pair[1] and hit[2] == self.pick:
+            return hit[3]
+        d = np.asarray(dep_core.dissimilarity(row, desc), dtype=np.float64)
+        d.flags.writeable = False  # shared by the callers
+        self._dis_cache[target] = (pair[0], pair[1], self.pick, d)
+        return d
 
     def best_match(self) -> Optional[tuple[str, int, float]]:
         """(slot, vertex, distance) of the picked vertex's nearest neighbour on the other mesh."""

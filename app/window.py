@@ -71,6 +71,7 @@ class MainWindow(QMainWindow):
         self._fmap_job = None
         self._fmap_error: Optional[np.ndarray] = None
         self.show_map = False
+        self._plot_pending = False
         self._refresh_timer = QTimer(self, singleShot=True, interval=0)
         self._refresh_timer.timeout.connect(self.refresh)
         self.setWindowTitle("DEP Viewer")
@@ -487,8 +488,11 @@ class MainWindow(QMainWindow):
                 clim = _finite_range(vals)
             self.views[slot].set_scalars(vals, clim, s.colormap, title)
         best, truth = s.best_match(), s.true_match()
-        # the heatmap's view first: a click's answer is on screen after one frame, not two
-        for slot in (SLOTS if s.pick is None or s.pick[0] == "B" else SLOTS[::-1]):
+        # the heatmap's view now, the picked one (and the plot) once the event loop runs: a
+        # click's answer is on screen after one frame; VTK's own render on the button release
+        # then draws the picked view's marker and the deferred frame is dropped
+        order = SLOTS if s.pick is None or s.pick[0] == "B" else SLOTS[::-1]
+        for k, slot in enumerate(order):
             view = self.views[slot]
             if s.meshes[slot] is None:
                 continue
@@ -496,9 +500,17 @@ class MainWindow(QMainWindow):
                 pick=s.pick[1] if s.pick and s.pick[0] == slot else None,
                 best=best[1] if best and best[0] == slot else None,
                 truth=truth[1] if truth and truth[0] == slot else None)
-            view.render()
-        self._update_plot(best, truth)
+            view.render() if k == 0 else view.render_soon()
         self._update_status(best, truth)
+        if not self._plot_pending:
+            self._plot_pending = True
+            QTimer.singleShot(0, self._deferred_plot)
+
+    def _deferred_plot(self) -> None:
+        """The descriptor plot of the current pick (matplotlib: after the heatmap's frame)."""
+        self._plot_pending = False
+        s = self.session
+        self._update_plot(s.best_match(), s.true_match())
 
     def _sync_controls(self) -> None:
         s = self.session
@@ -517,10 +529,12 @@ class MainWindow(QMainWindow):
         both = s.normalized() is not None
         for k in ("exp_map", "exp_nn", "polyscope"):
             self.actions_[k].setEnabled(both)
-        from .fmap_view import stacked_descriptors
-
-        self.actions_["fmap"].setEnabled(stacked_descriptors(s) is not None
-                                         and self._fmap_job is None)
+        # the same test as stacked_descriptors(s) is not None, without stacking 163K-row
+        # arrays on every refresh (17 ms each at 163,842 vertices)
+        have = any(s.result("A", k) is not None and s.result("B", k) is not None
+                   and s.result("A", k).values.shape[1] == s.result("B", k).values.shape[1]
+                   for k in KINDS)
+        self.actions_["fmap"].setEnabled(have and self._fmap_job is None)
         self.actions_["show_map"].setEnabled(self.fmap is not None)
         self.actions_["show_map"].setChecked(self.show_map and self.fmap is not None)
         self.actions_["exp_fmap"].setEnabled(self.fmap is not None)
@@ -572,6 +586,8 @@ class MainWindow(QMainWindow):
             parts.append(f"true match {truth[0]}:{truth[1]}{verdict}")
         elif s.ground_truth is not None:
             parts.append("no ground truth for this vertex")
+        parts += [f"{sl} {self.views[sl].display_note}" for sl in SLOTS
+                  if self.views[sl].display_note]
         self.info.setText("  ·  ".join(parts))
 
     # ================================================================= views and cameras
@@ -966,8 +982,13 @@ class MainWindow(QMainWindow):
 def _finite_range(values: Optional[np.ndarray]) -> Optional[tuple[float, float]]:
     if values is None:
         return None
-    v = np.asarray(values)
-    v = v[np.isfinite(v)]
+    v = np.asarray(values, dtype=np.float64).ravel()
+    if v.size == 0:
+        return None
+    lo, hi = float(np.fmin.reduce(v)), float(np.fmax.reduce(v))  # NaN-skipping, no copy
+    if np.isfinite(lo) and np.isfinite(hi):
+        return lo, hi
+    v = v[np.isfinite(v)]  # infinities (rare): the slow path
     if v.size == 0:
         return None
     return float(v.min()), float(v.max())

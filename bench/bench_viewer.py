@@ -528,7 +528,7 @@ def print_summary(s: dict) -> None:
           f"{c['median_s'] / c['baseline_render_median_s']:.1f} x a plain re-render "
           f"({ms(c['baseline_render_median_s'])}); target <= {ms(CLICK_GOAL)} median at "
           f"163,842 vertices")
-    print(f"    until the GUI is idle again (picked view redrawn twice, descriptor plot): "
+    print(f"    until the GUI is idle again (picked view redrawn, descriptor plot): "
           f"median {ms(c['settled_median_s'])}")
 
 
