@@ -14,43 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-
-def icosphere(level: int) -> tuple[np.ndarray, np.ndarray]:
-    """Unit icosphere by ``level`` midpoint subdivisions (vertices pushed onto the sphere).
-
-    Examples
-    --------
-    >>> V, F = icosphere(2)
-    >>> V.shape, F.shape
-    ((162, 3), (320, 3))
-    """
-    t = (1.0 + 5.0 ** 0.5) / 2.0
-    V = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
-                  [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]],
-                 float)
-    F = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9],
-                  [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2],
-                  [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10],
-                  [8, 6, 7], [9, 8, 1]], np.int64)
-    V /= np.linalg.norm(V, axis=1, keepdims=True)
-    for _ in range(level):
-        V, F = _subdivide(V, F)
-    return V, F
-
-
-def _subdivide(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    # one new vertex per undirected edge, found by a unique over sorted edge pairs (vectorised)
-    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    e.sort(axis=1)
-    uniq, inv = np.unique(e, axis=0, return_inverse=True)
-    mid = V[uniq[:, 0]] + V[uniq[:, 1]]
-    mid /= np.linalg.norm(mid, axis=1, keepdims=True)
-    m = len(F)
-    a, b, c = F[:, 0], F[:, 1], F[:, 2]
-    ab, bc, ca = (len(V) + inv.reshape(-1)[k * m:(k + 1) * m] for k in range(3))
-    F2 = np.concatenate([np.stack([a, ab, ca], 1), np.stack([b, bc, ab], 1),
-                         np.stack([c, ca, bc], 1), np.stack([ab, bc, ca], 1)])
-    return np.vstack([V, mid]), F2.astype(np.int64)
+from dep_core.mesh import icosphere
 
 
 def bumpy_icosphere(level: int = 7, bumps: float = 0.08, seed: int = 0

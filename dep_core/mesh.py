@@ -347,13 +347,15 @@ def icosphere(level: int = 2, radius: float = 1.0) -> tuple[np.ndarray, np.ndarr
                   [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2],
                   [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10],
                   [8, 6, 7], [9, 8, 1]], dtype=np.int64)
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
     for _ in range(int(level)):
         e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
         edges, inv = np.unique(e, axis=0, return_inverse=True)
         mid = len(v) + inv.reshape(3, -1).T  # the new vertex on edges 01, 12, 20 of each face
-        v = np.vstack([v, (v[edges[:, 0]] + v[edges[:, 1]]) / 2])
+        m = v[edges[:, 0]] + v[edges[:, 1]]
+        v = np.vstack([v, m / np.linalg.norm(m, axis=1, keepdims=True)])  # onto the sphere
         a, b, c = f.T
         ab, bc, ca = mid.T
         f = np.concatenate([np.stack(x, 1) for x in
                             ((a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca))])
-    return radius * v / np.linalg.norm(v, axis=1, keepdims=True), f
+    return radius * v, f

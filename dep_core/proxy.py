@@ -144,7 +144,7 @@ def build_proxy(mesh: Mesh, k: int = DEFAULT_PROXY_SIZE, *,
     --------
     >>> import numpy as np, dep_core
     >>> from dep_core.proxy import build_proxy
-    >>> V, F = _demo_sphere(4)
+    >>> V, F = dep_core.icosphere(4)
     >>> px = build_proxy(dep_core.mesh_from_arrays(V, F), 500)
     >>> px.size, px.weights.shape, bool(np.allclose(px.weights.sum(1), 1))
     (500, (2562, 3), True)
@@ -318,7 +318,7 @@ def transfer_weights(mesh: Mesh, proxy: Mesh, proxy_labels: Optional[np.ndarray]
     Examples
     --------
     >>> import numpy as np, dep_core
-    >>> V, F = _demo_sphere(2)
+    >>> V, F = dep_core.icosphere(2)
     >>> m = dep_core.mesh_from_arrays(V, F)
     >>> c, w, p = transfer_weights(m, m)
     >>> bool(np.allclose(p, V)), bool(np.allclose(w.max(1), 1))
@@ -370,22 +370,3 @@ def transfer_weights(mesh: Mesh, proxy: Mesh, proxy_labels: Optional[np.ndarray]
             closest[q[bad]] = PV[nv]
     rep(1.0, "proxy: interpolation weights")
     return corners, weights, closest
-
-
-def _demo_sphere(level: int) -> tuple[np.ndarray, np.ndarray]:
-    """A unit icosphere (for the docstring examples)."""
-    import igl
-
-    t = (1.0 + 5.0 ** 0.5) / 2.0
-    V = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
-                  [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]],
-                 float)
-    F = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9],
-                  [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2],
-                  [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10],
-                  [8, 6, 7], [9, 8, 1]], np.int64)
-    for _ in range(level):
-        V, F = igl.upsample(V, F.astype(np.int64))
-        V = np.asarray(V)
-        F = np.asarray(F, np.int64)
-    return V / np.linalg.norm(V, axis=1, keepdims=True), F
