@@ -20,7 +20,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import struct
 import sys
 from collections import deque
 from dataclasses import dataclass, field

@@ -7,9 +7,7 @@ A tiny mesh is enough: compilation depends on argument types, not sizes.
 from __future__ import annotations
 
 import sys
-import time
 
-import numpy as np
 
 
 def main() -> int:

@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +15,6 @@ import pytest
 from meshgen import icosphere, write_off, write_ply
 
 import dep_core
-from dep_core.mesh import mesh_from_arrays
 
 
 def run(*args, env=None, cwd=None, timeout=300):
