@@ -29,8 +29,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import dep_core  # noqa: E402
-from dep_core.correspondence import geodesic_error  # noqa: E402
+import dep_core
+from dep_core.correspondence import geodesic_error
 
 DATA = Path(os.environ.get("DEP_DATA", "/work/shared/data"))
 OUT = ROOT / "docs" / "results" / "fmaps"
@@ -168,7 +168,7 @@ def run_ours(pair: Pair, descriptor="wks+dep", **options):
     from dep_core import fmaps
 
     mesh_a, mesh_b = pair.meshes()
-    need_g = options.get("operator", fmaps.DEFAULT_OPERATOR) not in ("lbo",)
+    need_g = options.get("operator", "auto") not in ("lbo", "none") or "dep" in descriptor
     g_a = g_b = None
     if need_g:
         g_a = dep_core.geodesic_distances(mesh_a)
@@ -250,7 +250,7 @@ def cmd_peer(args):
     out = {}
     for orient in (True, False):
         label = "pyFM WKS+orient+ZoomOut" if orient else "pyFM WKS+ZoomOut (no orient)"
-        res = evaluate(pairs, lambda p: run_peer(p, orient), label)
+        res = evaluate(pairs, lambda p, o=orient: run_peer(p, o), label)
         print(f"{label}: mean plain {res['mean_plain']:.4f}  sym {res['mean_sym']:.4f}")
         out["orient" if orient else "no_orient"] = res
         if not args.no_save:
@@ -335,11 +335,11 @@ def cmd_figures(args):
                 if fig == "fig9":   # vary the descriptor (6 columns of the 100-dim version)
                     kind = "dep100" if v == "dep" else v
                     fn = (lambda p, kind=kind: run_ours(
-                        p, kind, operator="lbo", orientation=False, zoomout=False,
-                        n_keep=6))
+                        p, kind, operator="lbo", orientation="none", zoomout=False, icp=True,
+                        k=30, n_keep=6))
                 else:               # vary the operator, HKS + WKS as the constraints
-                    fn = (lambda p, v=v: run_ours(p, "hks+wks", operator=v, orientation=False,
-                                                  zoomout=False, n_keep=6))
+                    fn = (lambda p, v=v: run_ours(p, "hks+wks", operator=v, orientation="none",
+                                                  zoomout=False, icp=True, k=30, n_keep=6))
                 res = evaluate(pairs, fn, f"{fig} {ds} {v}")
                 key = "curve_sym" if res["curve_sym"] is not None else "curve_plain"
                 mean = res["mean_sym"] if res["curve_sym"] is not None else res["mean_plain"]

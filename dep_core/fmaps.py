@@ -28,6 +28,13 @@ transported embedding ``Φ_B[y] C`` is nearest to ``Φ_A[x]`` (the pull-back rel
 ``C = (Φ_A⁺ Φ_B[T])ᵀ`` from a map T: A → B; both together are ZoomOut (Melzi et al. 2019):
 alternate them at growing k.
 
+Map size and flips: intrinsic terms leave a near-symmetric body's left-right flip almost as
+cheap as the truth, and the orientation term alone does not always win (on FAUST inter pairs a
+limb sometimes comes out mirrored). :func:`fmap_match` therefore solves the map at a few sizes
+(30, 40, 50 by default), refines each by ZoomOut, and keeps the one whose point map best keeps
+the orientation of A's triangles (:func:`orientation_score`): measured on FAUST_5k_BCICP, this
+choice removes most partial flips (docs/results/fmaps/README.md).
+
 Descriptors enter as functions: each column is z-scored with statistics pooled over both
 shapes (the same affine map on both, so ``d_B = d_A ∘ T`` still holds), which puts the
 columns of every kind (raw DEP, HKS, WKS) on one scale; CONTRACTS §3's matching defaults are for
@@ -38,26 +45,26 @@ See :func:`fmap_match` for the whole pipeline (the function ``dep match --method
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Optional, Sequence
 
 import numpy as np
 import scipy.optimize as sopt
-import scipy.sparse as sp
 
 from .errors import ParameterError
 from .mesh import Mesh
 
 OPERATORS = ("none", "lbo", "dep", "dis", "lbo+dep", "lbo+dis")
+#: 'auto' in fmap_match: 'lbo+dep' when both meshes' geodesic distances are given, else 'lbo'.
 DEFAULT_OPERATOR = "lbo+dep"
 ORIENTATIONS = ("preserving", "reversing", "none")
 
 #: Defaults chosen on FAUST_5k_BCICP inter-subject pairs (docs/results/fmaps/README.md).
 DEFAULTS = dict(
-    k=30,                 # basis size of the optimised map
+    k=(30, 40, 50),       # sizes of the optimised map tried; the most orientation-consistent wins
     k_final=110,          # ZoomOut up to this size
     zoomout_step=5,
-    operator=DEFAULT_OPERATOR,
+    operator="auto",
     orientation="preserving",
     w_descr=1.0,
     w_dcomm=1.0,
@@ -98,7 +105,7 @@ class Basis:
     def k(self) -> int:
         return self.evals.size
 
-    def project(self, f: np.ndarray, k: Optional[int] = None) -> np.ndarray:
+    def project(self, f: np.ndarray, k: int | None = None) -> np.ndarray:
         """Coefficients ``Φ⁺ f = Φᵀ M f`` of functions ``f`` (N,) or (N, p) on the first k."""
         k = self.k if k is None else k
         f = np.asarray(f, dtype=np.float64)
@@ -225,8 +232,7 @@ def orientation_operators(b: Basis, desc: np.ndarray, k: int, chunk: int = 32) -
 
 def _hess_descr(F_a: np.ndarray, F_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """‖C F_a − F_b‖²: Hessian I ⊗ F_a F_aᵀ and linear term vec(F_b F_aᵀ) (row-major vec)."""
-    kb, ka = F_b.shape[0], F_a.shape[0]
-    H = np.kron(np.eye(kb), F_a @ F_a.T)
+    H = np.kron(np.eye(F_b.shape[0]), F_a @ F_a.T)
     return H, (F_b @ F_a.T).ravel()
 
 
@@ -261,7 +267,7 @@ def lbo_mask(evals_a: np.ndarray, evals_b: np.ndarray, kind: str = "resolvent",
     return np.square(re[1][:, None] - re[0][None, :]) + np.square(im[1][:, None] - im[0][None, :])
 
 
-def _normalised(H: np.ndarray, b: Optional[np.ndarray] = None):
+def _normalised(H: np.ndarray, b: np.ndarray | None = None):
     """A term scaled to mean Hessian diagonal 1 (so weights compare terms, not their units)."""
     tau = float(np.trace(H)) / H.shape[0] if H.ndim == 2 else float(H.mean())
     tau = tau if tau > 0 else 1.0
@@ -280,8 +286,25 @@ class FmapProblem:
     terms: dict
 
 
+def _reduced(b: Basis, part: str, distances, k: int, k_ops: int, delta: float, c: float,
+             score_op=None) -> np.ndarray:
+    """The reduced 'dep' / 'dis' operator of one basis, cached on it at size k_ops (the
+    reduction at a smaller k is its top-left block, so several map sizes share one)."""
+    key = ("op", part, id(distances), float(delta), float(c))
+    hit = b._grads.get(key)
+    if hit is None or hit.shape[0] < k:
+        size = max(k, k_ops)
+        if part == "dep":
+            hit = score_operator_reduced(b, distances, size, delta, c, score_op)
+        else:
+            hit = distance_operator_reduced(b, distances, size)
+        b._grads[key] = hit
+    return hit[:k, :k]
+
+
 def _operator_pairs(name: str, basis_a, basis_b, k_a, k_b, distances_a, distances_b,
-                    delta, c, score_ops=(None, None)) -> list[tuple[str, np.ndarray, np.ndarray]]:
+                    delta, c, score_ops=(None, None), k_ops: int = 0
+                    ) -> list[tuple[str, np.ndarray, np.ndarray]]:
     out = []
     for part in name.split("+"):
         if part in ("none", "lbo"):
@@ -289,12 +312,8 @@ def _operator_pairs(name: str, basis_a, basis_b, k_a, k_b, distances_a, distance
         if distances_a is None or distances_b is None:
             raise ParameterError(f"the {part!r} operator needs the geodesic distances of both "
                                  "meshes (distances_a, distances_b)")
-        if part == "dep":
-            oa = score_operator_reduced(basis_a, distances_a, k_a, delta, c, score_ops[0])
-            ob = score_operator_reduced(basis_b, distances_b, k_b, delta, c, score_ops[1])
-        else:
-            oa = distance_operator_reduced(basis_a, distances_a, k_a)
-            ob = distance_operator_reduced(basis_b, distances_b, k_b)
+        oa = _reduced(basis_a, part, distances_a, k_a, k_ops, delta, c, score_ops[0])
+        ob = _reduced(basis_b, part, distances_b, k_b, k_ops, delta, c, score_ops[1])
         out.append((part, oa, ob))
     return out
 
@@ -304,7 +323,8 @@ def fmap_problem(basis_a: Basis, basis_b: Basis, desc_a: np.ndarray, desc_b: np.
                  orientation: str = "preserving", distances_a=None, distances_b=None,
                  w_descr: float = 1.0, w_dcomm: float = 1.0, w_lap: float = 0.1,
                  w_op: float = 0.1, w_orient: float = 1.0, delta: float = 1.0,
-                 c: float = 0.1, lap: str = "resolvent", score_ops=(None, None)) -> FmapProblem:
+                 c: float = 0.1, lap: str = "resolvent", score_ops=(None, None),
+                 k_ops: int = 0) -> FmapProblem:
     """Assemble the quadratic energy of C (k_B x k_A) for descriptors already normalised."""
     if operator not in OPERATORS:
         raise ParameterError(f"unknown operator {operator!r}; choose one of {OPERATORS}")
@@ -328,7 +348,7 @@ def fmap_problem(basis_a: Basis, basis_b: Basis, desc_a: np.ndarray, desc_b: np.
         H[np.diag_indices_from(H)] += w_lap * (mask / max(mask.mean(), 1e-300)).ravel()
         terms["lbo"] = w_lap
     for name, oa, ob in _operator_pairs(operator, basis_a, basis_b, ka, kb, distances_a,
-                                        distances_b, delta, c, score_ops):
+                                        distances_b, delta, c, score_ops, k_ops):
         H += w_op * _normalised(_hess_comm(oa[None], ob[None]))[0]
         terms[name] = w_op
     if orientation != "none" and w_orient > 0:
@@ -344,7 +364,7 @@ def fmap_problem(basis_a: Basis, basis_b: Basis, desc_a: np.ndarray, desc_b: np.
     return FmapProblem(ka, kb, H, lin, first, terms)
 
 
-def solve_fmap(problem: FmapProblem, x0: Optional[np.ndarray] = None,
+def solve_fmap(problem: FmapProblem, x0: np.ndarray | None = None,
                maxiter: int = 2000) -> np.ndarray:
     """Minimise ``½ xᵀHx − linᵀx`` over C with the first column fixed (scipy L-BFGS-B)."""
     ka, kb = problem.ka, problem.kb
@@ -394,18 +414,22 @@ def functional_map(basis_a: Basis, basis_b: Basis, desc_a, desc_b, **options) ->
 
 def nearest_rows(query: np.ndarray, points: np.ndarray, chunk: int = 2048
                  ) -> tuple[np.ndarray, np.ndarray]:
-    """Index and Euclidean distance of the nearest row of ``points`` for each row of ``query``
-    (exact, by BLAS blocks: spectral embeddings have too many dimensions for a k-d tree)."""
-    pn = np.einsum("ij,ij->i", points, points)
+    """Index and Euclidean distance of the nearest row of ``points`` for each row of ``query``.
+
+    Brute force by BLAS blocks (spectral embeddings have too many dimensions for a k-d tree),
+    ranked in float32 (2.6x faster than float64 here; only near-ties can differ), the returned
+    distance recomputed in float64.
+    """
+    q32 = np.ascontiguousarray(query, dtype=np.float32)
+    p32 = np.ascontiguousarray(points, dtype=np.float32)
+    pn = np.einsum("ij,ij->i", p32, p32)
     idx = np.empty(query.shape[0], dtype=np.int64)
-    dist = np.empty(query.shape[0])
     for s in range(0, query.shape[0], chunk):
-        q = query[s:s + chunk]
-        d2 = pn[None, :] - 2.0 * (q @ points.T)
-        j = np.argmin(d2, axis=1)
-        idx[s:s + chunk] = j
-        qn = np.einsum("ij,ij->i", q, q)
-        dist[s:s + chunk] = np.sqrt(np.maximum(d2[np.arange(j.size), j] + qn, 0.0))
+        d2 = q32[s:s + chunk] @ p32.T
+        d2 *= -2.0
+        d2 += pn[None, :]
+        idx[s:s + chunk] = np.argmin(d2, axis=1)
+    dist = np.linalg.norm(np.asarray(query, dtype=np.float64) - points[idx], axis=1)
     return idx, dist
 
 
@@ -434,20 +458,38 @@ def fmap_from_p2p(target_idx: np.ndarray, basis_a: Basis, basis_b: Basis, ka: in
     return basis_a.project(basis_b.evecs[np.asarray(target_idx), :kb], ka).T
 
 
-def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, step: int = 5
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, step: int = 5,
+                   subsample: int | None = None, seed: int = 0
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ZoomOut (Melzi et al. 2019): p2p ↔ C at sizes growing by ``step`` up to ``k_final``.
+
+    ``subsample``: the intermediate steps use this many source vertices (a fixed random
+    sample), C from them by least squares (``Φ_B[T(S)] C ≈ Φ_A[S]``, the relation
+    :func:`fmap_to_p2p` reads); the last conversion is over every vertex.
 
     Returns ``(C, target_idx, distance)`` at the final size.
     """
     kb, ka = C.shape
     k_final = min(k_final, basis_a.k, basis_b.k)
-    tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+    n_a = basis_a.evecs.shape[0]
+    if subsample is None or subsample >= n_a:
+        tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+        k = min(ka, kb)
+        while k < k_final:
+            k = min(k + step, k_final)
+            C = fmap_from_p2p(tgt, basis_a, basis_b, k, k)
+            tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+        return C, tgt, dist
+    S = np.sort(np.random.default_rng(seed).choice(n_a, int(subsample), replace=False))
+    phi_a, phi_b = basis_a.evecs, basis_b.evecs
+    tgt_s, _ = nearest_rows(phi_a[S, :ka], phi_b[:, :kb] @ C)
     k = min(ka, kb)
     while k < k_final:
         k = min(k + step, k_final)
-        C = fmap_from_p2p(tgt, basis_a, basis_b, k, k)
-        tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+        C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]  # (k_B, k_A)
+        tgt_s, _ = nearest_rows(phi_a[S, :k], phi_b[:, :k] @ C)
+    C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]
+    tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
     return C, tgt, dist
 
 
@@ -512,10 +554,28 @@ def _prepare_descriptors(desc_a, desc_b, max_descriptors: int):
     return a[:, keep], b[:, keep]
 
 
+def _solve_and_refine(ba, bb, da, db, t, *, k, icp, zoomout, k_final, zoomout_step, **options):
+    t0 = time.perf_counter()
+    prob = fmap_problem(ba, bb, da, db, k=k, **options)
+    t["assemble"] = t.get("assemble", 0.0) + time.perf_counter() - t0
+    t0 = time.perf_counter()
+    C = solve_fmap(prob)
+    t["solve"] = t.get("solve", 0.0) + time.perf_counter() - t0
+    t0 = time.perf_counter()
+    if icp:
+        C, tgt, dist = icp_refine(C, ba, bb)
+    if zoomout and k_final > min(C.shape):
+        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, zoomout_step)
+    elif not icp:
+        tgt, dist = fmap_to_p2p(C, ba, bb)
+    t["refine"] = t.get("refine", 0.0) + time.perf_counter() - t0
+    return C, tgt, dist, prob
+
+
 def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
-               distances_a: Optional[np.ndarray] = None,
-               distances_b: Optional[np.ndarray] = None,
-               k: int = DEFAULTS["k"], k_final: int = DEFAULTS["k_final"],
+               distances_a: np.ndarray | None = None,
+               distances_b: np.ndarray | None = None,
+               k: int | Sequence[int] = DEFAULTS["k"], k_final: int = DEFAULTS["k_final"],
                zoomout_step: int = DEFAULTS["zoomout_step"], zoomout: bool = True,
                icp: bool = False,
                operator: str = DEFAULTS["operator"],
@@ -524,8 +584,8 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
                w_lap: float = DEFAULTS["w_lap"], w_op: float = DEFAULTS["w_op"],
                w_orient: float = DEFAULTS["w_orient"], delta: float = DEFAULTS["delta"],
                c: float = DEFAULTS["c"], max_descriptors: int = DEFAULTS["max_descriptors"],
-               n_keep: Optional[int] = None, bases: Optional[tuple[Basis, Basis]] = None,
-               info: Optional[dict] = None) -> tuple[np.ndarray, np.ndarray]:
+               n_keep: int | None = None, bases: tuple[Basis, Basis] | None = None,
+               info: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Dense map A → B by a functional map from descriptors (the whole pipeline).
 
     Parameters
@@ -535,13 +595,17 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
         e.g. WKS and DEP16 side by side. Pooled z-scoring is applied here.
     distances_a, distances_b : (N, N) geodesic distances
         Needed by the 'dep' and 'dis' operators (:func:`dep_core.geodesic_distances`).
-    k : int
-        Size of the optimised map (both sides).
+    k : int or sequence of int
+        Size of the optimised map (both sides). Several sizes: each is solved and refined, and
+        the map with the best :func:`orientation_score` is kept (the largest for
+        'preserving', the smallest for 'reversing', the smallest embedding distance for
+        'none'): on FAUST a size that flips one limb is told apart this way.
     k_final, zoomout_step, zoomout : ZoomOut refinement from k to k_final (on by default).
     icp : bool
         Spectral ICP at size k before ZoomOut (off by default).
-    operator : {'lbo', 'dep', 'dis', 'lbo+dep', 'lbo+dis', 'none'}
-        Commutativity operator(s); 'dep' is Š with (delta, c).
+    operator : {'auto', 'lbo', 'dep', 'dis', 'lbo+dep', 'lbo+dis', 'none'}
+        Commutativity operator(s); 'dep' is Š with (delta, c). 'auto' (default): 'lbo+dep'
+        when distances_a and distances_b are given, 'lbo' otherwise.
     orientation : {'preserving', 'reversing', 'none'}
         Ren et al.'s orientation term; 'reversing' expects B to be a mirror image of A.
     w_descr, w_dcomm, w_lap, w_op, w_orient : float
@@ -586,28 +650,35 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
         cols = np.unique(np.linspace(0, desc_a.shape[1] - 1, n_keep).round().astype(int))
         desc_a, desc_b = desc_a[:, cols], desc_b[:, cols]
     da, db = _prepare_descriptors(desc_a, desc_b, max_descriptors)
-    kk = max(k, k_final if zoomout else k)
+    if operator == "auto":
+        have = distances_a is not None and distances_b is not None
+        operator = DEFAULT_OPERATOR if have else "lbo"
+    ks = [int(k)] if np.isscalar(k) else [int(x) for x in k]
+    kk = max(max(ks), k_final if zoomout else 0)
     if bases is None:
         bases = (basis(mesh_a, kk), basis(mesh_b, kk))
     ba, bb = bases
     t["basis"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    prob = fmap_problem(ba, bb, da, db, k=k, operator=operator, orientation=orientation,
-                        distances_a=distances_a, distances_b=distances_b, w_descr=w_descr,
-                        w_dcomm=w_dcomm, w_lap=w_lap, w_op=w_op, w_orient=w_orient,
-                        delta=delta, c=c)
-    t["assemble"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    C = solve_fmap(prob)
-    t["solve"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    if icp:
-        C, tgt, dist = icp_refine(C, ba, bb)
-    if zoomout and k_final > min(C.shape):
-        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, zoomout_step)
-    elif not icp:
-        tgt, dist = fmap_to_p2p(C, ba, bb)
-    t["refine"] = time.perf_counter() - t0
+    best, tried = None, []
+    for size in ks:
+        C, tgt, dist, prob = _solve_and_refine(
+            ba, bb, da, db, t, k=size, operator=operator, orientation=orientation,
+            distances_a=distances_a, distances_b=distances_b, w_descr=w_descr,
+            w_dcomm=w_dcomm, w_lap=w_lap, w_op=w_op, w_orient=w_orient, delta=delta, c=c,
+            icp=icp, zoomout=zoomout, k_final=k_final, zoomout_step=zoomout_step,
+            k_ops=max(ks))
+        if len(ks) == 1:
+            best = (0.0, C, tgt, dist, prob)
+            break
+        if orientation == "none":
+            quality = -float(dist.mean())
+        else:
+            sign = 1.0 if orientation == "preserving" else -1.0
+            quality = sign * orientation_score(mesh_a, mesh_b, tgt)
+        tried.append((size, quality))
+        if best is None or quality > best[0]:
+            best = (quality, C, tgt, dist, prob)
+    _, C, tgt, dist, prob = best
     if info is not None:
-        info.update(timings=t, C=C, terms=prob.terms)
+        info.update(timings=t, C=C, terms=prob.terms, candidates=tried)
     return tgt, dist

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from meshgen import icosphere
 from scipy.spatial import cKDTree
 
 import dep_core
 from dep_core import fmaps
 from dep_core.correspondence import geodesic_error
 from dep_core.errors import ParameterError
-from meshgen import icosphere
 
 BUMPS = [((0.0, 0.0, 1.0), 0.45), ((0.0, -1.0, 0.0), 0.3),
          ((0.7, 0.7, 0.0), 0.2), ((-0.7, 0.7, 0.0), 0.2)]
@@ -56,7 +56,7 @@ def shape():
 
 
 def _copy(shape, seed=0, mirror=False, rotate=False):
-    V, F, mesh, desc = shape
+    V, F, _, desc = shape
     W, G, truth = permuted(V, F, seed)
     if rotate:  # a rigid motion: the same intrinsic shape
         q, _ = np.linalg.qr(np.random.default_rng(seed + 1).normal(size=(3, 3)))
@@ -183,7 +183,7 @@ def test_p2p_between_different_meshes_has_the_source_length():
     Vb, Fb = bumpy(4)  # its first 642 vertices are A's
     ma, mb = dep_core.mesh_from_arrays(Va, Fa), dep_core.mesh_from_arrays(Vb, Fb)
     da, db = dep_core.wks(ma, n=20, k=40), dep_core.wks(mb, n=20, k=40)
-    tgt, dist = fmaps.fmap_match(ma, mb, da, db, operator="lbo", k=15, k_final=30)
+    tgt, _ = fmaps.fmap_match(ma, mb, da, db, operator="lbo", k=15, k_final=30)
     assert tgt.shape == (ma.n_vertices,) and tgt.max() < mb.n_vertices
     # a coarse and a fine sampling of the same surface: points land on their own position
     err = np.linalg.norm(mb.vertices[tgt] - ma.vertices, axis=1)
