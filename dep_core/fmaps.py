@@ -75,6 +75,8 @@ DEFAULTS = dict(
     c=0.1,
     max_descriptors=64,
 )
+#: With several map sizes, each is refined by ZoomOut up to this size before one is chosen.
+K_SELECT = 60
 
 
 # ------------------------------------------------------------------------------------------------
@@ -596,8 +598,9 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
     distances_a, distances_b : (N, N) geodesic distances
         Needed by the 'dep' and 'dis' operators (:func:`dep_core.geodesic_distances`).
     k : int or sequence of int
-        Size of the optimised map (both sides). Several sizes: each is solved and refined, and
-        the map with the best :func:`orientation_score` is kept (the largest for
+        Size of the optimised map (both sides). Several sizes: each is solved and refined by
+        ZoomOut up to :data:`K_SELECT` (60), the map with the best :func:`orientation_score` is
+        kept and refined on to k_final (the largest for
         'preserving', the smallest for 'reversing', the smallest embedding distance for
         'none'): on FAUST a size that flips one limb is told apart this way.
     k_final, zoomout_step, zoomout : ZoomOut refinement from k to k_final (on by default).
@@ -660,12 +663,14 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
     ba, bb = bases
     t["basis"] = time.perf_counter() - t0
     best, tried = None, []
+    # several sizes: each is refined to k_select only, the best one then to k_final
+    k_sel = min(k_final, max(max(ks), K_SELECT)) if len(ks) > 1 else k_final
     for size in ks:
         C, tgt, dist, prob = _solve_and_refine(
             ba, bb, da, db, t, k=size, operator=operator, orientation=orientation,
             distances_a=distances_a, distances_b=distances_b, w_descr=w_descr,
             w_dcomm=w_dcomm, w_lap=w_lap, w_op=w_op, w_orient=w_orient, delta=delta, c=c,
-            icp=icp, zoomout=zoomout, k_final=k_final, zoomout_step=zoomout_step,
+            icp=icp, zoomout=zoomout, k_final=k_sel, zoomout_step=zoomout_step,
             k_ops=max(ks))
         if len(ks) == 1:
             best = (0.0, C, tgt, dist, prob)
@@ -679,6 +684,10 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
         if best is None or quality > best[0]:
             best = (quality, C, tgt, dist, prob)
     _, C, tgt, dist, prob = best
+    if zoomout and k_final > min(C.shape):
+        t0 = time.perf_counter()
+        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, zoomout_step)
+        t["refine"] = t.get("refine", 0.0) + time.perf_counter() - t0
     if info is not None:
         info.update(timings=t, C=C, terms=prob.terms, candidates=tried)
     return tgt, dist
