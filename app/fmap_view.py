@@ -16,7 +16,6 @@ from __future__ import annotations
 import sys
 import threading
 import traceback
-from typing import Optional
 
 import numpy as np
 from PySide6.QtCore import QObject, QThread, Signal
@@ -71,7 +70,7 @@ def map_error(mesh_b, target_idx: np.ndarray, gt_a_to_b: np.ndarray) -> np.ndarr
     return err
 
 
-def stacked_descriptors(session) -> Optional[tuple[np.ndarray, np.ndarray, list[str]]]:
+def stacked_descriptors(session) -> tuple[np.ndarray, np.ndarray, list[str]] | None:
     """All descriptor kinds computed on both meshes, side by side (None if there is none)."""
     parts_a, parts_b, kinds = [], [], []
     for kind in ("dep", "hks", "wks"):
@@ -91,7 +90,7 @@ class CorrespondenceJob(QThread):
     succeeded = Signal(object)   # dict: target, distance, kinds, timings
     failed = Signal(str)
 
-    def __init__(self, mesh_a, mesh_b, desc_a, desc_b, kinds, parent: Optional[QObject] = None,
+    def __init__(self, mesh_a, mesh_b, desc_a, desc_b, kinds, parent: QObject | None = None,
                  **options):
         super().__init__(parent)
         self.mesh_a, self.mesh_b = mesh_a, mesh_b
@@ -100,7 +99,7 @@ class CorrespondenceJob(QThread):
         self.options.update(options)
         self.stop_event = threading.Event()
 
-    def run(self) -> None:  # noqa: D401 - the thread body
+    def run(self) -> None:
         from dep_core import fmaps
 
         try:
@@ -121,4 +120,4 @@ class CorrespondenceJob(QThread):
                                      "options": self.options})
 
 
-__all__ = ["CorrespondenceJob", "pattern", "pull_back", "map_error", "stacked_descriptors"]
+__all__ = ["CorrespondenceJob", "map_error", "pattern", "pull_back", "stacked_descriptors"]

@@ -16,7 +16,7 @@ import pytest
 pytest.importorskip("pytestqt")
 pytest.importorskip("pyvistaqt")
 
-import dep_core  # noqa: E402
+import dep_core
 
 pytestmark = pytest.mark.gui
 
