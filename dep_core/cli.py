@@ -49,8 +49,9 @@ def _positive_int(text: str) -> int:
 
 
 def _add_compute_options(p: argparse.ArgumentParser, descriptors: Sequence[str]) -> None:
-    p.add_argument("--descriptor", choices=descriptors, default="dep",
-                   help="which descriptor (default: dep)")
+    p.add_argument("--descriptor", choices=descriptors, default=None,
+                   help="which descriptor (default: dep; for match --method fmap, WKS and DEP "
+                   "side by side)")
     sc = p.add_mutually_exclusive_group()
     sc.add_argument("--scales", type=_scales_arg, metavar="D1,D2,...",
                     help="scales δ in (0, 1] (default: the 16 of the paper's Fig. 3)")
@@ -96,7 +97,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("a", metavar="A", help="mesh, or .npz made by `dep compute`")
     p.add_argument("b", metavar="B", help="mesh, or .npz made by `dep compute`")
     p.add_argument("-o", "--output", required=True, metavar="OUT.csv")
-    p.add_argument("--method", choices=("nn", "fmap"), default="nn")
+    p.add_argument("--method", choices=("nn", "fmap"), default="nn",
+                   help="nn: nearest neighbours in descriptor space (default); fmap: a "
+                   "functional map (descriptors + Laplacian and DEP-operator commutativity, "
+                   "orientation term, ZoomOut)")
     p.add_argument("--normalize", choices=("none", "zscore", "minmax"), default=None,
                    help="descriptor normalisation (default: none for DEP kinds, zscore for "
                    "HKS/WKS)")
@@ -124,13 +128,13 @@ def _note(msg: str) -> None:
     print(f"{PROG}: {msg}", file=sys.stderr, flush=True)
 
 
-def _spec_from_args(args):
+def _spec_from_args(args, kind: Optional[str] = None):
     from .dep import PAPER_SCALES, uniform_scales
     from .descriptors import DescriptorSpec
 
     scales = args.scales or (uniform_scales(args.num_scales) if args.num_scales
                              else PAPER_SCALES)
-    return DescriptorSpec(kind=args.descriptor, scales=scales, c=args.c,
+    return DescriptorSpec(kind=kind or args.descriptor or "dep", scales=scales, c=args.c,
                           geodesic=args.geodesic, dim=args.dim, eigs=args.eigs,
                           float64=args.float64)
 
@@ -273,14 +277,85 @@ def _descriptor_of(path: str, spec, args, label: str):
     return _compute(mesh, spec, args, label).values, spec.kind
 
 
+#: Descriptors behind ``--method fmap`` when no --descriptor is given: the combination measured
+#: in docs/results/fmaps (WKS100 and DEP16, side by side).
+FMAP_DEFAULT_KINDS = ("wks", "dep")
+
+
+def _fmap_side(path: str, kinds, args, label: str):
+    """(mesh, descriptor columns side by side, geodesic distances or None) for one shape."""
+    import numpy as np
+
+    from .errors import DepError
+    from .export import read_descriptor_file
+    from .mesh import mesh_from_arrays
+    from .mesh_io import load_mesh
+    from .proxy import choose_proxy
+
+    p = Path(path)
+    if p.suffix.lower() == ".npz":  # descriptors made by `dep compute`, mesh inside
+        values, _, meta = read_descriptor_file(p)
+        if "faces" not in meta:
+            raise DepError(f"{path}: holds no faces; --method fmap needs the mesh")
+        return mesh_from_arrays(meta["vertices"], meta["faces"], str(p)), values, None
+    mesh = load_mesh(path)
+    distances = diameter = None
+    if choose_proxy(mesh.n_vertices, float64=args.float64, exact=args.exact,
+                    proxy=args.proxy) is None:
+        from .geodesics import geodesic_distances
+
+        # computed once: the DEP descriptor and the DEP commutativity operator share them
+        distances, diameter = geodesic_distances(mesh, args.geodesic, float64=args.float64,
+                                                 jobs=args.jobs, return_diameter=True)
+    blocks = []
+    for kind in kinds:
+        spec = _spec_from_args(args, kind)
+        if distances is not None and spec.needs_geodesics:
+            from .cache import default_cache
+            from .descriptors import compute_descriptor
+
+            res = compute_descriptor(mesh, spec, distances=distances, diameter=diameter,
+                                     jobs=args.jobs,
+                                     cache=None if args.no_cache else default_cache())
+        else:
+            res = _compute(mesh, spec, args, f"{label} {kind}")
+        blocks.append(res.values)
+    return mesh, np.hstack(blocks), distances
+
+
+def _match_fmap(args, out: Path) -> int:
+    import numpy as np
+
+    from .errors import DepError
+    from .export import export_matches
+    from .fmaps import fmap_match
+
+    kinds = (args.descriptor,) if args.descriptor else FMAP_DEFAULT_KINDS
+    ma, da, ga = _fmap_side(args.a, kinds, args, "A")
+    mb, db, gb = _fmap_side(args.b, kinds, args, "B")
+    if da.shape[1] != db.shape[1]:
+        raise DepError(f"{args.b}: its descriptor has {db.shape[1]} dimensions but "
+                       f"{args.a}'s has {da.shape[1]}")
+    info: dict = {}
+    idx, dist = fmap_match(ma, mb, da, db, distances_a=ga, distances_b=gb, info=info)
+    export_matches(out, np.arange(len(idx)), idx, dist,
+                   extra={"command": "match", "a": str(args.a), "b": str(args.b),
+                          "method": "fmap", "descriptors": list(kinds),
+                          "operator": "lbo+dep" if ga is not None and gb is not None
+                          else "lbo",
+                          "distance": "in the final spectral embedding",
+                          "timings": {k: v for k, v in info.items()
+                                      if isinstance(v, (int, float))}})
+    return 0
+
+
 def cmd_match(args) -> int:
     from .errors import DepError
 
     out = _check_output(args.output, (".csv",))
     _check_proxy(args)
     if args.method == "fmap":
-        raise DepError("--method fmap: functional-map matching is not available in this "
-                       "version; use --method nn")
+        return _match_fmap(args, out)
     spec = _spec_from_args(args)
     from .export import export_matches
     from .matching import default_normalization, nearest_neighbours, normalize_descriptors

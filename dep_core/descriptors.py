@@ -111,6 +111,7 @@ ColumnCallback = Callable[[int, np.ndarray], None]
 
 def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
                        distances: Optional[np.ndarray] = None,
+                       diameter: Optional[float] = None,
                        jobs: Optional[int] = None,
                        cache=None,
                        cache_geodesics: bool = False,
@@ -126,6 +127,9 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
     spec : DescriptorSpec
     distances : (N, N) array, optional
         Precomputed raw geodesic distances (skips the geodesic stage).
+    diameter : float, optional
+        Their largest finite entry in float64, as ``geodesic_distances(...,
+        return_diameter=True)`` gives it (else taken from ``distances`` in their precision).
     jobs : int, optional
         Worker threads (default: all cores).
     cache : DescriptorCache or None
@@ -177,7 +181,6 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
             return DescriptorResult(hit, spec.column_names(), spec, {}, from_cache=True)
     timings: dict[str, float] = {}
     if spec.needs_geodesics:
-        diameter = None
         if distances is None and cache is not None and cache_geodesics:
             distances, diameter = _cached_geodesics(mesh, spec, cache, jobs, rep.sub(0.0, 0.6),
                                                     timings)

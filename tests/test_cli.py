@@ -142,6 +142,24 @@ def test_match_recovers_a_permutation(tmp_path, cache_env):
     assert out2.read_text() == out.read_text()
 
 
+def test_match_fmap_recovers_a_permutation(tmp_path, cache_env):
+    V, F = icosphere(3)
+    rng = np.random.default_rng(5)
+    V = V * (1 + 0.15 * np.sin(3 * V[:, :1] + 1) + 0.05 * rng.standard_normal((len(V), 1)))
+    perm = rng.permutation(len(V))
+    a = write_off(tmp_path / "a.off", V, F)
+    b = write_ply(tmp_path / "b.ply", V[perm] + 1.0, np.argsort(perm)[F])
+    out = tmp_path / "m.csv"
+    r = run("match", a, b, "-o", out, "--method", "fmap", env=cache_env)
+    assert r.returncode == 0, r.stderr
+    header, m = read_csv(out)
+    assert header == ["source", "target", "distance"]
+    assert (m[:, 1].astype(int) == np.argsort(perm)).mean() > 0.98
+    meta = json.loads((tmp_path / "m.json").read_text())["extra"]
+    assert meta["method"] == "fmap" and meta["operator"] == "lbo+dep"
+    assert meta["descriptors"] == ["wks", "dep"]
+
+
 def test_info(sphere_file, cache_env):
     r = run("info", sphere_file[0], "--json", env=cache_env)
     assert r.returncode == 0
@@ -193,8 +211,6 @@ def test_bad_usage_exit_2(sphere_file, tmp_path, cache_env):
                         env=cache_env), "scales")
     _one_line_error(run("compute", p, env=cache_env), "required")
     _one_line_error(run("frobnicate", env=cache_env), "frobnicate")
-    _one_line_error(run("match", p, p, "-o", tmp_path / "m.csv", "--method", "fmap",
-                        env=cache_env), "fmap")
     assert not list(tmp_path.glob("o.*")) and not (tmp_path / "m.csv").exists()
 
 
