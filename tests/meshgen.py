@@ -81,6 +81,23 @@ def grid(nx: int = 4, ny: int = 3, sx: float = 1.0, sy: float = 1.0
     return V, F.astype(np.int64)
 
 
+def square_grid(n: int = 6, h: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """An ``n`` × ``n`` vertex planar grid of spacing ``h``: vertex ``i * n + j`` at
+    ``(i h, j h, 0)`` (y fastest), two triangles per square.
+
+    >>> V, F = square_grid(3)
+    >>> V.shape, F.shape, V[5].tolist()
+    ((9, 3), (8, 3), [1.0, 2.0, 0.0])
+    """
+    xs, ys = np.meshgrid(np.arange(n) * h, np.arange(n) * h, indexing="ij")
+    V = np.column_stack([xs.ravel(), ys.ravel(), np.zeros(n * n)])
+    i, j = np.meshgrid(np.arange(n - 1), np.arange(n - 1), indexing="ij")
+    a = (i * n + j).ravel()
+    b, c, d = a + n, a + n + 1, a + 1
+    F = np.stack([np.stack([a, b, c], 1), np.stack([a, c, d], 1)], 1).reshape(-1, 3)
+    return V, F.astype(np.int64)
+
+
 def two_tetrahedra(height_a: float = 1.0, height_b: float = 0.5, side: float = 1.0
                    ) -> tuple[np.ndarray, np.ndarray]:
     """The toy shape of the paper's Section 5.3 / Fig. 4: the lateral surfaces of two tetrahedra

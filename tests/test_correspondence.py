@@ -7,18 +7,12 @@ from dep_core.correspondence import (correspondence_lookup, geodesic_error, gues
                                      load_correspondence)
 from dep_core.errors import DepError, ParameterError
 from dep_core.mesh import mesh_from_arrays
+from meshgen import square_grid
 
 
 def grid_mesh(n=6, h=1.0):
     """An n x n planar grid of spacing h, two triangles per square."""
-    xs, ys = np.meshgrid(np.arange(n) * h, np.arange(n) * h, indexing="ij")
-    v = np.column_stack([xs.ravel(), ys.ravel(), np.zeros(n * n)])
-    f = []
-    for i in range(n - 1):
-        for j in range(n - 1):
-            a, b, c, d = i * n + j, (i + 1) * n + j, (i + 1) * n + j + 1, i * n + j + 1
-            f += [[a, b, c], [a, c, d]]
-    return mesh_from_arrays(v, np.array(f))
+    return mesh_from_arrays(*square_grid(n, h))
 
 
 def write(path, values):

@@ -8,7 +8,7 @@ import argparse
 
 import numpy as np
 import pytest
-from meshgen import icosphere, write_off
+from meshgen import icosphere, square_grid, write_off
 
 from dep_core import evaluate as ev
 from dep_core.correspondence import TruthDistances
@@ -118,14 +118,7 @@ def test_error_curve_monotone_from_zero():
 
 
 def _grid(n=5):
-    xs, ys = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float), indexing="ij")
-    v = np.column_stack([xs.ravel(), ys.ravel(), np.zeros(n * n)])
-    f = []
-    for i in range(n - 1):
-        for j in range(n - 1):
-            a, b, c, d = i * n + j, (i + 1) * n + j, (i + 1) * n + j + 1, i * n + j + 1
-            f += [[a, b, c], [a, c, d]]
-    return mesh_from_arrays(v, np.array(f))
+    return mesh_from_arrays(*square_grid(n))
 
 
 def test_vts_map_and_symmetric_readers(tmp_path):
