@@ -7,7 +7,8 @@ Usage (from the repository root, venv active)::
     python bench/bench_fmaps.py peer               # pyFM (pip install pyfmaps) on the same pairs
     python bench/bench_fmaps.py table              # both + docs/results/fmaps/comparison.md
     python bench/bench_fmaps.py speed              # pipeline time on two ~5000-vertex meshes
-    python bench/bench_fmaps.py figures [--pairs 4]   # Figs 9 / 11 curves -> docs/results/fmaps/
+
+The paper's Figs. 9 and 11 over every test pair are ``dep evaluate --maps`` (dep_core/evaluate_maps.py).
 
 Data are read from ``DEP_DATA`` (default ``/work/shared/data``); nothing of it is written out
 except error statistics. Ground truth (FAUST_5k_BCICP SOURCE.md): ``A.vts`` line k and ``B.vts``
@@ -145,22 +146,16 @@ def _cache():
     return _CACHE
 
 
-def descriptors(mesh, kind: str, n_keep: int | None = None, distances=None):
-    """Descriptor of one mesh (cached on disk); DEP16 by default, HKS/WKS 100 dims.
-
-    ``n_keep``: the paper's Fig. 9 choice, 6 equally spaced columns (first, last and the
-    multiples of 20 of DEP100 / HKS100 / WKS100)."""
+def descriptors(mesh, kind: str, distances=None):
+    """Descriptor of one mesh (cached on disk): 'dep' (DEP16), 'dep100', 'hks' or 'wks'
+    (100 dimensions)."""
     if kind == "dep":
         spec = dep_core.DescriptorSpec(kind="dep")
     elif kind == "dep100":
         spec = dep_core.DescriptorSpec(kind="dep", scales=dep_core.uniform_scales(100))
     else:
         spec = dep_core.DescriptorSpec(kind=kind)
-    vals = dep_core.compute_descriptor(mesh, spec, cache=_cache(), distances=distances).values
-    if n_keep:
-        cols = np.unique(np.linspace(0, vals.shape[1] - 1, n_keep).round().astype(int))
-        vals = vals[:, cols]
-    return vals
+    return dep_core.compute_descriptor(mesh, spec, cache=_cache(), distances=distances).values
 
 
 def run_ours(pair: Pair, descriptor="wks+dep", **options):
@@ -233,20 +228,25 @@ def _save(name: str, result) -> None:
     (OUT / f"{name}.json").write_text(json.dumps(result, indent=1))
 
 
+
+def _stem(args) -> str:
+    """Result files: faust_inter_* (the issue's pairs) or <dataset>_* for a held-out set."""
+    return args.dataset
+
 def cmd_quality(args):
-    pairs = dataset("faust_inter", args.pairs)
+    pairs = dataset(args.dataset, args.pairs)
     opts = json.loads(args.options) if args.options else {}
     res = evaluate(pairs, lambda p: run_ours(p, args.descriptor, **opts), "ours")
     res["options"], res["descriptor"] = opts, args.descriptor
     print(f"ours ({args.descriptor}, {opts}): mean plain {res['mean_plain']:.4f}  "
           f"sym {res['mean_sym']:.4f}  median {res['seconds']:.1f} s/pair")
     if not args.no_save:
-        _save("faust_inter_ours", res)
+        _save(f"{_stem(args)}_ours", res)
     return res
 
 
 def cmd_peer(args):
-    pairs = dataset("faust_inter", args.pairs)
+    pairs = dataset(args.dataset, args.pairs)
     out = {}
     for orient in (True, False):
         label = "pyFM WKS+orient+ZoomOut" if orient else "pyFM WKS+ZoomOut (no orient)"
@@ -254,7 +254,7 @@ def cmd_peer(args):
         print(f"{label}: mean plain {res['mean_plain']:.4f}  sym {res['mean_sym']:.4f}")
         out["orient" if orient else "no_orient"] = res
         if not args.no_save:
-            _save("faust_inter_peer_" + ("orient" if orient else "no_orient"), res)
+            _save(f"{_stem(args)}_peer_" + ("orient" if orient else "no_orient"), res)
     return out
 
 
@@ -313,55 +313,6 @@ def cmd_speed(args):
           f"one scipy all-pairs Dijkstra: {base:.2f} s; ratio {med / base:.2f}")
 
 
-FIG9_DESCRIPTORS = ("hks", "wks", "dep")
-FIG11_OPERATORS = ("lbo", "dep", "lbo+dep", "lbo+dis")
-
-
-def cmd_figures(args):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    sets = args.datasets.split(",")
-    summary = {}
-    for fig, variants in (("fig9", FIG9_DESCRIPTORS), ("fig11", FIG11_OPERATORS)):
-        if args.only and fig != args.only:
-            continue
-        fig_obj, axes = plt.subplots(1, len(sets), figsize=(4.2 * len(sets), 3.6), squeeze=False)
-        for ax, ds in zip(axes[0], sets):
-            pairs = dataset(ds, args.pairs)
-            for v in variants:
-                if fig == "fig9":   # vary the descriptor (6 columns of the 100-dim version)
-                    kind = "dep100" if v == "dep" else v
-                    fn = (lambda p, kind=kind: run_ours(
-                        p, kind, operator="lbo", orientation="none", zoomout=False, icp=True,
-                        k=30, n_keep=6))
-                else:               # vary the operator, HKS + WKS as the constraints
-                    fn = (lambda p, v=v: run_ours(p, "hks+wks", operator=v, orientation="none",
-                                                  zoomout=False, icp=True, k=30, n_keep=6))
-                res = evaluate(pairs, fn, f"{fig} {ds} {v}")
-                key = "curve_sym" if res["curve_sym"] is not None else "curve_plain"
-                mean = res["mean_sym"] if res["curve_sym"] is not None else res["mean_plain"]
-                summary[f"{fig}/{ds}/{v}"] = {"mean": mean, "mean_plain": res["mean_plain"],
-                                             "pairs": len(pairs)}
-                ax.plot(TAUS, res[key], label=f"{v.upper()} ({mean:.3f})")
-            ax.set_title(f"{ds} ({len(pairs)} pairs)")
-            ax.set_xlabel("geodesic error / sqrt(area)")
-            ax.set_ylabel("fraction of points")
-            ax.set_ylim(0, 1)
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=8)
-        fig_obj.tight_layout()
-        OUT.mkdir(parents=True, exist_ok=True)
-        fig_obj.savefig(OUT / f"{fig}.png", dpi=110)
-        print(f"wrote {OUT / (fig + '.png')}")
-    prev = OUT / "figures.json"
-    old = json.loads(prev.read_text()) if prev.exists() else {}
-    old.update(summary)
-    prev.write_text(json.dumps(old, indent=1))
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -369,19 +320,18 @@ def main(argv=None):
         p = sub.add_parser(name)
         p.add_argument("--pairs", type=int, default=None, help="only the first N pairs")
         p.add_argument("--no-save", action="store_true")
+        p.add_argument("--dataset", default="faust_inter",
+                       choices=("faust_inter", "faust_intra", "tosca", "cat_lion"),
+                       help="faust_inter: the issue's 11 pairs (the defaults were chosen on "
+                       "them); the others are held out")
         if name == "quality":
             p.add_argument("--descriptor", default="wks+dep")
             p.add_argument("--options", default="", help="JSON dict of fmap_match options")
     sub.add_parser("table")
     p = sub.add_parser("speed")
     p.add_argument("--runs", type=int, default=3)
-    p = sub.add_parser("figures")
-    p.add_argument("--pairs", type=int, default=4)
-    p.add_argument("--datasets", default="faust_intra,faust_inter,tosca,cat_lion")
-    p.add_argument("--only", choices=("fig9", "fig11"), default=None)
     args = ap.parse_args(argv)
-    {"quality": cmd_quality, "peer": cmd_peer, "table": cmd_table, "speed": cmd_speed,
-     "figures": cmd_figures}[args.cmd](args)
+    {"quality": cmd_quality, "peer": cmd_peer, "table": cmd_table, "speed": cmd_speed}[args.cmd](args)
 
 
 if __name__ == "__main__":

@@ -1204,6 +1204,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                       "geodesic-method experiment (default)")
     mode.add_argument("--quick", action="store_true",
                       help="a few pairs of each dataset (a few minutes)")
+    p.add_argument("--maps", action="store_true",
+                   help="the functional-map evaluation instead (paper Figs. 9 and 11 and our "
+                   "fmap pipeline on FAUST_5k intra/inter, TOSCA, cat/lion): writes "
+                   "OUT/fmaps/maps.md, maps.json, fig9.png, fig11.png")
     p.add_argument("--data", default=_default_data(), metavar="DIR",
                    help="folder holding FAUST_orig_6890/ etc. (default: $DEP_DATA_DIR or "
                    "../shared/data beside the project)")
@@ -1231,6 +1235,10 @@ def run(args) -> int:
     into status 2)."""
     from .cache import DescriptorCache, default_directory
 
+    if getattr(args, "maps", False):
+        from .evaluate_maps import run as run_maps
+
+        return run_maps(args)
     t0 = time.perf_counter()
     keys = [k.strip() for k in args.datasets.split(",") if k.strip()]
     for k in keys:

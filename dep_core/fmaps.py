@@ -288,19 +288,51 @@ class FmapProblem:
     terms: dict
 
 
+def reduce_operators(b: Basis, distances: np.ndarray, k: int, parts: Sequence[str] = ("dep",
+                     "dis"), delta: float = 1.0, c: float = 0.1, score_op=None) -> None:
+    """Reduce the 'dep' and/or 'dis' operators of one mesh to its basis (size k) and keep them
+    on ``b``, so that functional maps can use them later without the N x N distances.
+
+    A reduction at size k serves every map size up to k (its top-left block). This is how an
+    evaluation over many pairs keeps one small ``(k, k)`` matrix per shape instead of its
+    geodesic matrix.
+
+    Examples
+    --------
+    >>> import dep_core
+    >>> from dep_core.fmaps import basis, reduce_operators
+    >>> m = dep_core.mesh_from_arrays(*dep_core.icosphere(2))
+    >>> b = basis(m, 20)
+    >>> reduce_operators(b, dep_core.geodesic_distances(m), 20)
+    >>> sorted(key[1] for key in b._grads if key[0] == "op")
+    ['dep', 'dis']
+    """
+    for part in parts:
+        _reduced(b, part, distances, k, k, delta, c, score_op if part == "dep" else None)
+
+
 def _reduced(b: Basis, part: str, distances, k: int, k_ops: int, delta: float, c: float,
              score_op=None) -> np.ndarray:
     """The reduced 'dep' / 'dis' operator of one basis, cached on it at size k_ops (the
-    reduction at a smaller k is its top-left block, so several map sizes share one)."""
-    key = ("op", part, id(distances), float(delta), float(c))
-    hit = b._grads.get(key)
-    if hit is None or hit.shape[0] < k:
+    reduction at a smaller k is its top-left block, so several map sizes share one).
+
+    With ``distances=None`` a reduction kept by :func:`reduce_operators` is used."""
+    key = ("op", part, float(delta), float(c))
+    hit, source = b._grads.get(key, (None, None))
+    if distances is None:
+        if hit is None or hit.shape[0] < k:
+            raise ParameterError(
+                f"{b.mesh.name}: the {part!r} operator needs the geodesic distances of both "
+                f"meshes (distances_a, distances_b) or a reduction of size >= {k} "
+                "(fmaps.reduce_operators)")
+        return hit[:k, :k]
+    if hit is None or hit.shape[0] < k or source != id(distances):
         size = max(k, k_ops)
         if part == "dep":
             hit = score_operator_reduced(b, distances, size, delta, c, score_op)
         else:
             hit = distance_operator_reduced(b, distances, size)
-        b._grads[key] = hit
+        b._grads[key] = (hit, id(distances))
     return hit[:k, :k]
 
 
@@ -311,9 +343,6 @@ def _operator_pairs(name: str, basis_a, basis_b, k_a, k_b, distances_a, distance
     for part in name.split("+"):
         if part in ("none", "lbo"):
             continue
-        if distances_a is None or distances_b is None:
-            raise ParameterError(f"the {part!r} operator needs the geodesic distances of both "
-                                 "meshes (distances_a, distances_b)")
         oa = _reduced(basis_a, part, distances_a, k_a, k_ops, delta, c, score_ops[0])
         ob = _reduced(basis_b, part, distances_b, k_b, k_ops, delta, c, score_ops[1])
         out.append((part, oa, ob))

@@ -121,6 +121,29 @@ def test_score_operator_reduction_equals_dense():
     np.testing.assert_allclose(dis, wphi.T @ g @ wphi / np.sqrt(mesh.total_area), atol=1e-12)
 
 
+def test_kept_reductions_replace_the_distances(shape):
+    """reduce_operators keeps Š and the distance operator on the basis: a map computed later
+    without the N x N distances equals the one computed with them."""
+    _, _, mesh, desc = shape
+    mesh_b, desc_b, _ = _copy(shape, seed=4, rotate=True)
+    g_a, g_b = dep_core.geodesic_distances(mesh), dep_core.geodesic_distances(mesh_b)
+    opts = dict(operator="lbo+dep", k=12, zoomout=False, orientation="none")
+    ba, bb = fmaps.basis(mesh, 40), fmaps.basis(mesh_b, 40)
+    fresh = tuple(fmaps.Basis(b.mesh, b.evals, b.evecs, b.mass, b.scale) for b in (ba, bb))
+    with_g = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, distances_a=g_a, distances_b=g_b,
+                              bases=fresh, info=(info_g := {}), **opts)
+    with pytest.raises(ParameterError, match="reduce_operators"):
+        fmaps.fmap_match(mesh, mesh_b, desc, desc_b, bases=(ba, bb), **opts)
+    fmaps.reduce_operators(ba, g_a, 12, ("dep",))
+    fmaps.reduce_operators(bb, g_b, 12, ("dep",))
+    kept = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, bases=(ba, bb), info=(info_k := {}),
+                            **opts)
+    np.testing.assert_array_equal(kept[0], with_g[0])
+    np.testing.assert_allclose(np.abs(info_k["C"]), np.abs(info_g["C"]), atol=1e-6)
+    with pytest.raises(ParameterError, match="size >= 20"):   # a larger map needs a new one
+        fmaps.fmap_match(mesh, mesh_b, desc, desc_b, bases=(ba, bb), **{**opts, "k": 20})
+
+
 def test_orientation_picks_the_true_map_not_the_flip(shape):
     V, _, mesh, desc = shape
     mesh_b, desc_b, truth = _copy(shape, seed=3, rotate=True)

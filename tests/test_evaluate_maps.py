@@ -1,0 +1,135 @@
+"""dep_core.evaluate_maps (``dep evaluate --maps``) on small generated meshes, never the data.
+
+A bumpy icosphere and its permuted, rigidly moved copy are isometric with a known map, so the
+functional-map pipeline must recover it (error 0), the variants' errors must be read through
+the right ground truth, and the symmetric ground truth can only lower them.
+"""
+import argparse
+import json
+
+import numpy as np
+import pytest
+from meshgen import icosphere, write_off
+
+from dep_core import evaluate as ev
+from dep_core import evaluate_maps as em
+from dep_core.errors import ParameterError
+
+
+def bumpy(level=3):
+    v, f = icosphere(level)
+    r = (1.0 + 0.25 * np.sin(3 * v[:, 0] + 1.0) * np.cos(2 * v[:, 1] + 0.5)
+         + 0.15 * v[:, 2] ** 3 + 0.1 * v[:, 0] * v[:, 1])
+    return v * r[:, None], f
+
+
+def moved_copy(v, f, seed=3):
+    rng = np.random.default_rng(seed)
+    perm = rng.permutation(len(v))          # B vertex j = A vertex perm[j]
+    inv = np.argsort(perm)                  # A vertex i -> B vertex inv[i]
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    q *= np.sign(np.linalg.det(q))          # a rotation: the copy keeps its orientation
+    return v[perm] @ q.T + np.array([3.0, -1.0, 2.0]), inv[f], inv
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    """A data folder with cat_lion_pyFM (lion -> cat = the moved copy) and a BCICP-style
+    TOSCA folder with one pair, whose symmetric ground truth is a wrong map."""
+    root = tmp_path_factory.mktemp("data")
+    va, fa = bumpy(3)
+    vb, fb, a_to_b = moved_copy(va, fa)
+    cl = root / "cat_lion_pyFM"
+    cl.mkdir()
+    write_off(cl / "lion-00.off", va, fa)
+    write_off(cl / "cat-00.off", vb, fb)
+    (cl / "lion2cat").write_text("\n".join(str(int(i)) for i in a_to_b) + "\n")
+    to = root / "TOSCA_Isometric_5k_BCICP"
+    (to / "vtx_5k" / "corres").mkdir(parents=True)
+    write_off(to / "vtx_5k" / "cat0.off", va, fa)
+    write_off(to / "vtx_5k" / "cat1.off", vb, fb)
+    n = len(va)
+    # line k of cat0.vts and cat1.vts are the same point (1-based): the first 300 vertices
+    pts = np.arange(300)
+    (to / "vtx_5k" / "corres" / "cat0.vts").write_text("\n".join(map(str, pts + 1)) + "\n")
+    (to / "vtx_5k" / "corres" / "cat1.vts").write_text(
+        "\n".join(str(int(a_to_b[i]) + 1) for i in pts) + "\n")
+    wrong = np.random.default_rng(5).integers(0, n, pts.size)
+    (to / "vtx_5k" / "corres" / "cat1.sym.vts").write_text(
+        "\n".join(str(int(w) + 1) for w in wrong) + "\n")
+    (to / "test_pairs.txt").write_text("cat0 cat1\ncat0 dog9\n")
+    return root, a_to_b
+
+
+@pytest.fixture(scope="module")
+def results(data):
+    root, _ = data
+    ds = em.map_datasets(root, ("tosca", "catlion"))
+    return em.MapEvaluation(ds, cache=None).run().results()
+
+
+def test_datasets_keep_present_pairs_only(data):
+    root, _ = data
+    ds = em.map_datasets(root, ("tosca", "catlion"))
+    assert [(p.source, p.target) for d in ds for p in d.pairs] == [("cat0", "cat1"),
+                                                                 ("lion-00", "cat-00")]
+    assert set(ds[0].shapes) == {"cat0", "cat1"}
+    with pytest.raises(ParameterError, match="shrec16"):
+        em.map_datasets(root, ("shrec16",))
+
+
+def test_pipeline_recovers_the_isometry(results):
+    for row in ("tosca", "catlion"):
+        s = results["table"][row]["pipeline"]
+        assert s["mean_error_plain"] < 1e-3, row
+        assert s["curve_plain"][0] > 0.99          # error 0 at almost every point
+        assert s["pairs"] == 1 and s["unreached"] == 0
+
+
+def test_every_variant_is_scored_on_every_row(results):
+    names = [v.name for v in em.MAP_VARIANTS]
+    assert results["rows"] == ["tosca", "catlion"]
+    for row in results["rows"]:
+        assert list(results["table"][row]) == names
+        for s in results["table"][row].values():
+            c = np.asarray(s["curve_plain"])
+            assert np.all(np.diff(c) >= 0) and 0 <= c[0] and c[-1] <= 1
+            assert s["points"] == (300 if row == "tosca" else 642)
+    # most variants find the isometry on this easy pair: proof that errors are read right
+    good = [n for n, s in results["table"]["catlion"].items() if s["mean_error_plain"] < 0.01]
+    assert len(good) >= 5, results["table"]["catlion"]
+
+
+def test_symmetric_truth_only_lowers_the_error(results):
+    tosca, catlion = results["table"]["tosca"], results["table"]["catlion"]
+    for s in tosca.values():
+        assert s["mean_error_sym"] <= s["mean_error_plain"] + 1e-12
+        assert np.all(np.asarray(s["curve_sym"]) >= np.asarray(s["curve_plain"]) - 1e-12)
+    assert all(s["mean_error_sym"] is None and s["curve_sym"] is None
+               for s in catlion.values())
+
+
+def test_paper_columns_are_scales_1_20_40_60_80_100():
+    assert [c + 1 for c in em.PAPER_COLUMNS] == [1, 20, 40, 60, 80, 100]
+    raw = {"hks": np.tile(np.arange(100.0), (3, 1))}
+    fig9_hks = next(v for v in em.FIG9_VARIANTS if v.blocks == ("hks",))
+    assert fig9_hks.descriptors(raw)[0].tolist() == [0, 19, 39, 59, 79, 99]
+
+
+def test_command_line_writes_tables_and_figures(data, tmp_path):
+    root, _ = data
+    parser = argparse.ArgumentParser()
+    ev.add_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["evaluate", "--maps", "--data", str(root), "--datasets",
+                              "catlion", "--out", str(tmp_path), "--no-cache"])
+    assert ev.run(args) == 0
+    out = tmp_path / "fmaps"
+    md = (out / "maps.md").read_text()
+    assert "Fig. 9" in md and "Fig. 11" in md and "cat/lion (1)" in md
+    res = json.loads((out / "maps.json").read_text())
+    assert res["table"]["catlion"]["pipeline"]["mean_error_plain"] < 1e-3
+    assert (out / "fig9.png").stat().st_size > 10_000 and (out / "fig11.png").exists()
+    bad = parser.parse_args(["evaluate", "--maps", "--data", str(root), "--datasets", "faust",
+                             "--no-cache"])
+    with pytest.raises(ParameterError, match="faust"):
+        ev.run(bad)
