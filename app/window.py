@@ -819,7 +819,7 @@ class MainWindow(QMainWindow):
             if err is not None:
                 return err, "map error\n(/sqrt area)", "map-error"
             return self.fmap["pattern"], "pattern\non A", False
-        return self.fmap["pattern_b"], "A's pattern\nthrough the map", False
+        return self.fmap["pattern_b"], "pattern\nfrom A", False
 
     def export_correspondence(self, path: Optional[str] = None) -> bool:
         """Write the map A → B as ``source,target,distance`` CSV (the ``dep match`` format)."""
