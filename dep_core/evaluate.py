@@ -1230,11 +1230,24 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+def run_context(args, prefix: str) -> tuple[Path, Log, object]:
+    """The data folder (checked), a stderr logger and the cache (or None) of a run."""
+    from .cache import DescriptorCache, default_directory
+
+    data = Path(args.data)
+    if not data.is_dir():
+        raise DepError(f"{data}: no such folder (give the datasets' folder with --data)")
+
+    def log(msg):
+        print(f"{prefix}: {msg}", file=sys.stderr, flush=True)
+
+    cache = None if args.no_cache else DescriptorCache(default_directory(), args.cache_max)
+    return data, log, cache
+
+
 def run(args) -> int:
     """``dep evaluate``: returns the exit status (errors raise DepError, which the CLI turns
     into status 2)."""
-    from .cache import DescriptorCache, default_directory
-
     if getattr(args, "maps", False):
         from .evaluate_maps import run as run_maps
 
@@ -1248,14 +1261,7 @@ def run(args) -> int:
     abl = DATASETS if args.ablations_on.strip() == "all" else \
         tuple(k.strip() for k in args.ablations_on.split(","))
     quick = bool(args.quick)
-    data = Path(args.data)
-    if not data.is_dir():
-        raise DepError(f"{data}: no such folder (give the datasets' folder with --data)")
-
-    def log(msg):
-        print(f"dep evaluate: {msg}", file=sys.stderr, flush=True)
-
-    cache = None if args.no_cache else DescriptorCache(default_directory(), args.cache_max)
+    data, log, cache = run_context(args, "dep evaluate")
     datasets = load_datasets(data, keys, quick, abl)
     sweep = set() if (args.no_sweep or quick) else sweep_pairs(datasets)
     ev = Evaluation(datasets, cache, args.jobs, sweep=sweep, log=log).run()

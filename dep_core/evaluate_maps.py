@@ -26,7 +26,6 @@ target comes after its sources (its geodesics are computed once, for both purpos
 from __future__ import annotations
 
 import json
-import sys
 import time
 from collections import defaultdict
 from collections.abc import Callable, Sequence
@@ -35,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DepError, ParameterError
+from .errors import ParameterError
 from .evaluate import (
     TAUS,
     TITLES,
@@ -410,21 +409,13 @@ def write_map_results(res: dict, out_dir, command: str, wall: float,
 
 def run(args) -> int:
     """``dep evaluate --maps``: returns the exit status (errors raise DepError)."""
-    from .cache import DescriptorCache, default_directory
-    from .evaluate import DATASETS
+    from .evaluate import DATASETS, run_context
 
     t0 = time.perf_counter()
     keys = [k.strip() for k in args.datasets.split(",") if k.strip()]
     if args.datasets == ",".join(DATASETS):     # the descriptor evaluation's default list
         keys = list(MAP_DATASETS)
-    data = Path(args.data)
-    if not data.is_dir():
-        raise DepError(f"{data}: no such folder (give the datasets' folder with --data)")
-
-    def log(msg):
-        print(f"dep evaluate --maps: {msg}", file=sys.stderr, flush=True)
-
-    cache = None if args.no_cache else DescriptorCache(default_directory(), args.cache_max)
+    data, log, cache = run_context(args, "dep evaluate --maps")
     datasets = map_datasets(data, keys, bool(args.quick))
     ev = MapEvaluation(datasets, cache, args.jobs, log=log).run()
     res = ev.results()

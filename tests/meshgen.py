@@ -157,6 +157,26 @@ def two_components(level: int = 1, offset: float = 3.0) -> tuple[np.ndarray, np.
 # writers (exact: %.17g for ascii, float64 for binary PLY)
 # --------------------------------------------------------------------------------------------
 
+def bumpy_sphere(level: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """An icosphere with asymmetric bumps: no two vertices look alike (no symmetry)."""
+    v, f = icosphere(level)
+    r = (1.0 + 0.25 * np.sin(3 * v[:, 0] + 1.0) * np.cos(2 * v[:, 1] + 0.5)
+         + 0.15 * v[:, 2] ** 3 + 0.1 * v[:, 0] * v[:, 1])
+    return v * r[:, None], f
+
+
+def moved_copy(v: np.ndarray, f: np.ndarray, seed: int = 3
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A permuted, rotated and translated copy: returns ``(V_B, F_B, a_to_b)`` with B's vertex
+    ``a_to_b[i]`` being A's vertex i. A proper rotation, so orientation is kept too."""
+    rng = np.random.default_rng(seed)
+    perm = rng.permutation(len(v))          # B vertex j = A vertex perm[j]
+    inv = np.argsort(perm)                  # A vertex i -> B vertex inv[i]
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    q *= np.sign(np.linalg.det(q))
+    return v[perm] @ q.T + np.array([3.0, -1.0, 2.0]), inv[f], inv
+
+
 def _g(x: float) -> str:
     return f"{x:.17g}"
 

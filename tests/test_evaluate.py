@@ -8,31 +8,14 @@ import argparse
 
 import numpy as np
 import pytest
-from meshgen import icosphere, square_grid, write_off
+from meshgen import bumpy_sphere as bumpy
+from meshgen import moved_copy, square_grid, write_off
 
 from dep_core import evaluate as ev
 from dep_core.correspondence import TruthDistances
 from dep_core.descriptors import compute_descriptor
 from dep_core.errors import DepError
 from dep_core.mesh import mesh_from_arrays
-
-
-def bumpy(level=2):
-    v, f = icosphere(level)
-    # asymmetric bumps, so that no two vertices look alike
-    r = (1.0 + 0.25 * np.sin(3 * v[:, 0] + 1.0) * np.cos(2 * v[:, 1] + 0.5)
-         + 0.15 * v[:, 2] ** 3 + 0.1 * v[:, 0] * v[:, 1])
-    return v * r[:, None], f
-
-
-def moved_copy(v, f, seed=3):
-    """Permuted vertices (B's vertex perm_inv[i] is A's vertex i), rotated and translated."""
-    rng = np.random.default_rng(seed)
-    perm = rng.permutation(len(v))          # B vertex j = A vertex perm[j]
-    inv = np.argsort(perm)                  # A vertex i -> B vertex inv[i]
-    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-    vb = v[perm] @ q.T + np.array([3.0, -1.0, 2.0])
-    return vb, inv[f], inv
 
 
 @pytest.fixture(scope="module")

@@ -9,27 +9,12 @@ import json
 
 import numpy as np
 import pytest
-from meshgen import icosphere, write_off
+from meshgen import bumpy_sphere as bumpy
+from meshgen import moved_copy, write_off
 
 from dep_core import evaluate as ev
 from dep_core import evaluate_maps as em
 from dep_core.errors import ParameterError
-
-
-def bumpy(level=3):
-    v, f = icosphere(level)
-    r = (1.0 + 0.25 * np.sin(3 * v[:, 0] + 1.0) * np.cos(2 * v[:, 1] + 0.5)
-         + 0.15 * v[:, 2] ** 3 + 0.1 * v[:, 0] * v[:, 1])
-    return v * r[:, None], f
-
-
-def moved_copy(v, f, seed=3):
-    rng = np.random.default_rng(seed)
-    perm = rng.permutation(len(v))          # B vertex j = A vertex perm[j]
-    inv = np.argsort(perm)                  # A vertex i -> B vertex inv[i]
-    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-    q *= np.sign(np.linalg.det(q))          # a rotation: the copy keeps its orientation
-    return v[perm] @ q.T + np.array([3.0, -1.0, 2.0]), inv[f], inv
 
 
 @pytest.fixture(scope="module")
