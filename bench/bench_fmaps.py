@@ -248,7 +248,7 @@ def cmd_quality(args):
 def cmd_peer(args):
     pairs = dataset(args.dataset, args.pairs)
     out = {}
-    for orient in (True, False):
+    for orient in ((True,) if args.orient_only else (True, False)):
         label = "pyFM WKS+orient+ZoomOut" if orient else "pyFM WKS+ZoomOut (no orient)"
         res = evaluate(pairs, lambda p, o=orient: run_peer(p, o), label)
         print(f"{label}: mean plain {res['mean_plain']:.4f}  sym {res['mean_sym']:.4f}")
@@ -258,17 +258,39 @@ def cmd_peer(args):
     return out
 
 
+MAP_ROWS = {"faust_inter": "faust5k:inter", "faust_intra": "faust5k:intra", "tosca": "tosca",
+            "cat_lion": "catlion"}
+
+
+def _ours_from_maps(dataset: str):
+    """Our pipeline's per-pair results from `dep evaluate --maps` (maps.json: the same
+    fmap_match defaults on the same meshes), in this script's result format."""
+    path = OUT / "maps.json"
+    if not path.exists():
+        return None
+    s = json.loads(path.read_text())["table"].get(MAP_ROWS[dataset], {}).get("pipeline")
+    if s is None:
+        return None
+    rows = [(label, plain, sym, secs) for label, plain, sym, secs in s["per_pair"]]
+    return {"rows": rows, "mean_plain": float(np.mean([r[1] for r in rows])),
+            "mean_sym": float(np.mean([r[2] for r in rows])),
+            "seconds": s["seconds_median"]}
+
+
 def cmd_table(args):
-    """Markdown table from the saved JSON results of `quality` and `peer`."""
+    """Markdown table from the saved JSON results of `quality` and `peer` (ours falls back to
+    `dep evaluate --maps`'s pipeline row); comparison.md, or comparison_<dataset>.md."""
     rows = []
-    for name, label in (("faust_inter_ours", "ours: fmap_match defaults"),
-                        ("faust_inter_peer_orient", "pyFM: WKS + orientation + ZoomOut"),
-                        ("faust_inter_peer_no_orient", "pyFM: WKS + ZoomOut, no orientation")):
+    stem = args.dataset
+    for name, label in ((f"{stem}_ours", "ours: fmap_match defaults"),
+                        (f"{stem}_peer_orient", "pyFM: WKS + orientation + ZoomOut"),
+                        (f"{stem}_peer_no_orient", "pyFM: WKS + ZoomOut, no orientation")):
         path = OUT / f"{name}.json"
-        if not path.exists():
-            continue
-        r = json.loads(path.read_text())
-        rows.append((label, r))
+        r = json.loads(path.read_text()) if path.exists() else None
+        if r is None and name.endswith("_ours"):
+            r = _ours_from_maps(stem)
+        if r is not None:
+            rows.append((label, r))
     lines = ["| method | mean error, sym. GT accepted | mean error, no sym. | s/pair |",
              "|---|---|---|---|"]
     for label, r in rows:
@@ -278,12 +300,15 @@ def cmd_table(args):
         lines += ["", "Per pair (plain / sym):", "",
                   "| pair | " + " | ".join(label for label, _ in rows) + " |",
                   "|---|" + "---|" * len(rows)]
-        for i, row in enumerate(rows[0][1]["rows"]):
-            cells = [f"{r['rows'][i][1]:.3f} / {r['rows'][i][2]:.3f}" for _, r in rows]
+        by_label = [{row[0]: row for row in r["rows"]} for _, r in rows]
+        for row in rows[0][1]["rows"]:
+            cells = [f"{d[row[0]][1]:.3f} / {d[row[0]][2]:.3f}" if row[0] in d else "–"
+                     for d in by_label]
             lines.append(f"| {row[0]} | " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
     OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "comparison.md").write_text(text)
+    name = "comparison.md" if stem == "faust_inter" else f"comparison_{stem}.md"
+    (OUT / name).write_text(text)
     print(text)
 
 
@@ -324,10 +349,14 @@ def main(argv=None):
                        choices=("faust_inter", "faust_intra", "tosca", "cat_lion"),
                        help="faust_inter: the issue's 11 pairs (the defaults were chosen on "
                        "them); the others are held out")
+        if name == "peer":
+            p.add_argument("--orient-only", action="store_true",
+                           help="only pyFM's best configuration (with its orientation term)")
         if name == "quality":
             p.add_argument("--descriptor", default="wks+dep")
             p.add_argument("--options", default="", help="JSON dict of fmap_match options")
-    sub.add_parser("table")
+    p = sub.add_parser("table")
+    p.add_argument("--dataset", default="faust_inter", choices=tuple(MAP_ROWS))
     p = sub.add_parser("speed")
     p.add_argument("--runs", type=int, default=3)
     args = ap.parse_args(argv)
