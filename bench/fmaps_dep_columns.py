@@ -1,0 +1,52 @@
+"""Diagnostic for the map evaluation's Fig. 9: is DEP's weakness as a functional constraint its
+smallest scale?
+
+The paper's 6 columns of DEP100 are scales 1, 20, 40, 60, 80, 100 (δ = 0.01, 0.2, ..., 1). On a
+5000-vertex mesh the δ = 0.01 ball holds a handful of vertices. This runs the Fig. 9 set-up of
+``dep evaluate --maps`` (dep_core/evaluate_maps.py) on 6 FAUST_5k inter pairs and 6 TOSCA pairs
+(every 47th) with DEP's columns as in the paper, with δ = 0.1 in place of δ = 0.01, and with a
+mid-range set, beside HKS; it prints the mean error (symmetric ground truth accepted).
+
+    python bench/fmaps_dep_columns.py          # ~4 min on the shared 2-core machine
+"""
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import dep_core
+from dep_core import evaluate_maps as em
+from dep_core.evaluate_maps import _FIGURE_OPTIONS, MapVariant
+
+DATA = os.environ.get("DEP_DATA_DIR", "/work/shared/data")
+OPTS = _FIGURE_OPTIONS + (("operator", "lbo"), ("w_dcomm", 1.0))
+VARIANTS = [
+    MapVariant("DEP paper columns (δ 0.01, 0.2, 0.4, 0.6, 0.8, 1)", "fig9", ("dep100",),
+               em.PAPER_COLUMNS, OPTS),
+    MapVariant("DEP δ 0.1 for 0.01", "fig9", ("dep100",), (9, 19, 39, 59, 79, 99), OPTS),
+    MapVariant("DEP δ 0.05, 0.1, 0.2, 0.4, 0.7, 1", "fig9", ("dep100",), (4, 9, 19, 39, 69, 99),
+               OPTS),
+    MapVariant("HKS paper columns", "fig9", ("hks",), em.PAPER_COLUMNS, OPTS),
+]
+
+
+def main() -> None:
+    faust, tosca = em.map_datasets(DATA, ("faust5k", "tosca"))
+    faust.pairs = [p for p in faust.pairs if p.group == "inter"][:6]
+    tosca.pairs = tosca.pairs[::47][:6]
+    for ds in (faust, tosca):
+        used = {p.source for p in ds.pairs} | {p.target for p in ds.pairs}
+        ds.shapes = {n: path for n, path in ds.shapes.items() if n in used}
+    run = em.MapEvaluation([faust, tosca], dep_core.default_cache(), variants=VARIANTS,
+                           log=lambda m: print(m, flush=True)).run()
+    for row, table in run.results()["table"].items():
+        print(f"\n{em.ROW_TITLES[row]} ({next(iter(table.values()))['pairs']} pairs)")
+        for name, s in table.items():
+            print(f"  {name:52s} {s['mean_error_sym']:.4f}")
+
+
+if __name__ == "__main__":
+    main()
