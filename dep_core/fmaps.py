@@ -107,6 +107,13 @@ class Basis:
     def k(self) -> int:
         return self.evals.size
 
+    def kept_operator(self, part: str, delta: float = 1.0, c: float = 0.1
+                      ) -> np.ndarray | None:
+        """The reduced 'dep' or 'dis' operator kept by :func:`reduce_operators` (or by a map
+        computed with distances), ``(k, k)``, or None."""
+        hit = self._grads.get(("op", part, float(delta), float(c)))
+        return None if hit is None else hit[0]
+
     def project(self, f: np.ndarray, k: int | None = None) -> np.ndarray:
         """Coefficients ``Φ⁺ f = Φᵀ M f`` of functions ``f`` (N,) or (N, p) on the first k."""
         k = self.k if k is None else k
@@ -304,8 +311,8 @@ def reduce_operators(b: Basis, distances: np.ndarray, k: int, parts: Sequence[st
     >>> m = dep_core.mesh_from_arrays(*dep_core.icosphere(2))
     >>> b = basis(m, 20)
     >>> reduce_operators(b, dep_core.geodesic_distances(m), 20)
-    >>> sorted(key[1] for key in b._grads if key[0] == "op")
-    ['dep', 'dis']
+    >>> b.kept_operator("dep").shape, b.kept_operator("dis").shape
+    ((20, 20), (20, 20))
     """
     for part in parts:
         _reduced(b, part, distances, k, k, delta, c, score_op if part == "dep" else None)
@@ -318,7 +325,7 @@ def _reduced(b: Basis, part: str, distances, k: int, k_ops: int, delta: float, c
 
     With ``distances=None`` a reduction kept by :func:`reduce_operators` is used."""
     key = ("op", part, float(delta), float(c))
-    hit, source = b._grads.get(key, (None, None))
+    hit, source = b._grads.get(key, (None, None))    # (matrix, id of the distances it came from)
     if distances is None:
         if hit is None or hit.shape[0] < k:
             raise ParameterError(
