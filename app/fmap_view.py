@@ -3,8 +3,10 @@ GUI thread, shown by carrying a texture-like pattern from A to B, with the per-v
 error when a ground truth is loaded.
 
 * Descriptors: every kind computed on both meshes (DEP, HKS, WKS side by side), so the map uses
-  what the user has; ``fmap_match``'s defaults otherwise, except that the DEP and DIS operators
-  (which need the N x N geodesics) are left out: the Laplacian operator and the orientation term.
+  what the user has; ``fmap_match``'s defaults otherwise, as ``dep match --method fmap``: the
+  Laplacian and DEP (Š) operators when both meshes fit the exact path (each mesh's geodesics are
+  computed in the job, reduced onto its basis and dropped: the viewer keeps no N x N matrix),
+  the Laplacian alone when one of them needs a proxy; the orientation term; ZoomOut.
 * The pattern on A is a 4 x 4 x 4 checkerboard of cells along A's principal axes (64 levels in
   the current colour map); B shows it pulled through the map (B's vertex y takes the pattern of
   the A vertex whose image is nearest to y), so a left-right flip or a torn region is visible.
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import sys
 import threading
+import time
 import traceback
 
 import numpy as np
@@ -95,17 +98,37 @@ class CorrespondenceJob(QThread):
         super().__init__(parent)
         self.mesh_a, self.mesh_b = mesh_a, mesh_b
         self.desc_a, self.desc_b, self.kinds = desc_a, desc_b, kinds
-        self.options = dict(operator="lbo")
+        self.options = dict(operator="auto")
         self.options.update(options)
         self.stop_event = threading.Event()
+
+    def _operator_bases(self):
+        """Bases carrying the reduced Š of both meshes, or None when one needs a proxy."""
+        from dep_core import fmaps
+        from dep_core.proxy import choose_proxy
+
+        meshes = (self.mesh_a, self.mesh_b)
+        try:
+            if any(choose_proxy(m.n_vertices) is not None for m in meshes):
+                return None
+        except dep_core.DepError:      # not even a proxy fits
+            return None
+        return tuple(fmaps.basis_with_operators(m) for m in meshes)
 
     def run(self) -> None:
         from dep_core import fmaps
 
+        t0 = time.perf_counter()
         try:
             info: dict = {}
+            options = dict(self.options)
+            if options["operator"] == "auto":
+                bases = self._operator_bases()
+                options["operator"] = "lbo" if bases is None else "lbo+dep"
+                if bases is not None:
+                    options["bases"] = bases
             tgt, dist = fmaps.fmap_match(self.mesh_a, self.mesh_b, self.desc_a, self.desc_b,
-                                         info=info, **self.options)
+                                         info=info, **options)
         except dep_core.DepError as err:
             self.failed.emit(str(err))
         except MemoryError:
@@ -117,7 +140,9 @@ class CorrespondenceJob(QThread):
             if not self.stop_event.is_set():
                 self.succeeded.emit({"target": tgt, "distance": dist, "kinds": self.kinds,
                                      "timings": info.get("timings", {}),
-                                     "options": self.options})
+                                     "seconds": time.perf_counter() - t0,
+                                     "options": {k: v for k, v in options.items()
+                                                 if k != "bases"}})
 
 
 __all__ = ["CorrespondenceJob", "map_error", "pattern", "pull_back", "stacked_descriptors"]

@@ -765,10 +765,11 @@ class MainWindow(QMainWindow):
         self.fmap = result
         self._fmap_error = None
         self.show_map = True
-        t = sum(result.get("timings", {}).values())
+        t = result.get("seconds", sum(result.get("timings", {}).values()))
         self.info.setText(f"Correspondence A → B from "
                           f"{' + '.join(k.upper() for k in result['kinds'])} in {t:.1f} s "
-                          "(functional map). View ▸ Show correspondence toggles it.")
+                          f"(functional map, operator {result['options']['operator'].upper()})."
+                          " View ▸ Show correspondence toggles it.")
         self.refresh()
 
     def _on_fmap_failed(self, message: str) -> None:

@@ -318,6 +318,25 @@ def reduce_operators(b: Basis, distances: np.ndarray, k: int, parts: Sequence[st
         _reduced(b, part, distances, k, k, delta, c, score_op if part == "dep" else None)
 
 
+def basis_with_operators(mesh: Mesh, k: int = DEFAULTS["k_final"],
+                         k_ops: int = max(DEFAULTS["k"]), parts: Sequence[str] = ("dep",),
+                         distances: np.ndarray | None = None, delta: float = DEFAULTS["delta"],
+                         c: float = DEFAULTS["c"], jobs: int | None = None) -> Basis:
+    """A basis of k functions with the 'dep' / 'dis' operators reduced onto it (size k_ops),
+    computing the geodesic distances if they are not given and dropping them afterwards.
+
+    What :func:`fmap_match` needs for ``operator='lbo+dep'`` without keeping an N x N matrix:
+    pass the result in ``bases=`` and leave the distances out. The defaults serve
+    fmap_match's defaults (ZoomOut to 110, map sizes up to 50).
+    """
+    from .geodesics import geodesic_distances
+
+    b = basis(mesh, k)
+    g = geodesic_distances(mesh, jobs=jobs) if distances is None else distances
+    reduce_operators(b, g, min(k_ops, k), parts, delta, c)
+    return b
+
+
 def _reduced(b: Basis, part: str, distances, k: int, k_ops: int, delta: float, c: float,
              score_op=None) -> np.ndarray:
     """The reduced 'dep' / 'dis' operator of one basis, cached on it at size k_ops (the

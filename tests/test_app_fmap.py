@@ -47,8 +47,11 @@ def test_correspondence_equals_fmap_match_and_is_shown(qtbot, viewer, sphere_fil
     assert not dialogs
     s = viewer.session
     ma, mb = s.meshes["A"], s.meshes["B"]
+    # as `dep match --method fmap`: meshes this small take the LBO+DEP operator
+    assert viewer.fmap["options"]["operator"] == "lbo+dep"
     tgt, dist = fmaps.fmap_match(ma, mb, s.result("A").values, s.result("B").values,
-                                 operator="lbo")
+                                 distances_a=dep_core.geodesic_distances(ma),
+                                 distances_b=dep_core.geodesic_distances(mb))
     np.testing.assert_array_equal(viewer.fmap["target"], tgt)
     np.testing.assert_allclose(viewer.fmap["distance"], dist)
     assert viewer.show_map and viewer.actions_["show_map"].isChecked()
@@ -96,3 +99,22 @@ def test_scripted_map_screenshot(tmp_path, sphere_files):
                        capture_output=True, text=True, timeout=240)
     assert r.returncode == 0, r.stderr
     assert shot.stat().st_size > 10_000
+
+
+def test_correspondence_falls_back_to_the_laplacian_when_a_mesh_needs_a_proxy(
+        qtbot, monkeypatch):
+    """Above the memory budget the job keeps no geodesics: operator LBO, as the CLI does."""
+    from app.fmap_view import CorrespondenceJob
+
+    v, f = dep_core.icosphere(2)
+    m = dep_core.mesh_from_arrays(v, f)
+    d = dep_core.wks(m, n=20, k=40)
+    results = []
+    for budget, operator in (("64K", "lbo"), ("1G", "lbo+dep")):
+        monkeypatch.setenv("DEP_MEMORY_BUDGET", budget)   # 162 vertices need ~157 KB exact
+        job = CorrespondenceJob(m, m, d, d, ["wks"])
+        job.succeeded.connect(results.append)
+        with qtbot.waitSignal(job.finished, timeout=WAIT):
+            job.start()
+        assert results[-1]["options"]["operator"] == operator
+        np.testing.assert_array_equal(results[-1]["target"], np.arange(m.n_vertices))
