@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import dijkstra
 
-from meshgen import icosphere, two_components
+from meshgen import bumpy_sphere, icosphere, square_grid, two_components
 
 from dep_core.errors import Cancelled, MemoryBudgetError, ParameterError
 from dep_core.geodesics import (check_budget, estimate_bytes, geodesic_distances,
@@ -32,6 +32,20 @@ def test_dijkstra_equals_scipy(sphere):
     np.testing.assert_allclose(g32, ref, rtol=1e-7)
     assert np.array_equal(g64, g64.T) or np.allclose(g64, g64.T, rtol=1e-14)
     assert (np.diag(g64) == 0).all()
+
+
+@pytest.mark.parametrize("shape", ["noisy bumpy sphere", "square grid (many ties)"])
+def test_heap_matches_scipy_on_irregular_and_tied_graphs(shape):
+    """The 4-ary heap: irregular weights (deep heaps) and equal-length paths (ties) give
+    scipy's distances too."""
+    if shape.startswith("noisy"):
+        v, f = bumpy_sphere(3)
+        v = v + np.random.default_rng(0).normal(scale=0.01, size=v.shape)
+    else:
+        v, f = square_grid(20)
+    mesh = mesh_from_arrays(v, f)
+    ref = dijkstra(mesh.edge_graph, directed=False)
+    np.testing.assert_allclose(geodesic_distances(mesh, float64=True), ref, rtol=1e-14, atol=0)
 
 
 def test_jobs_do_not_change_the_result(sphere):
