@@ -54,7 +54,10 @@ PAPER_COLUMNS = (0, 19, 39, 59, 79, 99)
 #: Rows of the map evaluation: dataset key, optional FAUST group.
 MAP_ROWS = ("faust5k:intra", "faust5k:inter", "tosca", "catlion")
 MAP_DATASETS = ("faust5k", "tosca", "catlion")
-ROW_TITLES = {"faust5k:intra": "FAUST intra", "faust5k:inter": "FAUST inter",
+#: The paper's "whole FAUST" test: 10% intra- and 90% inter-subject pairs (Section 7.2).
+PAPER_MIX = {"faust5k:intra": 0.1, "faust5k:inter": 0.9}
+ROW_TITLES = {"faust5k:mix": "FAUST 10% intra + 90% inter", "faust5k:intra": "FAUST intra",
+              "faust5k:inter": "FAUST inter",
               "tosca": "TOSCA isometric", "catlion": "cat/lion"}
 
 #: A basis this large serves the figures (k = 30) and the pipeline's ZoomOut (110).
@@ -287,11 +290,43 @@ class MapEvaluation:
         rows = [r for r in MAP_ROWS if any(k[0] == r for k in self.stats)]
         table = {r: {v.name: self.stats[(r, v.name)].summary() for v in self.variants
                      if (r, v.name) in self.stats} for r in rows}
-        return {"rows": rows, "table": table, "taus": TAUS.tolist(),
-                "variants": {v.name: {"figure": v.figure, "blocks": list(v.blocks),
-                                      "columns": None if v.columns is None else list(v.columns),
-                                      "options": dict(v.options)} for v in self.variants},
-                "timings": dict(self.timer.seconds)}
+        return with_paper_mix({
+            "rows": rows, "table": table, "taus": TAUS.tolist(),
+            "variants": {v.name: {"figure": v.figure, "blocks": list(v.blocks),
+                                  "columns": None if v.columns is None else list(v.columns),
+                                  "options": dict(v.options)} for v in self.variants},
+            "timings": dict(self.timer.seconds)})
+
+
+def with_paper_mix(res: dict) -> dict:
+    """Add the row ``faust5k:mix``: the paper's whole-FAUST test, whose pairs are 10% intra- and
+    90% inter-subject — here the curves and means of the two rows weighted 0.1 / 0.9 (what 10
+    random pairs drawn in that mix give in expectation). Nothing is added without both rows."""
+    if not all(r in res["table"] for r in PAPER_MIX) or "faust5k:mix" in res["table"]:
+        return res
+    rows = {r: res["table"][r] for r in PAPER_MIX}
+    mix = {}
+    for name in set.intersection(*(set(t) for t in rows.values())):
+        parts = [(w, rows[r][name]) for r, w in PAPER_MIX.items()]
+
+        def weighted(key, parts=parts):
+            if any(s[key] is None for _, s in parts):
+                return None
+            vals = [np.asarray(s[key], dtype=float) for _, s in parts]
+            out = sum(w * v for (w, _), v in zip(parts, vals))
+            return out.tolist() if out.ndim else float(out)
+
+        mix[name] = {"pairs": sum(s["pairs"] for _, s in parts),
+                     "points": sum(s["points"] for _, s in parts),
+                     "weights": dict(PAPER_MIX),
+                     **{k: weighted(k) for k in ("mean_error_plain", "mean_error_sym",
+                                                 "curve_plain", "curve_sym")},
+                     "unreached": sum(s["unreached"] for _, s in parts),
+                     "seconds_median": None, "per_pair": []}
+    order = [n for n in res["variants"] if n in mix]
+    res["table"]["faust5k:mix"] = {n: mix[n] for n in order}
+    res["rows"] = ["faust5k:mix"] + [r for r in res["rows"] if r != "faust5k:mix"]
+    return res
 
 
 # ---------------------------------------------------------------------------------------------

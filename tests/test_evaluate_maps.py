@@ -118,3 +118,18 @@ def test_command_line_writes_tables_and_figures(data, tmp_path):
                              "--no-cache"])
     with pytest.raises(ParameterError, match="faust"):
         ev.run(bad)
+
+
+def test_paper_mix_weights_intra_and_inter():
+    def row(plain, sym):
+        return {"v": {"pairs": 2, "points": 10, "mean_error_plain": plain, "mean_error_sym": sym,
+                      "curve_plain": [plain, 1.0], "curve_sym": [sym, 1.0], "unreached": 0}}
+
+    res = {"rows": ["faust5k:intra", "faust5k:inter"], "variants": {"v": {}},
+           "table": {"faust5k:intra": row(1.0, 0.5), "faust5k:inter": row(2.0, 1.5)}}
+    mix = em.with_paper_mix(res)["table"]["faust5k:mix"]["v"]
+    assert mix["mean_error_plain"] == pytest.approx(0.1 * 1.0 + 0.9 * 2.0)
+    assert mix["curve_sym"] == pytest.approx([0.1 * 0.5 + 0.9 * 1.5, 1.0])
+    assert res["rows"][0] == "faust5k:mix" and mix["pairs"] == 4
+    only_tosca = {"rows": ["tosca"], "variants": {"v": {}}, "table": {"tosca": row(1.0, 1.0)}}
+    assert em.with_paper_mix(only_tosca)["rows"] == ["tosca"]
