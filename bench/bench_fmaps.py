@@ -291,20 +291,24 @@ def cmd_table(args):
             r = _ours_from_maps(stem)
         if r is not None:
             rows.append((label, r))
-    lines = ["| method | mean error, sym. GT accepted | mean error, no sym. | s/pair |",
+    # only the pairs every method was run on (a peer run may cover a subset, --pairs N)
+    by_label = [{row[0]: row for row in r["rows"]} for _, r in rows]
+    common = [row[0] for row in rows[0][1]["rows"] if all(row[0] in d for d in by_label)] \
+        if rows else []
+    lines = [f"{len(common)} pairs that every method below was run on.", "",
+             "| method | mean error, sym. GT accepted | mean error, no sym. | s/pair |",
              "|---|---|---|---|"]
-    for label, r in rows:
-        lines.append(f"| {label} | {r['mean_sym']:.4f} | {r['mean_plain']:.4f} | "
-                     f"{r['seconds']:.1f} |")
+    for (label, r), d in zip(rows, by_label):
+        plain = np.mean([d[k][1] for k in common])
+        sym = np.mean([d[k][2] for k in common])
+        lines.append(f"| {label} | {sym:.4f} | {plain:.4f} | {r['seconds']:.1f} |")
     if rows:
         lines += ["", "Per pair (plain / sym):", "",
                   "| pair | " + " | ".join(label for label, _ in rows) + " |",
                   "|---|" + "---|" * len(rows)]
-        by_label = [{row[0]: row for row in r["rows"]} for _, r in rows]
-        for row in rows[0][1]["rows"]:
-            cells = [f"{d[row[0]][1]:.3f} / {d[row[0]][2]:.3f}" if row[0] in d else "–"
-                     for d in by_label]
-            lines.append(f"| {row[0]} | " + " | ".join(cells) + " |")
+        for k in common:
+            cells = [f"{d[k][1]:.3f} / {d[k][2]:.3f}" for d in by_label]
+            lines.append(f"| {k} | " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
     OUT.mkdir(parents=True, exist_ok=True)
     name = "comparison.md" if stem == "faust_inter" else f"comparison_{stem}.md"
