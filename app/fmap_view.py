@@ -92,6 +92,8 @@ class CorrespondenceJob(QThread):
 
     succeeded = Signal(object)   # dict: target, distance, kinds, timings
     failed = Signal(str)
+    progress = Signal(float, str)   # fraction of the whole job, stage
+    cancelled = Signal()
 
     def __init__(self, mesh_a, mesh_b, desc_a, desc_b, kinds, parent: QObject | None = None,
                  **options):
@@ -113,22 +115,37 @@ class CorrespondenceJob(QThread):
                 return None
         except dep_core.DepError:      # not even a proxy fits
             return None
-        return tuple(fmaps.basis_with_operators(m) for m in meshes)
+        out = []
+        for i, (slot, m) in enumerate(zip("AB", meshes)):
+            part = self._reporter.sub(0.25 * i, 0.25 * (i + 1))
+            out.append(fmaps.basis_with_operators(
+                m, progress=lambda f, stage, part=part, slot=slot: part(f, f"{slot}: {stage}"),
+                cancel=self.stop_event.is_set))
+        return tuple(out)
 
     def run(self) -> None:
         from dep_core import fmaps
+        from dep_core.errors import Cancelled
+        from dep_core.progress import Reporter
 
         t0 = time.perf_counter()
+        self._reporter = Reporter(lambda f, stage: self.progress.emit(f, stage),
+                                  self.stop_event.is_set)
         try:
             info: dict = {}
             options = dict(self.options)
+            share = 0.0                 # of the progress range taken by the operators
             if options["operator"] == "auto":
                 bases = self._operator_bases()
                 options["operator"] = "lbo" if bases is None else "lbo+dep"
                 if bases is not None:
                     options["bases"] = bases
+                    share = 0.5
             tgt, dist = fmaps.fmap_match(self.mesh_a, self.mesh_b, self.desc_a, self.desc_b,
-                                         info=info, **options)
+                                         info=info, progress=self._reporter.sub(share, 1.0),
+                                         cancel=self.stop_event.is_set, **options)
+        except Cancelled:
+            self.cancelled.emit()
         except dep_core.DepError as err:
             self.failed.emit(str(err))
         except MemoryError:

@@ -393,6 +393,9 @@ class MainWindow(QMainWindow):
             self.queue.submit(s, self.session.meshes[s], spec)
 
     def cancel_computation(self) -> None:
+        if self._fmap_job is not None and not self.queue.busy:
+            self._fmap_job.stop_event.set()   # the job stops at its next step
+            return
         self.queue.cancel()
         self.info.setText("Computation cancelled (F5 computes again).")
 
@@ -743,8 +746,14 @@ class MainWindow(QMainWindow):
         job = CorrespondenceJob(s.meshes["A"], s.meshes["B"], *stacked, parent=self)
         job.succeeded.connect(self._on_fmap_done)
         job.failed.connect(self._on_fmap_failed)
+        job.progress.connect(self._on_fmap_progress)
+        job.cancelled.connect(self._on_fmap_cancelled)
         job.finished.connect(self._on_fmap_finished)
         self._fmap_job = job
+        if not self.queue.busy:     # the status bar's bar and Cancel belong to this job now
+            self._show_progress(True)
+            self.progress.setValue(0)
+            self.progress.setFormat("correspondence %p%")
         self.info.setText(f"Computing the correspondence A → B from "
                           f"{' + '.join(k.upper() for k in stacked[2])}…")
         self._sync_controls()
@@ -772,17 +781,29 @@ class MainWindow(QMainWindow):
                           " View ▸ Show correspondence toggles it.")
         self.refresh()
 
+    def _on_fmap_progress(self, fraction: float, stage: str) -> None:
+        if self.queue.busy:         # a descriptor job owns the bar
+            return
+        self.progress.setValue(int(1000 * fraction))
+        self.stage.setText(f"correspondence: {stage}")
+
+    def _on_fmap_cancelled(self) -> None:
+        self.info.setText("Correspondence cancelled (F6 computes it again).")
+
     def _on_fmap_failed(self, message: str) -> None:
         self.error("Correspondence failed", message)
 
     def _on_fmap_finished(self) -> None:
         self._fmap_job = None
+        if not self.queue.busy:
+            self._show_progress(False)
         self._sync_controls()
 
     def clear_correspondence(self) -> None:
         if self._fmap_job is not None:
             self._fmap_job.stop_event.set()  # its result is dropped
             self._fmap_job.succeeded.disconnect(self._on_fmap_done)
+            self._fmap_job.cancelled.disconnect(self._on_fmap_cancelled)
         self.fmap = None
         self._fmap_error = None
         self.show_map = False

@@ -53,6 +53,7 @@ import scipy.optimize as sopt
 
 from .errors import ParameterError
 from .mesh import Mesh
+from .progress import Reporter
 
 OPERATORS = ("none", "lbo", "dep", "dis", "lbo+dep", "lbo+dis")
 #: 'auto' in fmap_match: 'lbo+dep' when both meshes' geodesic distances are given, else 'lbo'.
@@ -321,19 +322,29 @@ def reduce_operators(b: Basis, distances: np.ndarray, k: int, parts: Sequence[st
 def basis_with_operators(mesh: Mesh, k: int = DEFAULTS["k_final"],
                          k_ops: int = max(DEFAULTS["k"]), parts: Sequence[str] = ("dep",),
                          distances: np.ndarray | None = None, delta: float = DEFAULTS["delta"],
-                         c: float = DEFAULTS["c"], jobs: int | None = None) -> Basis:
+                         c: float = DEFAULTS["c"], jobs: int | None = None,
+                         progress=None, cancel=None) -> Basis:
     """A basis of k functions with the 'dep' / 'dis' operators reduced onto it (size k_ops),
     computing the geodesic distances if they are not given and dropping them afterwards.
 
     What :func:`fmap_match` needs for ``operator='lbo+dep'`` without keeping an N x N matrix:
     pass the result in ``bases=`` and leave the distances out. The defaults serve
-    fmap_match's defaults (ZoomOut to 110, map sizes up to 50).
+    fmap_match's defaults (ZoomOut to 110, map sizes up to 50). ``progress(fraction, stage)``
+    and ``cancel()`` as in :func:`dep_core.compute_descriptor` (cancelling raises
+    :class:`dep_core.errors.Cancelled`).
     """
     from .geodesics import geodesic_distances
 
+    rep = Reporter(progress, cancel)
+    if distances is None:
+        g = geodesic_distances(mesh, jobs=jobs, progress=rep.sub(0.0, 0.7), cancel=cancel)
+    else:
+        g = distances
+    rep(0.7, "basis")
     b = basis(mesh, k)
-    g = geodesic_distances(mesh, jobs=jobs) if distances is None else distances
+    rep(0.85, "DEP operator")
     reduce_operators(b, g, min(k_ops, k), parts, delta, c)
+    rep(1.0, "DEP operator")
     return b
 
 
@@ -516,7 +527,7 @@ def fmap_from_p2p(target_idx: np.ndarray, basis_a: Basis, basis_b: Basis, ka: in
 
 
 def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, step: int = 5,
-                   subsample: int | None = None, seed: int = 0
+                   subsample: int | None = None, seed: int = 0, report=None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ZoomOut (Melzi et al. 2019): p2p ↔ C at sizes growing by ``step`` up to ``k_final``.
 
@@ -524,15 +535,24 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
     sample), C from them by least squares (``Φ_B[T(S)] C ≈ Φ_A[S]``, the relation
     :func:`fmap_to_p2p` reads); the last conversion is over every vertex.
 
+    ``report``: a :class:`dep_core.progress.Reporter` told each step (and checked for cancel).
+
     Returns ``(C, target_idx, distance)`` at the final size.
     """
     kb, ka = C.shape
     k_final = min(k_final, basis_a.k, basis_b.k)
     n_a = basis_a.evecs.shape[0]
+    k0 = min(ka, kb)
+
+    def step_done(k):
+        if report is not None:
+            report((k - k0) / max(k_final - k0, 1), f"ZoomOut k = {k}")
+
     if subsample is None or subsample >= n_a:
         tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
         k = min(ka, kb)
         while k < k_final:
+            step_done(k)
             k = min(k + step, k_final)
             C = fmap_from_p2p(tgt, basis_a, basis_b, k, k)
             tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
@@ -542,6 +562,7 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
     tgt_s, _ = nearest_rows(phi_a[S, :ka], phi_b[:, :kb] @ C)
     k = min(ka, kb)
     while k < k_final:
+        step_done(k)
         k = min(k + step, k_final)
         C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]  # (k_B, k_A)
         tgt_s, _ = nearest_rows(phi_a[S, :k], phi_b[:, :k] @ C)
@@ -611,7 +632,8 @@ def _prepare_descriptors(desc_a, desc_b, max_descriptors: int):
     return a[:, keep], b[:, keep]
 
 
-def _solve_and_refine(ba, bb, da, db, t, *, k, icp, zoomout, k_final, zoomout_step, **options):
+def _solve_and_refine(ba, bb, da, db, t, *, k, icp, zoomout, k_final, zoomout_step, report,
+                      **options):
     t0 = time.perf_counter()
     prob = fmap_problem(ba, bb, da, db, k=k, **options)
     t["assemble"] = t.get("assemble", 0.0) + time.perf_counter() - t0
@@ -621,8 +643,10 @@ def _solve_and_refine(ba, bb, da, db, t, *, k, icp, zoomout, k_final, zoomout_st
     t0 = time.perf_counter()
     if icp:
         C, tgt, dist = icp_refine(C, ba, bb)
+    report(0.2, f"functional map k = {k}")
     if zoomout and k_final > min(C.shape):
-        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, zoomout_step)
+        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, zoomout_step,
+                                      report=report.sub(0.2, 1.0))
     elif not icp:
         tgt, dist = fmap_to_p2p(C, ba, bb)
     t["refine"] = t.get("refine", 0.0) + time.perf_counter() - t0
@@ -642,7 +666,8 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
                w_orient: float = DEFAULTS["w_orient"], delta: float = DEFAULTS["delta"],
                c: float = DEFAULTS["c"], max_descriptors: int = DEFAULTS["max_descriptors"],
                n_keep: int | None = None, bases: tuple[Basis, Basis] | None = None,
-               info: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+               info: dict | None = None, progress=None, cancel=None
+               ) -> tuple[np.ndarray, np.ndarray]:
     """Dense map A → B by a functional map from descriptors (the whole pipeline).
 
     Parameters
@@ -677,6 +702,10 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
         Precomputed bases of at least k_final functions.
     info : dict, optional
         Filled with timings and the final functional map ``info['C']``.
+    progress, cancel : callables, optional
+        ``progress(fraction, stage)`` and ``cancel() -> bool`` as in
+        :func:`dep_core.compute_descriptor`; a cancel raises :class:`dep_core.errors.Cancelled`
+        between steps.
 
     Returns
     -------
@@ -713,20 +742,25 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
         operator = DEFAULT_OPERATOR if have else "lbo"
     ks = [int(k)] if np.isscalar(k) else [int(x) for x in k]
     kk = max(max(ks), k_final if zoomout else 0)
+    rep = Reporter(progress, cancel)
     if bases is None:
+        rep(0.0, "bases")
         bases = (basis(mesh_a, kk), basis(mesh_b, kk))
     ba, bb = bases
     t["basis"] = time.perf_counter() - t0
+    rep(0.1, "functional map")
+    # the sizes share 0.1-0.7 of the range, the final ZoomOut (if any) the rest
+    span = 0.6 / len(ks) if (zoomout and len(ks) > 1) else 0.9 / len(ks)
     best, tried = None, []
     # several sizes: each is refined to k_select only, the best one then to k_final
     k_sel = min(k_final, max(max(ks), K_SELECT)) if len(ks) > 1 else k_final
-    for size in ks:
+    for i, size in enumerate(ks):
         C, tgt, dist, prob = _solve_and_refine(
             ba, bb, da, db, t, k=size, operator=operator, orientation=orientation,
             distances_a=distances_a, distances_b=distances_b, w_descr=w_descr,
             w_dcomm=w_dcomm, w_lap=w_lap, w_op=w_op, w_orient=w_orient, delta=delta, c=c,
             icp=icp, zoomout=zoomout, k_final=k_sel, zoomout_step=zoomout_step,
-            k_ops=max(ks))
+            k_ops=max(ks), report=rep.sub(0.1 + i * span, 0.1 + (i + 1) * span))
         if len(ks) == 1:
             best = (0.0, C, tgt, dist, prob)
             break
@@ -741,8 +775,10 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
     _, C, tgt, dist, prob = best
     if zoomout and k_final > min(C.shape):
         t0 = time.perf_counter()
-        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, zoomout_step)
+        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, zoomout_step,
+                                      report=rep.sub(0.1 + len(ks) * span, 1.0))
         t["refine"] = t.get("refine", 0.0) + time.perf_counter() - t0
+    rep(1.0, "done")
     if info is not None:
         info.update(timings=t, C=C, terms=prob.terms, candidates=tried)
     return tgt, dist

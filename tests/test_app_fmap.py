@@ -118,3 +118,23 @@ def test_correspondence_falls_back_to_the_laplacian_when_a_mesh_needs_a_proxy(
             job.start()
         assert results[-1]["options"]["operator"] == operator
         np.testing.assert_array_equal(results[-1]["target"], np.arange(m.n_vertices))
+
+
+def test_correspondence_progress_and_cancel(qtbot, viewer, sphere_files, dialogs):
+    """Cancel stops the job at its next step (no map, no dialog); the status bar's progress
+    follows a job that runs to the end."""
+    _load(qtbot, viewer, sphere_files)
+    viewer.compute_correspondence()
+    job = viewer._fmap_job
+    assert viewer.cancel_btn.isVisibleTo(viewer) and viewer.progress.isVisibleTo(viewer)
+    with qtbot.waitSignal(job.cancelled, timeout=WAIT):
+        viewer.cancel_btn.click()           # long before the job can have finished
+    qtbot.waitUntil(lambda: viewer._fmap_job is None, timeout=WAIT)
+    assert viewer.fmap is None and "cancelled" in viewer.info.text()
+    assert not viewer.progress.isVisibleTo(viewer) and not dialogs
+    values = []
+    viewer.progress.valueChanged.connect(values.append)
+    _map(qtbot, viewer)                     # and it computes again afterwards
+    assert viewer.fmap is not None and not dialogs
+    shown = values[:-1]                     # the last one is the reset when the bar hides
+    assert shown == sorted(shown) and max(shown) >= 900

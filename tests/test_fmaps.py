@@ -225,3 +225,23 @@ def test_bad_input():
         fmaps.fmap_match(m, m, d, d, operator="dep", k=5, k_final=5)
     with pytest.raises(ParameterError, match="operator"):
         fmaps.fmap_match(m, m, d, d, operator="xyz", k=5, k_final=5)
+
+
+def test_progress_is_monotone_and_cancel_stops(shape):
+    from dep_core.errors import Cancelled
+
+    _, _, mesh, desc = shape
+    mesh_b, desc_b, truth = _copy(shape, seed=5, rotate=True)
+    seen = []
+    tgt, _ = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, operator="lbo", k=(10, 15),
+                              k_final=30, progress=lambda f, s: seen.append((f, s)))
+    fractions = [f for f, _ in seen]
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0
+    assert any("ZoomOut" in s for _, s in seen)
+    calls = []
+    with pytest.raises(Cancelled):
+        fmaps.fmap_match(mesh, mesh_b, desc, desc_b, operator="lbo", k=(10, 15), k_final=30,
+                         cancel=lambda: calls.append(1) or len(calls) > 3)
+    b = fmaps.basis_with_operators(mesh, k=20, k_ops=10,
+                                   progress=lambda f, s: seen.append((f, s)))
+    assert b.kept_operator("dep").shape == (10, 10)
