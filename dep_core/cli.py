@@ -337,7 +337,12 @@ def _match_fmap(args, out: Path) -> int:
         raise DepError(f"{args.b}: its descriptor has {db.shape[1]} dimensions but "
                        f"{args.a}'s has {da.shape[1]}")
     info: dict = {}
-    idx, dist = fmap_match(ma, mb, da, db, distances_a=ga, distances_b=gb, info=info)
+    bar = _Progress("A -> B functional map")
+    try:
+        idx, dist = fmap_match(ma, mb, da, db, distances_a=ga, distances_b=gb, info=info,
+                               progress=bar)
+    finally:
+        bar.close()
     export_matches(out, np.arange(len(idx)), idx, dist,
                    extra={"command": "match", "a": str(args.a), "b": str(args.b),
                           "method": "fmap", "descriptors": list(kinds),
