@@ -993,6 +993,11 @@ class MainWindow(QMainWindow):
     def closeEvent(self, event) -> None:  # noqa: N802 - Qt API
         # cancel and go: the job threads stop at their next check, nobody waits for them here
         self.queue.shutdown()
+        if self._fmap_job is not None:
+            # the correspondence thread is this window's child: it must not outlive it, so it
+            # is stopped at its next step (well under a second) and waited for
+            self._fmap_job.stop_event.set()
+            self._fmap_job.wait(5000)
         for v in self.views.values():
             try:
                 v.plotter.close()

@@ -138,3 +138,15 @@ def test_correspondence_progress_and_cancel(qtbot, viewer, sphere_files, dialogs
     assert viewer.fmap is not None and not dialogs
     shown = values[:-1]                     # the last one is the reset when the bar hides
     assert shown == sorted(shown) and max(shown) >= 900
+
+
+def test_close_during_the_correspondence_stops_it(qtbot, viewer, sphere_files, dialogs):
+    import time
+
+    _load(qtbot, viewer, sphere_files)
+    viewer.compute_correspondence()
+    job = viewer._fmap_job
+    t0 = time.perf_counter()
+    viewer.close()
+    assert job.isFinished() and time.perf_counter() - t0 < 2.0
+    assert not dialogs
