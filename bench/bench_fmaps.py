@@ -229,10 +229,6 @@ def _save(name: str, result) -> None:
 
 
 
-def _stem(args) -> str:
-    """Result files: faust_inter_* (the issue's pairs) or <dataset>_* for a held-out set."""
-    return args.dataset
-
 def cmd_quality(args):
     pairs = dataset(args.dataset, args.pairs)
     opts = json.loads(args.options) if args.options else {}
@@ -241,7 +237,7 @@ def cmd_quality(args):
     print(f"ours ({args.descriptor}, {opts}): mean plain {res['mean_plain']:.4f}  "
           f"sym {res['mean_sym']:.4f}  median {res['seconds']:.1f} s/pair")
     if not args.no_save:
-        _save(f"{_stem(args)}_ours", res)
+        _save(f"{args.dataset}_ours", res)
     return res
 
 
@@ -254,7 +250,7 @@ def cmd_peer(args):
         print(f"{label}: mean plain {res['mean_plain']:.4f}  sym {res['mean_sym']:.4f}")
         out["orient" if orient else "no_orient"] = res
         if not args.no_save:
-            _save(f"{_stem(args)}_peer_" + ("orient" if orient else "no_orient"), res)
+            _save(f"{args.dataset}_peer_" + ("orient" if orient else "no_orient"), res)
     return out
 
 

@@ -1085,6 +1085,16 @@ def timing_table(res: dict) -> str:
     return "\n".join(out) + "\n"
 
 
+def save_figure(fig, out_dir: Path, name: str) -> str:
+    """Lay out, write ``out_dir/name`` (PNG, 110 dpi) and close a matplotlib figure; its name."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(Path(out_dir) / name, dpi=110)
+    plt.close(fig)
+    return name
+
+
 def plot_curves(res: dict, out_dir: Path) -> list[str]:
     """One ROC and one geodesic-error PNG per result row (matplotlib, Agg)."""
     import matplotlib
@@ -1113,11 +1123,7 @@ def plot_curves(res: dict, out_dir: Path) -> list[str]:
                title=f"ROC, {title} ({next(iter(entries.values()))['pairs']} pairs)",
                xlim=(0, 1), ylim=(0, 1))
         ax.legend(fontsize=7, loc="lower right")
-        fig.tight_layout()
-        name = f"roc_{row.replace(':', '_')}.png"
-        fig.savefig(out_dir / name, dpi=110)
-        plt.close(fig)
-        files.append(name)
+        files.append(save_figure(fig, out_dir, f"roc_{row.replace(':', '_')}.png"))
         if not any("curve" in s for s in entries.values()):
             continue
         fig, ax = plt.subplots(figsize=(6.4, 4.8))
@@ -1132,11 +1138,7 @@ def plot_curves(res: dict, out_dir: Path) -> list[str]:
                title=f"Nearest-neighbour matches, {title}")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="lower right")
-        fig.tight_layout()
-        name = f"geoerr_{row.replace(':', '_')}.png"
-        fig.savefig(out_dir / name, dpi=110)
-        plt.close(fig)
-        files.append(name)
+        files.append(save_figure(fig, out_dir, f"geoerr_{row.replace(':', '_')}.png"))
     return files
 
 

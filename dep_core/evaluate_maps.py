@@ -45,6 +45,7 @@ from .evaluate import (
     cat_lion,
     error_curve,
     pair_ground_truth,
+    save_figure,
     shape_descriptors,
 )
 
@@ -161,12 +162,10 @@ def prepare_shape(mesh, variants: Sequence[MapVariant], cache=None, jobs: int | 
     if g is None:
         with timer("geodesics (operators, errors)"):
             g = geodesic_distances(mesh, jobs=jobs)
-    with timer("bases"):
-        basis = fmaps.basis(mesh, BASIS_SIZE)
     parts = sorted({p for v in variants for p in dict(v.options).get("operator", "").split("+")
                     if p in ("dep", "dis")})
-    with timer("reduced operators (Š, distance)"):
-        fmaps.reduce_operators(basis, g, OPERATOR_SIZE, parts)
+    with timer("bases and reduced operators (Š, distance)"):
+        basis = fmaps.basis_with_operators(mesh, BASIS_SIZE, OPERATOR_SIZE, parts, distances=g)
     return ShapeData(mesh, raw, basis), g
 
 
@@ -412,11 +411,7 @@ def plot_figures(res: dict, out_dir: Path) -> list[str]:
             ax.legend(fontsize=7, loc="lower right")
         axes[0][0].set_ylabel("share of points with error ≤ r")
         fig.suptitle(f"Functional maps: {title}", fontsize=10)
-        fig.tight_layout()
-        name = f"{figure}.png"
-        fig.savefig(out_dir / name, dpi=110)
-        plt.close(fig)
-        files.append(name)
+        files.append(save_figure(fig, out_dir, f"{figure}.png"))
     return files
 
 
