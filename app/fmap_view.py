@@ -1,4 +1,4 @@
-"""The viewer's dense correspondence: a functional map A → B (dep_core.fmaps) computed off the
+"""The viewer's dense correspondence: a functional map A → B (dep_core.correspondence.fmaps) computed off the
 GUI thread, shown by carrying a texture-like pattern from A to B, with the per-vertex geodesic
 error when a ground truth is loaded.
 
@@ -64,7 +64,7 @@ def pull_back(values_a: np.ndarray, target_idx: np.ndarray, vertices_b: np.ndarr
 
 def map_error(mesh_b, target_idx: np.ndarray, gt_a_to_b: np.ndarray) -> np.ndarray:
     """Per-vertex error on A (NaN without ground truth) of a map A → B."""
-    from dep_core.correspondence import geodesic_error
+    from dep_core.correspondence.ground_truth import geodesic_error
 
     err = np.full(len(target_idx), np.nan)
     have = np.flatnonzero(gt_a_to_b >= 0)
@@ -88,7 +88,7 @@ def stacked_descriptors(session) -> tuple[np.ndarray, np.ndarray, list[str]] | N
 
 
 class CorrespondenceJob(QThread):
-    """``dep_core.fmaps.fmap_match`` for the two meshes, on a worker thread."""
+    """``dep_core.correspondence.fmaps.fmap_match`` for the two meshes, on a worker thread."""
 
     succeeded = Signal(object)   # dict: target, distance, kinds, timings
     failed = Signal(str)
@@ -106,8 +106,8 @@ class CorrespondenceJob(QThread):
 
     def _operator_bases(self):
         """Bases carrying the reduced Š of both meshes, or None when one needs a proxy."""
-        from dep_core import fmaps
-        from dep_core.proxy import choose_proxy
+        from dep_core.correspondence import fmaps
+        from dep_core.core.proxy import choose_proxy
 
         meshes = (self.mesh_a, self.mesh_b)
         try:
@@ -124,9 +124,9 @@ class CorrespondenceJob(QThread):
         return tuple(out)
 
     def run(self) -> None:
-        from dep_core import fmaps
-        from dep_core.errors import Cancelled
-        from dep_core.progress import Reporter
+        from dep_core.correspondence import fmaps
+        from dep_core.core.errors import Cancelled
+        from dep_core.core.progress import Reporter
 
         t0 = time.perf_counter()
         self._reporter = Reporter(lambda f, stage: self.progress.emit(f, stage),

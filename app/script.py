@@ -18,7 +18,7 @@ Choices where CONTRACTS §7 is silent:
 * the screenshot is the whole window at :data:`app.window.DEFAULT_SIZE` (1400 x 820), with the 3D
   views' GL content painted in; ``--export-csv`` also writes ``dep_core``'s JSON sidecars.
 * ``--map`` computes the dense correspondence A → B (a functional map from the descriptor,
-  ``dep_core.fmaps.fmap_match``) after the descriptors and shows it: A's checkerboard pattern
+  ``dep_core.correspondence.fmaps.fmap_match``) after the descriptors and shows it: A's checkerboard pattern
   on A and carried to B (on A the per-vertex geodesic error instead, when a ground truth is
   loaded, e.g. the demo pair's identity).
 * without ``--exit`` the window stays open after the actions. Ctrl-C in the terminal closes the

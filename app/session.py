@@ -59,7 +59,7 @@ def normalization_for(kind: str, choice: str) -> str:
     """The normalisation actually used for matching (CONTRACTS §3)."""
     if choice != "default":
         return choice
-    from dep_core.matching import default_normalization
+    from dep_core.core.matching import default_normalization
 
     return default_normalization(kind)
 
@@ -302,7 +302,7 @@ class Session(QObject):
         best, truth = self.best_match(), self.true_match()
         if best is None or truth is None:
             return None
-        from dep_core.correspondence import geodesic_error
+        from dep_core.correspondence.ground_truth import geodesic_error
 
         return float(geodesic_error(self.meshes[best[0]], [best[1]], [truth[1]])[0])
 
@@ -316,7 +316,7 @@ class Session(QObject):
 
     # ---------------------------------------------------------------- ground truth
     def set_ground_truth(self, src: np.ndarray, tgt: np.ndarray, label: str) -> None:
-        from dep_core.correspondence import correspondence_lookup
+        from dep_core.correspondence.ground_truth import correspondence_lookup
 
         ma, mb = self.meshes["A"], self.meshes["B"]
         if ma is None or mb is None:

@@ -211,7 +211,7 @@ class MainWindow(QMainWindow):
         a["clear_pick"] = self._action("Clear pick", lambda: self.session.set_pick(None), "Esc")
         a["fmap"] = self._action("Compute correspondence", self.compute_correspondence, "F6",
                                  tip="Dense map A → B by a functional map from the computed "
-                                     "descriptors (dep_core.fmaps)")
+                                     "descriptors (dep_core.correspondence.fmaps)")
         a["show_map"] = self._action("Show correspondence", self.set_show_map, "M", True,
                                      "A's pattern carried to B (and the error on A when a "
                                      "ground truth is loaded)")
@@ -643,7 +643,7 @@ class MainWindow(QMainWindow):
 
     def load_correspondence(self, path_a: Optional[str] = None, path_b: Optional[str] = None,
                             kind: Optional[str] = None) -> bool:
-        from dep_core.correspondence import load_correspondence
+        from dep_core.correspondence.ground_truth import load_correspondence
 
         s = self.session
         if s.meshes["A"] is None or s.meshes["B"] is None:
@@ -708,7 +708,7 @@ class MainWindow(QMainWindow):
                                       f"{s.pick[1]}.csv")
         if not path:
             return False
-        from dep_core.export import export_scalar_map
+        from dep_core.io.export import export_scalar_map
 
         extra = {"picked": {"mesh": s.pick[0], "vertex": s.pick[1]}, "descriptor": s.kind,
                  "normalization": s.normalization()}

@@ -51,7 +51,7 @@ def proxy_size(n_vertices: int, kind: str) -> Optional[int]:
     >>> proxy_size(1000, "dep") is None, proxy_size(200_000, "dep")
     (True, 8000)
     """
-    from dep_core.proxy import choose_proxy
+    from dep_core.core.proxy import choose_proxy
 
     try:
         return choose_proxy(n_vertices, distance_based=kind not in ("hks", "wks"))

@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import dep_core
-from dep_core.correspondence import geodesic_error
+from dep_core.correspondence.ground_truth import geodesic_error
 
 DATA = Path(os.environ.get("DEP_DATA", "/work/shared/data"))
 OUT = ROOT / "docs" / "results" / "fmaps"
@@ -160,7 +160,7 @@ def descriptors(mesh, kind: str, distances=None):
 
 def run_ours(pair: Pair, descriptor="wks+dep", **options):
     """Our pipeline; returns (target_idx, seconds after descriptors)."""
-    from dep_core import fmaps
+    from dep_core.correspondence import fmaps
 
     mesh_a, mesh_b = pair.meshes()
     need_g = options.get("operator", "auto") not in ("lbo", "none") or "dep" in descriptor
@@ -314,7 +314,7 @@ def cmd_table(args):
 
 def cmd_speed(args):
     """fmap_match on two ~5000-vertex FAUST_5k meshes, after descriptors and geodesics."""
-    from dep_core import fmaps
+    from dep_core.correspondence import fmaps
 
     pair = dataset("faust_inter", 1)[0]
     mesh_a, mesh_b = pair.meshes()

@@ -66,7 +66,7 @@ def dijkstra_baseline(mesh_path: Path, k: int) -> tuple[float, int]:
     from scipy.sparse.csgraph import dijkstra
 
     from dep_core import load_mesh
-    from dep_core.proxy import build_proxy
+    from dep_core.core.proxy import build_proxy
 
     px = build_proxy(load_mesh(mesh_path), k)
     g = px.mesh.edge_graph

@@ -18,8 +18,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import dep_core
-from dep_core import evaluate_maps as em
-from dep_core.evaluate_maps import _FIGURE_OPTIONS, MapVariant
+from dep_core.evaluation import map_eval as em
+from dep_core.evaluation.map_eval import _FIGURE_OPTIONS, MapVariant
 
 DATA = os.environ.get("DEP_DATA_DIR", "/work/shared/data")
 OPTS = _FIGURE_OPTIONS + (("operator", "lbo"), ("w_dcomm", 1.0))

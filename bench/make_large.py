@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dep_core.mesh import icosphere
+from dep_core.core.mesh import icosphere
 
 
 def bumpy_icosphere(level: int = 7, bumps: float = 0.08, seed: int = 0

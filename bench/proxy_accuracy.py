@@ -9,7 +9,7 @@
    vertices: per scale, the relative error |p - e| / e (median, 90th, 99th percentile, max),
    the error relative to the column's spread over the surface (median |p - e| / std(e)) and the
    correlation of p with e.
-2. *Matching*: AUC (CONTRACTS §8, ``dep_core.evaluate.sample_auc`` / ``auc_wins``: 1000 sources,
+2. *Matching*: AUC (CONTRACTS §8, ``dep_core.evaluation.descriptor_eval.sample_auc`` / ``auc_wins``: 1000 sources,
    200 negatives, ties 1/2) on FAUST_orig_6890 pairs (000 -> 001 same subject, 000 -> 080 another
    subject; identity ground truth), raw DEP16, exact vs both shapes on 2000-vertex proxies.
 
@@ -71,7 +71,7 @@ def study_errors(mesh, ks, label: str) -> dict:
 
 
 def auc(fa: np.ndarray, fb: np.ndarray) -> float:
-    from dep_core.evaluate import auc_wins, sample_auc
+    from dep_core.evaluation.descriptor_eval import auc_wins, sample_auc
 
     n = len(fa)
     sources, negatives = sample_auc(np.arange(n), len(fb))

@@ -78,7 +78,7 @@ def _add_compute_options(p: argparse.ArgumentParser, descriptors: Sequence[str])
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
+    from ._version import __version__
 
     parser = _Parser(prog=PROG, description="DEP shape descriptors (Melzi et al. 2018): "
                      "compute, match, inspect.")
@@ -116,7 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("action", choices=("info", "clear"))
     p.set_defaults(func=cmd_cache)
 
-    from . import evaluate  # argparse set-up only; the evaluation imports its numerics lazily
+    from .evaluation import descriptor_eval as evaluate  # argparse set-up only; the evaluation imports its numerics lazily
 
     evaluate.add_parser(sub).set_defaults(func=evaluate.run)
     return parser
@@ -129,8 +129,8 @@ def _note(msg: str) -> None:
 
 
 def _spec_from_args(args, kind: Optional[str] = None):
-    from .dep import PAPER_SCALES, uniform_scales
-    from .descriptors import DescriptorSpec
+    from .core.dep import PAPER_SCALES, uniform_scales
+    from .core.descriptors import DescriptorSpec
 
     scales = args.scales or (uniform_scales(args.num_scales) if args.num_scales
                              else PAPER_SCALES)
@@ -146,11 +146,11 @@ def _check_output(path: str, allowed: Sequence[str]) -> Path:
                          f"use one of {', '.join(allowed)}")
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
-        from .errors import DepError
+        from .core.errors import DepError
 
         raise DepError(f"{path}: the folder {str(parent)!r} does not exist")
     if out.is_dir():
-        from .errors import DepError
+        from .core.errors import DepError
 
         raise DepError(f"{path}: is a folder")
     return out
@@ -182,8 +182,8 @@ class _Progress:
 
 
 def _announce(mesh, spec, n: Optional[int] = None) -> None:
-    from .descriptors import estimate_seconds
-    from .geodesics import estimate_bytes, format_size
+    from .core.descriptors import estimate_seconds
+    from .core.geodesics import estimate_bytes, format_size
 
     n = mesh.n_vertices if n is None else n  # the proxy's size on the proxy path
     secs = estimate_seconds(n, spec)
@@ -195,9 +195,9 @@ def _announce(mesh, spec, n: Optional[int] = None) -> None:
 
 
 def _compute(mesh, spec, args, label: str):
-    from .cache import default_cache
-    from .descriptors import compute_descriptor
-    from .proxy import build_proxy, choose_proxy
+    from .io.cache import default_cache
+    from .core.descriptors import compute_descriptor
+    from .core.proxy import build_proxy, choose_proxy
 
     # CONTRACTS §5: exact if the N x N work fits the budget, else a proxy; --exact / --proxy K
     k = choose_proxy(mesh.n_vertices, distance_based=spec.needs_geodesics,
@@ -224,7 +224,7 @@ def _proxy_note(mesh, spec, size: int, forced: bool) -> None:
         _note(f"{mesh.name}: computing on a proxy of {size} vertices (--proxy), "
               f"interpolated to all {mesh.n_vertices}")
         return
-    from .geodesics import estimate_bytes, format_size, memory_budget
+    from .core.geodesics import estimate_bytes, format_size, memory_budget
 
     need, budget = estimate_bytes(mesh.n_vertices, spec.float64), memory_budget()
     _note(f"{mesh.name}: warning: {mesh.n_vertices} vertices need about {format_size(need)} on "
@@ -247,8 +247,8 @@ def cmd_compute(args) -> int:
     out = _check_output(args.output, OUTPUT_FORMATS)
     _check_proxy(args)
     spec = _spec_from_args(args)
-    from .export import export_descriptors
-    from .mesh_io import load_mesh
+    from .io.export import export_descriptors
+    from .io.meshes import load_mesh
 
     mesh = load_mesh(args.mesh)
     t_load = time.perf_counter() - t0
@@ -263,7 +263,7 @@ def cmd_compute(args) -> int:
 
 def _descriptor_of(path: str, spec, args, label: str):
     """(values, kind) from a mesh (computed) or from an .npz made by `dep compute`."""
-    from .export import read_descriptor_file
+    from .io.export import read_descriptor_file
 
     p = Path(path)
     if p.suffix.lower() == ".npz":
@@ -271,7 +271,7 @@ def _descriptor_of(path: str, spec, args, label: str):
         kind = (meta.get("descriptor") or (meta.get("parameters") or {}).get("kind")
                 or columns[0].split("_")[0])
         return values, kind
-    from .mesh_io import load_mesh
+    from .io.meshes import load_mesh
 
     mesh = load_mesh(path)
     return _compute(mesh, spec, args, label).values, spec.kind
@@ -286,11 +286,11 @@ def _fmap_side(path: str, kinds, args, label: str):
     """(mesh, descriptor columns side by side, geodesic distances or None) for one shape."""
     import numpy as np
 
-    from .errors import DepError
-    from .export import read_descriptor_file
-    from .mesh import mesh_from_arrays
-    from .mesh_io import load_mesh
-    from .proxy import choose_proxy
+    from .core.errors import DepError
+    from .io.export import read_descriptor_file
+    from .core.mesh import mesh_from_arrays
+    from .io.meshes import load_mesh
+    from .core.proxy import choose_proxy
 
     p = Path(path)
     if p.suffix.lower() == ".npz":  # descriptors made by `dep compute`, mesh inside
@@ -302,7 +302,7 @@ def _fmap_side(path: str, kinds, args, label: str):
     distances = diameter = None
     if choose_proxy(mesh.n_vertices, float64=args.float64, exact=args.exact,
                     proxy=args.proxy) is None:
-        from .geodesics import geodesic_distances
+        from .core.geodesics import geodesic_distances
 
         # computed once: the DEP descriptor and the DEP commutativity operator share them
         distances, diameter = geodesic_distances(mesh, args.geodesic, float64=args.float64,
@@ -311,8 +311,8 @@ def _fmap_side(path: str, kinds, args, label: str):
     for kind in kinds:
         spec = _spec_from_args(args, kind)
         if distances is not None and spec.needs_geodesics:
-            from .cache import default_cache
-            from .descriptors import compute_descriptor
+            from .io.cache import default_cache
+            from .core.descriptors import compute_descriptor
 
             res = compute_descriptor(mesh, spec, distances=distances, diameter=diameter,
                                      jobs=args.jobs,
@@ -326,9 +326,9 @@ def _fmap_side(path: str, kinds, args, label: str):
 def _match_fmap(args, out: Path) -> int:
     import numpy as np
 
-    from .errors import DepError
-    from .export import export_matches
-    from .fmaps import fmap_match
+    from .core.errors import DepError
+    from .io.export import export_matches
+    from .correspondence.fmaps import fmap_match
 
     kinds = (args.descriptor,) if args.descriptor else FMAP_DEFAULT_KINDS
     ma, da, ga = _fmap_side(args.a, kinds, args, "A")
@@ -355,15 +355,15 @@ def _match_fmap(args, out: Path) -> int:
 
 
 def cmd_match(args) -> int:
-    from .errors import DepError
+    from .core.errors import DepError
 
     out = _check_output(args.output, (".csv",))
     _check_proxy(args)
     if args.method == "fmap":
         return _match_fmap(args, out)
     spec = _spec_from_args(args)
-    from .export import export_matches
-    from .matching import default_normalization, nearest_neighbours, normalize_descriptors
+    from .io.export import export_matches
+    from .core.matching import default_normalization, nearest_neighbours, normalize_descriptors
 
     da, kind_a = _descriptor_of(args.a, spec, args, "A")
     db, kind_b = _descriptor_of(args.b, spec, args, "B")
@@ -381,9 +381,9 @@ def cmd_match(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .descriptors import DescriptorSpec, estimate_seconds
-    from .geodesics import estimate_bytes, memory_budget
-    from .mesh_io import load_mesh
+    from .core.descriptors import DescriptorSpec, estimate_seconds
+    from .core.geodesics import estimate_bytes, memory_budget
+    from .io.meshes import load_mesh
 
     mesh = load_mesh(args.mesh)
     info = mesh.summary()
@@ -404,7 +404,7 @@ def cmd_info(args) -> int:
 
 
 def cmd_cache(args) -> int:
-    from .cache import default_cache
+    from .io.cache import default_cache
 
     cache = default_cache()
     if args.action == "clear":
@@ -435,7 +435,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         _note("interrupted; no output written")
         return 130
     except Exception as err:  # noqa: BLE001 — the one place that turns errors into status 2
-        from .errors import Cancelled, DepError
+        from .core.errors import Cancelled, DepError
 
         if isinstance(err, Cancelled):
             _note("cancelled; no output written")

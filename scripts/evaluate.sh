@@ -15,7 +15,7 @@ else
 fi
 mkdir -p "$OUT"
 LOG="$OUT/run.log"
-nohup sh -c "/usr/bin/time -f 'wall %e s, peak %M KiB' $PY -m dep_core.evaluate $MODE --out $OUT" \
+nohup sh -c "/usr/bin/time -f 'wall %e s, peak %M KiB' $PY -m dep_core.evaluation.descriptor_eval $MODE --out $OUT" \
     > "$LOG" 2>&1 &
 echo "running (pid $!); log: $LOG"
 while kill -0 $! 2>/dev/null; do sleep 30; tail -n 1 "$LOG"; done

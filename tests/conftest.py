@@ -35,7 +35,7 @@ def shapes():
 @pytest.fixture(scope="session")
 def sphere_pair():
     """Two dep_core meshes: an icosphere (642 vertices) and its deformed copy."""
-    from dep_core.mesh import mesh_from_arrays
+    from dep_core.core.mesh import mesh_from_arrays
 
     v, f = icosphere(3)
     return (mesh_from_arrays(v, f, name="sphere_a"),

@@ -127,7 +127,7 @@ def test_ground_truth_marks_true_match_and_error(qtbot, viewer, sphere_files):
     s.set_pick("A", 5)
     assert s.true_match() == ("B", 5)
     assert "truth" in viewer.views["B"].plotter.actors
-    from dep_core.correspondence import geodesic_error
+    from dep_core.correspondence.ground_truth import geodesic_error
 
     best = s.best_match()
     err = geodesic_error(s.meshes["B"], [best[1]], [5])[0]
@@ -213,7 +213,7 @@ def test_new_mesh_during_computation_replaces_the_job(qtbot, viewer, sphere_pair
     _slow_params(viewer, 200)
     viewer.set_mesh("A", sphere_pair[0])
     qtbot.waitUntil(lambda: viewer.progress.value() > 0, timeout=WAIT)
-    from dep_core.mesh import mesh_from_arrays
+    from dep_core.core.mesh import mesh_from_arrays
 
     v, f = shapes.icosphere(2)
     small = mesh_from_arrays(v, f, name="small")
@@ -244,7 +244,7 @@ def test_close_during_computation_returns_at_once(qtbot, viewer, sphere_pair):
 
 def test_gui_stays_responsive_while_computing(qtbot, viewer, shapes):
     """A 10 ms timer never sees a gap over 1 s while a ~3000-vertex mesh computes."""
-    from dep_core.mesh import mesh_from_arrays
+    from dep_core.core.mesh import mesh_from_arrays
 
     icosphere, deformed = shapes.icosphere, shapes.deformed
     v, f = icosphere(2)  # warm up (JIT caches, imports) outside the measurement

@@ -1,5 +1,5 @@
 """The viewer's dense correspondence (issue 5): the "Compute correspondence" action equals
-dep_core.fmaps.fmap_match called directly, the views show A's pattern and its transfer to B,
+dep_core.correspondence.fmaps.fmap_match called directly, the views show A's pattern and its transfer to B,
 the per-vertex error with a ground truth, the CSV export, and ``--map`` in the scripted mode.
 """
 from __future__ import annotations
@@ -39,7 +39,7 @@ def _map(qtbot, win):
 
 def test_correspondence_equals_fmap_match_and_is_shown(qtbot, viewer, sphere_files, dialogs):
     from app.fmap_view import pattern, pull_back
-    from dep_core import fmaps
+    from dep_core.correspondence import fmaps
 
     assert not viewer.actions_["fmap"].isEnabled()  # nothing loaded yet
     _load(qtbot, viewer, sphere_files)
@@ -67,7 +67,7 @@ def test_correspondence_equals_fmap_match_and_is_shown(qtbot, viewer, sphere_fil
 
 
 def test_map_error_with_ground_truth_and_export(qtbot, viewer, sphere_files, tmp_path, dialogs):
-    from dep_core.correspondence import geodesic_error
+    from dep_core.correspondence.ground_truth import geodesic_error
 
     _load(qtbot, viewer, sphere_files)
     _map(qtbot, viewer)

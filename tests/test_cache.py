@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import dijkstra
 
-from dep_core.cache import CacheWarning, DescriptorCache, default_cache, key_digest
-from dep_core.descriptors import DescriptorSpec, cache_key, compute_descriptor
-from dep_core.errors import ParameterError
-from dep_core.mesh import mesh_from_arrays
+from dep_core.io.cache import CacheWarning, DescriptorCache, default_cache, key_digest
+from dep_core.core.descriptors import DescriptorSpec, cache_key, compute_descriptor
+from dep_core.core.errors import ParameterError
+from dep_core.core.mesh import mesh_from_arrays
 
 
 @pytest.fixture(autouse=True)
@@ -224,7 +224,7 @@ def test_compute_descriptor_uses_the_cache(tmp_path):
 
 
 def test_full_disk_warns_and_leaves_no_temporary(tmp_path, monkeypatch):
-    import dep_core.cache as cache_mod
+    import dep_core.io.cache as cache_mod
 
     def no_space(fh, arr, allow_pickle=False):
         fh.write(b"\x93NUMPY partial")

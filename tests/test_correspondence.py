@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import dijkstra
 
-from dep_core.correspondence import (correspondence_lookup, geodesic_error, guess_kind,
+from dep_core.correspondence.ground_truth import (correspondence_lookup, geodesic_error, guess_kind,
                                      load_correspondence)
-from dep_core.errors import DepError, ParameterError
-from dep_core.mesh import mesh_from_arrays
+from dep_core.core.errors import DepError, ParameterError
+from dep_core.core.mesh import mesh_from_arrays
 from meshgen import square_grid
 
 

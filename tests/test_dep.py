@@ -8,10 +8,10 @@ from scipy.optimize import brentq
 from meshgen import grid, icosphere, torus, two_components, two_tetrahedra
 
 import dep_core
-from dep_core import dep as D
-from dep_core.errors import Cancelled, ParameterError
-from dep_core.geodesics import geodesic_distances
-from dep_core.mesh import mesh_from_arrays
+from dep_core.core import dep as D
+from dep_core.core.errors import Cancelled, ParameterError
+from dep_core.core.geodesics import geodesic_distances
+from dep_core.core.mesh import mesh_from_arrays
 
 
 def bumpy_sphere(level=3, seed=0):

@@ -1,4 +1,4 @@
-"""dep_core.evaluate: the CONTRACTS §8 protocol on small generated meshes (never the real data).
+"""dep_core.evaluation.descriptor_eval: the CONTRACTS §8 protocol on small generated meshes (never the real data).
 
 A bumpy icosphere and its permuted, rigidly moved copy have identical DEP descriptors up to
 rounding, so every source's true match beats every other target vertex: the AUC is exactly
@@ -11,11 +11,11 @@ import pytest
 from meshgen import bumpy_sphere as bumpy
 from meshgen import moved_copy, square_grid, write_off
 
-from dep_core import evaluate as ev
-from dep_core.correspondence import TruthDistances
-from dep_core.descriptors import compute_descriptor
-from dep_core.errors import DepError
-from dep_core.mesh import mesh_from_arrays
+from dep_core.evaluation import descriptor_eval as ev
+from dep_core.correspondence.ground_truth import TruthDistances
+from dep_core.core.descriptors import compute_descriptor
+from dep_core.core.errors import DepError
+from dep_core.core.mesh import mesh_from_arrays
 
 
 @pytest.fixture(scope="module")
@@ -149,7 +149,7 @@ def test_nearest_indices_exact():
 
 
 def test_unscaled_hks_wks_equal_the_unnormalised_area_computation(pair):
-    from dep_core import spectral
+    from dep_core.core import spectral
 
     _, a, _, _ = pair
     big = mesh_from_arrays(a.vertices * 3.0, a.faces)     # area 9x

@@ -1,4 +1,4 @@
-"""dep_core.evaluate_maps (``dep evaluate --maps``) on small generated meshes, never the data.
+"""dep_core.evaluation.map_eval (``dep evaluate --maps``) on small generated meshes, never the data.
 
 A bumpy icosphere and its permuted, rigidly moved copy are isometric with a known map, so the
 functional-map pipeline must recover it (error 0), the variants' errors must be read through
@@ -12,9 +12,9 @@ import pytest
 from meshgen import bumpy_sphere as bumpy
 from meshgen import moved_copy, write_off
 
-from dep_core import evaluate as ev
-from dep_core import evaluate_maps as em
-from dep_core.errors import ParameterError
+from dep_core.evaluation import descriptor_eval as ev
+from dep_core.evaluation import map_eval as em
+from dep_core.core.errors import ParameterError
 
 
 @pytest.fixture(scope="module")

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import dep_core
-from dep_core import export
-from dep_core.descriptors import DescriptorResult, DescriptorSpec
-from dep_core.errors import DepError, MeshError, ParameterError
-from dep_core.export import (
+from dep_core.io import export
+from dep_core.core.descriptors import DescriptorResult, DescriptorSpec
+from dep_core.core.errors import DepError, MeshError, ParameterError
+from dep_core.io.export import (
     ExportError,
     atomic_open,
     atomic_write,
@@ -24,7 +24,7 @@ from dep_core.export import (
     read_descriptor_file,
     sidecar_path,
 )
-from dep_core.mesh import mesh_from_arrays
+from dep_core.core.mesh import mesh_from_arrays
 
 SCALES = (0.01, 0.05, 0.5, 1.0)
 

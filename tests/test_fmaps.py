@@ -1,4 +1,4 @@
-"""Functional maps (dep_core.fmaps): identity on permuted copies for every operator, an isometry's
+"""Functional maps (dep_core.correspondence.fmaps): identity on permuted copies for every operator, an isometry's
 C is diagonal with signs, Φ⁺ŠΦ by solves equals the dense reduction, the orientation term tells
 a shape from its mirror image and from its own left-right flip, and the p2p direction.
 
@@ -14,9 +14,9 @@ from meshgen import icosphere
 from scipy.spatial import cKDTree
 
 import dep_core
-from dep_core import fmaps
-from dep_core.correspondence import geodesic_error
-from dep_core.errors import ParameterError
+from dep_core.correspondence import fmaps
+from dep_core.correspondence.ground_truth import geodesic_error
+from dep_core.core.errors import ParameterError
 
 BUMPS = [((0.0, 0.0, 1.0), 0.45), ((0.0, -1.0, 0.0), 0.3),
          ((0.7, 0.7, 0.0), 0.2), ((-0.7, 0.7, 0.0), 0.2)]
@@ -108,7 +108,7 @@ def test_score_operator_reduction_equals_dense():
     for delta, c in ((1.0, 0.1), (0.3, 0.5)):
         red = fmaps.score_operator_reduced(b, g, 15, delta=delta, c=c)
         # dense: Š = (I − r D Ω)⁻¹, r = c / ρ(D Ω)
-        from dep_core.dep import relation_matrix
+        from dep_core.core.dep import relation_matrix
 
         D = relation_matrix(g / g.max(), delta)
         A = D * mesh.areas[None, :]
@@ -228,7 +228,7 @@ def test_bad_input():
 
 
 def test_progress_is_monotone_and_cancel_stops(shape):
-    from dep_core.errors import Cancelled
+    from dep_core.core.errors import Cancelled
 
     _, _, mesh, desc = shape
     mesh_b, desc_b, truth = _copy(shape, seed=5, rotate=True)

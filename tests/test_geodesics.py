@@ -7,10 +7,10 @@ from scipy.sparse.csgraph import dijkstra
 
 from meshgen import bumpy_sphere, icosphere, square_grid, two_components
 
-from dep_core.errors import Cancelled, MemoryBudgetError, ParameterError
-from dep_core.geodesics import (check_budget, estimate_bytes, geodesic_distances,
+from dep_core.core.errors import Cancelled, MemoryBudgetError, ParameterError
+from dep_core.core.geodesics import (check_budget, estimate_bytes, geodesic_distances,
                                 memory_budget, parse_size)
-from dep_core.mesh import mesh_from_arrays
+from dep_core.core.mesh import mesh_from_arrays
 
 
 @pytest.fixture(scope="module")

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import dep_core
-from dep_core import matching
-from dep_core.errors import ParameterError
+from dep_core.core import matching
+from dep_core.core.errors import ParameterError
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +86,7 @@ def test_default_normalization_follows_contract():
         assert matching.default_normalization(kind) == "none"
     for kind in ("hks", "wks"):
         assert matching.default_normalization(kind) == "zscore"
-    from dep_core.descriptors import KINDS
+    from dep_core.core.descriptors import KINDS
 
     assert {matching.default_normalization(k) for k in KINDS} <= set(matching.NORMALIZATIONS)
     with pytest.raises(ParameterError):
@@ -123,7 +123,7 @@ def test_nearest_neighbours_match_brute_force(pair):
 
 def test_hks_of_a_permuted_mesh_is_matched_back():
     """End to end: HKS on a torus with its vertices shuffled, z-scored, matched by the KD-tree."""
-    from dep_core import spectral
+    from dep_core.core import spectral
 
     nu, nv = 12, 16
     u, w = np.meshgrid(np.arange(nu) * 2 * np.pi / nu, np.arange(nv) * 2 * np.pi / nv,

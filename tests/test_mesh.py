@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from meshgen import grid, icosphere, torus, two_components, two_tetrahedra
 
-from dep_core.errors import MeshError
-from dep_core.mesh import Mesh, diagnose, mesh_from_arrays
+from dep_core.core.errors import MeshError
+from dep_core.core.mesh import Mesh, diagnose, mesh_from_arrays
 
 
 def signed_volume(V, F):

@@ -26,9 +26,9 @@ from meshgen import (
     write_stl,
 )
 
-from dep_core.errors import MeshError
-from dep_core.mesh import Mesh
-from dep_core.mesh_io import _quiet_native, detect_format, load_mesh
+from dep_core.core.errors import MeshError
+from dep_core.core.mesh import Mesh
+from dep_core.io.meshes import _quiet_native, detect_format, load_mesh
 
 TRI_OFF = "OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n3 1 3 2\n"
 
@@ -330,7 +330,7 @@ def test_permission_denied(tmp_path, monkeypatch):
         p.chmod(0)
         bad(p, "permission denied")
         p.chmod(0o644)
-    import dep_core.mesh_io as mio
+    import dep_core.io.meshes as mio
 
     def deny(*a, **k):
         raise PermissionError(13, "Permission denied")

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dep_core.errors import ParameterError
-from dep_core.mesh import mesh_from_arrays
+from dep_core.core.errors import ParameterError
+from dep_core.core.mesh import mesh_from_arrays
 
 import meshgen
 from app import polyscope_view as pv

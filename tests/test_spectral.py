@@ -1,6 +1,6 @@
 """Spectral baselines (CONTRACTS §2): Laplacian, eigenpairs, HKS, WKS and the spectral relations.
 
-The references here are independent of dep_core.spectral: a cotangent Laplacian written out by
+The references here are independent of dep_core.core.spectral: a cotangent Laplacian written out by
 hand, ``scipy.linalg.eigh`` on the dense matrices, and HKS/WKS written from their definitions.
 """
 from __future__ import annotations
@@ -14,9 +14,9 @@ import scipy.linalg as sla
 from scipy.spatial.distance import cdist
 
 import dep_core
-from dep_core import spectral
+from dep_core.core import spectral
 from meshgen import icosphere
-from dep_core.errors import MeshError, ParameterError
+from dep_core.core.errors import MeshError, ParameterError
 
 # ---------------------------------------------------------------------------------------------
 # test meshes

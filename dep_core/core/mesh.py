@@ -2,7 +2,7 @@
 
 A :class:`Mesh` holds vertices ``(N, 3) float64`` and triangles ``(M, 3) int64``; derived
 quantities (barycentric cell areas, the undirected edge graph, connected components,
-diagnostics) are computed once, on first use. Loading files lives in :mod:`dep_core.mesh_io`.
+diagnostics) are computed once, on first use. Loading files lives in :mod:`dep_core.io.meshes`.
 """
 from __future__ import annotations
 

@@ -147,7 +147,7 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
         ``None`` (default): the exact path. ``K``: compute on a proxy of about K vertices and
         interpolate to every vertex (the exact path if K >= N). ``'auto'``: the exact path if its
         N x N work fits the memory budget, a proxy otherwise (CONTRACTS §5,
-        :func:`dep_core.proxy.choose_proxy`). A :class:`dep_core.proxy.Proxy` built from this
+        :func:`dep_core.core.proxy.choose_proxy`). A :class:`dep_core.core.proxy.Proxy` built from this
         mesh is used as it is. ``result.proxy_size`` is the proxy's vertex count (None: exact).
 
     Returns
@@ -245,7 +245,7 @@ def estimate_seconds(n_vertices: int, spec: DescriptorSpec = DescriptorSpec()) -
 
 def cache_key(mesh: Mesh, spec: DescriptorSpec, mode: str = "exact") -> dict:
     """The cache key: mesh content, parameters, mode (``'exact'`` or ``'proxy-K'``), version."""
-    from . import __version__
+    from .._version import __version__
 
     return {"mesh": mesh.content_hash(), "spec": spec.to_dict(), "mode": mode,
             "version": __version__}
@@ -307,7 +307,7 @@ def _proxy_descriptor(mesh, spec, k, built, jobs, cache, rep, cancel, on_column)
 
 
 def _cached_geodesics(mesh, spec, cache, jobs, rep, timings):
-    from . import __version__
+    from .._version import __version__
     from .geodesics import geodesic_distances
 
     key = {"mesh": mesh.content_hash(), "geodesic": spec.geodesic, "float64": spec.float64,

@@ -51,9 +51,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.optimize as sopt
 
-from .errors import ParameterError
-from .mesh import Mesh
-from .progress import Reporter
+from ..core.errors import ParameterError
+from ..core.mesh import Mesh
+from ..core.progress import Reporter
 
 OPERATORS = ("none", "lbo", "dep", "dis", "lbo+dep", "lbo+dis")
 #: 'auto' in fmap_match: 'lbo+dep' when both meshes' geodesic distances are given, else 'lbo'.
@@ -123,19 +123,19 @@ class Basis:
 
 
 def basis(mesh: Mesh, k: int = 120) -> Basis:
-    """Unit-area Laplace–Beltrami basis (:func:`dep_core.spectral.eigenpairs`).
+    """Unit-area Laplace–Beltrami basis (:func:`dep_core.core.spectral.eigenpairs`).
 
     Examples
     --------
     >>> import dep_core
-    >>> from dep_core.fmaps import basis
+    >>> from dep_core.correspondence.fmaps import basis
     >>> m = dep_core.mesh_from_arrays([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]],
     ...                               [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
     >>> b = basis(m, 3)
     >>> bool(abs(b.mass.sum() - 1) < 1e-12), b.evecs.shape
     (True, (4, 3))
     """
-    from .spectral import _mass, eigenpairs
+    from ..core.spectral import _mass, eigenpairs
 
     evals, evecs = eigenpairs(mesh, k)
     mass = _mass(mesh, True)
@@ -152,13 +152,13 @@ def descriptor_operators(b: Basis, desc: np.ndarray, k: int) -> np.ndarray:
 
 def score_operator_reduced(b: Basis, distances: np.ndarray, k: int, delta: float = 1.0,
                            c: float = 0.1, op=None) -> np.ndarray:
-    """``Φ⁺ Š Φ = Φᵀ M (Š Φ)``, ``(k, k)``: k solves with :func:`dep_core.dep.score_operator`.
+    """``Φ⁺ Š Φ = Φᵀ M (Š Φ)``, ``(k, k)``: k solves with :func:`dep_core.core.dep.score_operator`.
 
     ``op`` may be a prebuilt score operator of the same mesh (its δ and c are then used).
     Š is self-adjoint for the area inner product, so the result is symmetrised (rounding only).
     """
     if op is None:
-        from .dep import score_operator
+        from ..core.dep import score_operator
 
         op = score_operator(distances, b.mesh.areas, delta, c)
     s_phi = op @ b.evecs[:, :k]          # one block solve for the k columns
@@ -308,7 +308,7 @@ def reduce_operators(b: Basis, distances: np.ndarray, k: int, parts: Sequence[st
     Examples
     --------
     >>> import dep_core
-    >>> from dep_core.fmaps import basis, reduce_operators
+    >>> from dep_core.correspondence.fmaps import basis, reduce_operators
     >>> m = dep_core.mesh_from_arrays(*dep_core.icosphere(2))
     >>> b = basis(m, 20)
     >>> reduce_operators(b, dep_core.geodesic_distances(m), 20)
@@ -331,9 +331,9 @@ def basis_with_operators(mesh: Mesh, k: int = DEFAULTS["k_final"],
     pass the result in ``bases=`` and leave the distances out. The defaults serve
     fmap_match's defaults (ZoomOut to 110, map sizes up to 50). ``progress(fraction, stage)``
     and ``cancel()`` as in :func:`dep_core.compute_descriptor` (cancelling raises
-    :class:`dep_core.errors.Cancelled`).
+    :class:`dep_core.core.errors.Cancelled`).
     """
-    from .geodesics import geodesic_distances
+    from ..core.geodesics import geodesic_distances
 
     rep = Reporter(progress, cancel)
     if distances is None:
@@ -535,7 +535,7 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
     sample), C from them by least squares (``Φ_B[T(S)] C ≈ Φ_A[S]``, the relation
     :func:`fmap_to_p2p` reads); the last conversion is over every vertex.
 
-    ``report``: a :class:`dep_core.progress.Reporter` told each step (and checked for cancel).
+    ``report``: a :class:`dep_core.core.progress.Reporter` told each step (and checked for cancel).
 
     Returns ``(C, target_idx, distance)`` at the final size.
     """
@@ -622,7 +622,7 @@ def orientation_score(mesh_a: Mesh, mesh_b: Mesh, target_idx: np.ndarray) -> flo
 # ------------------------------------------------------------------------------------------------
 
 def _prepare_descriptors(desc_a, desc_b, max_descriptors: int):
-    from .matching import normalize_descriptors
+    from ..core.matching import normalize_descriptors
 
     a, b = normalize_descriptors(desc_a, desc_b, "zscore")
     keep = np.flatnonzero(np.abs(a).sum(0) + np.abs(b).sum(0) > 0)  # drop constant columns
@@ -704,7 +704,7 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
         Filled with timings and the final functional map ``info['C']``.
     progress, cancel : callables, optional
         ``progress(fraction, stage)`` and ``cancel() -> bool`` as in
-        :func:`dep_core.compute_descriptor`; a cancel raises :class:`dep_core.errors.Cancelled`
+        :func:`dep_core.compute_descriptor`; a cancel raises :class:`dep_core.core.errors.Cancelled`
         between steps.
 
     Returns
@@ -715,7 +715,7 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
     Examples
     --------
     >>> import numpy as np, dep_core
-    >>> from dep_core.fmaps import fmap_match
+    >>> from dep_core.correspondence.fmaps import fmap_match
     >>> m = dep_core.load_mesh("resources/demo_a.ply")                      # doctest: +SKIP
     >>> d = dep_core.compute_descriptor(m, dep_core.DescriptorSpec("wks")).values  # doctest: +SKIP
     >>> tgt, dist = fmap_match(m, m, d, d, operator="lbo")                 # doctest: +SKIP

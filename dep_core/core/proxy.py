@@ -143,7 +143,7 @@ def build_proxy(mesh: Mesh, k: int = DEFAULT_PROXY_SIZE, *,
     Examples
     --------
     >>> import numpy as np, dep_core
-    >>> from dep_core.proxy import build_proxy
+    >>> from dep_core.core.proxy import build_proxy
     >>> V, F = dep_core.icosphere(4)
     >>> px = build_proxy(dep_core.mesh_from_arrays(V, F), 500)
     >>> px.size, px.weights.shape, bool(np.allclose(px.weights.sum(1), 1))

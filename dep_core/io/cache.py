@@ -2,7 +2,7 @@
 
 Entries are ``.npy`` files in one folder, named ``<kind>-<digest>.npy`` where the digest is a
 BLAKE2b hash of the key's canonical JSON (sorted keys, no spaces). The key is a JSON-serialisable
-dict naming everything the result depends on (see :func:`dep_core.descriptors.cache_key`: mesh
+dict naming everything the result depends on (see :func:`dep_core.core.descriptors.cache_key`: mesh
 content hash, every parameter, the compute mode, the package version), so changing any of them
 misses.
 
@@ -95,8 +95,8 @@ def default_max_bytes() -> int:
     env = os.environ.get("DEP_CACHE_MAX")
     if not env:
         return DEFAULT_MAX_BYTES
-    from .errors import ParameterError
-    from .geodesics import parse_size
+    from ..core.errors import ParameterError
+    from ..core.geodesics import parse_size
 
     try:
         return parse_size(env)
@@ -135,13 +135,13 @@ class DescriptorCache:
         if max_bytes is None:
             self.max_bytes = default_max_bytes()
         elif isinstance(max_bytes, str):
-            from .geodesics import parse_size
+            from ..core.geodesics import parse_size
 
             self.max_bytes = parse_size(max_bytes)
         else:
             self.max_bytes = int(max_bytes)
         if self.max_bytes < 0:
-            from .errors import ParameterError
+            from ..core.errors import ParameterError
 
             raise ParameterError(f"cache size cap must be >= 0, got {self.max_bytes}")
 

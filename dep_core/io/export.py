@@ -38,7 +38,7 @@ from typing import IO, Any, Union
 
 import numpy as np
 
-from .errors import DepError, MeshError, ParameterError
+from ..core.errors import DepError, MeshError, ParameterError
 
 PathLike = Union[str, os.PathLike]
 
@@ -339,7 +339,7 @@ def _mesh_meta(mesh) -> dict:
 
 
 def _version() -> str:
-    from . import __version__
+    from .._version import __version__
 
     return __version__
 
@@ -499,8 +499,8 @@ def export_descriptors(path: PathLike, mesh, result, extra: dict | None = None) 
     Examples
     --------
     >>> import numpy as np, tempfile, os
-    >>> from dep_core.mesh import mesh_from_arrays
-    >>> from dep_core.descriptors import DescriptorResult, DescriptorSpec
+    >>> from dep_core.core.mesh import mesh_from_arrays
+    >>> from dep_core.core.descriptors import DescriptorResult, DescriptorSpec
     >>> mesh = mesh_from_arrays(np.eye(3), [[0, 1, 2]])
     >>> res = DescriptorResult(np.ones((3, 1)), ["dep_1"], DescriptorSpec(scales=(1.0,)), {})
     >>> out = os.path.join(tempfile.mkdtemp(), "a.csv")
@@ -616,7 +616,7 @@ def export_scalar_map(path: PathLike, mesh, values, name: str, extra: dict | Non
     Examples
     --------
     >>> import numpy as np, tempfile, os
-    >>> from dep_core.mesh import mesh_from_arrays
+    >>> from dep_core.core.mesh import mesh_from_arrays
     >>> mesh = mesh_from_arrays(np.eye(3), [[0, 1, 2]])
     >>> out = os.path.join(tempfile.mkdtemp(), "map.csv")
     >>> _ = export_scalar_map(out, mesh, [0.0, 1.5, 2.0], "dissimilarity")
@@ -677,8 +677,8 @@ def read_descriptor_file(path: PathLike) -> tuple[np.ndarray, list[str], dict]:
     Examples
     --------
     >>> import numpy as np, tempfile, os
-    >>> from dep_core.mesh import mesh_from_arrays
-    >>> from dep_core.descriptors import DescriptorResult, DescriptorSpec
+    >>> from dep_core.core.mesh import mesh_from_arrays
+    >>> from dep_core.core.descriptors import DescriptorResult, DescriptorSpec
     >>> mesh = mesh_from_arrays(np.eye(3), [[0, 1, 2]])
     >>> res = DescriptorResult(np.ones((3, 1)), ["dep_1"], DescriptorSpec(scales=(1.0,)), {})
     >>> out = os.path.join(tempfile.mkdtemp(), "a.npz")

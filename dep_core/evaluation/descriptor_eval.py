@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DepError, ParameterError
+from ..core.errors import DepError, ParameterError
 
 # ---------------------------------------------------------------------------------------------
 # protocol constants (CONTRACTS §8)
@@ -127,8 +127,8 @@ def sweep_variants() -> tuple[Variant, ...]:
 
 
 def _spec(raw: str, geodesic: str = "dijkstra"):
-    from .dep import uniform_scales
-    from .descriptors import DescriptorSpec
+    from ..core.dep import uniform_scales
+    from ..core.descriptors import DescriptorSpec
 
     kw = dict(RAW[raw])
     if kw.pop("scales", None) == "uniform100":
@@ -159,7 +159,7 @@ def pair_features(variant: Variant, raw_a: dict, raw_b: dict, area_a: float = 1.
     >>> float(np.linalg.norm(fa[0] - fb[0]))        # raw: sqrt(16)
     4.0
     """
-    from .matching import default_normalization, normalize_descriptors
+    from ..core.matching import default_normalization, normalize_descriptors
 
     kind_of = {"dep16": "dep", "dep100": "dep", "onestep": "onestep", "agd": "agd", "d": "d",
                "hks": "hks", "wks": "wks"}
@@ -393,7 +393,7 @@ class GroundTruth:
 
 def pair_ground_truth(pair: Pair, n_a: int, n_b: int) -> GroundTruth:
     """Read a pair's ground truth (checked against the vertex counts)."""
-    from .correspondence import load_correspondence, load_symmetric
+    from ..correspondence.ground_truth import load_correspondence, load_symmetric
 
     kind = pair.gt[0]
     if kind == "identity":
@@ -504,7 +504,7 @@ def nearest_indices(fa: np.ndarray, fb: np.ndarray, block: int = 1024) -> np.nda
     >>> bool((nearest_indices(a, b) == ref).all())
     True
     """
-    from .matching import nearest_neighbours
+    from ..core.matching import nearest_neighbours
 
     a = np.asarray(fa, dtype=np.float64)
     b = np.asarray(fb, dtype=np.float64)
@@ -736,8 +736,8 @@ def shape_descriptors(mesh, names: Iterable[str], cache=None, jobs: int | None =
     geodesics : (N, N) array or None
         The all-pairs distances if they had to be computed (for the geodesic errors).
     """
-    from . import spectral
-    from .descriptors import cache_key, compute_descriptor
+    from ..core import spectral
+    from ..core.descriptors import cache_key, compute_descriptor
 
     timer = timer or Timer()
     memo = _GeodesicMemo(cache)
@@ -824,7 +824,7 @@ class Evaluation:
         return [v for v in pool if set(v.blocks) <= have]
 
     def _run_dataset(self, ds: Dataset) -> None:
-        from .mesh_io import load_mesh
+        from ..io.meshes import load_mesh
 
         t_start = time.perf_counter()
         order = _process_order(ds)
@@ -870,7 +870,7 @@ class Evaluation:
     # -- one pair ----------------------------------------------------------------------------
 
     def _evaluate_pair(self, ds, pair, a, b, geo_b) -> None:
-        from .correspondence import TruthDistances, correspondence_lookup
+        from ..correspondence.ground_truth import TruthDistances, correspondence_lookup
 
         mesh_a, desc_a = a
         mesh_b, desc_b = b
@@ -964,8 +964,8 @@ def geodesic_method_experiment(data_dir, cache=None, jobs=None, log: Log | None 
                                methods: Sequence[str] = ("dijkstra", "heat")) -> dict:
     """DEP16 with Dijkstra vs heat-method geodesics on 4 FAUST_orig shapes (6 pairs): AUC and
     mean geodesic error (the errors themselves are always measured with Dijkstra)."""
-    from .correspondence import TruthDistances
-    from .mesh_io import load_mesh
+    from ..correspondence.ground_truth import TruthDistances
+    from ..io.meshes import load_mesh
 
     log = log or (lambda m: None)
     ds = faust_orig(Path(data_dir) / TITLES["faust"], EXPERIMENT_FAUST)
@@ -1144,7 +1144,7 @@ def plot_curves(res: dict, out_dir: Path) -> list[str]:
 
 def write_results(res: dict, out_dir, command: str, wall: float, plots: bool = True) -> Path:
     """``results.json``, ``results.md`` and the PNGs into ``out_dir``."""
-    from .export import atomic_open
+    from ..io.export import atomic_open
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -1234,7 +1234,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run_context(args, prefix: str) -> tuple[Path, Log, object]:
     """The data folder (checked), a stderr logger and the cache (or None) of a run."""
-    from .cache import DescriptorCache, default_directory
+    from ..io.cache import DescriptorCache, default_directory
 
     data = Path(args.data)
     if not data.is_dir():
@@ -1251,7 +1251,7 @@ def run(args) -> int:
     """``dep evaluate``: returns the exit status (errors raise DepError, which the CLI turns
     into status 2)."""
     if getattr(args, "maps", False):
-        from .evaluate_maps import run as run_maps
+        from .map_eval import run as run_maps
 
         return run_maps(args)
     t0 = time.perf_counter()
@@ -1290,7 +1290,7 @@ def _argv_of(args) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Stand-alone entry point (``python -m dep_core.evaluate``) until the CLI wires it in."""
+    """Stand-alone entry point (``python -m dep_core.evaluation.descriptor_eval``) until the CLI wires it in."""
     parser = argparse.ArgumentParser(prog="dep")
     sub = parser.add_subparsers(dest="command")
     add_parser(sub)

@@ -22,8 +22,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .errors import DepError, ParameterError
-from .mesh import Mesh
+from ..core.errors import DepError, ParameterError
+from ..core.mesh import Mesh
 
 KINDS = ("identity", "vts", "map")
 
@@ -265,7 +265,7 @@ class TruthDistances:
             self.table, self.row_of = distances, np.arange(n)
             self.method = "given"
         elif rows.size > full_above * n:
-            from .geodesics import geodesic_distances
+            from ..core.geodesics import geodesic_distances
 
             self.table, self.row_of = geodesic_distances(mesh_b), np.arange(n)
             self.method = "all-pairs"

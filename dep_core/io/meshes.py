@@ -10,7 +10,7 @@ The rules (CONTRACTS §4):
 * Polygons are fan-triangulated (with a warning); STL, a triangle soup, has its exactly
   coincident corners welded (first appearance order). Otherwise the rows of the mesh are the
   file's vertices in file order.
-* Every problem with the file becomes a :class:`~dep_core.errors.MeshError` naming the file and
+* Every problem with the file becomes a :class:`~dep_core.core.errors.MeshError` naming the file and
   the problem; problems DEP tolerates become strings in :attr:`Mesh.warnings`.
 
 Why our own parsers and not libigl's readers for the four formats: on this project's hostile
@@ -35,8 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MeshError
-from .mesh import Mesh, mesh_from_arrays, unique_rows
+from ..core.errors import MeshError
+from ..core.mesh import Mesh, mesh_from_arrays, unique_rows
 
 __all__ = ["SUPPORTED_FORMATS", "detect_format", "load_mesh"]
 

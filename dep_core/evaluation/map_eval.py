@@ -1,7 +1,7 @@
 """The functional-map evaluation (paper Section 7.2, Figs. 9 and 11): ``dep evaluate --maps``.
 
 Every test pair of FAUST_5k_BCICP (intra- and inter-subject rows), TOSCA_Isometric_5k_BCICP
-and cat/lion (lion -> cat) is matched by :func:`dep_core.fmaps.fmap_match` in three groups of
+and cat/lion (lion -> cat) is matched by :func:`dep_core.correspondence.fmaps.fmap_match` in three groups of
 variants, and each is scored with CONTRACTS §8's geodesic error (Dijkstra on the target's edge
 graph / sqrt(target area), with and without the symmetric ground truth):
 
@@ -34,8 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ParameterError
-from .evaluate import (
+from ..core.errors import ParameterError
+from .descriptor_eval import (
     TAUS,
     TITLES,
     Dataset,
@@ -71,7 +71,7 @@ OPERATOR_SIZE = 50
 class MapVariant:
     """One way of computing a map: descriptor blocks and ``fmap_match`` options.
 
-    ``blocks`` are raw descriptor names of :data:`dep_core.evaluate.RAW`; ``columns`` the
+    ``blocks`` are raw descriptor names of :data:`dep_core.evaluation.descriptor_eval.RAW`; ``columns`` the
     columns kept of each (None: all of them).
     """
 
@@ -153,8 +153,8 @@ class ShapeData:
 def prepare_shape(mesh, variants: Sequence[MapVariant], cache=None, jobs: int | None = None,
                   timer: Timer | None = None) -> tuple[ShapeData, np.ndarray]:
     """Descriptors, basis and reduced operators of one shape; returns them and its geodesics."""
-    from . import fmaps
-    from .geodesics import geodesic_distances
+    from ..correspondence import fmaps
+    from ..core.geodesics import geodesic_distances
 
     timer = timer or Timer()
     names = sorted({b for v in variants for b in v.blocks})
@@ -236,8 +236,8 @@ class MapEvaluation:
         return self
 
     def _run_dataset(self, ds: Dataset) -> None:
-        from .geodesics import geodesic_distances
-        from .mesh_io import load_mesh
+        from ..core.geodesics import geodesic_distances
+        from ..io.meshes import load_mesh
 
         by_target = defaultdict(list)
         for p in ds.pairs:
@@ -261,8 +261,8 @@ class MapEvaluation:
             self._run_pair(p, shapes[p.source], shapes[p.target], g)
 
     def _run_pair(self, pair, a: ShapeData, b: ShapeData, g_b: np.ndarray) -> None:
-        from .correspondence import TruthDistances
-        from .fmaps import fmap_match
+        from ..correspondence.ground_truth import TruthDistances
+        from ..correspondence.fmaps import fmap_match
 
         gt = pair_ground_truth(pair, a.mesh.n_vertices, b.mesh.n_vertices)
         plain_d = TruthDistances(b.mesh, gt.tgt, distances=g_b)
@@ -418,7 +418,7 @@ def plot_figures(res: dict, out_dir: Path) -> list[str]:
 def write_map_results(res: dict, out_dir, command: str, wall: float,
                       plots: bool = True) -> Path:
     """``maps.json``, ``maps.md`` and ``fig9.png`` / ``fig11.png`` into ``out_dir``."""
-    from .export import atomic_open
+    from ..io.export import atomic_open
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -439,7 +439,7 @@ def write_map_results(res: dict, out_dir, command: str, wall: float,
 
 def run(args) -> int:
     """``dep evaluate --maps``: returns the exit status (errors raise DepError)."""
-    from .evaluate import DATASETS, run_context
+    from .descriptor_eval import DATASETS, run_context
 
     t0 = time.perf_counter()
     keys = [k.strip() for k in args.datasets.split(",") if k.strip()]
