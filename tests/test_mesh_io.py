@@ -28,7 +28,8 @@ from meshgen import (
 
 from dep_core.core.errors import MeshError
 from dep_core.core.mesh import Mesh
-from dep_core.io.meshes import _quiet_native, detect_format, load_mesh
+from dep_core.io._parsing import quiet_native as _quiet_native
+from dep_core.io.meshes import detect_format, load_mesh
 
 TRI_OFF = "OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n3 1 3 2\n"
 

@@ -1,0 +1,310 @@
+"""PLY reader: ASCII and binary (both endians), any element and property layout, vertex
+``x y z`` and face ``vertex_indices`` (or ``vertex_index``) lists."""
+from __future__ import annotations
+
+import re
+import struct
+
+import numpy as np
+
+from ..core.errors import MeshError
+from ._parsing import HEADER_SCAN, Parsed, check_size, floats, is_int
+
+_PLY_TYPES = {
+    b"char": "i1", b"int8": "i1", b"uchar": "u1", b"uint8": "u1",
+    b"short": "i2", b"int16": "i2", b"ushort": "u2", b"uint16": "u2",
+    b"int": "i4", b"int32": "i4", b"uint": "u4", b"uint32": "u4",
+    b"float": "f4", b"float32": "f4", b"double": "f8", b"float64": "f8",
+}
+
+
+class _PlyElement:
+    def __init__(self, name: bytes, count: int):
+        self.name = name
+        self.count = count
+        self.props: list[tuple] = []  # (name, type) or (name, count_type, item_type)
+
+    @property
+    def has_lists(self) -> bool:
+        return any(len(p) == 3 for p in self.props)
+
+
+def parse(data: bytes, src: str, ext: str) -> Parsed:
+    fmt, elements, body_start = _ply_header(data, src)
+    body = memoryview(data)[body_start:]
+    if fmt == "ascii":
+        min_item = {e.name: 2 * len(e.props) for e in elements}
+        _check_ply_size(elements, min_item, len(body) + 1, src)
+        values = _ply_ascii(bytes(body), elements, src)
+    else:
+        endian = "<" if fmt == "binary_little_endian" else ">"
+        min_item = {e.name: sum(np.dtype(p[1]).itemsize for p in e.props) for e in elements}
+        _check_ply_size(elements, min_item, len(body), src)
+        values = _ply_binary(body, elements, endian, src)
+    vertex = next((e for e in elements if e.name == b"vertex"), None)
+    if vertex is None:
+        raise MeshError(src, "PLY file has no 'vertex' element")
+    names = [p[0] for p in vertex.props]
+    if not all(c in names for c in (b"x", b"y", b"z")):
+        raise MeshError(src, "PLY 'vertex' element lacks x, y, z properties")
+    vv = values[b"vertex"]
+    vertices = np.stack([np.asarray(vv[c], np.float64) for c in (b"x", b"y", b"z")], axis=1)
+    face = next((e for e in elements if e.name == b"face"), None)
+    corners, sizes = np.zeros(0, np.int64), np.zeros(0, np.int64)
+    if face is not None and face.count:
+        lists = [p[0] for p in face.props if len(p) == 3]
+        key = next((n for n in (b"vertex_indices", b"vertex_index") if n in lists),
+                   lists[0] if lists else None)
+        if key is None:
+            raise MeshError(src, "PLY 'face' element has no list of vertex indices")
+        corners, sizes = values[b"face"][key]
+        corners = _as_index(corners, src)
+    return Parsed(vertices, corners, sizes, "ply", info={"ply_format": fmt})
+
+
+def _as_index(values: np.ndarray, src: str) -> np.ndarray:
+    values = np.asarray(values)
+    if values.dtype.kind == "f":
+        if not np.all(np.isfinite(values)) or not np.all(values == np.round(values)):
+            raise MeshError(src, "PLY face indices must be integers")
+        if values.size and np.abs(values).max() > 2 ** 62:
+            raise MeshError(src, "PLY face index out of range (too large)")
+    return values.astype(np.int64)
+
+
+def _ply_header(data: bytes, src: str):
+    head = data[:HEADER_SCAN]
+    m = re.search(rb"(^|\n)end_header[ \t]*\r?\n", head)
+    if m is None:
+        if re.search(rb"(^|\n)end_header[ \t]*\r?$", head):
+            m_end = len(head)
+            body_start = m_end
+        else:
+            raise MeshError(src, "truncated PLY: the header has no 'end_header' line")
+    else:
+        body_start = m.end()
+    lines = head[:body_start].decode("latin-1").splitlines()
+    fmt, elements = None, []
+    for ln in lines[1:]:
+        t = ln.split()
+        if not t or t[0] in ("comment", "obj_info", "end_header"):
+            continue
+        if t[0] == "format":
+            if len(t) < 2 or t[1] not in ("ascii", "binary_little_endian", "binary_big_endian"):
+                raise MeshError(src, f"unknown PLY format line {ln[:60]!r}")
+            fmt = t[1]
+        elif t[0] == "element":
+            if len(t) != 3 or not t[2].isdigit():
+                raise MeshError(src, f"unparsable PLY header line {ln[:60]!r}")
+            elements.append(_PlyElement(t[1].encode(), int(t[2])))
+        elif t[0] == "property":
+            if not elements:
+                raise MeshError(src, "PLY header has a property before any element")
+            elements[-1].props.append(_ply_property(t, ln, src))
+        else:
+            raise MeshError(src, f"unparsable PLY header line {ln[:60]!r}")
+    if fmt is None:
+        raise MeshError(src, "PLY header has no 'format' line")
+    return fmt, elements, body_start
+
+
+def _ply_property(t: list[str], ln: str, src: str) -> tuple:
+    bt = [x.encode() for x in t]
+    if len(bt) == 5 and bt[1] == b"list" and bt[2] in _PLY_TYPES and bt[3] in _PLY_TYPES:
+        if _PLY_TYPES[bt[2]][0] == "f":
+            raise MeshError(src, f"PLY list count type must be an integer: {ln[:60]!r}")
+        return (bt[4], _PLY_TYPES[bt[2]], _PLY_TYPES[bt[3]])
+    if len(bt) == 3 and bt[1] in _PLY_TYPES:
+        return (bt[2], _PLY_TYPES[bt[1]])
+    raise MeshError(src, f"unparsable PLY property line {ln[:60]!r}")
+
+
+def _check_ply_size(elements, min_item, have, src):
+    need = sum(e.count * min_item[e.name] for e in elements if e.props)
+    declared = ", ".join(f"{e.count} {e.name.decode('latin-1')}" for e in elements)
+    check_size(src, declared, need, have)
+
+
+def _ply_binary(body: memoryview, elements, endian: str, src: str) -> dict:
+    out, off = {}, 0
+    for e in elements:
+        if not e.props or e.count == 0:
+            out[e.name] = {p[0]: (np.zeros(0, np.int64), np.zeros(0, np.int64)) if len(p) == 3
+                           else np.zeros(0) for p in e.props}
+            continue
+        if not e.has_lists:
+            dt = np.dtype([(f"p{i}", endian + p[1]) for i, p in enumerate(e.props)])
+            arr = _frombuffer(body, dt, e.count, off, e, src)
+            out[e.name] = {p[0]: arr[f"p{i}"] for i, p in enumerate(e.props)}
+            off += dt.itemsize * e.count
+            continue
+        res = _ply_binary_uniform(body, e, endian, off)
+        if res is None:
+            res = _ply_binary_walk(body, e, endian, off, src)
+        out[e.name], off = res
+    return out
+
+
+def _frombuffer(body, dt, count, off, e, src):
+    if off + dt.itemsize * count > len(body):
+        raise MeshError(src, f"truncated PLY: the file ends inside element "
+                        f"'{e.name.decode('latin-1')}'")
+    return np.frombuffer(body, dtype=dt, count=count, offset=off)
+
+
+def _ply_binary_uniform(body, e, endian, off):
+    """Fast path: every list of the element has as many items as in its first record."""
+    fields, pos = [], off
+    for i, p in enumerate(e.props):
+        if len(p) == 2:
+            fields.append((f"p{i}", endian + p[1]))
+            pos += np.dtype(p[1]).itemsize
+            continue
+        csize = np.dtype(p[1]).itemsize
+        if pos + csize > len(body):
+            return None
+        k = int(np.frombuffer(body, endian + p[1], 1, pos)[0])
+        if k < 0 or k > 1 << 16:
+            return None
+        fields.append((f"c{i}", endian + p[1]))
+        fields.append((f"p{i}", endian + p[2], (k,)) if k else (f"p{i}", endian + p[2], (0,)))
+        pos += csize + k * np.dtype(p[2]).itemsize
+    dt = np.dtype(fields)
+    if dt.itemsize == 0 or off + dt.itemsize * e.count > len(body):
+        return None
+    arr = np.frombuffer(body, dtype=dt, count=e.count, offset=off)
+    vals = {}
+    for i, p in enumerate(e.props):
+        if len(p) == 2:
+            vals[p[0]] = arr[f"p{i}"]
+            continue
+        k = arr.dtype[f"p{i}"].shape[0] if arr.dtype[f"p{i}"].shape else 0
+        if not np.all(arr[f"c{i}"] == k):
+            return None
+        vals[p[0]] = (arr[f"p{i}"].reshape(-1), np.full(e.count, k, np.int64))
+    return vals, off + dt.itemsize * e.count
+
+
+def _ply_binary_walk(body, e, endian, off, src):
+    """General path: records of varying length, read one by one (polygon soups)."""
+    n_body = len(body)
+    fixed = [(np.dtype(p[1]).itemsize if len(p) == 2 else None) for p in e.props]
+    count_fmt = {p[0]: endian + {"i1": "b", "u1": "B", "i2": "h", "u2": "H", "i4": "i",
+                                 "u4": "I"}[p[1]] for p in e.props if len(p) == 3}
+    starts = {p[0]: [] for p in e.props}
+    counts = {p[0]: [] for p in e.props if len(p) == 3}
+    buf = body.obj if isinstance(body, memoryview) else body
+    base = len(buf) - n_body  # body is a suffix view of the file bytes
+    pos = off
+    for _ in range(e.count):
+        for p, size in zip(e.props, fixed):
+            if size is not None:
+                starts[p[0]].append(pos)
+                pos += size
+                continue
+            if pos + struct.calcsize(count_fmt[p[0]]) > n_body:
+                raise MeshError(src, f"truncated PLY: the file ends inside element "
+                                f"'{e.name.decode('latin-1')}'")
+            (k,) = struct.unpack_from(count_fmt[p[0]], buf, base + pos)
+            if k < 0:
+                raise MeshError(src, f"PLY list with negative length {k}")
+            pos += struct.calcsize(count_fmt[p[0]])
+            starts[p[0]].append(pos)
+            counts[p[0]].append(k)
+            pos += k * np.dtype(p[2]).itemsize
+        if pos > n_body:
+            raise MeshError(src, f"truncated PLY: the file ends inside element "
+                            f"'{e.name.decode('latin-1')}'")
+    raw = np.frombuffer(body, np.uint8)
+    vals = {}
+    for p in e.props:
+        st = np.array(starts[p[0]], np.int64)
+        if len(p) == 2:
+            size = np.dtype(p[1]).itemsize
+            vals[p[0]] = raw[st[:, None] + np.arange(size)].copy().view(endian + p[1]).ravel()
+            continue
+        ks = np.array(counts[p[0]], np.int64)
+        isize = np.dtype(p[2]).itemsize
+        # byte offsets of every list item, in record order
+        item_start = np.repeat(st, ks) + isize * (
+            np.arange(int(ks.sum())) - np.repeat(np.cumsum(ks) - ks, ks))
+        items = raw[item_start[:, None] + np.arange(isize)].copy().view(endian + p[2]).ravel()
+        vals[p[0]] = (items, ks)
+    return vals, pos
+
+
+def _ply_ascii(body: bytes, elements, src: str) -> dict:
+    if b"\x00" in body:
+        raise MeshError(src, "unparsable content: binary data inside an ascii PLY file")
+    tokens = body.split()
+    out, pos = {}, 0
+    for e in elements:
+        if not e.props or e.count == 0:
+            out[e.name] = {p[0]: (np.zeros(0, np.int64), np.zeros(0, np.int64)) if len(p) == 3
+                           else np.zeros(0) for p in e.props}
+            continue
+        res = _ply_ascii_uniform(tokens, e, pos, src)
+        if res is None:
+            res = _ply_ascii_walk(tokens, e, pos, src)
+        out[e.name], pos = res
+    return out
+
+
+def _ply_ascii_uniform(tokens, e, pos, src):
+    layout, width = [], 0  # (prop, column of count or None, first column, k)
+    for p in e.props:
+        if len(p) == 2:
+            layout.append((p, None, width, 1))
+            width += 1
+            continue
+        if pos + width >= len(tokens) or not is_int(tokens[pos + width]):
+            return None
+        k = int(tokens[pos + width])
+        if k < 0 or k > 1 << 16:
+            return None
+        layout.append((p, width, width + 1, k))
+        width += 1 + k
+    if pos + width * e.count > len(tokens):
+        raise MeshError(src, f"truncated PLY: the file ends inside element "
+                        f"'{e.name.decode('latin-1')}'")
+    table = floats(tokens[pos:pos + width * e.count], src,
+                    f"PLY {e.name.decode('latin-1')}").reshape(e.count, width)
+    vals = {}
+    for p, ccol, first, k in layout:
+        if ccol is None:
+            vals[p[0]] = table[:, first]
+            continue
+        if not np.all(table[:, ccol] == k):
+            return None
+        vals[p[0]] = (table[:, first:first + k].ravel(), np.full(e.count, k, np.int64))
+    return vals, pos + width * e.count
+
+
+def _ply_ascii_walk(tokens, e, pos, src):
+    n = len(tokens)
+    cols = {p[0]: [] for p in e.props}
+    counts = {p[0]: [] for p in e.props if len(p) == 3}
+    for _ in range(e.count):
+        for p in e.props:
+            if pos >= n:
+                raise MeshError(src, f"truncated PLY: the file ends inside element "
+                                f"'{e.name.decode('latin-1')}'")
+            if len(p) == 2:
+                cols[p[0]].append(tokens[pos])
+                pos += 1
+                continue
+            if not is_int(tokens[pos]) or int(tokens[pos]) < 0:
+                raise MeshError(src, f"unparsable PLY list length {tokens[pos][:40]!r}")
+            k = int(tokens[pos])
+            if pos + 1 + k > n:
+                raise MeshError(src, f"truncated PLY: the file ends inside element "
+                                f"'{e.name.decode('latin-1')}'")
+            cols[p[0]].extend(tokens[pos + 1:pos + 1 + k])
+            counts[p[0]].append(k)
+            pos += 1 + k
+    what = f"PLY {e.name.decode('latin-1')}"
+    vals = {}
+    for p in e.props:
+        v = floats(cols[p[0]], src, what)
+        vals[p[0]] = v if len(p) == 2 else (v, np.array(counts[p[0]], np.int64))
+    return vals, pos
