@@ -36,8 +36,8 @@ from .core.matching import (default_normalization, dissimilarity, nearest_neighb
                             normalize_descriptors)
 
 # files: exports and the cache
-from .io.export import (ExportError, export_descriptors, export_matches, export_scalar_map,
-                        read_descriptor_file)
+from .io.atomic import ExportError, atomic_write
+from .io.export import export_descriptors, export_matches, export_scalar_map, read_descriptor_file
 from .io.cache import CacheWarning, DescriptorCache, default_cache
 
 # correspondence: ground truth

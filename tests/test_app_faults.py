@@ -90,7 +90,7 @@ def _oserror(code):
 def test_failed_export_shows_a_dialog_and_keeps_the_old_file(qtbot, viewer, sphere_files,
                                                             tmp_path, dialogs, monkeypatch,
                                                             fault, words):
-    import dep_core.io.export as ex
+    import dep_core.io.atomic as ex
 
     for slot, f in zip("AB", sphere_files):
         assert viewer.open_mesh(slot, f)
@@ -122,8 +122,8 @@ def test_corrupt_cache_entry_is_recomputed(qtbot, tmp_path, sphere_pair, dialogs
     from PySide6.QtCore import QSettings
 
     from app.window import MainWindow
-    from dep_core.io.cache import DescriptorCache
     from dep_core.core.descriptors import cache_key
+    from dep_core.io.cache import DescriptorCache
 
     QSettings.setPath(QSettings.IniFormat, QSettings.UserScope, str(tmp_path / "settings"))
     cache = DescriptorCache(tmp_path / "cache")

@@ -233,7 +233,7 @@ def test_full_disk_warns_and_leaves_no_temporary(tmp_path, monkeypatch):
     cache = DescriptorCache(tmp_path)
     cache.put(key(mesh="old"), values())
     monkeypatch.setattr(cache_mod.np, "save", no_space)
-    with pytest.warns(CacheWarning, match="No space left"):
+    with pytest.warns(CacheWarning, match="no space left on device"):
         cache.put(key(), values())
     assert os.listdir(tmp_path) == [cache.path_for(key(mesh="old")).name]
 

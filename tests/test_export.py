@@ -10,13 +10,12 @@ import numpy as np
 import pytest
 
 import dep_core
-from dep_core.io import export
 from dep_core.core.descriptors import DescriptorResult, DescriptorSpec
 from dep_core.core.errors import DepError, MeshError, ParameterError
+from dep_core.core.mesh import mesh_from_arrays
+from dep_core.io import atomic, export
+from dep_core.io.atomic import ExportError, atomic_open, atomic_write
 from dep_core.io.export import (
-    ExportError,
-    atomic_open,
-    atomic_write,
     export_descriptors,
     export_matches,
     export_scalar_map,
@@ -24,7 +23,6 @@ from dep_core.io.export import (
     read_descriptor_file,
     sidecar_path,
 )
-from dep_core.core.mesh import mesh_from_arrays
 
 SCALES = (0.01, 0.05, 0.5, 1.0)
 
@@ -276,7 +274,7 @@ def test_atomic_open_context_manager(tmp_path):
         fh.write("whole")
     assert target.read_text() == "whole"
     # the permissions of a plain open(), not mkstemp's 0600
-    assert target.stat().st_mode & 0o777 == 0o666 & ~export._umask()
+    assert target.stat().st_mode & 0o777 == 0o666 & ~atomic._umask()
 
 
 def test_missing_folder_is_export_error(tmp_path):
@@ -365,7 +363,7 @@ def test_rename_failure_of_json_removes_committed_data(tmp_path, monkeypatch):
             raise OSError(28, "No space left on device")
         return real_replace(src, dst)
 
-    monkeypatch.setattr(export.os, "replace", flaky_replace)
+    monkeypatch.setattr(atomic.os, "replace", flaky_replace)
     with pytest.raises(ExportError, match="a.json: cannot write: no space left"):
         export_descriptors(tmp_path / "a.csv", mesh, result(mesh))
     assert os.listdir(tmp_path) == []
@@ -376,7 +374,7 @@ def test_permission_denied_message(tmp_path, monkeypatch):
     def denied(*a, **k):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(export.tempfile, "mkstemp", denied)
+    monkeypatch.setattr(atomic.tempfile, "mkstemp", denied)
     mesh = octahedron()
     with pytest.raises(ExportError, match=r"a\.csv: cannot write: permission denied"):
         export_descriptors(tmp_path / "a.csv", mesh, result(mesh))

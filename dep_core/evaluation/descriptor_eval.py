@@ -1144,7 +1144,7 @@ def plot_curves(res: dict, out_dir: Path) -> list[str]:
 
 def write_results(res: dict, out_dir, command: str, wall: float, plots: bool = True) -> Path:
     """``results.json``, ``results.md`` and the PNGs into ``out_dir``."""
-    from ..io.export import atomic_open
+    from ..io.atomic import atomic_open
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

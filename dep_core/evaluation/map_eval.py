@@ -418,7 +418,7 @@ def plot_figures(res: dict, out_dir: Path) -> list[str]:
 def write_map_results(res: dict, out_dir, command: str, wall: float,
                       plots: bool = True) -> Path:
     """``maps.json``, ``maps.md`` and ``fig9.png`` / ``fig11.png`` into ``out_dir``."""
-    from ..io.export import atomic_open
+    from ..io.atomic import atomic_open
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

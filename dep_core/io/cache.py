@@ -29,13 +29,14 @@ import hashlib
 import json
 import os
 import re
-import tempfile
 import time
 import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from .atomic import ExportError, atomic_write
 
 DEFAULT_MAX_BYTES = 2 * 1024**3
 DESCRIPTOR_KIND = "descriptor"
@@ -248,18 +249,10 @@ class DescriptorCache:
         self._evict(keep=path)
 
     def _write(self, path: Path, arr: np.ndarray) -> None:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=_TMP_SUFFIX,
-                                   dir=self.directory)
         try:
-            with os.fdopen(fd, "wb") as fh:
-                np.save(fh, arr, allow_pickle=False)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
+            atomic_write(path, lambda fh: np.save(fh, arr, allow_pickle=False))
+        except ExportError as err:  # the caller warns and goes on without caching
+            raise OSError(err.problem) from None
 
     def _discard(self, path: Path, why: str) -> None:
         """Delete a bad entry (so it is recomputed); quiet if that is impossible."""
