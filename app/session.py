@@ -311,7 +311,7 @@ class Session(QObject):
         pair = self.normalized()
         if pair is None:
             return None
-        tgt, dist = nearest(pair[0], pair[1])
+        tgt, dist = dep_core.nearest_neighbours(pair[0], pair[1])
         return np.arange(len(tgt)), tgt, dist
 
     # ---------------------------------------------------------------- ground truth
@@ -334,15 +334,5 @@ class Session(QObject):
         self.pickChanged.emit()
 
 
-def nearest(desc_a: np.ndarray, desc_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """dep_core.nearest_neighbours as (target index, distance) arrays, whatever it returns."""
-    out = dep_core.nearest_neighbours(desc_a, desc_b)
-    if isinstance(out, tuple):
-        return np.asarray(out[0], dtype=np.int64), np.asarray(out[1], dtype=np.float64)
-    idx = np.asarray(out, dtype=np.int64)
-    d = np.linalg.norm(desc_a - desc_b[idx], axis=1)
-    return idx, d
-
-
 __all__ = ["Session", "Parameters", "SLOTS", "KINDS", "KIND_LABELS", "COLORMAPS",
-           "NORMALIZATIONS", "other", "nearest", "normalization_for"]
+           "NORMALIZATIONS", "other", "normalization_for"]

@@ -17,6 +17,6 @@ fast).
 """
 import lazy_loader as _lazy
 
-from ._version import __version__
+from ._version import __version__  # noqa: F401 (a public attribute)
 
 __getattr__, __dir__, __all__ = _lazy.attach_stub(__name__, __file__)

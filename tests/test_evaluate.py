@@ -11,6 +11,7 @@ import pytest
 from meshgen import bumpy_sphere as bumpy
 from meshgen import moved_copy, square_grid, write_off
 
+from dep_core.core import matching
 from dep_core.evaluation import descriptor_eval as ev
 from dep_core.correspondence.ground_truth import TruthDistances
 from dep_core.core.descriptors import compute_descriptor
@@ -136,14 +137,14 @@ def test_symmetric_ground_truth_takes_the_minimum():
     assert one[0] == pytest.approx(np.sqrt(2) * 4 / 4.0, rel=1e-6)  # diagonal / sqrt(area 16)
 
 
-def test_nearest_indices_exact():
+def test_nearest_neighbours_exact_in_every_dimension():
     rng = np.random.default_rng(1)
     for dim in (8, 60, 216):
         a = rng.normal(size=(300, dim)) + 5.0
         b = rng.normal(size=(400, dim)) + 5.0
         b[7] = a[3]                                     # an exact hit
         ref = np.argmin(((a[:, None] - b[None]) ** 2).sum(-1), axis=1)
-        got = ev.nearest_indices(a, b, block=128)
+        got = matching.nearest_neighbours(a, b, block=128)[0]
         np.testing.assert_array_equal(got, ref)
         assert got[3] == 7
 

@@ -13,7 +13,7 @@ import dep_core
 from dep_core.core.descriptors import DescriptorResult, DescriptorSpec
 from dep_core.core.errors import DepError, MeshError, ParameterError
 from dep_core.core.mesh import mesh_from_arrays
-from dep_core.io import atomic, export
+from dep_core.io import atomic
 from dep_core.io.atomic import ExportError, atomic_open, atomic_write
 from dep_core.io.export import (
     export_descriptors,

@@ -53,6 +53,7 @@ import scipy.optimize as sopt
 
 from ..core.errors import ParameterError
 from ..core.mesh import Mesh
+from ..core.matching import nearest_neighbours, normalize_descriptors
 from ..core.progress import Reporter
 
 OPERATORS = ("none", "lbo", "dep", "dis", "lbo+dep", "lbo+dis")
@@ -480,27 +481,6 @@ def functional_map(basis_a: Basis, basis_b: Basis, desc_a, desc_b, **options) ->
 # point-to-point maps
 # ------------------------------------------------------------------------------------------------
 
-def nearest_rows(query: np.ndarray, points: np.ndarray, chunk: int = 2048
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Index and Euclidean distance of the nearest row of ``points`` for each row of ``query``.
-
-    Brute force by BLAS blocks (spectral embeddings have too many dimensions for a k-d tree),
-    ranked in float32 (2.6x faster than float64 here; only near-ties can differ), the returned
-    distance recomputed in float64.
-    """
-    q32 = np.ascontiguousarray(query, dtype=np.float32)
-    p32 = np.ascontiguousarray(points, dtype=np.float32)
-    pn = np.einsum("ij,ij->i", p32, p32)
-    idx = np.empty(query.shape[0], dtype=np.int64)
-    for s in range(0, query.shape[0], chunk):
-        d2 = q32[s:s + chunk] @ p32.T
-        d2 *= -2.0
-        d2 += pn[None, :]
-        idx[s:s + chunk] = np.argmin(d2, axis=1)
-    dist = np.linalg.norm(np.asarray(query, dtype=np.float64) - points[idx], axis=1)
-    return idx, dist
-
-
 def fmap_to_p2p(C: np.ndarray, basis_a: Basis, basis_b: Basis
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Point map A → B of a functional map C (k_B x k_A): for each vertex x of A, the vertex y
@@ -516,7 +496,7 @@ def fmap_to_p2p(C: np.ndarray, basis_a: Basis, basis_b: Basis
     (e.g. a permuted copy).
     """
     kb, ka = C.shape
-    return nearest_rows(basis_a.evecs[:, :ka], basis_b.evecs[:, :kb] @ C)
+    return nearest_neighbours(basis_a.evecs[:, :ka], basis_b.evecs[:, :kb] @ C)
 
 
 def fmap_from_p2p(target_idx: np.ndarray, basis_a: Basis, basis_b: Basis, ka: int,
@@ -559,13 +539,13 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
         return C, tgt, dist
     S = np.sort(np.random.default_rng(seed).choice(n_a, int(subsample), replace=False))
     phi_a, phi_b = basis_a.evecs, basis_b.evecs
-    tgt_s, _ = nearest_rows(phi_a[S, :ka], phi_b[:, :kb] @ C)
+    tgt_s, _ = nearest_neighbours(phi_a[S, :ka], phi_b[:, :kb] @ C)
     k = min(ka, kb)
     while k < k_final:
         step_done(k)
         k = min(k + step, k_final)
         C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]  # (k_B, k_A)
-        tgt_s, _ = nearest_rows(phi_a[S, :k], phi_b[:, :k] @ C)
+        tgt_s, _ = nearest_neighbours(phi_a[S, :k], phi_b[:, :k] @ C)
     C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]
     tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
     return C, tgt, dist
@@ -622,8 +602,6 @@ def orientation_score(mesh_a: Mesh, mesh_b: Mesh, target_idx: np.ndarray) -> flo
 # ------------------------------------------------------------------------------------------------
 
 def _prepare_descriptors(desc_a, desc_b, max_descriptors: int):
-    from ..core.matching import normalize_descriptors
-
     a, b = normalize_descriptors(desc_a, desc_b, "zscore")
     keep = np.flatnonzero(np.abs(a).sum(0) + np.abs(b).sum(0) > 0)  # drop constant columns
     if max_descriptors and keep.size > max_descriptors:

@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import DepError, ParameterError
+from ..core.matching import nearest_neighbours
 
 # ---------------------------------------------------------------------------------------------
 # protocol constants (CONTRACTS §8)
@@ -487,62 +488,6 @@ def auc_wins(fa: np.ndarray, fb: np.ndarray, sources, positives, negatives
     return wins2.astype(np.int64), d_pos, d_neg
 
 
-def nearest_indices(fa: np.ndarray, fb: np.ndarray, block: int = 1024) -> np.ndarray:
-    """Exact Euclidean nearest row of ``fb`` for every row of ``fa``.
-
-    Low dimensions (<= 24): a KD-tree (:func:`dep_core.nearest_neighbours`). Higher: blocked
-    float32 matrix products on centred data pick candidates, and every row whose best float32
-    distance is not clearly ahead of the runner-up (within a bound on float32 rounding) is
-    decided again in float64 among its candidates — exact up to genuine ties, 3-6x faster
-    than the KD-tree at 100 dimensions.
-
-    Examples
-    --------
-    >>> rng = np.random.default_rng(0)
-    >>> a, b = rng.normal(size=(50, 40)), rng.normal(size=(60, 40))
-    >>> ref = np.argmin(((a[:, None] - b[None]) ** 2).sum(-1), axis=1)
-    >>> bool((nearest_indices(a, b) == ref).all())
-    True
-    """
-    from ..core.matching import nearest_neighbours
-
-    a = np.asarray(fa, dtype=np.float64)
-    b = np.asarray(fb, dtype=np.float64)
-    if a.shape[1] <= 24:
-        return nearest_neighbours(a, b)[0]
-    centre = b.mean(axis=0)
-    a0, b0 = a - centre, b - centre
-    a32, b32 = a0.astype(np.float32), b0.astype(np.float32)
-    bn = np.einsum("ij,ij->i", b32, b32)
-    an = np.einsum("ij,ij->i", a0, a0)
-    bmax = float(np.sqrt(np.einsum("ij,ij->i", b0, b0).max()))
-    eps = float(np.finfo(np.float32).eps)
-    dim = a.shape[1]
-    out = np.empty(a.shape[0], dtype=np.int64)
-    for start in range(0, a.shape[0], block):
-        rows = slice(start, start + block)
-        d = a32[rows] @ b32.T
-        d *= -2.0
-        d += bn[None, :]
-        best = d.argmin(axis=1)
-        dmin = d[np.arange(d.shape[0]), best]
-        # |computed - exact| of ||b||^2 - 2 a.b: rounding errors of a dot product grow like
-        # sqrt(dim) eps (|a||b| + |b|^2) in practice (measured on FAUST HKS/DEP100: 10x and 5x
-        # below this tolerance); any column that close to the best could be the true nearest
-        tol = 8.0 * math.sqrt(dim) * eps * (np.sqrt(an[rows]) * bmax + bmax * bmax) + 1e-30
-        near = d <= (dmin + tol)[:, None]
-        out[rows] = best
-        amb = np.flatnonzero(near.sum(axis=1) > 1)
-        if amb.size:
-            rr, cc = np.nonzero(near[amb])
-            diff = b0[cc] - a0[start + amb[rr]]
-            dd = np.einsum("ij,ij->i", diff, diff)
-            order = np.lexsort((cc, dd, rr))          # by row, then distance, then index
-            first = order[np.r_[True, rr[order][1:] != rr[order][:-1]]]
-            out[start + amb[rr[first]]] = cc[first]
-    return out
-
-
 def error_curve(errors: np.ndarray, taus: np.ndarray = TAUS) -> np.ndarray:
     """Fraction of the errors that are <= τ, for every τ (``inf`` never counts).
 
@@ -897,7 +842,7 @@ class Evaluation:
             err = None
             if v.curves:
                 with self.timer("matching (nearest neighbours)"):
-                    nn = nearest_indices(fa[uniq_src], fb)[inv_src]
+                    nn = nearest_neighbours(fa[uniq_src], fb)[0][inv_src]
                 with self.timer("geodesic errors"):
                     err = td.errors(nn)
             for key in keys:
@@ -983,7 +928,7 @@ def geodesic_method_experiment(data_dir, cache=None, jobs=None, log: Log | None 
             gt = pair_ground_truth(p, a.n_vertices, b.n_vertices)
             s, y = sample_auc(gt.src, b.n_vertices)
             st.add_auc(*auc_wins(fa, fb, s, gt.tgt[s], y))
-            st.add_errors(TruthDistances(b, gt.tgt).errors(nearest_indices(fa[gt.src], fb)))
+            st.add_errors(TruthDistances(b, gt.tgt).errors(nearest_neighbours(fa[gt.src], fb)[0]))
         res = st.summary()
         res.pop("curve", None)
         res["descriptor_seconds"] = secs
