@@ -10,7 +10,7 @@ error when a ground truth is loaded.
 * The pattern on A is a 4 x 4 x 4 checkerboard of cells along A's principal axes (64 levels in
   the current colour map); B shows it pulled through the map (B's vertex y takes the pattern of
   the A vertex whose image is nearest to y), so a left-right flip or a torn region is visible.
-* Error: for each source vertex with ground truth, CONTRACTS §8's geodesic error on B of its
+* Error: for each source vertex with ground truth, docs/SPEC.md §8's geodesic error on B of its
   image, shown on A (grey where there is no ground truth).
 """
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Entry point of the desktop viewer: ``python main.py [A B] [scripted options]``, ``dep-viewer``.
 
-Argument parsing and start-up only; see :mod:`app.script` for the scripted mode (CONTRACTS §7).
+Argument parsing and start-up only; see :mod:`app.script` for the scripted mode (docs/SPEC.md §7).
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The command line of the viewer and its scripted mode (CONTRACTS §7).
+"""The command line of the viewer and its scripted mode (docs/SPEC.md §7).
 
 ``python main.py A B [--scale δ] [--pick A:i | B:i] [--descriptor dep|hks|wks]
 [--screenshot PNG] [--export-csv DIR] [--map] [--exit]``
@@ -8,7 +8,7 @@ is checked before Qt starts, so bad input exits 2 with exactly one line on stder
 then drive the same window a user sees: load, compute (through the worker), set the scale, pick,
 screenshot, export. Scripted runs ignore QSettings and use the library defaults.
 
-Choices where CONTRACTS §7 is silent:
+Choices where docs/SPEC.md §7 is silent:
 
 * no mesh: the bundled demo pair (``resources/demo_a.ply``, ``demo_b.ply``) with its identity
   ground truth loaded, exactly as the interactive viewer opens it; one mesh: exit 2.

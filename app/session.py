@@ -56,7 +56,7 @@ class Parameters:
 
 
 def normalization_for(kind: str, choice: str) -> str:
-    """The normalisation actually used for matching (CONTRACTS §3)."""
+    """The normalisation actually used for matching (docs/SPEC.md §3)."""
     if choice != "default":
         return choice
     from dep_core.core.matching import default_normalization
@@ -240,7 +240,7 @@ class Session(QObject):
         return normalization_for(self.kind, self.params.normalization)
 
     def normalized(self, kind: Optional[str] = None) -> Optional[tuple[np.ndarray, np.ndarray]]:
-        """Both descriptors, normalised for matching (CONTRACTS §3), once both are complete."""
+        """Both descriptors, normalised for matching (docs/SPEC.md §3), once both are complete."""
         kind = kind or self.kind
         ra, rb = self.results.get(("A", kind)), self.results.get(("B", kind))
         if ra is None or rb is None:
@@ -298,7 +298,7 @@ class Session(QObject):
         return (other(slot), j) if j >= 0 else None
 
     def match_error(self) -> Optional[float]:
-        """Geodesic error of the best match, in sqrt(area) units (CONTRACTS §8)."""
+        """Geodesic error of the best match, in sqrt(area) units (docs/SPEC.md §8)."""
         best, truth = self.best_match(), self.true_match()
         if best is None or truth is None:
             return None

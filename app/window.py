@@ -28,7 +28,7 @@ from .worker import ComputeQueue, estimate, format_bytes, format_seconds, proxy_
 
 MESH_FILTER = "Meshes (*.ply *.off *.obj *.stl *.vtk *.mesh *.msh);;All files (*)"
 MAX_RECENT = 8
-#: The window's default size (the scripted screenshot's size, CONTRACTS §7: >= 1200 x 700).
+#: The window's default size (the scripted screenshot's size, docs/SPEC.md §7: >= 1200 x 700).
 DEFAULT_SIZE = (1400, 820)
 
 

@@ -110,7 +110,7 @@ class DescriptorJob(QThread):
             result = dep_core.compute_descriptor(
                 self.mesh, self.spec, jobs=self.jobs, cache=self.cache,
                 progress=self._progress, cancel=self.stop_event.is_set, on_column=self._column,
-                proxy="auto")  # over the memory budget: a proxy (CONTRACTS §5), as the CLI
+                proxy="auto")  # over the memory budget: a proxy (docs/SPEC.md §5), as the CLI
         except dep_core.Cancelled:
             self.cancelled.emit()
         except dep_core.DepError as err:

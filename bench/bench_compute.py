@@ -1,4 +1,4 @@
-"""Benchmark of `dep compute` against one plain scipy Dijkstra call (CONTRACTS §9, issue 2).
+"""Benchmark of `dep compute` against one plain scipy Dijkstra call (docs/SPEC.md §9, issue 2).
 
     python bench/bench_compute.py [MESH] [--runs 3]
 

@@ -13,7 +13,7 @@ The paper's Figs. 9 and 11 over every test pair are ``dep evaluate --maps`` (dep
 Data are read from ``DEP_DATA`` (default ``/work/shared/data``); nothing of it is written out
 except error statistics. Ground truth (FAUST_5k_BCICP SOURCE.md): ``A.vts`` line k and ``B.vts``
 line k are the same point, 1-based; ``*.sym.vts`` is the left-right symmetric ground truth.
-The error is CONTRACTS §8's: Dijkstra distance on the target's edge graph / sqrt(target area),
+The error is docs/SPEC.md §8's: Dijkstra distance on the target's edge graph / sqrt(target area),
 the mean over the ground-truth points.
 """
 from __future__ import annotations
@@ -326,7 +326,7 @@ def cmd_speed(args):
         t0 = time.perf_counter()
         fmaps.fmap_match(mesh_a, mesh_b, da, db, distances_a=g_a, distances_b=g_b)
         times.append(time.perf_counter() - t0)
-    # baseline (CONTRACTS §9): one scipy Dijkstra over all sources of the same graph
+    # baseline (docs/SPEC.md §9): one scipy Dijkstra over all sources of the same graph
     from scipy.sparse.csgraph import dijkstra
 
     t0 = time.perf_counter()

@@ -11,7 +11,7 @@ stand-in for a scan) into a temporary folder, never committed. Its exact path ne
     proxy, geodesics and DEP16 on the proxy, interpolation, CSV) with a cold descriptor cache,
     under GNU ``time -f %M`` (peak resident memory; the work runs in threads of one process);
     targets: <= 90 s and <= 4 GB;
-  * baseline (CONTRACTS §9): one ``scipy.sparse.csgraph.dijkstra`` call over all sources of the
+  * baseline (docs/SPEC.md §9): one ``scipy.sparse.csgraph.dijkstra`` call over all sources of the
     proxy's edge graph (the floor of any exact method on the proxy, one core), in-process;
   * with ``--viewer``: ``bench/bench_viewer.py --mesh large.ply --no-gaps`` under ``xvfb-run``
     (load + first render, median click latency; targets 10 s and 100 ms).

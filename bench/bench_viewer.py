@@ -4,7 +4,7 @@
         [--mesh PATH] [--mesh-b PATH] [--runs 3] [--clicks 20] [--json OUT.json]
 
 Each run is a fresh process (imports, GL start-up and the numba cache load are paid in it, as a
-user pays them) with a cold descriptor cache (a new empty ``DEP_CACHE_DIR``, CONTRACTS §9). In
+user pays them) with a cold descriptor cache (a new empty ``DEP_CACHE_DIR``, docs/SPEC.md §9). In
 one run, on the real ``MainWindow`` (``app.window``) under Xvfb:
 
 1. *Load + first render*: ``open_mesh("A", mesh)`` then ``open_mesh("B", mesh_b)`` (file read,

@@ -9,7 +9,7 @@
    vertices: per scale, the relative error |p - e| / e (median, 90th, 99th percentile, max),
    the error relative to the column's spread over the surface (median |p - e| / std(e)) and the
    correlation of p with e.
-2. *Matching*: AUC (CONTRACTS §8, ``dep_core.evaluation.descriptor_eval.sample_auc`` / ``auc_wins``: 1000 sources,
+2. *Matching*: AUC (docs/SPEC.md §8, ``dep_core.evaluation.descriptor_eval.sample_auc`` / ``auc_wins``: 1000 sources,
    200 negatives, ties 1/2) on FAUST_orig_6890 pairs (000 -> 001 same subject, 000 -> 080 another
    subject; identity ground truth), raw DEP16, exact vs both shapes on 2000-vertex proxies.
 
@@ -91,7 +91,7 @@ def study_auc(data: Path, pairs, k: int) -> list[dict]:
             cache[(name, proxy)] = dep_core.compute_descriptor(m, proxy=proxy)
         return cache[(name, proxy)]
 
-    print(f"\nFAUST_orig_6890 AUC (CONTRACTS §8), raw DEP16: exact vs proxy of {k}")
+    print(f"\nFAUST_orig_6890 AUC (docs/SPEC.md §8), raw DEP16: exact vs proxy of {k}")
     for a, b in pairs:
         ea, eb = desc(a, None), desc(b, None)
         pa, pb = desc(a, k), desc(b, k)

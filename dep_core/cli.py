@@ -1,4 +1,4 @@
-"""The ``dep`` command line (CONTRACTS §5): thin — parse, call the library, print.
+"""The ``dep`` command line (docs/SPEC.md §5): thin — parse, call the library, print.
 
 Exit status: 0 success; 2 bad input or bad usage (one line on stderr naming the file and the
 problem, no traceback, no output file); 130 interrupted (Ctrl-C; no partial file: every write
@@ -199,7 +199,7 @@ def _compute(mesh, spec, args, label: str):
     from .core.descriptors import compute_descriptor
     from .core.proxy import build_proxy, choose_proxy
 
-    # CONTRACTS §5: exact if the N x N work fits the budget, else a proxy; --exact / --proxy K
+    # docs/SPEC.md §5: exact if the N x N work fits the budget, else a proxy; --exact / --proxy K
     k = choose_proxy(mesh.n_vertices, distance_based=spec.needs_geodesics,
                      float64=spec.float64, exact=args.exact, proxy=args.proxy)
     for w in mesh.warnings:

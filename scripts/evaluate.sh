@@ -1,5 +1,5 @@
 #!/bin/sh
-# Regenerate docs/results (CONTRACTS §8 evaluation) in the background and poll it.
+# Regenerate docs/results (docs/SPEC.md §8 evaluation) in the background and poll it.
 #   sh scripts/evaluate.sh            the full run:  dep evaluate --all --out docs/results
 #   sh scripts/evaluate.sh --quick    the subset:    dep evaluate --quick --out docs/results/quick
 # Data: $DEP_DATA_DIR or ../shared/data. Descriptors are cached ($DEP_CACHE_DIR or the user's

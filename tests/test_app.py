@@ -90,7 +90,7 @@ def test_mouse_click_picks_vertex_and_shows_dissimilarity(qtbot, viewer, sphere_
     assert sig.args == [target]
     assert viewer.session.pick == ("A", target)
     da, db = viewer.session.result("A").values, viewer.session.result("B").values
-    expect = dep_core.dissimilarity(da[target], db)  # DEP is compared raw (CONTRACTS §3)
+    expect = dep_core.dissimilarity(da[target], db)  # DEP is compared raw (docs/SPEC.md §3)
     np.testing.assert_allclose(view_b.displayed_values(), expect, rtol=1e-12, atol=1e-15)
     # the picked mesh keeps its score map; the best match is the argmin, marked on B
     np.testing.assert_array_equal(view_a.displayed_values(), da[:, 0])

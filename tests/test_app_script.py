@@ -1,4 +1,4 @@
-"""The viewer's scripted mode end to end in a subprocess (CONTRACTS §7)."""
+"""The viewer's scripted mode end to end in a subprocess (docs/SPEC.md §7)."""
 from __future__ import annotations
 
 import os

@@ -1,4 +1,4 @@
-"""The on-disk descriptor cache (CONTRACTS §6): hits, misses, keys, corruption, eviction."""
+"""The on-disk descriptor cache (docs/SPEC.md §6): hits, misses, keys, corruption, eviction."""
 from __future__ import annotations
 
 import os

@@ -1,4 +1,4 @@
-"""The `dep` command line (CONTRACTS §5): outputs, exit codes, one-line errors."""
+"""The `dep` command line (docs/SPEC.md §5): outputs, exit codes, one-line errors."""
 from __future__ import annotations
 
 import csv

@@ -1,4 +1,4 @@
-"""Ground-truth readers (identity, .vts, .map) and the geodesic error of CONTRACTS §8."""
+"""Ground-truth readers (identity, .vts, .map) and the geodesic error of docs/SPEC.md §8."""
 import numpy as np
 import pytest
 from scipy.sparse.csgraph import dijkstra

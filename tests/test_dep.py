@@ -1,4 +1,4 @@
-"""DEP against the dense float64 reference (CONTRACTS §1), its invariances and the toy example."""
+"""DEP against the dense float64 reference (docs/SPEC.md §1), its invariances and the toy example."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""dep_core.evaluation.descriptor_eval: the CONTRACTS §8 protocol on small generated meshes (never the real data).
+"""dep_core.evaluation.descriptor_eval: the docs/SPEC.md §8 protocol on small generated meshes (never the real data).
 
 A bumpy icosphere and its permuted, rigidly moved copy have identical DEP descriptors up to
 rounding, so every source's true match beats every other target vertex: the AUC is exactly

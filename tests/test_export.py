@@ -1,4 +1,4 @@
-"""Export formats (CONTRACTS §5): CSV exactly, NPZ and PLY round trips, JSON beside, atomicity."""
+"""Export formats (docs/SPEC.md §5): CSV exactly, NPZ and PLY round trips, JSON beside, atomicity."""
 from __future__ import annotations
 
 import csv

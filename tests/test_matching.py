@@ -1,4 +1,4 @@
-"""Matching in descriptor space (CONTRACTS §3): dissimilarity, normalisation, nearest neighbours."""
+"""Matching in descriptor space (docs/SPEC.md §3): dissimilarity, normalisation, nearest neighbours."""
 from __future__ import annotations
 
 import numpy as np

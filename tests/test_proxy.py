@@ -1,4 +1,4 @@
-"""The large-mesh proxy path (issue 6, CONTRACTS §5): the proxy mesh, the transfer, the
+"""The large-mesh proxy path (issue 6, docs/SPEC.md §5): the proxy mesh, the transfer, the
 automatic switch in compute_descriptor and the CLI, cancel."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Spectral baselines (CONTRACTS §2): Laplacian, eigenpairs, HKS, WKS and the spectral relations.
+"""Spectral baselines (docs/SPEC.md §2): Laplacian, eigenpairs, HKS, WKS and the spectral relations.
 
 The references here are independent of dep_core.core.spectral: a cotangent Laplacian written out by
 hand, ``scipy.linalg.eigh`` on the dense matrices, and HKS/WKS written from their definitions.
@@ -74,7 +74,7 @@ def reference_laplacian(v: np.ndarray, f: np.ndarray):
 
 
 def hks_by_definition(evals, evecs, n):
-    """HKS straight from CONTRACTS §2, one time and one eigenpair at a time."""
+    """HKS straight from docs/SPEC.md §2, one time and one eigenpair at a time."""
     nonzero = evals[evals > 1e-8 * evals.max()]
     times = np.exp(np.linspace(np.log(4 * np.log(10) / nonzero.max()),
                                np.log(4 * np.log(10) / nonzero.min()), n))
@@ -87,7 +87,7 @@ def hks_by_definition(evals, evecs, n):
 
 
 def wks_by_definition(evals, evecs, n):
-    """WKS straight from CONTRACTS §2."""
+    """WKS straight from docs/SPEC.md §2."""
     keep = evals > 1e-8 * evals.max()
     logs, phis = np.log(evals[keep]), evecs[:, keep]
     sigma = 7 * (logs.max() - logs.min()) / n

@@ -1,6 +1,6 @@
 """The Discrete Time Evolution Process (Melzi et al. 2018, Sections 3 and 5, Algorithm 1).
 
-Definitions (CONTRACTS §1). With normalised geodesics Ĝ = G / diam (diam = the largest finite
+Definitions (docs/SPEC.md §1). With normalised geodesics Ĝ = G / diam (diam = the largest finite
 distance) and barycentric areas Ω:
 
 * relation at scale δ:  D_δ(i, j) = 1 − Ĝ(i, j) if Ĝ(i, j) ≤ δ, else 0   (D_δ(i, i) = 1)
@@ -57,7 +57,7 @@ def validate_c(c: float) -> float:
 
 
 def finite_diameter(distances: np.ndarray) -> float:
-    """The largest finite entry of a distance matrix (the mesh diameter of CONTRACTS §1)."""
+    """The largest finite entry of a distance matrix (the mesh diameter of docs/SPEC.md §1)."""
     from ._kernels import finite_max
 
     d = float(finite_max(distances))
@@ -436,7 +436,7 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
     return out
 
 
-# --- ablations of Section 7.5 (CONTRACTS §1) -------------------------------------------------
+# --- ablations of Section 7.5 (docs/SPEC.md §1) -------------------------------------------------
 
 def _masked_sums(distances, areas, scales, x_of_w, progress=None, diameter=None):
     from . import _kernels

@@ -28,7 +28,7 @@ KINDS = DISTANCE_KINDS + SPECTRAL_KINDS
 
 @dataclass(frozen=True)
 class DescriptorSpec:
-    """What to compute. Defaults are the paper's DEP16 (CONTRACTS §1).
+    """What to compute. Defaults are the paper's DEP16 (docs/SPEC.md §1).
 
     Parameters
     ----------
@@ -74,7 +74,7 @@ class DescriptorSpec:
         return self.kind in DISTANCE_KINDS
 
     def column_names(self) -> list[str]:
-        """CSV column names of the descriptor dimensions (CONTRACTS §5)."""
+        """CSV column names of the descriptor dimensions (docs/SPEC.md §5)."""
         if self.kind in SPECTRAL_KINDS:
             return [f"{self.kind}_{i}" for i in range(self.dim)]
         return [f"{self.kind}_{s:g}" for s in self.scales]
@@ -146,7 +146,7 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
     proxy : int, 'auto', Proxy or None
         ``None`` (default): the exact path. ``K``: compute on a proxy of about K vertices and
         interpolate to every vertex (the exact path if K >= N). ``'auto'``: the exact path if its
-        N x N work fits the memory budget, a proxy otherwise (CONTRACTS §5,
+        N x N work fits the memory budget, a proxy otherwise (docs/SPEC.md §5,
         :func:`dep_core.core.proxy.choose_proxy`). A :class:`dep_core.core.proxy.Proxy` built from this
         mesh is used as it is. ``result.proxy_size`` is the proxy's vertex count (None: exact).
 

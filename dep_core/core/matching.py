@@ -1,6 +1,6 @@
 """Matching in descriptor space: dissimilarity maps, normalisation, nearest neighbours.
 
-CONTRACTS §3: stored and exported descriptors are always raw. For matching, the DEP family is
+docs/SPEC.md §3: stored and exported descriptors are always raw. For matching, the DEP family is
 compared raw (its values are comparable across shapes) and HKS/WKS are z-scored per column with
 statistics pooled over both shapes; ``--normalize none|zscore|minmax`` overrides.
 """
@@ -39,7 +39,7 @@ def _same_width(a: np.ndarray, b: np.ndarray, what_a: str, what_b: str) -> None:
 
 
 def default_normalization(kind: str) -> str:
-    """The matching normalisation of a descriptor kind (CONTRACTS §3).
+    """The matching normalisation of a descriptor kind (docs/SPEC.md §3).
 
     Examples
     --------

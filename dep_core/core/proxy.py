@@ -1,7 +1,7 @@
 """The large-mesh path: DEP on a well-spread proxy of about K vertices, carried to every vertex.
 
 An exact DEP needs all N x N geodesic distances, which stops fitting in memory somewhere past
-50K vertices (CONTRACTS §5: 4 GiB by default). Above the budget the descriptor is computed on a
+50K vertices (docs/SPEC.md §5: 4 GiB by default). Above the budget the descriptor is computed on a
 *proxy*, a coarser triangle mesh of the same surface, and interpolated back:
 
 1. :func:`build_proxy` decimates each connected component on its own (libigl's
@@ -81,7 +81,7 @@ class Proxy:
 def choose_proxy(n_vertices: int, *, distance_based: bool = True, float64: bool = False,
                  exact: bool = False, proxy: Optional[int] = None,
                  budget: Optional[int] = None) -> Optional[int]:
-    """The proxy size to use, or ``None`` for the exact path (CONTRACTS §5).
+    """The proxy size to use, or ``None`` for the exact path (docs/SPEC.md §5).
 
     ``proxy`` (``--proxy K``) forces a proxy of K vertices (``None`` if K >= N: the proxy would be
     the mesh itself); ``exact`` (``--exact``) forces the exact path and raises

@@ -1,6 +1,6 @@
 """Spectral baselines: the Laplace–Beltrami eigenpairs, HKS, WKS and spectral relations.
 
-Definitions (CONTRACTS §2). The cotangent stiffness ``L`` (positive semi-definite) and the
+Definitions (docs/SPEC.md §2). The cotangent stiffness ``L`` (positive semi-definite) and the
 barycentric mass ``M = diag(Ω)`` are built for the mesh with its area first scaled to 1, and the
 generalised problem ``L φ = λ M φ`` is solved for the ``K`` smallest eigenpairs (shift-invert
 Lanczos), with ``Φᵀ M Φ = I``.
@@ -16,7 +16,7 @@ implementation, with two deliberate differences: pyFM takes λ_2 as the *second*
 is zero on a mesh with several components (we take the first nonzero one), and pyFM uses ``|λ|``
 (we use λ; a tiny negative round-off zero is never put in a logarithm). Aubry's original WKS code
 differs more (σ = 6 × the energy step, energies in ``[log λ_2, log λ_max / 1.02]``, the zero
-eigenvalue kept in the sums with ``log 1e-6``); CONTRACTS §2 follows pyFM, so do we.
+eigenvalue kept in the sums with ``log 1e-6``); docs/SPEC.md §2 follows pyFM, so do we.
 
 Note: for fewer than 28 WKS dimensions, ``4σ`` exceeds the log-eigenvalue range, so "trimming
 2σ at each end" gives a *decreasing* energy list (as in pyFM); we keep the formula literally.
@@ -68,7 +68,7 @@ def laplacian(mesh: Mesh, normalize_area: bool = True) -> tuple[sp.csc_matrix, s
     ----------
     mesh : Mesh
     normalize_area : bool
-        Scale the mesh to total area 1 first (CONTRACTS §2). The cotangent weights are scale
+        Scale the mesh to total area 1 first (docs/SPEC.md §2). The cotangent weights are scale
         invariant, so only ``M`` changes: ``M = diag(Ω) / area``.
 
     Returns
@@ -131,7 +131,7 @@ def eigenpairs(mesh: Mesh, k: int = 100, normalize_area: bool = True,
         Number of eigenpairs (at least 2). Clipped, with a warning, to one less than the number
         of vertices that lie in a triangle.
     normalize_area : bool
-        Scale the mesh to unit area first (CONTRACTS §2).
+        Scale the mesh to unit area first (docs/SPEC.md §2).
     solver : {'auto', 'sparse', 'dense'}
         'sparse' is shift-invert Lanczos (``scipy.sparse.linalg.eigsh``, σ just below 0);
         'dense' is ``scipy.linalg.eigh`` (small meshes); 'auto' picks dense only for tiny meshes
@@ -325,7 +325,7 @@ def _first_nonzero(evals: np.ndarray, what: str) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 
 def hks_times(evals: np.ndarray, n: int = 100) -> np.ndarray:
-    """The ``n`` HKS times, log-spaced in ``[4 ln10 / λ_K, 4 ln10 / λ_2]`` (CONTRACTS §2).
+    """The ``n`` HKS times, log-spaced in ``[4 ln10 / λ_K, 4 ln10 / λ_2]`` (docs/SPEC.md §2).
 
     λ_2 is the first nonzero eigenvalue, λ_K the largest.
 
@@ -342,7 +342,7 @@ def hks_times(evals: np.ndarray, n: int = 100) -> np.ndarray:
 
 
 def wks_energies(evals: np.ndarray, n: int = 100) -> tuple[np.ndarray, float]:
-    """The ``n`` WKS energies and σ (CONTRACTS §2).
+    """The ``n`` WKS energies and σ (docs/SPEC.md §2).
 
     ``σ = 7 (ℓ_max − ℓ_min) / n`` with ``ℓ = log λ`` over the nonzero eigenvalues; energies
     linearly spaced from ``ℓ_min + 2σ`` to ``ℓ_max − 2σ`` (decreasing when ``n < 28``).
@@ -381,7 +381,7 @@ def _normalised_signature(log_weights: np.ndarray, evecs: np.ndarray) -> np.ndar
 
 def hks(mesh: Mesh, n: int = 100, k: int = 100, normalize_area: bool = True,
         evals: np.ndarray | None = None, evecs: np.ndarray | None = None) -> np.ndarray:
-    """Heat Kernel Signature, ``(N, n)`` float64 (CONTRACTS §2).
+    """Heat Kernel Signature, ``(N, n)`` float64 (docs/SPEC.md §2).
 
     Parameters
     ----------
@@ -416,7 +416,7 @@ def hks(mesh: Mesh, n: int = 100, k: int = 100, normalize_area: bool = True,
 
 def wks(mesh: Mesh, n: int = 100, k: int = 100, normalize_area: bool = True,
         evals: np.ndarray | None = None, evecs: np.ndarray | None = None) -> np.ndarray:
-    """Wave Kernel Signature, ``(N, n)`` float64 (CONTRACTS §2).
+    """Wave Kernel Signature, ``(N, n)`` float64 (docs/SPEC.md §2).
 
     Parameters
     ----------
@@ -457,7 +457,7 @@ def wks(mesh: Mesh, n: int = 100, k: int = 100, normalize_area: bool = True,
 # ---------------------------------------------------------------------------------------------
 
 def _check_nn_budget(n: int) -> None:
-    from .geodesics import check_budget  # the project's one memory budget (CONTRACTS §5)
+    from .geodesics import check_budget  # the project's one memory budget (docs/SPEC.md §5)
 
     check_budget(n, float64=True)
 
@@ -589,7 +589,7 @@ def hks_relation(mesh: Mesh, t: float, k: int = 100, normalize_area: bool = True
         As in :func:`hks`.
     scaled : bool
         Divide by ``H(t)``, so that ``D_f Ω e`` is the heat-trace-normalised HKS of
-        :func:`hks` (CONTRACTS §2) at time ``t``.
+        :func:`hks` (docs/SPEC.md §2) at time ``t``.
 
     Returns
     -------

@@ -37,7 +37,7 @@ choice removes most partial flips (docs/results/fmaps/README.md).
 
 Descriptors enter as functions: each column is z-scored with statistics pooled over both
 shapes (the same affine map on both, so ``d_B = d_A ∘ T`` still holds), which puts the
-columns of every kind (raw DEP, HKS, WKS) on one scale; CONTRACTS §3's matching defaults are for
+columns of every kind (raw DEP, HKS, WKS) on one scale; docs/SPEC.md §3's matching defaults are for
 nearest neighbours in descriptor space and are not used here.
 
 See :func:`fmap_match` for the whole pipeline (the function ``dep match --method fmap`` calls).

@@ -13,7 +13,7 @@ Three conventions cover the datasets in use (see the ``SOURCE.md`` of each data 
     no match (SHREC'16 partial ``.map``, pyFM ``lion2cat``).
 
 Every reader returns two equal-length int64 arrays ``(src_idx, tgt_idx)``: ``src_idx[k]`` on A
-corresponds to ``tgt_idx[k]`` on B. The geodesic error follows CONTRACTS §8.
+corresponds to ``tgt_idx[k]`` on B. The geodesic error follows docs/SPEC.md §8.
 """
 from __future__ import annotations
 
@@ -155,7 +155,7 @@ def correspondence_lookup(src_idx: np.ndarray, tgt_idx: np.ndarray, n: int) -> n
 def geodesic_error(mesh_b: Mesh, predicted: Sequence[int] | np.ndarray,
                    truth: Sequence[int] | np.ndarray,
                    symmetric: Sequence[int] | np.ndarray | None = None) -> np.ndarray:
-    """Geodesic error of predicted target vertices, in units of sqrt(area) (CONTRACTS §8).
+    """Geodesic error of predicted target vertices, in units of sqrt(area) (docs/SPEC.md §8).
 
     Parameters
     ----------
@@ -212,7 +212,7 @@ def geodesic_error(mesh_b: Mesh, predicted: Sequence[int] | np.ndarray,
 class TruthDistances:
     """Geodesic distances from the true target vertices of a correspondence, for many errors.
 
-    The geodesic error of CONTRACTS §8 needs d_B(p, t) for a predicted vertex p and a true
+    The geodesic error of docs/SPEC.md §8 needs d_B(p, t) for a predicted vertex p and a true
     vertex t (and the symmetric one s). Every prediction of a pair is scored against the same
     true vertices, so Dijkstra is run once, from the distinct true (and symmetric) vertices
     only, and :meth:`errors` then scores any number of predictions (one per descriptor) by

@@ -1,6 +1,6 @@
 """The paper's matching evaluation (Section 7.1, Table 2, Figs. 7, 8, 21) on real data.
 
-Everything follows CONTRACTS §8:
+Everything follows docs/SPEC.md §8:
 
 * **Pairs** — FAUST_orig_6890: all 435 unordered pairs of its 30 shapes, ``tr_reg_i -> tr_reg_j``
   for ``i < j`` (intra = same subject ``index // 10``, inter = the rest); FAUST_5k_BCICP and
@@ -12,7 +12,7 @@ Everything follows CONTRACTS §8:
   order, if there are fewer); for each source 200 target vertices drawn with ``default_rng(1)
   .integers(0, N_B, (n_sources, 200))`` (uniform, with replacement). AUC = P(d(x, gt(x)) <
   d(x, y)) pooled over all (source, y) of all pairs, **ties counted as 1/2**; d is the Euclidean
-  distance between (normalised, CONTRACTS §3) descriptors. The ROC curve drawn is the per-source
+  distance between (normalised, docs/SPEC.md §3) descriptors. The ROC curve drawn is the per-source
   ROC averaged vertically (its area is exactly this AUC).
 * **Geodesic error** — of the nearest neighbour in descriptor space of every ground-truth source
   point: Dijkstra on the target's edge graph / sqrt(target area), the minimum over the true and
@@ -44,7 +44,7 @@ from ..core.errors import DepError, ParameterError
 from ..core.matching import nearest_neighbours
 
 # ---------------------------------------------------------------------------------------------
-# protocol constants (CONTRACTS §8)
+# protocol constants (docs/SPEC.md §8)
 # ---------------------------------------------------------------------------------------------
 
 N_SOURCES = 1000
@@ -92,7 +92,7 @@ class Variant:
 
     name: str
     blocks: tuple[str, ...]
-    normalization: str | None = None   # None: CONTRACTS §3 default of the kind
+    normalization: str | None = None   # None: docs/SPEC.md §3 default of the kind
     unscaled: bool = False                # HKS/WKS on the mesh as given (area not 1)
     weighted: bool = True
     curves: bool = True                   # also geodesic-error curves (needs NN matching)
@@ -342,7 +342,7 @@ EXPERIMENT_FAUST = ("tr_reg_000", "tr_reg_001", "tr_reg_080", "tr_reg_081")
 
 def load_datasets(data_dir, keys: Sequence[str] = DATASETS, quick: bool = False,
                   ablations_on: Sequence[str] = ("faust", "catlion", "shrec16")) -> list[Dataset]:
-    """The datasets of CONTRACTS §8 found under ``data_dir`` (``quick``: a few pairs each)."""
+    """The datasets of docs/SPEC.md §8 found under ``data_dir`` (``quick``: a few pairs each)."""
     data = Path(data_dir)
     out = []
     for key in keys:
@@ -414,7 +414,7 @@ def pair_ground_truth(pair: Pair, n_a: int, n_b: int) -> GroundTruth:
 
 def sample_auc(src_with_gt, n_target: int, n_sources: int = N_SOURCES,
                n_negatives: int = N_NEGATIVES) -> tuple[np.ndarray, np.ndarray]:
-    """The AUC sample of CONTRACTS §8: sources and, per source, random target vertices.
+    """The AUC sample of docs/SPEC.md §8: sources and, per source, random target vertices.
 
     Parameters
     ----------
@@ -536,7 +536,7 @@ def pooled_threshold_auc(d_pos: np.ndarray, d_neg: np.ndarray) -> float:
     """AUC with ONE threshold for all pairs (positives vs negatives pooled), ties 1/2.
 
     A diagnostic: a global threshold also penalises descriptors whose distance scale varies
-    between pairs, which the per-source AUC of CONTRACTS §8 does not.
+    between pairs, which the per-source AUC of docs/SPEC.md §8 does not.
 
     Examples
     --------
@@ -971,7 +971,7 @@ def markdown_tables(res: dict) -> str:
             out.append("| " + " | ".join(cells) + " |")
         out.append("")
 
-    one("auc", "AUC (CONTRACTS §8: per-source ranking, ties 1/2)")
+    one("auc", "AUC (docs/SPEC.md §8: per-source ranking, ties 1/2)")
     one("mean_error", "Mean geodesic error of nearest-neighbour matches (units of sqrt(area))")
     one("frac_le_0.05", "Share of nearest-neighbour matches with geodesic error <= 0.05")
     one("auc_pooled_threshold", "Diagnostic: AUC with one distance threshold for all pairs "
@@ -1144,7 +1144,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "evaluate", help="the paper's matching evaluation (AUC, geodesic-error curves)",
         description="Reproduce the matching evaluation of Melzi et al. 2018 (Section 7.1, "
-                    "Table 2) by the protocol of CONTRACTS §8, writing tables and plots.")
+                    "Table 2) by the protocol of docs/SPEC.md §8, writing tables and plots.")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--all", action="store_true",
                       help="every pair of every dataset, the normalisation sweep and the "

@@ -2,7 +2,7 @@
 
 Every test pair of FAUST_5k_BCICP (intra- and inter-subject rows), TOSCA_Isometric_5k_BCICP
 and cat/lion (lion -> cat) is matched by :func:`dep_core.correspondence.fmaps.fmap_match` in three groups of
-variants, and each is scored with CONTRACTS §8's geodesic error (Dijkstra on the target's edge
+variants, and each is scored with docs/SPEC.md §8's geodesic error (Dijkstra on the target's edge
 graph / sqrt(target area), with and without the symmetric ground truth):
 
 * **Fig. 9, descriptor constraints**: HKS100, WKS100 or DEP100, 6 columns each (the paper's

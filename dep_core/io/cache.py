@@ -1,4 +1,4 @@
-"""A content-keyed on-disk cache of descriptors (CONTRACTS §6).
+"""A content-keyed on-disk cache of descriptors (docs/SPEC.md §6).
 
 Entries are ``.npy`` files in one folder, named ``<kind>-<digest>.npy`` where the digest is a
 BLAKE2b hash of the key's canonical JSON (sorted keys, no spaces). The key is a JSON-serialisable

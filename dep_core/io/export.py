@@ -1,4 +1,4 @@
-"""Writing descriptors, matches and scalar maps to disk (CONTRACTS §5), atomically.
+"""Writing descriptors, matches and scalar maps to disk (docs/SPEC.md §5), atomically.
 
 Every writer goes through :mod:`dep_core.io.atomic`: the data goes to a hidden temporary file in the
 destination folder, is flushed to disk (``fsync``) and then renamed over the destination with
@@ -242,7 +242,7 @@ def export_descriptors(path: PathLike, mesh, result, extra: dict | None = None) 
     Parameters
     ----------
     path : str or Path
-        The output; its extension picks the format (CONTRACTS §5). The JSON goes to the same
+        The output; its extension picks the format (docs/SPEC.md §5). The JSON goes to the same
         path with the extension replaced by ``.json`` (``out.csv`` -> ``out.json``).
     mesh : Mesh
         The mesh the descriptor belongs to (its rows are the mesh's vertices).

@@ -1,6 +1,6 @@
 """Reading triangle meshes from files: OFF, OBJ, PLY (ascii and binary), STL (ascii and binary).
 
-The rules (CONTRACTS §4):
+The rules (docs/SPEC.md §4):
 
 * The format comes from the file's **content** (magic bytes, header); the extension is only a
   hint, used to word error messages. A file whose extension disagrees with its content is read
