@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import sys
 import threading
-import time
 import traceback
 
 import numpy as np
@@ -88,63 +87,28 @@ def stacked_descriptors(session) -> tuple[np.ndarray, np.ndarray, list[str]] | N
 
 
 class CorrespondenceJob(QThread):
-    """``dep_core.correspondence.fmaps.fmap_match`` for the two meshes, on a worker thread."""
+    """``dep_core.compute_correspondence`` for the two meshes, on a worker thread."""
 
-    succeeded = Signal(object)   # dict: target, distance, kinds, timings
+    succeeded = Signal(object)   # dict: target, distance, kinds, timings, seconds, options
     failed = Signal(str)
     progress = Signal(float, str)   # fraction of the whole job, stage
     cancelled = Signal()
 
     def __init__(self, mesh_a, mesh_b, desc_a, desc_b, kinds, parent: QObject | None = None,
-                 **options):
+                 options: dep_core.CorrespondenceOptions | None = None):
         super().__init__(parent)
         self.mesh_a, self.mesh_b = mesh_a, mesh_b
         self.desc_a, self.desc_b, self.kinds = desc_a, desc_b, kinds
-        self.options = dict(operator="auto")
-        self.options.update(options)
+        self.options = options or dep_core.CorrespondenceOptions()
         self.stop_event = threading.Event()
 
-    def _operator_bases(self):
-        """Bases carrying the reduced Š of both meshes, or None when one needs a proxy."""
-        from dep_core.correspondence import fmaps
-        from dep_core.core.proxy import choose_proxy
-
-        meshes = (self.mesh_a, self.mesh_b)
-        try:
-            if any(choose_proxy(m.n_vertices) is not None for m in meshes):
-                return None
-        except dep_core.DepError:      # not even a proxy fits
-            return None
-        out = []
-        for i, (slot, m) in enumerate(zip("AB", meshes)):
-            part = self._reporter.sub(0.25 * i, 0.25 * (i + 1))
-            out.append(fmaps.basis_with_operators(
-                m, progress=lambda f, stage, part=part, slot=slot: part(f, f"{slot}: {stage}"),
-                cancel=self.stop_event.is_set))
-        return tuple(out)
-
     def run(self) -> None:
-        from dep_core.correspondence import fmaps
-        from dep_core.core.errors import Cancelled
-        from dep_core.core.progress import Reporter
-
-        t0 = time.perf_counter()
-        self._reporter = Reporter(lambda f, stage: self.progress.emit(f, stage),
-                                  self.stop_event.is_set)
         try:
-            info: dict = {}
-            options = dict(self.options)
-            share = 0.0                 # of the progress range taken by the operators
-            if options["operator"] == "auto":
-                bases = self._operator_bases()
-                options["operator"] = "lbo" if bases is None else "lbo+dep"
-                if bases is not None:
-                    options["bases"] = bases
-                    share = 0.5
-            tgt, dist = fmaps.fmap_match(self.mesh_a, self.mesh_b, self.desc_a, self.desc_b,
-                                         info=info, progress=self._reporter.sub(share, 1.0),
-                                         cancel=self.stop_event.is_set, **options)
-        except Cancelled:
+            res = dep_core.compute_correspondence(
+                self.mesh_a, self.mesh_b, self.desc_a, self.desc_b, self.options,
+                progress=lambda f, stage: self.progress.emit(f, stage),
+                cancel=self.stop_event.is_set)
+        except dep_core.Cancelled:
             self.cancelled.emit()
         except dep_core.DepError as err:
             self.failed.emit(str(err))
@@ -155,11 +119,11 @@ class CorrespondenceJob(QThread):
             self.failed.emit(f"{type(err).__name__}: {err}")
         else:
             if not self.stop_event.is_set():
-                self.succeeded.emit({"target": tgt, "distance": dist, "kinds": self.kinds,
-                                     "timings": info.get("timings", {}),
-                                     "seconds": time.perf_counter() - t0,
-                                     "options": {k: v for k, v in options.items()
-                                                 if k != "bases"}})
+                self.succeeded.emit({"target": res.target, "distance": res.distance,
+                                     "kinds": self.kinds, "timings": res.timings,
+                                     "seconds": res.seconds,
+                                     "options": {**res.options.to_dict(),
+                                                 "operator": res.operator}})
 
 
 __all__ = ["CorrespondenceJob", "map_error", "pattern", "pull_back", "stacked_descriptors"]

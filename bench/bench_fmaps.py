@@ -174,8 +174,8 @@ def run_ours(pair: Pair, descriptor="wks+dep", **options):
         parts_b.append(descriptors(mesh_b, kind, distances=g_b))
     da, db = np.hstack(parts_a), np.hstack(parts_b)
     t0 = time.perf_counter()
-    tgt, _ = fmaps.fmap_match(mesh_a, mesh_b, da, db, distances_a=g_a, distances_b=g_b,
-                              **options)
+    tgt, _ = fmaps.fmap_match(mesh_a, mesh_b, da, db, dep_core.CorrespondenceOptions(**options),
+                              distances_a=g_a, distances_b=g_b)
     return tgt, time.perf_counter() - t0
 
 
@@ -313,27 +313,26 @@ def cmd_table(args):
 
 
 def cmd_speed(args):
-    """fmap_match on two ~5000-vertex FAUST_5k meshes, after descriptors and geodesics."""
-    from dep_core.correspondence import fmaps
+    """The correspondence pipeline on two ~5000-vertex FAUST_5k meshes, after descriptors and
+    geodesics, each run beside one scipy all-pairs Dijkstra (the baseline, docs/SPEC.md §9)."""
+    from scipy.sparse.csgraph import dijkstra
 
     pair = dataset("faust_inter", 1)[0]
     mesh_a, mesh_b = pair.meshes()
     g_a, g_b = dep_core.geodesic_distances(mesh_a), dep_core.geodesic_distances(mesh_b)
     da = np.hstack([descriptors(mesh_a, k, distances=g_a) for k in ("wks", "dep")])
     db = np.hstack([descriptors(mesh_b, k, distances=g_b) for k in ("wks", "dep")])
-    times = []
+    times, bases = [], []
     for _ in range(args.runs):
         t0 = time.perf_counter()
-        fmaps.fmap_match(mesh_a, mesh_b, da, db, distances_a=g_a, distances_b=g_b)
+        dep_core.compute_correspondence(mesh_a, mesh_b, da, db, distances=(g_a, g_b))
         times.append(time.perf_counter() - t0)
-    # baseline (docs/SPEC.md §9): one scipy Dijkstra over all sources of the same graph
-    from scipy.sparse.csgraph import dijkstra
-
-    t0 = time.perf_counter()
-    dijkstra(mesh_b.edge_graph, directed=False)
-    base = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        dijkstra(mesh_b.edge_graph, directed=False)
+        bases.append(time.perf_counter() - t0)
+    base = float(np.median(bases))
     med = float(np.median(times))
-    print(f"fmap_match {mesh_a.n_vertices} -> {mesh_b.n_vertices} vertices: median {med:.2f} s "
+    print(f"compute_correspondence {mesh_a.n_vertices} -> {mesh_b.n_vertices} vertices: median {med:.2f} s "
           f"over {args.runs} runs (all: {', '.join(f'{t:.2f}' for t in times)}); "
           f"one scipy all-pairs Dijkstra: {base:.2f} s; ratio {med / base:.2f}")
 

@@ -13,16 +13,17 @@ from __future__ import annotations
 
 import os
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import dep_core
 from dep_core.evaluation import map_eval as em
-from dep_core.evaluation.map_eval import _FIGURE_OPTIONS, MapVariant
+from dep_core.evaluation.map_eval import FIGURE_OPTIONS, MapVariant
 
 DATA = os.environ.get("DEP_DATA_DIR", "/work/shared/data")
-OPTS = _FIGURE_OPTIONS + (("operator", "lbo"), ("w_dcomm", 1.0))
+OPTS = replace(FIGURE_OPTIONS, operator="lbo", w_dcomm=1.0)
 VARIANTS = [
     MapVariant("DEP paper columns (δ 0.01, 0.2, 0.4, 0.6, 0.8, 1)", "fig9", ("dep100",),
                em.PAPER_COLUMNS, OPTS),

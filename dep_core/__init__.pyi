@@ -110,3 +110,12 @@ from .correspondence.ground_truth import (
     geodesic_error as geodesic_error,
     load_correspondence as load_correspondence,
 )
+
+# correspondence: the one entry point, its options and result
+from .correspondence.options import CorrespondenceOptions as CorrespondenceOptions
+from .correspondence.pipeline import (
+    Correspondence as Correspondence,
+    choose_operator as choose_operator,
+    compute_correspondence as compute_correspondence,
+    fits_exact_path as fits_exact_path,
+)

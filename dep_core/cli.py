@@ -277,20 +277,22 @@ def _descriptor_of(path: str, spec, args, label: str):
     return _compute(mesh, spec, args, label).values, spec.kind
 
 
-#: Descriptors behind ``--method fmap`` when no --descriptor is given: the combination measured
-#: in docs/results/fmaps (WKS100 and DEP16, side by side).
-FMAP_DEFAULT_KINDS = ("wks", "dep")
+def _fmap_options(args):
+    from .correspondence.options import CorrespondenceOptions
+
+    return CorrespondenceOptions(geodesic=args.geodesic, float64=args.float64, jobs=args.jobs,
+                                 exact=args.exact, proxy=args.proxy)
 
 
-def _fmap_side(path: str, kinds, args, label: str):
+def _fmap_side(path: str, kinds, args, options, label: str):
     """(mesh, descriptor columns side by side, geodesic distances or None) for one shape."""
     import numpy as np
 
     from .core.errors import DepError
-    from .io.export import read_descriptor_file
     from .core.mesh import mesh_from_arrays
+    from .correspondence.pipeline import fits_exact_path
+    from .io.export import read_descriptor_file
     from .io.meshes import load_mesh
-    from .core.proxy import choose_proxy
 
     p = Path(path)
     if p.suffix.lower() == ".npz":  # descriptors made by `dep compute`, mesh inside
@@ -300,8 +302,7 @@ def _fmap_side(path: str, kinds, args, label: str):
         return mesh_from_arrays(meta["vertices"], meta["faces"], str(p)), values, None
     mesh = load_mesh(path)
     distances = diameter = None
-    if choose_proxy(mesh.n_vertices, float64=args.float64, exact=args.exact,
-                    proxy=args.proxy) is None:
+    if fits_exact_path(mesh, options):
         from .core.geodesics import geodesic_distances
 
         # computed once: the DEP descriptor and the DEP commutativity operator share them
@@ -311,8 +312,8 @@ def _fmap_side(path: str, kinds, args, label: str):
     for kind in kinds:
         spec = _spec_from_args(args, kind)
         if distances is not None and spec.needs_geodesics:
-            from .io.cache import default_cache
             from .core.descriptors import compute_descriptor
+            from .io.cache import default_cache
 
             res = compute_descriptor(mesh, spec, distances=distances, diameter=diameter,
                                      jobs=args.jobs,
@@ -327,30 +328,33 @@ def _match_fmap(args, out: Path) -> int:
     import numpy as np
 
     from .core.errors import DepError
+    from .correspondence.pipeline import DEFAULT_DESCRIPTORS, compute_correspondence
     from .io.export import export_matches
-    from .correspondence.fmaps import fmap_match
 
-    kinds = (args.descriptor,) if args.descriptor else FMAP_DEFAULT_KINDS
-    ma, da, ga = _fmap_side(args.a, kinds, args, "A")
-    mb, db, gb = _fmap_side(args.b, kinds, args, "B")
+    kinds = (args.descriptor,) if args.descriptor else DEFAULT_DESCRIPTORS
+    options = _fmap_options(args)
+    ma, da, ga = _fmap_side(args.a, kinds, args, options, "A")
+    mb, db, gb = _fmap_side(args.b, kinds, args, options, "B")
     if da.shape[1] != db.shape[1]:
         raise DepError(f"{args.b}: its descriptor has {db.shape[1]} dimensions but "
                        f"{args.a}'s has {da.shape[1]}")
-    info: dict = {}
+    # both sides' distances, when both were computed; otherwise the pipeline decides
+    distances = (ga, gb) if ga is not None and gb is not None else None
     bar = _Progress("A -> B functional map")
     try:
-        idx, dist = fmap_match(ma, mb, da, db, distances_a=ga, distances_b=gb, info=info,
-                               progress=bar)
+        res = compute_correspondence(ma, mb, da, db, options, distances=distances,
+                                     progress=bar)
     finally:
         bar.close()
-    export_matches(out, np.arange(len(idx)), idx, dist,
+    export_matches(out, np.arange(len(res.target)), res.target, res.distance,
                    extra={"command": "match", "a": str(args.a), "b": str(args.b),
                           "method": "fmap", "descriptors": list(kinds),
-                          "operator": "lbo+dep" if ga is not None and gb is not None
-                          else "lbo",
+                          "operator": res.operator,
                           "distance": "in the final spectral embedding",
-                          "timings": {k: v for k, v in info.items()
-                                      if isinstance(v, (int, float))}})
+                          "options": res.options.to_dict(),
+                          "timings": {k: v for k, v in res.timings.items()
+                                      if isinstance(v, (int, float))},
+                          "seconds": res.seconds})
     return 0
 
 

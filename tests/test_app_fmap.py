@@ -52,6 +52,9 @@ def test_correspondence_equals_fmap_match_and_is_shown(qtbot, viewer, sphere_fil
     tgt, dist = fmaps.fmap_match(ma, mb, s.result("A").values, s.result("B").values,
                                  distances_a=dep_core.geodesic_distances(ma),
                                  distances_b=dep_core.geodesic_distances(mb))
+    # the same map as the one entry point the CLI calls
+    res = dep_core.compute_correspondence(ma, mb, s.result("A").values, s.result("B").values)
+    np.testing.assert_array_equal(res.target, tgt)
     np.testing.assert_array_equal(viewer.fmap["target"], tgt)
     np.testing.assert_allclose(viewer.fmap["distance"], dist)
     assert viewer.show_map and viewer.actions_["show_map"].isChecked()

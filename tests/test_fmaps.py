@@ -8,15 +8,18 @@ which descriptors cannot see and the orientation term can.
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from meshgen import icosphere
 from scipy.spatial import cKDTree
 
 import dep_core
+from dep_core.core.errors import ParameterError
 from dep_core.correspondence import fmaps
 from dep_core.correspondence.ground_truth import geodesic_error
-from dep_core.core.errors import ParameterError
+from dep_core.correspondence.options import CorrespondenceOptions as O
 
 BUMPS = [((0.0, 0.0, 1.0), 0.45), ((0.0, -1.0, 0.0), 0.3),
          ((0.7, 0.7, 0.0), 0.2), ((-0.7, 0.7, 0.0), 0.2)]
@@ -77,8 +80,8 @@ def test_permuted_copy_gives_identity(shape, operator):
     mesh_b, desc_b, truth = _copy(shape, seed=1)
     g_a = dep_core.geodesic_distances(mesh, float64=True)
     g_b = dep_core.geodesic_distances(mesh_b, float64=True)
-    tgt, dist = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, distances_a=g_a, distances_b=g_b,
-                                 operator=operator, k=20, k_final=40)
+    tgt, dist = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, O(operator=operator, k=20, k_final=40),
+                                 distances_a=g_a, distances_b=g_b)
     assert tgt.shape == (mesh.n_vertices,) and dist.shape == (mesh.n_vertices,)
     np.testing.assert_array_equal(tgt, truth)
     assert geodesic_error(mesh_b, tgt, truth).max() == 0.0
@@ -127,21 +130,21 @@ def test_kept_reductions_replace_the_distances(shape):
     _, _, mesh, desc = shape
     mesh_b, desc_b, _ = _copy(shape, seed=4, rotate=True)
     g_a, g_b = dep_core.geodesic_distances(mesh), dep_core.geodesic_distances(mesh_b)
-    opts = dict(operator="lbo+dep", k=12, zoomout=False, orientation="none")
+    opts = O(operator="lbo+dep", k=12, zoomout=False, orientation="none")
     ba, bb = fmaps.basis(mesh, 40), fmaps.basis(mesh_b, 40)
     fresh = tuple(fmaps.Basis(b.mesh, b.evals, b.evecs, b.mass, b.scale) for b in (ba, bb))
-    with_g = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, distances_a=g_a, distances_b=g_b,
-                              bases=fresh, info=(info_g := {}), **opts)
+    with_g = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, opts, distances_a=g_a, distances_b=g_b,
+                              bases=fresh, info=(info_g := {}))
     with pytest.raises(ParameterError, match="reduce_operators"):
-        fmaps.fmap_match(mesh, mesh_b, desc, desc_b, bases=(ba, bb), **opts)
+        fmaps.fmap_match(mesh, mesh_b, desc, desc_b, opts, bases=(ba, bb))
     fmaps.reduce_operators(ba, g_a, 12, ("dep",))
     fmaps.reduce_operators(bb, g_b, 12, ("dep",))
-    kept = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, bases=(ba, bb), info=(info_k := {}),
-                            **opts)
+    kept = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, opts, bases=(ba, bb),
+                            info=(info_k := {}))
     np.testing.assert_array_equal(kept[0], with_g[0])
     np.testing.assert_allclose(np.abs(info_k["C"]), np.abs(info_g["C"]), atol=1e-6)
     with pytest.raises(ParameterError, match="size >= 20"):   # a larger map needs a new one
-        fmaps.fmap_match(mesh, mesh_b, desc, desc_b, bases=(ba, bb), **{**opts, "k": 20})
+        fmaps.fmap_match(mesh, mesh_b, desc, desc_b, replace(opts, k=20), bases=(ba, bb))
 
 
 def test_orientation_picks_the_true_map_not_the_flip(shape):
@@ -151,8 +154,9 @@ def test_orientation_picks_the_true_map_not_the_flip(shape):
     ba, bb = fmaps.basis(mesh, 60), fmaps.basis(mesh_b, 60)
     out = {}
     for orientation in ("preserving", "reversing"):
-        tgt, _ = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, operator="lbo", k=20,
-                                  k_final=40, orientation=orientation, bases=(ba, bb))
+        tgt, _ = fmaps.fmap_match(mesh, mesh_b, desc, desc_b,
+                                  O(operator="lbo", k=20, k_final=40, orientation=orientation),
+                                  bases=(ba, bb))
         out[orientation] = tgt
     # preserving: the identity; reversing: the left-right flip truth ∘ S
     assert (out["preserving"] == truth).mean() > 0.99
@@ -168,10 +172,12 @@ def test_mirrored_copy_is_detected(shape):
     ba, bb = fmaps.basis(mesh, 60), fmaps.basis(mesh_b, 60)
     # the true map (vertex -> its mirror image) reverses orientation: 'reversing' finds it,
     # 'preserving' finds the orientation-preserving one, truth ∘ S
-    rev, _ = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, operator="lbo", k=20, k_final=40,
-                              orientation="reversing", bases=(ba, bb))
-    pres, _ = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, operator="lbo", k=20, k_final=40,
-                               orientation="preserving", bases=(ba, bb))
+    rev, _ = fmaps.fmap_match(mesh, mesh_b, desc, desc_b,
+                              O(operator="lbo", k=20, k_final=40, orientation="reversing"),
+                              bases=(ba, bb))
+    pres, _ = fmaps.fmap_match(mesh, mesh_b, desc, desc_b,
+                               O(operator="lbo", k=20, k_final=40, orientation="preserving"),
+                               bases=(ba, bb))
     assert (rev == truth).mean() > 0.99
     assert (pres == truth[S]).mean() > 0.99
     # the orientation operators themselves change sign under the mirror
@@ -206,7 +212,7 @@ def test_p2p_between_different_meshes_has_the_source_length():
     Vb, Fb = bumpy(4)  # its first 642 vertices are A's
     ma, mb = dep_core.mesh_from_arrays(Va, Fa), dep_core.mesh_from_arrays(Vb, Fb)
     da, db = dep_core.wks(ma, n=20, k=40), dep_core.wks(mb, n=20, k=40)
-    tgt, _ = fmaps.fmap_match(ma, mb, da, db, operator="lbo", k=15, k_final=30)
+    tgt, _ = fmaps.fmap_match(ma, mb, da, db, O(operator="lbo", k=15, k_final=30))
     assert tgt.shape == (ma.n_vertices,) and tgt.max() < mb.n_vertices
     # a coarse and a fine sampling of the same surface: points land on their own position
     err = np.linalg.norm(mb.vertices[tgt] - ma.vertices, axis=1)
@@ -222,9 +228,9 @@ def test_bad_input():
     with pytest.raises(ParameterError, match="width"):
         fmaps.fmap_match(m, m, d, d[:, :3])
     with pytest.raises(ParameterError, match="distances"):
-        fmaps.fmap_match(m, m, d, d, operator="dep", k=5, k_final=5)
+        fmaps.fmap_match(m, m, d, d, O(operator="dep", k=5, k_final=5))
     with pytest.raises(ParameterError, match="operator"):
-        fmaps.fmap_match(m, m, d, d, operator="xyz", k=5, k_final=5)
+        O(operator="xyz", k=5, k_final=5)
 
 
 def test_progress_is_monotone_and_cancel_stops(shape):
@@ -233,14 +239,14 @@ def test_progress_is_monotone_and_cancel_stops(shape):
     _, _, mesh, desc = shape
     mesh_b, desc_b, truth = _copy(shape, seed=5, rotate=True)
     seen = []
-    tgt, _ = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, operator="lbo", k=(10, 15),
-                              k_final=30, progress=lambda f, s: seen.append((f, s)))
+    tgt, _ = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, O(operator="lbo", k=(10, 15), k_final=30),
+                              progress=lambda f, s: seen.append((f, s)))
     fractions = [f for f, _ in seen]
     assert fractions == sorted(fractions) and fractions[-1] == 1.0
     assert any("ZoomOut" in s for _, s in seen)
     calls = []
     with pytest.raises(Cancelled):
-        fmaps.fmap_match(mesh, mesh_b, desc, desc_b, operator="lbo", k=(10, 15), k_final=30,
+        fmaps.fmap_match(mesh, mesh_b, desc, desc_b, O(operator="lbo", k=(10, 15), k_final=30),
                          cancel=lambda: calls.append(1) or len(calls) > 3)
     b = fmaps.basis_with_operators(mesh, k=20, k_ops=10,
                                    progress=lambda f, s: seen.append((f, s)))

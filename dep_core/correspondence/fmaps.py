@@ -55,28 +55,10 @@ from ..core.errors import ParameterError
 from ..core.mesh import Mesh
 from ..core.matching import nearest_neighbours, normalize_descriptors
 from ..core.progress import Reporter
+from .options import DEFAULT_OPERATOR, OPERATORS, ORIENTATIONS, CorrespondenceOptions
 
-OPERATORS = ("none", "lbo", "dep", "dis", "lbo+dep", "lbo+dis")
-#: 'auto' in fmap_match: 'lbo+dep' when both meshes' geodesic distances are given, else 'lbo'.
-DEFAULT_OPERATOR = "lbo+dep"
-ORIENTATIONS = ("preserving", "reversing", "none")
-
-#: Defaults chosen on FAUST_5k_BCICP inter-subject pairs (docs/results/fmaps/README.md).
-DEFAULTS = dict(
-    k=(30, 40, 50),       # sizes of the optimised map tried; the most orientation-consistent wins
-    k_final=110,          # ZoomOut up to this size
-    zoomout_step=5,
-    operator="auto",
-    orientation="preserving",
-    w_descr=1.0,
-    w_dcomm=1.0,
-    w_lap=0.1,
-    w_op=0.1,
-    w_orient=1.0,
-    delta=1.0,
-    c=0.1,
-    max_descriptors=64,
-)
+#: The default options (the pipeline's defaults: docs/results/fmaps).
+_DEFAULTS = CorrespondenceOptions()
 #: With several map sizes, each is refined by ZoomOut up to this size before one is chosen.
 K_SELECT = 60
 
@@ -320,10 +302,11 @@ def reduce_operators(b: Basis, distances: np.ndarray, k: int, parts: Sequence[st
         _reduced(b, part, distances, k, k, delta, c, score_op if part == "dep" else None)
 
 
-def basis_with_operators(mesh: Mesh, k: int = DEFAULTS["k_final"],
-                         k_ops: int = max(DEFAULTS["k"]), parts: Sequence[str] = ("dep",),
-                         distances: np.ndarray | None = None, delta: float = DEFAULTS["delta"],
-                         c: float = DEFAULTS["c"], jobs: int | None = None,
+def basis_with_operators(mesh: Mesh, k: int = _DEFAULTS.k_final,
+                         k_ops: int = max(_DEFAULTS.k), parts: Sequence[str] = ("dep",),
+                         distances: np.ndarray | None = None, delta: float = _DEFAULTS.delta,
+                         c: float = _DEFAULTS.c, jobs: int | None = None,
+                         geodesic: str = "dijkstra", float64: bool = False,
                          progress=None, cancel=None) -> Basis:
     """A basis of k functions with the 'dep' / 'dis' operators reduced onto it (size k_ops),
     computing the geodesic distances if they are not given and dropping them afterwards.
@@ -338,7 +321,8 @@ def basis_with_operators(mesh: Mesh, k: int = DEFAULTS["k_final"],
 
     rep = Reporter(progress, cancel)
     if distances is None:
-        g = geodesic_distances(mesh, jobs=jobs, progress=rep.sub(0.0, 0.7), cancel=cancel)
+        g = geodesic_distances(mesh, geodesic, float64=float64, jobs=jobs,
+                               progress=rep.sub(0.0, 0.7), cancel=cancel)
     else:
         g = distances
     rep(0.7, "basis")
@@ -631,19 +615,11 @@ def _solve_and_refine(ba, bb, da, db, t, *, k, icp, zoomout, k_final, zoomout_st
     return C, tgt, dist, prob
 
 
-def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
+def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
+               options: CorrespondenceOptions = _DEFAULTS, *,
                distances_a: np.ndarray | None = None,
                distances_b: np.ndarray | None = None,
-               k: int | Sequence[int] = DEFAULTS["k"], k_final: int = DEFAULTS["k_final"],
-               zoomout_step: int = DEFAULTS["zoomout_step"], zoomout: bool = True,
-               icp: bool = False,
-               operator: str = DEFAULTS["operator"],
-               orientation: str = DEFAULTS["orientation"],
-               w_descr: float = DEFAULTS["w_descr"], w_dcomm: float = DEFAULTS["w_dcomm"],
-               w_lap: float = DEFAULTS["w_lap"], w_op: float = DEFAULTS["w_op"],
-               w_orient: float = DEFAULTS["w_orient"], delta: float = DEFAULTS["delta"],
-               c: float = DEFAULTS["c"], max_descriptors: int = DEFAULTS["max_descriptors"],
-               n_keep: int | None = None, bases: tuple[Basis, Basis] | None = None,
+               bases: tuple[Basis, Basis] | None = None,
                info: dict | None = None, progress=None, cancel=None
                ) -> tuple[np.ndarray, np.ndarray]:
     """Dense map A → B by a functional map from descriptors (the whole pipeline).
@@ -653,29 +629,18 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
     mesh_a, mesh_b : Mesh
     desc_a, desc_b : (N_A, D), (N_B, D) raw descriptors (any kinds, the same columns on both),
         e.g. WKS and DEP16 side by side. Pooled z-scoring is applied here.
+    options : CorrespondenceOptions
+        Every parameter of the pipeline (map sizes, ZoomOut, operator, orientation, weights).
+        Several sizes k: each is solved and refined by ZoomOut up to :data:`K_SELECT` (60), the
+        map with the best :func:`orientation_score` is kept and refined on to k_final (the
+        largest for 'preserving', the smallest for 'reversing', the smallest embedding distance
+        for 'none'): on FAUST a size that flips one limb is told apart this way.
+        ``operator='auto'`` here: 'lbo+dep' when both meshes' distances (or bases carrying the
+        reduced DEP operator) are given, 'lbo' otherwise (:func:`dep_core.correspondence.pipeline.compute_correspondence` decides
+        from the memory budget instead).
     distances_a, distances_b : (N, N) geodesic distances
-        Needed by the 'dep' and 'dis' operators (:func:`dep_core.geodesic_distances`).
-    k : int or sequence of int
-        Size of the optimised map (both sides). Several sizes: each is solved and refined by
-        ZoomOut up to :data:`K_SELECT` (60), the map with the best :func:`orientation_score` is
-        kept and refined on to k_final (the largest for
-        'preserving', the smallest for 'reversing', the smallest embedding distance for
-        'none'): on FAUST a size that flips one limb is told apart this way.
-    k_final, zoomout_step, zoomout : ZoomOut refinement from k to k_final (on by default).
-    icp : bool
-        Spectral ICP at size k before ZoomOut (off by default).
-    operator : {'auto', 'lbo', 'dep', 'dis', 'lbo+dep', 'lbo+dis', 'none'}
-        Commutativity operator(s); 'dep' is Š with (delta, c). 'auto' (default): 'lbo+dep'
-        when distances_a and distances_b are given, 'lbo' otherwise.
-    orientation : {'preserving', 'reversing', 'none'}
-        Ren et al.'s orientation term; 'reversing' expects B to be a mirror image of A.
-    w_descr, w_dcomm, w_lap, w_op, w_orient : float
-        Weights of the normalised terms (descriptors, descriptor commutativity, Laplacian,
-        the 'dep'/'dis' operator, orientation).
-    max_descriptors : int
-        At most this many descriptor columns (evenly spaced) enter the operators.
-    n_keep : int, optional
-        Keep only n evenly spaced columns of each descriptor first (the paper's Fig. 9 uses 6).
+        Needed by the 'dep' and 'dis' operators (:func:`dep_core.geodesic_distances`), unless
+        ``bases`` carry their reductions (:func:`basis_with_operators`).
     bases : (Basis, Basis), optional
         Precomputed bases of at least k_final functions.
     info : dict, optional
@@ -696,7 +661,8 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
     >>> from dep_core.correspondence.fmaps import fmap_match
     >>> m = dep_core.load_mesh("resources/demo_a.ply")                      # doctest: +SKIP
     >>> d = dep_core.compute_descriptor(m, dep_core.DescriptorSpec("wks")).values  # doctest: +SKIP
-    >>> tgt, dist = fmap_match(m, m, d, d, operator="lbo")                 # doctest: +SKIP
+    >>> opts = dep_core.CorrespondenceOptions(operator="lbo")
+    >>> tgt, dist = fmap_match(m, m, d, d, opts)                           # doctest: +SKIP
     >>> bool((tgt == np.arange(m.n_vertices)).mean() > 0.99)                # doctest: +SKIP
     True
     """
@@ -711,20 +677,24 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
     if desc_a.shape[1] != desc_b.shape[1]:
         raise ParameterError(f"{mesh_a.name} / {mesh_b.name}: descriptors differ in width "
                              f"({desc_a.shape[1]} vs {desc_b.shape[1]})")
-    if n_keep:
-        cols = np.unique(np.linspace(0, desc_a.shape[1] - 1, n_keep).round().astype(int))
+    o = options
+    if o.n_keep:
+        cols = np.unique(np.linspace(0, desc_a.shape[1] - 1, o.n_keep).round().astype(int))
         desc_a, desc_b = desc_a[:, cols], desc_b[:, cols]
-    da, db = _prepare_descriptors(desc_a, desc_b, max_descriptors)
-    if operator == "auto":
-        have = distances_a is not None and distances_b is not None
-        operator = DEFAULT_OPERATOR if have else "lbo"
-    ks = [int(k)] if np.isscalar(k) else [int(x) for x in k]
+    da, db = _prepare_descriptors(desc_a, desc_b, o.max_descriptors)
+    ks = list(o.k)
+    k_final, zoomout, orientation = o.k_final, o.zoomout, o.orientation
     kk = max(max(ks), k_final if zoomout else 0)
     rep = Reporter(progress, cancel)
     if bases is None:
         rep(0.0, "bases")
         bases = (basis(mesh_a, kk), basis(mesh_b, kk))
     ba, bb = bases
+    operator = o.operator
+    if operator == "auto":  # what the inputs allow (the memory policy is the pipeline's)
+        have = (distances_a is not None and distances_b is not None) or all(
+            b.kept_operator("dep", o.delta, o.c) is not None for b in bases)
+        operator = DEFAULT_OPERATOR if have else "lbo"
     t["basis"] = time.perf_counter() - t0
     rep(0.1, "functional map")
     # the sizes share 0.1-0.7 of the range, the final ZoomOut (if any) the rest
@@ -735,9 +705,10 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
     for i, size in enumerate(ks):
         C, tgt, dist, prob = _solve_and_refine(
             ba, bb, da, db, t, k=size, operator=operator, orientation=orientation,
-            distances_a=distances_a, distances_b=distances_b, w_descr=w_descr,
-            w_dcomm=w_dcomm, w_lap=w_lap, w_op=w_op, w_orient=w_orient, delta=delta, c=c,
-            icp=icp, zoomout=zoomout, k_final=k_sel, zoomout_step=zoomout_step,
+            distances_a=distances_a, distances_b=distances_b, w_descr=o.w_descr,
+            w_dcomm=o.w_dcomm, w_lap=o.w_lap, w_op=o.w_op, w_orient=o.w_orient,
+            delta=o.delta, c=o.c, icp=o.icp, zoomout=zoomout, k_final=k_sel,
+            zoomout_step=o.zoomout_step,
             k_ops=max(ks), report=rep.sub(0.1 + i * span, 0.1 + (i + 1) * span))
         if len(ks) == 1:
             best = (0.0, C, tgt, dist, prob)
@@ -753,10 +724,10 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b, *,
     _, C, tgt, dist, prob = best
     if zoomout and k_final > min(C.shape):
         t0 = time.perf_counter()
-        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, zoomout_step,
+        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.zoomout_step,
                                       report=rep.sub(0.1 + len(ks) * span, 1.0))
         t["refine"] = t.get("refine", 0.0) + time.perf_counter() - t0
     rep(1.0, "done")
     if info is not None:
-        info.update(timings=t, C=C, terms=prob.terms, candidates=tried)
+        info.update(timings=t, C=C, terms=prob.terms, candidates=tried, operator=operator)
     return tgt, dist

@@ -29,12 +29,13 @@ import json
 import time
 from collections import defaultdict
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from ..core.errors import ParameterError
+from ..correspondence.options import CorrespondenceOptions
 from .descriptor_eval import (
     TAUS,
     TITLES,
@@ -69,7 +70,7 @@ OPERATOR_SIZE = 50
 
 @dataclass(frozen=True)
 class MapVariant:
-    """One way of computing a map: descriptor blocks and ``fmap_match`` options.
+    """One way of computing a map: descriptor blocks and the map's options.
 
     ``blocks`` are raw descriptor names of :data:`dep_core.evaluation.descriptor_eval.RAW`; ``columns`` the
     columns kept of each (None: all of them).
@@ -79,25 +80,26 @@ class MapVariant:
     figure: str                       # 'fig9', 'fig11' or 'pipeline'
     blocks: tuple[str, ...]
     columns: tuple[int, ...] | None
-    options: tuple = ()               # fmap_match keyword arguments, as (key, value) pairs
+    options: CorrespondenceOptions = CorrespondenceOptions()
 
     def descriptors(self, raw: dict) -> np.ndarray:
         cols = None if self.columns is None else np.asarray(self.columns)
         return np.hstack([raw[b] if cols is None else raw[b][:, cols] for b in self.blocks])
 
 
-_FIGURE_OPTIONS = (("k", 30), ("zoomout", False), ("icp", True), ("orientation", "none"))
+#: The paper's figures: one 30 x 30 map, spectral ICP, no ZoomOut, no orientation term.
+FIGURE_OPTIONS = CorrespondenceOptions(k=30, zoomout=False, icp=True, orientation="none")
 
 FIG9_VARIANTS = tuple(
     MapVariant(f"fig9 {label}", "fig9", (raw,), PAPER_COLUMNS,
-               _FIGURE_OPTIONS + (("operator", "lbo"), ("w_dcomm", 1.0)))
+               replace(FIGURE_OPTIONS, operator="lbo", w_dcomm=1.0))
     for label, raw in (("HKS", "hks"), ("WKS", "wks"), ("DEP", "dep100")))
 FIG11_VARIANTS = tuple(
     MapVariant(f"fig11 {op.upper()}", "fig11", ("hks", "wks"), None,
-               _FIGURE_OPTIONS + (("operator", op), ("w_dcomm", 0.0)))
+               replace(FIGURE_OPTIONS, operator=op, w_dcomm=0.0))
     for op in ("lbo", "dep", "lbo+dep", "lbo+dis"))
 PIPELINE_VARIANT = MapVariant("pipeline", "pipeline", ("wks", "dep16"), None,
-                              (("operator", "lbo+dep"),))
+                              CorrespondenceOptions(operator="lbo+dep"))
 MAP_VARIANTS = FIG9_VARIANTS + FIG11_VARIANTS + (PIPELINE_VARIANT,)
 
 Log = Callable[[str], None]
@@ -162,7 +164,7 @@ def prepare_shape(mesh, variants: Sequence[MapVariant], cache=None, jobs: int | 
     if g is None:
         with timer("geodesics (operators, errors)"):
             g = geodesic_distances(mesh, jobs=jobs)
-    parts = sorted({p for v in variants for p in dict(v.options).get("operator", "").split("+")
+    parts = sorted({p for v in variants for p in v.options.operator.split("+")
                     if p in ("dep", "dis")})
     with timer("bases and reduced operators (Š, distance)"):
         basis = fmaps.basis_with_operators(mesh, BASIS_SIZE, OPERATOR_SIZE, parts, distances=g)
@@ -273,7 +275,7 @@ class MapEvaluation:
         for v in self.variants:
             t0 = time.perf_counter()
             tgt, _ = fmap_match(a.mesh, b.mesh, v.descriptors(a.raw), v.descriptors(b.raw),
-                                bases=(a.basis, b.basis), **dict(v.options))
+                                v.options, bases=(a.basis, b.basis))
             secs = time.perf_counter() - t0
             self.timer.add(f"maps: {v.figure}", secs)
             pred = tgt[gt.src]
@@ -293,7 +295,7 @@ class MapEvaluation:
             "rows": rows, "table": table, "taus": TAUS.tolist(),
             "variants": {v.name: {"figure": v.figure, "blocks": list(v.blocks),
                                   "columns": None if v.columns is None else list(v.columns),
-                                  "options": dict(v.options)} for v in self.variants},
+                                  "options": v.options.to_dict()} for v in self.variants},
             "timings": dict(self.timer.seconds)})
 
 

@@ -1,0 +1,114 @@
+"""The options of a dense correspondence, in one frozen dataclass.
+
+:class:`CorrespondenceOptions` is to :func:`~dep_core.correspondence.pipeline.compute_correspondence`
+what :class:`~dep_core.core.descriptors.DescriptorSpec` is to descriptors: every parameter of the
+functional-map pipeline, validated once, hashable, written into provenance as a dict.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Optional, Union
+
+from ..core.errors import ParameterError
+
+#: Commutativity operators (docs/SPEC.md §5: ``dep match --method fmap``), plus ``'auto'``.
+OPERATORS = ("none", "lbo", "dep", "dis", "lbo+dep", "lbo+dis")
+#: What ``'auto'`` becomes when both meshes fit the exact N x N path.
+DEFAULT_OPERATOR = "lbo+dep"
+ORIENTATIONS = ("preserving", "reversing", "none")
+
+
+@dataclass(frozen=True)
+class CorrespondenceOptions:
+    """How a dense map A → B is computed from two shapes' descriptors.
+
+    The defaults were chosen on FAUST_5k_BCICP inter-subject pairs (docs/results/fmaps).
+
+    Parameters
+    ----------
+    k : int or tuple of int
+        Sizes of the optimised map; several: each is solved and refined, the most
+        orientation-consistent point map wins (:func:`dep_core.correspondence.fmaps.fmap_match`).
+    k_final, zoomout_step, zoomout : ZoomOut refinement from k to k_final (on by default).
+    icp : bool
+        Spectral ICP at size k before ZoomOut (off by default).
+    operator : {'auto', 'lbo', 'dep', 'dis', 'lbo+dep', 'lbo+dis', 'none'}
+        Commutativity operator(s); 'dep' is the DEP score operator Š with (delta, c), 'dis' the
+        geodesic-distance operator. 'auto' (default): 'lbo+dep' when both meshes fit the exact
+        N x N path (the memory budget, ``exact``, ``proxy``), 'lbo' otherwise.
+    orientation : {'preserving', 'reversing', 'none'}
+        Ren et al.'s orientation term; 'reversing' expects B to be a mirror image of A.
+    w_descr, w_dcomm, w_lap, w_op, w_orient : float
+        Weights of the normalised terms (descriptors, descriptor commutativity, Laplacian, the
+        'dep'/'dis' operator, orientation).
+    delta, c : float
+        Scale and regularisation of the DEP operator.
+    max_descriptors : int
+        At most this many descriptor columns (evenly spaced) enter the operators.
+    n_keep : int, optional
+        Keep only n evenly spaced columns of each descriptor first (the paper's Fig. 9 uses 6).
+    geodesic, float64, jobs :
+        How the operator's geodesic distances are computed when they are needed and not given
+        (as for descriptors: ``dep compute --geodesic/--float64/--jobs``).
+    exact, proxy :
+        The descriptor path's choices (``--exact``, ``--proxy K``): a mesh "fits the exact
+        path" when no proxy would be used for it.
+
+    Examples
+    --------
+    >>> CorrespondenceOptions(k=30).k
+    (30,)
+    >>> CorrespondenceOptions(operator="xyz")
+    Traceback (most recent call last):
+    ...
+    dep_core.core.errors.ParameterError: unknown operator 'xyz'; choose one of ('auto', 'none', 'lbo', 'dep', 'dis', 'lbo+dep', 'lbo+dis')
+    """
+
+    k: Union[int, tuple[int, ...]] = (30, 40, 50)
+    k_final: int = 110
+    zoomout_step: int = 5
+    zoomout: bool = True
+    icp: bool = False
+    operator: str = "auto"
+    orientation: str = "preserving"
+    w_descr: float = 1.0
+    w_dcomm: float = 1.0
+    w_lap: float = 0.1
+    w_op: float = 0.1
+    w_orient: float = 1.0
+    delta: float = 1.0
+    c: float = 0.1
+    max_descriptors: int = 64
+    n_keep: Optional[int] = None
+    geodesic: str = "dijkstra"
+    float64: bool = False
+    jobs: Optional[int] = None
+    exact: bool = False
+    proxy: Optional[int] = None
+
+    def __post_init__(self):
+        ks = (self.k,) if isinstance(self.k, (int, float)) else tuple(self.k)
+        if not ks or any(int(x) != x or x < 1 for x in ks):
+            raise ParameterError(f"map sizes k must be positive integers, got {self.k!r}")
+        object.__setattr__(self, "k", tuple(int(x) for x in ks))
+        for name in ("k_final", "zoomout_step"):
+            if int(getattr(self, name)) < 1:
+                raise ParameterError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        if self.operator not in ("auto",) + OPERATORS:
+            raise ParameterError(f"unknown operator {self.operator!r}; choose one of "
+                                 f"{('auto',) + OPERATORS}")
+        if self.orientation not in ORIENTATIONS:
+            raise ParameterError(f"unknown orientation {self.orientation!r}; choose one of "
+                                 f"{ORIENTATIONS}")
+        if not 0.0 < float(self.c) < 1.0:
+            raise ParameterError(f"c must be in (0, 1), got {self.c!r}")
+        if not 0.0 < float(self.delta) <= 1.0:
+            raise ParameterError(f"delta must be in (0, 1], got {self.delta!r}")
+        if self.exact and self.proxy:
+            raise ParameterError("exact and proxy exclude each other")
+
+    def to_dict(self) -> dict:
+        """The options as plain JSON values (provenance)."""
+        d = asdict(self)
+        d["k"] = list(self.k)
+        return d

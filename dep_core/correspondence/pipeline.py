@@ -1,0 +1,171 @@
+"""The one entry point for a dense correspondence A → B, where the operator policy lives.
+
+``dep match --method fmap`` and the viewer's Tools ▸ Compute correspondence both call
+:func:`compute_correspondence`. The policy, decided here and nowhere else: with
+``operator='auto'``, the DEP score operator joins the Laplacian ('lbo+dep') when both meshes fit
+the exact N x N path (the memory budget of docs/SPEC.md §5, ``exact``, ``proxy``), and the
+Laplacian is used alone ('lbo') when either would need a proxy. Geodesic distances the caller
+already has (the command line computes them once for the DEP descriptor) are used as given;
+otherwise each mesh's distances are computed, reduced onto its spectral basis and dropped, so no
+N x N matrix outlives its mesh's turn.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from typing import Optional
+
+import numpy as np
+
+from ..core.errors import DepError
+from ..core.mesh import Mesh
+from ..core.progress import CancelCheck, ProgressCallback, Reporter
+from ..core.proxy import choose_proxy
+from . import fmaps
+from .options import DEFAULT_OPERATOR, CorrespondenceOptions
+
+#: Descriptors ``dep match --method fmap`` computes when none is named: WKS100 and DEP16 side
+#: by side (the combination measured in docs/results/fmaps).
+DEFAULT_DESCRIPTORS = ("wks", "dep")
+
+
+@dataclass(frozen=True)
+class Correspondence:
+    """A dense map A → B and how it was made.
+
+    Attributes
+    ----------
+    target : (N_A,) int64
+        The vertex of B matched to each vertex of A.
+    distance : (N_A,) float64
+        Each match's distance in the final spectral embedding (the ``distance`` column of the
+        ``dep match --method fmap`` CSV; smaller is a tighter match).
+    operator : str
+        The commutativity operator used ('lbo+dep' or 'lbo' under 'auto').
+    fmap : (k_B, k_A) float64
+        The final functional map C.
+    options : CorrespondenceOptions
+    timings : dict
+        Seconds per stage (bases, operators, assemble, solve, refine).
+    seconds : float
+        The whole computation's wall time.
+    """
+
+    target: np.ndarray
+    distance: np.ndarray
+    operator: str
+    fmap: np.ndarray
+    options: CorrespondenceOptions
+    timings: dict = field(default_factory=dict)
+    seconds: float = 0.0
+
+    def errors(self, mesh_b: Mesh, truth: np.ndarray) -> np.ndarray:
+        """Geodesic error on B of every match, per vertex of A (NaN where ``truth`` < 0).
+
+        ``truth`` is A's ground-truth lookup into B (-1: no ground truth), as
+        :func:`dep_core.correspondence_lookup` makes it; errors are in units of sqrt(area of B)
+        (docs/SPEC.md §8).
+        """
+        from .ground_truth import geodesic_error
+
+        truth = np.asarray(truth, dtype=np.int64)
+        err = np.full(self.target.shape[0], np.nan)
+        have = np.flatnonzero(truth >= 0)
+        if have.size:
+            err[have] = geodesic_error(mesh_b, self.target[have], truth[have])
+        return err
+
+
+def fits_exact_path(mesh: Mesh, options: CorrespondenceOptions = CorrespondenceOptions()) -> bool:
+    """Whether ``mesh``'s N x N geodesics fit the exact path under ``options`` (no proxy).
+
+    Examples
+    --------
+    >>> import dep_core
+    >>> m = dep_core.mesh_from_arrays(*dep_core.icosphere(1))
+    >>> fits_exact_path(m), fits_exact_path(m, CorrespondenceOptions(proxy=10))
+    (True, False)
+    """
+    try:
+        return choose_proxy(mesh.n_vertices, float64=options.float64, exact=options.exact,
+                            proxy=options.proxy) is None
+    except DepError:  # not even the exact path the user forced fits
+        return False
+
+
+def choose_operator(mesh_a: Mesh, mesh_b: Mesh,
+                    options: CorrespondenceOptions = CorrespondenceOptions()) -> str:
+    """The commutativity operator :func:`compute_correspondence` will use (the policy)."""
+    if options.operator != "auto":
+        return options.operator
+    if fits_exact_path(mesh_a, options) and fits_exact_path(mesh_b, options):
+        return DEFAULT_OPERATOR
+    return "lbo"
+
+
+def compute_correspondence(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
+                           options: CorrespondenceOptions = CorrespondenceOptions(), *,
+                           distances: Optional[tuple[np.ndarray, np.ndarray]] = None,
+                           progress: Optional[ProgressCallback] = None,
+                           cancel: Optional[CancelCheck] = None) -> Correspondence:
+    """A dense map A → B by a functional map from descriptors (the whole pipeline).
+
+    Parameters
+    ----------
+    mesh_a, mesh_b : Mesh
+    desc_a, desc_b : (N_A, D), (N_B, D) raw descriptors (any kinds, the same columns on both),
+        e.g. WKS and DEP16 side by side; pooled z-scoring is applied inside.
+    options : CorrespondenceOptions
+    distances : (G_A, G_B), optional
+        Both meshes' geodesic distances, if the caller already has them; used by the 'dep' and
+        'dis' operators instead of computing them again.
+    progress, cancel : callables, optional
+        ``progress(fraction, stage)`` and ``cancel() -> bool`` as in
+        :func:`dep_core.compute_descriptor`; a cancel raises :class:`dep_core.Cancelled`
+        between steps.
+
+    Returns
+    -------
+    Correspondence
+
+    Examples
+    --------
+    >>> import numpy as np, dep_core
+    >>> m = dep_core.mesh_from_arrays(*dep_core.icosphere(2))
+    >>> d = dep_core.compute_descriptor(m, dep_core.DescriptorSpec("wks", dim=20, eigs=40)).values
+    >>> opts = dep_core.CorrespondenceOptions(k=10, k_final=20)
+    >>> res = dep_core.compute_correspondence(m, m, d, d, opts)
+    >>> res.operator, res.target.shape == (m.n_vertices,)
+    ('lbo+dep', True)
+    """
+    t0 = time.perf_counter()
+    rep = Reporter(progress, cancel)
+    operator = choose_operator(mesh_a, mesh_b, options)
+    parts = [p for p in operator.split("+") if p in ("dep", "dis")]
+    ga, gb = distances if distances is not None else (None, None)
+    bases = None
+    share = 0.0  # of the progress range taken by the operators' geodesics
+    timings: dict = {}
+    if parts and distances is None:
+        t1 = time.perf_counter()
+        share = 0.5
+        k = max(options.k_final if options.zoomout else 0, max(options.k))
+        built = []
+        for i, (slot, mesh) in enumerate((("A", mesh_a), ("B", mesh_b))):
+            part = rep.sub(0.25 * i, 0.25 * (i + 1))
+            built.append(fmaps.basis_with_operators(
+                mesh, k, max(options.k), parts, delta=options.delta, c=options.c,
+                jobs=options.jobs, geodesic=options.geodesic, float64=options.float64,
+                progress=lambda f, stage, part=part, slot=slot: part(f, f"{slot}: {stage}"),
+                cancel=cancel))
+        bases = tuple(built)
+        timings["operators"] = time.perf_counter() - t1
+    info: dict = {}
+    concrete = replace(options, operator=operator)
+    target, distance = fmaps.fmap_match(mesh_a, mesh_b, desc_a, desc_b, concrete,
+                                        distances_a=ga, distances_b=gb, bases=bases, info=info,
+                                        progress=rep.sub(share, 1.0), cancel=cancel)
+    timings.update(info.get("timings", {}))
+    return Correspondence(np.asarray(target, dtype=np.int64),
+                          np.asarray(distance, dtype=np.float64), operator, info["C"], options,
+                          timings, time.perf_counter() - t0)
