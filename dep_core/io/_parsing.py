@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import sys
 import tempfile
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -30,22 +31,105 @@ class Parsed:
         self.info = info or {}
 
 
-def floats(tokens: list, src: str, what: str) -> np.ndarray:
+#: ``where(i) -> str``: where token ``i`` of a list is in the file, e.g. ``" on line 12"``.
+Where = Callable[[int], str] | None
+
+
+def floats(tokens: list, src: str, what: str, where: Where = None) -> np.ndarray:
     try:
         return np.array(list(map(float, tokens)), dtype=np.float64)
     except (ValueError, TypeError):
-        bad = next((t for t in tokens if not is_float(t)), b"?")
-        raise MeshError(src, f"unparsable {what}: {bad[:40]!r} is not a number") from None
+        i = next((k for k, t in enumerate(tokens) if not is_float(t)), None)
+        bad = tokens[i] if i is not None else b"?"
+        loc = where(i) if where is not None and i is not None else ""
+        raise MeshError(src, f"unparsable {what}{loc}: {bad[:40]!r} is not a number") from None
 
 
-def ints(tokens: list, src: str, what: str) -> np.ndarray:
+def ints(tokens: list, src: str, what: str, where: Where = None) -> np.ndarray:
     try:
         return np.array(list(map(int, tokens)), dtype=np.int64)
     except OverflowError:
         raise MeshError(src, f"{what}: an index is too large (out of range)") from None
     except (ValueError, TypeError):
-        bad = next((t for t in tokens if not is_int(t)), b"?")
-        raise MeshError(src, f"unparsable {what}: {bad[:40]!r} is not an integer") from None
+        i = next((k for k, t in enumerate(tokens) if not is_int(t)), None)
+        bad = tokens[i] if i is not None else b"?"
+        loc = where(i) if where is not None and i is not None else ""
+        raise MeshError(src, f"unparsable {what}{loc}: {bad[:40]!r} is not an integer") from None
+
+
+class LineMap:
+    """Where a token of a block of lines is in the file: ``counts`` tokens on each line of the
+    block, ``numbers`` the 1-based file line number of each line (error messages only)."""
+
+    def __init__(self, counts: np.ndarray, numbers: np.ndarray):
+        self.ends = np.cumsum(counts)
+        self.numbers = np.asarray(numbers)
+
+    def line_index(self, token: int) -> int:
+        return int(np.searchsorted(self.ends, token, side="right"))
+
+    def line(self, token: int) -> int:
+        i = min(self.line_index(token), len(self.numbers) - 1)
+        return int(self.numbers[i])
+
+    def at(self, positions: np.ndarray | None = None) -> Callable[[int], str]:
+        """``where`` for a list of tokens gathered at ``positions`` (all tokens if None)."""
+        if positions is None:
+            return lambda i: f" on line {self.line(i)}"
+        return lambda i: f" on line {self.line(int(positions[i]))}"
+
+
+def line_of_token(block: bytes, token: int, first_line: int = 1) -> int:
+    """The file line number of token ``token`` of ``block.split()`` (``block`` starts on line
+    ``first_line``); for error messages, so the linear scan is fine."""
+    a = np.frombuffer(block, np.uint8)
+    ws = (a == 32) | ((a >= 9) & (a <= 13))
+    start = ~ws
+    start[1:] &= ws[:-1]
+    starts = np.flatnonzero(start)
+    if starts.size == 0:
+        return first_line
+    off = int(starts[min(token, starts.size - 1)])
+    return first_line + block.count(b"\n", 0, off)
+
+
+# --------------------------------------------------------------------------------------------
+# text encodings: byte-order marks
+# --------------------------------------------------------------------------------------------
+
+_BOMS = (  # longest first: the UTF-32 LE mark starts with the UTF-16 LE one
+    (b"\xff\xfe\x00\x00", "utf-32-le"), (b"\x00\x00\xfe\xff", "utf-32-be"),
+    (b"\xef\xbb\xbf", "utf-8"), (b"\xff\xfe", "utf-16-le"), (b"\xfe\xff", "utf-16-be"),
+)
+
+
+def bom_encoding(data: bytes) -> str | None:
+    """The encoding a byte-order mark at the start of ``data`` announces, or None."""
+    for mark, name in _BOMS:
+        if data.startswith(mark):
+            return name
+    return None
+
+
+def transcode(data: bytes, src: str) -> tuple[bytes, str | None]:
+    """Text with a byte-order mark as UTF-8 bytes without it: ``(text, encoding)``.
+
+    UTF-16 and UTF-32 files (Windows tools write them, with a BOM) are decoded and re-encoded
+    as UTF-8, so the parsers only ever see ASCII-compatible bytes; a UTF-8 BOM is dropped.
+    Data without a BOM is returned as is, with ``None``.
+    """
+    enc = bom_encoding(data)
+    if enc is None:
+        return data, None
+    mark = next(m for m, n in _BOMS if n == enc)
+    if enc == "utf-8":
+        return data[len(mark):], enc
+    try:
+        text = data[len(mark):].decode(enc)
+    except UnicodeDecodeError as err:
+        raise MeshError(src, f"the file starts with a {enc.upper()} byte-order mark but is not "
+                        f"valid {enc.upper()} text (byte {err.start + len(mark)})") from None
+    return text.encode("utf-8"), enc
 
 
 def is_float(t) -> bool:
@@ -167,3 +251,54 @@ def flush_c_stdio() -> None:
         ctypes.CDLL(None).fflush(None)
     except Exception:  # noqa: BLE001, S110 (not on every platform; best effort)
         pass
+
+
+@contextlib.contextmanager
+def quiet_library(*loggers: str) -> Iterator[list]:
+    """Keep a Python library's printing, logging and warnings off the terminal.
+
+    Around a call into trimesh, meshio or VTK: Python-level ``sys.stdout``/``sys.stderr`` go to
+    a buffer (meshio prints its warnings through rich), the named loggers stop propagating and
+    record into it, Python warnings are recorded, and C-level output is captured as in
+    :func:`quiet_native`. Yields a list that receives, once the block ends, the captured
+    messages (one string each, stripped, empty ones dropped), for the caller to turn into mesh
+    warnings or into the reason of a MeshError.
+    """
+    import io
+    import logging
+    import warnings as _warnings
+
+    messages: list[str] = []
+    buffer = io.StringIO()
+
+    class _Collect(logging.Handler):
+        def emit(self, record):
+            if record.levelno >= logging.WARNING:
+                with contextlib.suppress(Exception):
+                    messages.append(record.getMessage())
+
+    handler = _Collect()
+    saved = []
+    for name in loggers:
+        log = logging.getLogger(name)
+        saved.append((log, log.propagate))
+        log.addHandler(handler)
+        log.propagate = False
+    caught: list = []
+    native: list = []
+    try:
+        with _warnings.catch_warnings(record=True) as caught, quiet_native() as native:
+            _warnings.simplefilter("always")
+            with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(buffer):
+                yield messages
+    finally:
+        for log, propagate in saved:
+            log.removeHandler(handler)
+            log.propagate = propagate
+        text = buffer.getvalue() + "\n" + (native[0] if native else "")
+        # rich wraps long lines: a message is a paragraph, joined back into one line
+        for para in re.split(r"\n(?=\S*(?:Warning|Error|WARNING|ERROR)\b)|\n\s*\n", text):
+            para = " ".join(para.split())
+            if para:
+                messages.append(para)
+        messages.extend(str(w.message) for w in (caught or []))

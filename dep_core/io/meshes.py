@@ -1,4 +1,7 @@
-"""Reading triangle meshes from files: OFF, OBJ, PLY (ascii and binary), STL (ascii and binary).
+"""Reading triangle meshes from files: OFF, OBJ, PLY (ascii and binary), STL (ascii and binary)
+with this package's own parsers; Medit ``.mesh`` through libigl; glTF 2.0 (``.gltf``, ``.glb``)
+through trimesh; the VTK family (legacy ``.vtk``, XML ``.vtu`` and ``.vtp``) through meshio or
+VTK; Gmsh ``.msh`` through meshio.
 
 The rules (docs/SPEC.md §4):
 
@@ -11,7 +14,12 @@ The rules (docs/SPEC.md §4):
   coincident corners welded (first appearance order). Otherwise the rows of the mesh are the
   file's vertices in file order.
 * Every problem with the file becomes a :class:`~dep_core.core.errors.MeshError` naming the file and
-  the problem; problems DEP tolerates become strings in :attr:`Mesh.warnings`.
+  the problem (and the line, in a text file, where there is one); problems DEP tolerates become
+  strings in :attr:`Mesh.warnings`.
+* Text with a byte-order mark (UTF-8, UTF-16, UTF-32) is read as the text it encodes.
+* The formats read through other libraries (glTF, VTK, Gmsh) give the same kind of
+  :class:`Parsed` record as the own parsers, so the same validation, warnings and welding policy
+  apply to all; the libraries' printing and logging are kept off the terminal.
 
 Why our own parsers and not libigl's readers for the four formats: on this project's hostile
 corpus libigl's readers return silently wrong data for a truncated OFF (the missing index is
@@ -32,8 +40,8 @@ import numpy as np
 
 from ..core.errors import MeshError
 from ..core.mesh import Mesh, mesh_from_arrays
-from . import medit, obj, off, ply, stl
-from ._parsing import HEADER_SCAN, Parsed, looks_binary
+from . import gltf, gmsh, medit, obj, off, ply, stl, vtk
+from ._parsing import HEADER_SCAN, Parsed, looks_binary, transcode
 
 __all__ = ["SUPPORTED_FORMATS", "detect_format", "load_mesh"]
 
@@ -44,9 +52,15 @@ SUPPORTED_FORMATS = {
     "ply": (".ply",),
     "stl": (".stl",),
     "medit": (".mesh",),
+    "gltf": (".gltf", ".glb"),
+    "vtk": (".vtk",),
+    "vtu": (".vtu",),
+    "vtp": (".vtp",),
+    "gmsh": (".msh",),
 }
 #: The reader module of each format: ``parse(data, src, ext) -> Parsed``.
-_READERS = {"off": off, "obj": obj, "ply": ply, "stl": stl, "medit": medit}
+_READERS = {"off": off, "obj": obj, "ply": ply, "stl": stl, "medit": medit, "gltf": gltf,
+            "vtk": vtk, "vtu": vtk, "vtp": vtk, "gmsh": gmsh}
 _EXT_TO_FORMAT = {e: f for f, exts in SUPPORTED_FORMATS.items() for e in exts}
 
 
@@ -60,8 +74,10 @@ def load_mesh(path: str | os.PathLike) -> Mesh:
     Parameters
     ----------
     path : str or os.PathLike
-        An OFF, OBJ, PLY (ascii or binary) or STL (ascii or binary) file, or a Medit ``.mesh``.
-        The format is detected from the content; the extension is only a hint.
+        An OFF, OBJ, PLY (ascii or binary), STL (ascii or binary), Medit ``.mesh``, glTF 2.0
+        (``.gltf``, ``.glb``), VTK (legacy ``.vtk``, ``.vtu``, ``.vtp``) or Gmsh ``.msh`` file
+        (:data:`SUPPORTED_FORMATS`). The format is detected from the content; the extension is
+        only a hint.
 
     Returns
     -------
@@ -94,10 +110,15 @@ def load_mesh(path: str | os.PathLike) -> Mesh:
     try:
         data = _read_file(src)
         ext = Path(src).suffix.lower()
+        encoding = None
+        if not _is_binary_stl(data):
+            data, encoding = transcode(data, src)
         fmt = detect_format(data)
         if fmt is None:
             raise MeshError(src, _unknown_format_message(data, ext))
         parsed = _READERS[fmt].parse(data, src, ext)
+        if encoding not in (None, "utf-8"):
+            parsed.info["encoding"] = encoding
         return _build_mesh(parsed, src, ext)
     except MeshError:
         raise
@@ -110,10 +131,12 @@ def load_mesh(path: str | os.PathLike) -> Mesh:
 
 
 def detect_format(data: bytes) -> str | None:
-    """The format of a mesh file from its first bytes: 'off', 'obj', 'ply', 'stl', 'medit' or None.
+    """The format of a mesh file from its first bytes: a key of :data:`SUPPORTED_FORMATS`
+    ('off', 'obj', 'ply', 'stl', 'medit', 'gltf', 'vtk', 'vtu', 'vtp', 'gmsh') or None.
 
     A binary STL is recognised by its size (84 + 50 × the declared triangle count, exactly),
-    so a binary STL whose 80-byte header starts with ``solid`` is still binary.
+    so a binary STL whose 80-byte header starts with ``solid`` is still binary. Text behind a
+    byte-order mark (UTF-8, UTF-16, UTF-32) is looked at as the text it encodes.
 
     Examples
     --------
@@ -124,13 +147,24 @@ def detect_format(data: bytes) -> str | None:
     >>> detect_format(b"hello") is None
     True
     """
-    if len(data) >= 84:
-        (n,) = struct.unpack_from("<I", data, 80)
-        if len(data) == 84 + 50 * n:
-            return "stl"
-    head = data[:HEADER_SCAN].lstrip(b"\xef\xbb\xbf").lstrip()
+    if _is_binary_stl(data):
+        return "stl"
+    head = data[:HEADER_SCAN]
+    try:
+        head = transcode(head, "")[0]
+    except MeshError:  # a UTF-16 head cut inside a character: look at what decodes
+        head = transcode(head[:len(head) // 4 * 4], "")[0]
+    head = head.lstrip()
     if re.match(rb"ply\r?\n", head):
         return "ply"
+    if head.startswith(b"glTF") or (head.startswith(b"{") and b'"asset"' in head):
+        return "gltf"
+    if head.startswith(b"# vtk DataFile Version"):
+        return "vtk"
+    if head.startswith((b"$MeshFormat", b"$Comments")):
+        return "gmsh"
+    if head.startswith(b"<"):
+        return vtk.xml_format(head)
     if looks_binary(head[:4096]):
         return None
     word = b""
@@ -139,7 +173,7 @@ def detect_format(data: bytes) -> str | None:
         if line:
             word = line.split(None, 1)[0]
             break
-    if re.fullmatch(rb"(ST)?C?N?4?n?OFF(BINARY)?", word):
+    if off.KEYWORD.fullmatch(word):
         return "off"
     if word == b"MeshVersionFormatted":
         return "medit"
@@ -178,8 +212,20 @@ def _read_file(src: str) -> bytes:
     return data
 
 
+def _is_binary_stl(data: bytes) -> bool:
+    return len(data) >= 84 and len(data) == 84 + 50 * struct.unpack_from("<I", data, 80)[0]
+
+
+def _names() -> str:
+    names = [f.upper() for f in SUPPORTED_FORMATS]
+    return ", ".join(names[:-1]) + " or " + names[-1]
+
+
 def _unknown_format_message(data: bytes, ext: str) -> str:
     hint = _EXT_TO_FORMAT.get(ext)
+    xml = vtk.xml_refusal(data[:HEADER_SCAN])
+    if xml:
+        return xml
     if hint == "stl" and len(data) >= 84:
         (n,) = struct.unpack_from("<I", data, 80)
         return (f"not a valid STL: as binary STL the header declares {n} triangles "
@@ -188,9 +234,9 @@ def _unknown_format_message(data: bytes, ext: str) -> str:
     start = data[:24]
     if hint:
         return (f"unparsable content: the extension says {hint.upper()} but the file ({what}, "
-                f"starting {start!r}) is not a valid OFF, OBJ, PLY or STL file")
-    return (f"unknown format: the content ({what}, starting {start!r}) is not OFF, OBJ, PLY "
-            "or STL")
+                f"starting {start!r}) is not a valid file of any format read here "
+                f"({_names()})")
+    return f"unknown format: the content ({what}, starting {start!r}) is not {_names()}"
 
 
 def _build_mesh(p: Parsed, src: str, ext: str) -> Mesh:

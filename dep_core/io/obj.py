@@ -1,5 +1,6 @@
 """Wavefront OBJ reader: ``v`` and ``f`` records (absolute and negative relative indices,
-``v/vt/vn`` corners); other records are skipped."""
+``v/vt/vn`` corners); other records are skipped. A line ending in a backslash continues on the
+next line (Rhino writes long faces so); error messages give the file line."""
 from __future__ import annotations
 
 import re
@@ -7,7 +8,17 @@ import re
 import numpy as np
 
 from ..core.errors import MeshError
-from ._parsing import Parsed, floats, gather, ints, is_int, ranges, text_lines, tokens_per_line
+from ._parsing import (
+    LineMap,
+    Parsed,
+    floats,
+    gather,
+    ints,
+    is_int,
+    ranges,
+    text_lines,
+    tokens_per_line,
+)
 
 KEYWORDS = {
     b"v", b"vt", b"vn", b"vp", b"f", b"fo", b"l", b"p", b"o", b"g", b"s", b"usemtl", b"mtllib",
@@ -19,9 +30,12 @@ KEYWORDS = {
 
 def parse(data: bytes, src: str, ext: str) -> Parsed:
     lines = [ln.strip() for ln in text_lines(data.lstrip(b"\xef\xbb\xbf"), src, "OBJ")]
-    vlines = [ln for ln in lines if ln[:2] in (b"v ", b"v\t")]
-    flines = [ln for ln in lines if ln[:2] in (b"f ", b"f\t") or ln[:3] in (b"fo ", b"fo\t")]
-    vertices = _obj_vertices(vlines, src)
+    joined = 0
+    if b"\\" in data:
+        lines, joined = _join_continuations(lines)
+    vlines = [ln for ln in lines if _is_v(ln)]
+    flines = [ln for ln in lines if _is_f(ln)]
+    vertices = _obj_vertices(vlines, lines, src)
     warnings = []
     unknown = sum(1 for ln in lines if ln and not ln.startswith(b"#")
                   and ln.split(None, 1)[0] not in KEYWORDS)
@@ -29,37 +43,85 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
         warnings.append(f"{unknown} unrecognised OBJ lines ignored")
     block = b"\n".join(flines)
     if b"-" not in block:  # no relative indices: faces do not depend on their position
-        corners, sizes = _obj_faces_absolute(flines, block, src)
+        corners, sizes = _obj_faces_absolute(flines, block, lines, src)
     else:
         corners, sizes = _obj_faces_relative(lines, src)
-    return Parsed(vertices, corners, sizes, "obj", warnings)
+    info = {"obj_continued_lines": joined} if joined else {}
+    return Parsed(vertices, corners, sizes, "obj", warnings, info)
 
 
-def _obj_vertices(vlines: list[bytes], src: str) -> np.ndarray:
+def _is_v(ln: bytes) -> bool:
+    return ln[:2] in (b"v ", b"v\t")
+
+
+def _is_f(ln: bytes) -> bool:
+    return ln[:2] in (b"f ", b"f\t") or ln[:3] in (b"fo ", b"fo\t")
+
+
+def _join_continuations(lines: list[bytes]) -> tuple[list[bytes], int]:
+    """Join every line ending in a backslash with the next one; the joined line takes the first
+    line's place and empty lines the others', so line numbers stay those of the file. Comment
+    lines do not continue."""
+    out, joined, i = [], 0, 0
+    while i < len(lines):
+        ln, parts = lines[i], []
+        while ln.endswith(b"\\") and not ln.startswith(b"#") and i + 1 < len(lines):
+            parts.append(ln[:-1])
+            i += 1
+            ln = lines[i]
+            joined += 1
+        if parts:
+            out.append(b" ".join(parts + [ln]).strip())
+            out.extend([b""] * len(parts))
+        else:
+            out.append(ln)
+        i += 1
+    return out, joined
+
+
+def _line_of(lines: list[bytes], pred, j: int) -> int:
+    """The file line number of the j-th line (0-based) for which ``pred`` holds."""
+    for n, ln in enumerate(lines):
+        if pred(ln):
+            if j == 0:
+                return n + 1
+            j -= 1
+    return len(lines)
+
+
+def _obj_vertices(vlines: list[bytes], lines: list[bytes], src: str) -> np.ndarray:
     nv = len(vlines)
     if nv == 0:
         return np.zeros((0, 3))
     block = b"\n".join(vlines)
     tokens = block.split()
     counts = tokens_per_line(block)
+    row = LineMap(counts, np.arange(nv))
+
+    def where(i: int, idx=None) -> str:
+        j = row.line(int(idx[i]) if idx is not None else i)
+        return f" on line {_line_of(lines, _is_v, j)}"
+
     short = np.flatnonzero(counts < 4)
     if short.size:
         i = int(short[0])
-        raise MeshError(src, f"OBJ vertex {i + 1} has {int(counts[i]) - 1} coordinates, "
-                        "expected 3")
+        raise MeshError(src, f"OBJ vertex {i + 1} on line {_line_of(lines, _is_v, i)} has "
+                        f"{int(counts[i]) - 1} coordinates, expected 3")
     if (counts == 4).all():  # 'v x y z' everywhere
+        idx = np.flatnonzero(np.arange(len(tokens)) % 4)
         del tokens[::4]
-        return floats(tokens, src, "OBJ vertex").reshape(nv, 3)
+        return floats(tokens, src, "OBJ vertex", lambda i: where(i, idx)).reshape(nv, 3)
     starts = np.cumsum(counts) - counts  # a 4th value (w) or a colour may follow x y z
     idx = (starts[:, None] + np.arange(1, 4)).ravel()
-    return floats(gather(tokens, idx), src, "OBJ vertex").reshape(nv, 3)
+    return floats(gather(tokens, idx), src, "OBJ vertex",
+                  lambda i: where(i, idx)).reshape(nv, 3)
 
 
 def _obj_corner_token(t: bytes) -> bytes:
     return t.split(b"/", 1)[0]  # 'v/vt/vn', 'v//vn', 'v/vt' -> 'v'
 
 
-def _obj_faces_absolute(flines, block, src) -> tuple[np.ndarray, np.ndarray]:
+def _obj_faces_absolute(flines, block, lines, src) -> tuple[np.ndarray, np.ndarray]:
     nf = len(flines)
     if nf == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
@@ -67,22 +129,32 @@ def _obj_faces_absolute(flines, block, src) -> tuple[np.ndarray, np.ndarray]:
         block = re.sub(rb"/\S*", b"", block)
     tokens = block.split()
     counts = tokens_per_line(block)
+    row = LineMap(counts, np.arange(nf))
+
+    def at(idx):
+        return lambda i: f" on line {_line_of(lines, _is_f, row.line(int(idx[i])))}"
+
     if (counts == 4).all():
-        idx = ints(tokens[1::4] + tokens[2::4] + tokens[3::4], src, "OBJ face")
+        pick = np.concatenate([np.arange(1, 4 * nf, 4), np.arange(2, 4 * nf, 4),
+                               np.arange(3, 4 * nf, 4)])
+        idx = ints(tokens[1::4] + tokens[2::4] + tokens[3::4], src, "OBJ face", at(pick))
         corners = idx.reshape(3, nf).T.ravel()
     else:
-        starts = np.cumsum(counts) - counts
-        corners = ints(gather(tokens, ranges(starts + 1, counts - 1)), src, "OBJ face")
+        pick = ranges(np.cumsum(counts) - counts + 1, counts - 1)
+        corners = ints(gather(tokens, pick), src, "OBJ face", at(pick))
     sizes = counts - 1
     if corners.size and corners.min() == 0:
-        raise MeshError(src, "OBJ face index 0 is invalid (OBJ indices start at 1)")
+        first = int(np.flatnonzero(corners == 0)[0])
+        face = int(np.searchsorted(np.cumsum(sizes), first, side="right"))
+        raise MeshError(src, f"OBJ face index 0 on line {_line_of(lines, _is_f, face)} is "
+                        "invalid (OBJ indices start at 1)")
     return corners - 1, sizes
 
 
 def _obj_faces_relative(lines, src) -> tuple[np.ndarray, np.ndarray]:
     """Faces with negative indices: -1 is the last vertex defined *before* that face."""
     corners, sizes, nv = [], [], 0
-    for ln in lines:
+    for n, ln in enumerate(lines, 1):
         head = ln[:3]
         if head[:2] in (b"v ", b"v\t"):
             nv += 1
@@ -90,10 +162,12 @@ def _obj_faces_relative(lines, src) -> tuple[np.ndarray, np.ndarray]:
             t = [_obj_corner_token(x) for x in ln.split()[1:]]
             for x in t:
                 if not is_int(x):
-                    raise MeshError(src, f"unparsable OBJ face: {x[:40]!r} is not an integer")
+                    raise MeshError(src, f"unparsable OBJ face on line {n}: {x[:40]!r} is not "
+                                    "an integer")
                 i = int(x)
                 if i == 0:
-                    raise MeshError(src, "OBJ face index 0 is invalid (OBJ indices start at 1)")
+                    raise MeshError(src, f"OBJ face index 0 on line {n} is invalid (OBJ indices "
+                                    "start at 1)")
                 corners.append(i - 1 if i > 0 else nv + i)
             sizes.append(len(t))
     try:

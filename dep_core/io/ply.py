@@ -1,5 +1,8 @@
 """PLY reader: ASCII and binary (both endians), any element and property layout, vertex
-``x y z`` and face ``vertex_indices`` (or ``vertex_index``) lists."""
+``x y z``, face ``vertex_indices`` (or ``vertex_index``) lists and triangle strips (a
+``tristrips`` element's index lists, -1 restarting a strip). Header lines that are not PLY
+keywords (free text some exporters write) are skipped with a warning; errors in ASCII data name
+the file line."""
 from __future__ import annotations
 
 import re
@@ -8,7 +11,8 @@ import struct
 import numpy as np
 
 from ..core.errors import MeshError
-from ._parsing import HEADER_SCAN, Parsed, check_size, floats, is_int
+from ._cells import strip_triangles
+from ._parsing import HEADER_SCAN, Parsed, check_size, floats, is_int, line_of_token
 
 _PLY_TYPES = {
     b"char": "i1", b"int8": "i1", b"uchar": "u1", b"uint8": "u1",
@@ -30,12 +34,13 @@ class _PlyElement:
 
 
 def parse(data: bytes, src: str, ext: str) -> Parsed:
-    fmt, elements, body_start = _ply_header(data, src)
+    fmt, elements, body_start, warnings = _ply_header(data, src)
     body = memoryview(data)[body_start:]
     if fmt == "ascii":
         min_item = {e.name: 2 * len(e.props) for e in elements}
         _check_ply_size(elements, min_item, len(body) + 1, src)
-        values = _ply_ascii(bytes(body), elements, src)
+        first_line = data.count(b"\n", 0, body_start) + 1
+        values = _ply_ascii(bytes(body), elements, src, first_line)
     else:
         endian = "<" if fmt == "binary_little_endian" else ">"
         min_item = {e.name: sum(np.dtype(p[1]).itemsize for p in e.props) for e in elements}
@@ -49,17 +54,29 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
         raise MeshError(src, "PLY 'vertex' element lacks x, y, z properties")
     vv = values[b"vertex"]
     vertices = np.stack([np.asarray(vv[c], np.float64) for c in (b"x", b"y", b"z")], axis=1)
-    face = next((e for e in elements if e.name == b"face"), None)
-    corners, sizes = np.zeros(0, np.int64), np.zeros(0, np.int64)
-    if face is not None and face.count:
-        lists = [p[0] for p in face.props if len(p) == 3]
+    all_corners, all_sizes, info = [], [], {"ply_format": fmt}
+    for e in elements:  # faces and strips in the file's element order
+        if e.name not in (b"face", b"tristrips") or not e.count:
+            continue
+        lists = [p[0] for p in e.props if len(p) == 3]
         key = next((n for n in (b"vertex_indices", b"vertex_index") if n in lists),
                    lists[0] if lists else None)
+        what = e.name.decode()
         if key is None:
-            raise MeshError(src, "PLY 'face' element has no list of vertex indices")
-        corners, sizes = values[b"face"][key]
-        corners = _as_index(corners, src)
-    return Parsed(vertices, corners, sizes, "ply", info={"ply_format": fmt})
+            raise MeshError(src, f"PLY '{what}' element has no list of vertex indices")
+        items, ks = values[e.name][key]
+        items = _as_index(items, src)
+        if e.name == b"tristrips":
+            tri = strip_triangles(items, ks, src)
+            info["ply_strip_triangles"] = int(tri.shape[0])
+            all_corners.append(tri.ravel())
+            all_sizes.append(np.full(tri.shape[0], 3, np.int64))
+        else:
+            all_corners.append(items)
+            all_sizes.append(np.asarray(ks, np.int64))
+    corners = np.concatenate(all_corners) if all_corners else np.zeros(0, np.int64)
+    sizes = np.concatenate(all_sizes) if all_sizes else np.zeros(0, np.int64)
+    return Parsed(vertices, corners, sizes, "ply", warnings, info)
 
 
 def _as_index(values: np.ndarray, src: str) -> np.ndarray:
@@ -84,39 +101,46 @@ def _ply_header(data: bytes, src: str):
     else:
         body_start = m.end()
     lines = head[:body_start].decode("latin-1").splitlines()
-    fmt, elements = None, []
-    for ln in lines[1:]:
+    fmt, elements, skipped = None, [], []
+    for n, ln in enumerate(lines[1:], 2):
         t = ln.split()
         if not t or t[0] in ("comment", "obj_info", "end_header"):
             continue
         if t[0] == "format":
             if len(t) < 2 or t[1] not in ("ascii", "binary_little_endian", "binary_big_endian"):
-                raise MeshError(src, f"unknown PLY format line {ln[:60]!r}")
+                raise MeshError(src, f"unknown PLY format on header line {n}: {ln[:60]!r}")
             fmt = t[1]
         elif t[0] == "element":
             if len(t) != 3 or not t[2].isdigit():
-                raise MeshError(src, f"unparsable PLY header line {ln[:60]!r}")
+                raise MeshError(src, f"unparsable PLY header line {n}: {ln[:60]!r}")
             elements.append(_PlyElement(t[1].encode(), int(t[2])))
         elif t[0] == "property":
             if not elements:
-                raise MeshError(src, "PLY header has a property before any element")
-            elements[-1].props.append(_ply_property(t, ln, src))
-        else:
-            raise MeshError(src, f"unparsable PLY header line {ln[:60]!r}")
+                raise MeshError(src, f"PLY header line {n} has a property before any element")
+            elements[-1].props.append(_ply_property(t, ln, n, src))
+        else:  # free text (an old Blender exporter's "Created by ..."): not PLY, skipped
+            skipped.append((n, ln))
     if fmt is None:
         raise MeshError(src, "PLY header has no 'format' line")
-    return fmt, elements, body_start
+    warnings = []
+    if skipped:
+        n, ln = skipped[0]
+        more = f" and {len(skipped) - 1} more" if len(skipped) > 1 else ""
+        warnings.append(f"PLY header line {n} ({ln.strip()[:60]!r}){more} is not a PLY keyword "
+                        "line; ignored")
+    return fmt, elements, body_start, warnings
 
 
-def _ply_property(t: list[str], ln: str, src: str) -> tuple:
+def _ply_property(t: list[str], ln: str, n: int, src: str) -> tuple:
     bt = [x.encode() for x in t]
     if len(bt) == 5 and bt[1] == b"list" and bt[2] in _PLY_TYPES and bt[3] in _PLY_TYPES:
         if _PLY_TYPES[bt[2]][0] == "f":
-            raise MeshError(src, f"PLY list count type must be an integer: {ln[:60]!r}")
+            raise MeshError(src, f"PLY list count type must be an integer (header line {n}: "
+                            f"{ln[:60]!r})")
         return (bt[4], _PLY_TYPES[bt[2]], _PLY_TYPES[bt[3]])
     if len(bt) == 3 and bt[1] in _PLY_TYPES:
         return (bt[2], _PLY_TYPES[bt[1]])
-    raise MeshError(src, f"unparsable PLY property line {ln[:60]!r}")
+    raise MeshError(src, f"unparsable PLY property on header line {n}: {ln[:60]!r}")
 
 
 def _check_ply_size(elements, min_item, have, src):
@@ -233,24 +257,30 @@ def _ply_binary_walk(body, e, endian, off, src):
     return vals, pos
 
 
-def _ply_ascii(body: bytes, elements, src: str) -> dict:
+def _ply_ascii(body: bytes, elements, src: str, first_line: int) -> dict:
     if b"\x00" in body:
         raise MeshError(src, "unparsable content: binary data inside an ascii PLY file")
     tokens = body.split()
+
+    def line(token: int) -> int:  # for messages only
+        return line_of_token(body, token, first_line)
+
     out, pos = {}, 0
     for e in elements:
         if not e.props or e.count == 0:
             out[e.name] = {p[0]: (np.zeros(0, np.int64), np.zeros(0, np.int64)) if len(p) == 3
                            else np.zeros(0) for p in e.props}
             continue
-        res = _ply_ascii_uniform(tokens, e, pos, src)
-        if res is None:
-            res = _ply_ascii_walk(tokens, e, pos, src)
+        res = _ply_ascii_uniform(tokens, e, pos, src, line)
+        if res is None:  # lists of different lengths (polygons of mixed sizes): record by record
+            res = _ply_ascii_walk(tokens, e, pos, src, line)
         out[e.name], pos = res
     return out
 
 
-def _ply_ascii_uniform(tokens, e, pos, src):
+def _ply_ascii_uniform(tokens, e, pos, src, line):
+    """Fast path: every list of the element has as many items as in its first record (else
+    None, and the caller walks the records)."""
     layout, width = [], 0  # (prop, column of count or None, first column, k)
     for p in e.props:
         if len(p) == 2:
@@ -265,10 +295,10 @@ def _ply_ascii_uniform(tokens, e, pos, src):
         layout.append((p, width, width + 1, k))
         width += 1 + k
     if pos + width * e.count > len(tokens):
-        raise MeshError(src, f"truncated PLY: the file ends inside element "
-                        f"'{e.name.decode('latin-1')}'")
-    table = floats(tokens[pos:pos + width * e.count], src,
-                    f"PLY {e.name.decode('latin-1')}").reshape(e.count, width)
+        return None
+    what = f"PLY {e.name.decode('latin-1')}"
+    table = floats(tokens[pos:pos + width * e.count], src, what,
+                   lambda i: f" on line {line(pos + i)}").reshape(e.count, width)
     vals = {}
     for p, ccol, first, k in layout:
         if ccol is None:
@@ -280,31 +310,50 @@ def _ply_ascii_uniform(tokens, e, pos, src):
     return vals, pos + width * e.count
 
 
-def _ply_ascii_walk(tokens, e, pos, src):
-    n = len(tokens)
+def _ply_ascii_walk(tokens, e, pos, src, line):
+    n, start = len(tokens), pos
+    name = e.name.decode("latin-1")
     cols = {p[0]: [] for p in e.props}
     counts = {p[0]: [] for p in e.props if len(p) == 3}
-    for _ in range(e.count):
+    for r in range(e.count):
         for p in e.props:
             if pos >= n:
-                raise MeshError(src, f"truncated PLY: the file ends inside element "
-                                f"'{e.name.decode('latin-1')}'")
+                raise MeshError(src, f"truncated PLY: the file ends inside element '{name}' "
+                                f"(record {r} of {e.count})")
             if len(p) == 2:
                 cols[p[0]].append(tokens[pos])
                 pos += 1
                 continue
             if not is_int(tokens[pos]) or int(tokens[pos]) < 0:
-                raise MeshError(src, f"unparsable PLY list length {tokens[pos][:40]!r}")
+                raise MeshError(src, f"unparsable PLY list length {tokens[pos][:40]!r} on line "
+                                f"{line(pos)}")
             k = int(tokens[pos])
             if pos + 1 + k > n:
-                raise MeshError(src, f"truncated PLY: the file ends inside element "
-                                f"'{e.name.decode('latin-1')}'")
+                raise MeshError(src, f"truncated PLY: the file ends inside element '{name}' "
+                                f"(record {r} of {e.count}, line {line(pos)})")
             cols[p[0]].extend(tokens[pos + 1:pos + 1 + k])
             counts[p[0]].append(k)
             pos += 1 + k
-    what = f"PLY {e.name.decode('latin-1')}"
+    what = f"PLY {name}"
     vals = {}
     for p in e.props:
-        v = floats(cols[p[0]], src, what)
+        where = (lambda i, key=p[0]: f" on line {line(_token_of(tokens, e, start, key, i))}")
+        v = floats(cols[p[0]], src, what, where)
         vals[p[0]] = v if len(p) == 2 else (v, np.array(counts[p[0]], np.int64))
     return vals, pos
+
+
+def _token_of(tokens, e, pos, key, i) -> int:
+    """The token index of value ``i`` of property ``key`` of element ``e`` starting at token
+    ``pos`` (walks the records again: for an error message only)."""
+    seen = 0
+    for _ in range(e.count):
+        for p in e.props:
+            k = 1 if len(p) == 2 else int(tokens[pos])
+            first = pos if len(p) == 2 else pos + 1
+            if p[0] == key and i < seen + k:
+                return first + i - seen
+            if p[0] == key:
+                seen += k
+            pos = first + k
+    return pos

@@ -1,0 +1,127 @@
+"""glTF 2.0 reader (``.gltf`` JSON with embedded or side-by-side buffers, ``.glb`` binary) through
+trimesh.
+
+The scene is flattened: every node that instances a mesh contributes that mesh's triangles with
+the node's world transform applied, in the order of trimesh's scene graph; the vertices are the
+primitives' vertices as stored (glTF splits a vertex wherever its normal or texture coordinate
+changes: those copies are kept, and reported as duplicate vertices, as in any other format).
+Primitives that are not triangles (points, lines, and triangle fans, which trimesh skips) are
+ignored with a warning; geometry compressed by an extension trimesh does not decode (Draco,
+meshopt) is refused, naming the extension, rather than read as the placeholder zeros trimesh
+would leave. trimesh's logging is kept off the terminal (docs/SPEC.md §4).
+"""
+from __future__ import annotations
+
+import io
+import json
+import os
+import struct
+
+import numpy as np
+
+from ..core.errors import MeshError
+from ._cells import library_reason
+from ._parsing import Parsed, quiet_library
+
+#: glTF primitive modes (the spec's numbering).
+MODES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES",
+         5: "TRIANGLE_STRIP", 6: "TRIANGLE_FAN"}
+#: Extensions that replace the geometry by a compressed form trimesh does not decode.
+UNDECODED = {"KHR_draco_mesh_compression": "Draco-compressed geometry",
+             "EXT_meshopt_compression": "meshopt-compressed buffers"}
+
+
+def parse(data: bytes, src: str, ext: str) -> Parsed:
+    binary = data[:4] == b"glTF"
+    tree = _json_chunk(data, src) if binary else _json_text(data, src)
+    if not isinstance(tree, dict) or "asset" not in tree:
+        raise MeshError(src, "not a glTF file: the JSON has no 'asset'")
+    version = str((tree.get("asset") or {}).get("version", ""))
+    if not version.startswith("2"):
+        raise MeshError(src, f"glTF version {version[:10]!r} is not supported (glTF 2.0 is)")
+    used = set(tree.get("extensionsUsed") or []) | set(tree.get("extensionsRequired") or [])
+    for name, what in UNDECODED.items():
+        if name in used:
+            raise MeshError(src, f"the glTF extension {name} ({what}) is not supported: export "
+                            "the file without compression")
+    skipped = {}
+    for mesh in tree.get("meshes") or []:
+        for prim in (mesh or {}).get("primitives") or []:
+            mode = (prim or {}).get("mode", 4)
+            if mode not in (4, 5):
+                name = MODES.get(mode, f"mode {mode}")
+                skipped[name] = skipped.get(name, 0) + 1
+    import trimesh
+
+    failure = None
+    with quiet_library("trimesh") as messages:
+        try:
+            resolver = trimesh.resolvers.FilePathResolver(os.path.dirname(os.path.abspath(src)))
+            scene = trimesh.load_scene(io.BytesIO(data), file_type="glb" if binary else "gltf",
+                                       resolver=resolver, process=False, skip_materials=True)
+            vertices, faces, counts = _flatten(scene, trimesh)
+        except (Exception, SystemExit) as err:  # noqa: BLE001 (trimesh: KeyError, ValueError, ...)
+            failure = err
+    if failure is not None:
+        missing = str(failure.args[0]) if isinstance(failure, KeyError) and failure.args else ""
+        if missing and "." in missing[-6:]:
+            raise MeshError(src, f"the glTF file refers to '{missing[:80]}', which is not beside "
+                            "it (a glTF's .bin buffers must be in its folder)")
+        raise MeshError(src, f"unparsable glTF file (trimesh: {library_reason(failure, messages)})")
+    placeholder = next((m for m in messages if "placeholder" in m), None)
+    if placeholder:
+        raise MeshError(src, f"glTF geometry trimesh could not decode ({placeholder[:160]})")
+    warnings = []
+    if skipped:
+        listed = ", ".join(f"{n} {k}" for k, n in skipped.items())
+        warnings.append(f"{sum(skipped.values())} glTF primitives that are not triangles ignored "
+                        f"({listed})")
+    warnings.extend(f"trimesh: {m}" for m in messages)
+    info = {"reader": "trimesh", "gltf_container": "glb" if binary else "json",
+            "gltf_mesh_instances": counts}
+    return Parsed(vertices, faces.ravel(), np.full(faces.shape[0], 3, np.int64), "gltf",
+                  warnings, info)
+
+
+def _flatten(scene, trimesh) -> tuple[np.ndarray, np.ndarray, int]:
+    """All triangle meshes of the scene in world coordinates, concatenated."""
+    vs, fs, offset, count = [], [], 0, 0
+    for node in scene.graph.nodes_geometry:
+        transform, name = scene.graph[node]
+        geom = scene.geometry.get(name)
+        if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:
+            continue
+        v = np.asarray(geom.vertices, np.float64)
+        v = trimesh.transform_points(v, transform) if not np.allclose(transform, np.eye(4),
+                                                                       rtol=0, atol=0) else v
+        vs.append(v)
+        fs.append(np.asarray(geom.faces, np.int64) + offset)
+        offset += v.shape[0]
+        count += 1
+    if not vs:
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int64), 0
+    return np.concatenate(vs), np.concatenate(fs), count
+
+
+def _json_text(data: bytes, src: str):
+    try:
+        return json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as err:
+        raise MeshError(src, f"unparsable glTF JSON ({' '.join(str(err).split())[:120]})") \
+            from None
+
+
+def _json_chunk(data: bytes, src: str):
+    """The JSON chunk of a GLB: 12-byte header, then (length, type 'JSON', bytes)."""
+    if len(data) < 20:
+        raise MeshError(src, "truncated GLB: shorter than its 20-byte header")
+    version, total = struct.unpack_from("<II", data, 4)
+    if version != 2:
+        raise MeshError(src, f"GLB container version {version} is not supported (2 is)")
+    if total > len(data):
+        raise MeshError(src, f"truncated GLB: the header declares {total} bytes but the file "
+                        f"has {len(data)}")
+    length, kind = struct.unpack_from("<I4s", data, 12)
+    if kind != b"JSON" or 20 + length > len(data):
+        raise MeshError(src, "unparsable GLB: the first chunk is not a complete JSON chunk")
+    return _json_text(data[20:20 + length], src)
