@@ -144,6 +144,15 @@ def meshio_blocks(mesh) -> list:
 def library_reason(err: BaseException, messages: list[str]) -> str:
     """A one-line reason from a library's exception (or, if it has no text, what it printed)."""
     text = "" if isinstance(err, SystemExit) else " ".join(str(err).split())
+    if isinstance(err, KeyError) and text:
+        text = f"missing key {text}"
     if not text:
-        text = next((m for m in messages if m), "") or type(err).__name__
+        text = next((m for m in messages if m), "")
+    if not text:  # a bare assertion or the like: say where the library gave up
+        import traceback
+
+        frames = traceback.extract_tb(err.__traceback__)
+        where = frames[-1] if frames else None
+        text = type(err).__name__ + (f" in {where.name} ({where.filename.rsplit('/', 1)[-1]}:"
+                                     f"{where.lineno})" if where else "")
     return text[:200]

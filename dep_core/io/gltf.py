@@ -7,8 +7,8 @@ primitives' vertices as stored (glTF splits a vertex wherever its normal or text
 changes: those copies are kept, and reported as duplicate vertices, as in any other format).
 Primitives that are not triangles (points, lines, and triangle fans, which trimesh skips) are
 ignored with a warning; geometry compressed by an extension trimesh does not decode (Draco,
-meshopt) is refused, naming the extension, rather than read as the placeholder zeros trimesh
-would leave. trimesh's logging is kept off the terminal (docs/SPEC.md §4).
+meshopt) with no uncompressed fallback is refused, naming the extension, rather than read as
+the placeholder zeros trimesh would leave. trimesh's logging is kept off the terminal (docs/SPEC.md §4).
 """
 from __future__ import annotations
 
@@ -36,20 +36,26 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
     tree = _json_chunk(data, src) if binary else _json_text(data, src)
     if not isinstance(tree, dict) or "asset" not in tree:
         raise MeshError(src, "not a glTF file: the JSON has no 'asset'")
-    version = str((tree.get("asset") or {}).get("version", ""))
+    asset = tree.get("asset")
+    version = str(asset.get("version", "")) if isinstance(asset, dict) else ""
     if not version.startswith("2"):
         raise MeshError(src, f"glTF version {version[:10]!r} is not supported (glTF 2.0 is)")
-    used = set(tree.get("extensionsUsed") or []) | set(tree.get("extensionsRequired") or [])
+    # an extension only "used" comes with uncompressed fallback data, which trimesh reads; a
+    # "required" one has none (and trimesh would leave placeholder zeros)
+    required = tree.get("extensionsRequired") or []
+    required = {r for r in required if isinstance(r, str)} if isinstance(required, list) else set()
     for name, what in UNDECODED.items():
-        if name in used:
+        if name in required:
             raise MeshError(src, f"the glTF extension {name} ({what}) is not supported: export "
                             "the file without compression")
     skipped = {}
-    for mesh in tree.get("meshes") or []:
-        for prim in (mesh or {}).get("primitives") or []:
-            mode = (prim or {}).get("mode", 4)
+    meshes = tree.get("meshes") or []
+    for mesh in meshes if isinstance(meshes, list) else []:
+        prims = mesh.get("primitives") if isinstance(mesh, dict) else None
+        for prim in prims if isinstance(prims, list) else []:
+            mode = prim.get("mode", 4) if isinstance(prim, dict) else 4
             if mode not in (4, 5):
-                name = MODES.get(mode, f"mode {mode}")
+                name = MODES.get(mode, f"mode {mode}") if isinstance(mode, int) else "bad mode"
                 skipped[name] = skipped.get(name, 0) + 1
     import trimesh
 
@@ -63,7 +69,8 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
         except (Exception, SystemExit) as err:  # noqa: BLE001 (trimesh: KeyError, ValueError, ...)
             failure = err
     if failure is not None:
-        missing = str(failure.args[0]) if isinstance(failure, KeyError) and failure.args else ""
+        missing = str(failure.args[0]) if isinstance(failure, (KeyError, FileNotFoundError)) \
+            and failure.args else ""
         if missing and "." in missing[-6:]:
             raise MeshError(src, f"the glTF file refers to '{missing[:80]}', which is not beside "
                             "it (a glTF's .bin buffers must be in its folder)")

@@ -8,11 +8,17 @@ mesh without surface elements is refused (docs/SPEC.md §4).
 """
 from __future__ import annotations
 
+import os
 import re
+import tempfile
 
 from ..core.errors import MeshError
 from ._cells import from_blocks, library_reason, meshio_blocks
 from ._parsing import HEADER_SCAN, Parsed, check_size, quiet_library
+
+
+_DATA_SECTION = re.compile(rb"(?s)(?:^|(?<=\n))\$(NodeData|ElementData|ElementNodeData)[ \t]*\r?\n"
+                           rb".*?\$End\1[ \t]*(?:\r?\n|$)")
 
 
 def parse(data: bytes, src: str, ext: str) -> Parsed:
@@ -29,22 +35,36 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
     nodes = re.search(rb"\$Nodes\s+(\d+)(?:\s+(\d+))?", data)
     elems = re.search(rb"\$Elements\s+(\d+)(?:\s+(\d+))?", data)
     v4 = version.startswith("4")
+    declared = []
     for found, per in ((nodes, 8), (elems, 4)):
+        count = None
         if found is not None:
             count = int(found.group(2) if v4 and found.group(2) else found.group(1))
             need += per * count
+        declared.append(count)
+    if declared[0] == 0:
+        raise MeshError(src, "the mesh has no vertices (the Gmsh file declares 0 nodes)")
     check_size(src, "Gmsh node and element counts", need, len(data))
     import meshio
 
     failure = None
-    with quiet_library("meshio") as messages:
+    # the post-processing sections (fields on nodes and elements) are not needed, and meshio
+    # refuses files whose field sizes it does not expect: read the mesh without them
+    stripped = _DATA_SECTION.sub(b"", data) if _DATA_SECTION.search(data) else None
+    with quiet_library("meshio") as messages, tempfile.TemporaryDirectory() as tmp:
+        target = src
+        if stripped is not None:
+            target = os.path.join(tmp, "mesh.msh")
+            with open(target, "wb") as fh:
+                fh.write(stripped)
         try:
-            mesh = meshio.read(src, file_format="gmsh")
+            mesh = meshio.read(target, file_format="gmsh")
         except (Exception, SystemExit) as err:  # noqa: BLE001 (meshio may even call sys.exit)
             failure = err
     if failure is not None:
         raise MeshError(src, f"unparsable Gmsh file (meshio: {library_reason(failure, messages)})")
     info = {"reader": "meshio", "gmsh_version": version,
+            "gmsh_data_sections_skipped": stripped is not None,
             "gmsh_encoding": "binary" if binary else "ascii"}
     parsed = from_blocks(mesh.points, meshio_blocks(mesh), src, "gmsh", "Gmsh file", info)
     parsed.warnings.extend(f"meshio: {m}" for m in messages)

@@ -43,6 +43,10 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
         raise MeshError(src, "unparsable Medit file" + (f" (libigl: {said})" if said else ""))
     v = np.asarray(v, np.float64)
     f = np.asarray(f, np.int64)
+    tets = np.asarray(_tets)
+    if f.size == 0 and tets.size:
+        raise MeshError(src, f"a volume mesh ({tets.shape[0]} tetrahedra) with no triangles: DEP "
+                        "needs a surface mesh (extract its boundary first)")
     if f.size and f.shape[1] != 3:
         raise MeshError(src, "Medit file: expected triangles")
     return Parsed(v, f.ravel(), np.full(f.shape[0], 3, np.int64), "medit",

@@ -167,19 +167,27 @@ def detect_format(data: bytes) -> str | None:
         return vtk.xml_format(head)
     if looks_binary(head[:4096]):
         return None
-    word = b""
-    for line in head[:65536].splitlines():  # the first word that is not a comment
+    words = []  # the first word of the first lines that are not comments
+    for line in head[:65536].splitlines():
         line = line.split(b"#", 1)[0].strip()
         if line:
-            word = line.split(None, 1)[0]
-            break
+            words.append(line.split(None, 1)[0])
+            if len(words) > 8:
+                break
+    word = words[0] if words else b""
     if off.KEYWORD.fullmatch(word):
         return "off"
     if word == b"MeshVersionFormatted":
         return "medit"
     if word == b"solid":
         return "stl"
-    return "obj" if word in obj.KEYWORDS else None
+    if word in obj.KEYWORDS:
+        return "obj"
+    # a stray line of free text before the OBJ records (an old exporter's credits)
+    if any(w in (b"v", b"f", b"vn", b"vt") for w in words[1:]) and \
+            sum(w not in obj.KEYWORDS for w in words) <= 2:
+        return "obj"
+    return None
 
 
 # --------------------------------------------------------------------------------------------
@@ -231,6 +239,13 @@ def _unknown_format_message(data: bytes, ext: str) -> str:
         return (f"not a valid STL: as binary STL the header declares {n} triangles "
                 f"({84 + 50 * n} bytes) but the file has {len(data)} bytes (truncated or corrupt)")
     what = "binary data" if looks_binary(data[:4096]) else "text"
+    if what == "text":
+        lines = [ln.strip() for ln in data[:HEADER_SCAN].splitlines() if ln.strip()]
+        if lines and all(ln.startswith(b"#") for ln in lines) and len(data) <= HEADER_SCAN:
+            return "the file holds only comments (no vertices, no faces)"
+        if hint == "obj" and lines and lines[0].split()[0] in (b"P", b"L"):
+            return ("an MNI (BIC) surface .obj, not a Wavefront OBJ: this format is not read "
+                    "here")
     start = data[:24]
     if hint:
         return (f"unparsable content: the extension says {hint.upper()} but the file ({what}, "

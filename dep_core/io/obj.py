@@ -35,8 +35,12 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
         lines, joined = _join_continuations(lines)
     vlines = [ln for ln in lines if _is_v(ln)]
     flines = [ln for ln in lines if _is_f(ln)]
-    vertices = _obj_vertices(vlines, lines, src)
+    planar: list = []
+    vertices = _obj_vertices(vlines, lines, src, planar)
     warnings = []
+    if planar:
+        warnings.append("the OBJ vertices have two coordinates (x y): read as a planar mesh, "
+                        "z = 0")
     unknown = sum(1 for ln in lines if ln and not ln.startswith(b"#")
                   and ln.split(None, 1)[0] not in KEYWORDS)
     if unknown:
@@ -89,7 +93,8 @@ def _line_of(lines: list[bytes], pred, j: int) -> int:
     return len(lines)
 
 
-def _obj_vertices(vlines: list[bytes], lines: list[bytes], src: str) -> np.ndarray:
+def _obj_vertices(vlines: list[bytes], lines: list[bytes], src: str,
+                  planar: list) -> np.ndarray:
     nv = len(vlines)
     if nv == 0:
         return np.zeros((0, 3))
@@ -102,6 +107,11 @@ def _obj_vertices(vlines: list[bytes], lines: list[bytes], src: str) -> np.ndarr
         j = row.line(int(idx[i]) if idx is not None else i)
         return f" on line {_line_of(lines, _is_v, j)}"
 
+    if (counts == 3).all():  # 'v x y' everywhere: a planar mesh (PyMesh writes 2D OBJ so)
+        tokens = [t for i, t in enumerate(tokens) if i % 3]
+        xy = floats(tokens, src, "OBJ vertex", lambda i: where(i // 2 * 3 + 1 + i % 2))
+        planar.append(nv)
+        return np.concatenate([xy.reshape(nv, 2), np.zeros((nv, 1))], axis=1)
     short = np.flatnonzero(counts < 4)
     if short.size:
         i = int(short[0])

@@ -12,7 +12,15 @@ import numpy as np
 
 from ..core.errors import MeshError
 from ._cells import strip_triangles
-from ._parsing import HEADER_SCAN, Parsed, check_size, floats, is_int, line_of_token
+from ._parsing import (
+    HEADER_SCAN,
+    Parsed,
+    check_size,
+    floats,
+    is_float,
+    is_int,
+    line_of_token,
+)
 
 _PLY_TYPES = {
     b"char": "i1", b"int8": "i1", b"uchar": "u1", b"uint8": "u1",
@@ -40,7 +48,7 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
         min_item = {e.name: 2 * len(e.props) for e in elements}
         _check_ply_size(elements, min_item, len(body) + 1, src)
         first_line = data.count(b"\n", 0, body_start) + 1
-        values = _ply_ascii(bytes(body), elements, src, first_line)
+        values = _ply_ascii(bytes(body), elements, src, first_line, warnings)
     else:
         endian = "<" if fmt == "binary_little_endian" else ">"
         min_item = {e.name: sum(np.dtype(p[1]).itemsize for p in e.props) for e in elements}
@@ -153,8 +161,7 @@ def _ply_binary(body: memoryview, elements, endian: str, src: str) -> dict:
     out, off = {}, 0
     for e in elements:
         if not e.props or e.count == 0:
-            out[e.name] = {p[0]: (np.zeros(0, np.int64), np.zeros(0, np.int64)) if len(p) == 3
-                           else np.zeros(0) for p in e.props}
+            out[e.name] = _empty(e)
             continue
         if not e.has_lists:
             dt = np.dtype([(f"p{i}", endian + p[1]) for i, p in enumerate(e.props)])
@@ -257,7 +264,7 @@ def _ply_binary_walk(body, e, endian, off, src):
     return vals, pos
 
 
-def _ply_ascii(body: bytes, elements, src: str, first_line: int) -> dict:
+def _ply_ascii(body: bytes, elements, src: str, first_line: int, warnings: list) -> dict:
     if b"\x00" in body:
         raise MeshError(src, "unparsable content: binary data inside an ascii PLY file")
     tokens = body.split()
@@ -266,16 +273,72 @@ def _ply_ascii(body: bytes, elements, src: str, first_line: int) -> dict:
         return line_of_token(body, token, first_line)
 
     out, pos = {}, 0
+    try:
+        for e in elements:
+            if not e.props or e.count == 0:
+                out[e.name] = _empty(e)
+                continue
+            res = _ply_ascii_uniform(tokens, e, pos, src, line)
+            if res is None:  # lists of different lengths (mixed polygon sizes): record by record
+                res = _ply_ascii_walk(tokens, e, pos, src, line)
+            out[e.name], pos = res
+    except MeshError as err:
+        # Some writers put values the header does not declare at the end of a record's line
+        # (VCGLIB's texture numbers): read one record per line, as trimesh does, if that fits.
+        by_line = _ply_ascii_lines(body, elements, first_line)
+        if by_line is None:
+            raise err from None
+        out, extra = by_line
+        warnings.append(f"{extra} PLY records have more values on their line than the header "
+                        "declares; read one record per line, the extra values ignored")
+    return out
+
+
+def _empty(e) -> dict:
+    return {p[0]: (np.zeros(0, np.int64), np.zeros(0, np.int64)) if len(p) == 3 else np.zeros(0)
+            for p in e.props}
+
+
+def _ply_ascii_lines(body: bytes, elements, first_line: int):
+    """The ASCII body read one record per line, ignoring values after a record on its line:
+    ``(values, number of lines with extra values)``, or None if the lines do not fit."""
+    lines = [ln.split() for ln in body.split(b"\n") if ln.strip()]
+    out, i, extra = {}, 0, 0
     for e in elements:
         if not e.props or e.count == 0:
-            out[e.name] = {p[0]: (np.zeros(0, np.int64), np.zeros(0, np.int64)) if len(p) == 3
-                           else np.zeros(0) for p in e.props}
+            out[e.name] = _empty(e)
             continue
-        res = _ply_ascii_uniform(tokens, e, pos, src, line)
-        if res is None:  # lists of different lengths (polygons of mixed sizes): record by record
-            res = _ply_ascii_walk(tokens, e, pos, src, line)
-        out[e.name], pos = res
-    return out
+        if i + e.count > len(lines):
+            return None
+        cols = {p[0]: [] for p in e.props}
+        counts = {p[0]: [] for p in e.props if len(p) == 3}
+        for t in lines[i:i + e.count]:
+            pos = 0
+            for p in e.props:
+                if len(p) == 2:
+                    if pos >= len(t):
+                        return None
+                    cols[p[0]].append(t[pos])
+                    pos += 1
+                    continue
+                if pos >= len(t) or not is_int(t[pos]) or int(t[pos]) < 0:
+                    return None
+                k = int(t[pos])
+                if pos + 1 + k > len(t):
+                    return None
+                cols[p[0]].extend(t[pos + 1:pos + 1 + k])
+                counts[p[0]].append(k)
+                pos += 1 + k
+            extra += pos < len(t)
+        i += e.count
+        vals = {}
+        for p in e.props:
+            if not all(map(is_float, cols[p[0]])):
+                return None
+            v = np.array(list(map(float, cols[p[0]])), np.float64)
+            vals[p[0]] = v if len(p) == 2 else (v, np.array(counts[p[0]], np.int64))
+        out[e.name] = vals
+    return out, extra
 
 
 def _ply_ascii_uniform(tokens, e, pos, src, line):

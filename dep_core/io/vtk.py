@@ -77,27 +77,46 @@ _SECTION = re.compile(rb"(?m)^[ \t]*(POINTS|CELLS|POLYGONS|TRIANGLE_STRIPS|LINES
 
 
 def _legacy(data: bytes, src: str) -> Parsed:
-    lines = data[:4096].split(b"\n", 4)
-    if len(lines) < 4:
+    head = data[:4096]
+    lines = head.split(b"\n", 2)
+    if len(lines) < 3:
         raise MeshError(src, "truncated VTK file: the header ends before its DATASET line")
     version = lines[0].strip()[len(b"# vtk DataFile Version"):].strip().decode("latin-1")
-    encoding = lines[2].strip().upper()
-    if encoding not in (b"ASCII", b"BINARY"):
-        raise MeshError(src, "unparsable VTK header on line 3: expected ASCII or BINARY, got "
-                        f"{lines[2].strip()[:40]!r}")
+    enc = re.search(rb"(?m)^[ \t]*(ASCII|BINARY)[ \t]*\r?$", lines[2], re.I)
+    if enc is None:
+        raise MeshError(src, "unparsable VTK header: no ASCII or BINARY line after the title")
+    binary = enc.group(1).upper() == b"BINARY"
     m = re.search(rb"(?m)^[ \t]*DATASET[ \t]+(\w+)", data[:HEADER_SCAN])
     if m is None:
         if re.search(rb"(?m)^[ \t]*FIELD\b", data[:HEADER_SCAN]):
             raise MeshError(src, "a VTK file with field data only (no DATASET): not a mesh")
         raise MeshError(src, "unparsable VTK file: no DATASET line")
     dataset = m.group(1).decode("latin-1").upper()
-    _check_legacy_size(data, src, binary=encoding == b"BINARY", v5=version.startswith("5"))
+    _check_legacy_size(data, src, binary=binary, v5=version.startswith("5"))
+    info = {"vtk_version": version, "vtk_dataset": dataset}
     if dataset == "POLYDATA":
-        return _with_vtk(src, "vtk", "VTK PolyData", vtk_version=version)
-    if dataset in ("STRUCTURED_POINTS", "RECTILINEAR_GRID"):
-        raise MeshError(src, f"a VTK {dataset} dataset (an image or volume grid), not a surface "
-                        "mesh")
-    return _with_meshio(src, "vtk", "vtk", f"VTK {dataset}", vtk_version=version)
+        return _with_vtk(src, "vtk", "VTK PolyData", **info)
+    if dataset in ("STRUCTURED_POINTS", "STRUCTURED_GRID", "RECTILINEAR_GRID"):
+        _check_grid(data, src, dataset)
+    declared = re.search(rb"(?m)^[ \t]*CELL_TYPES[ \t]+(\d+)", data)
+    cells = int(declared.group(1)) if declared else None
+    return _with_meshio(src, "vtk", "vtk", f"VTK {dataset}", cells, **info)
+
+
+def _check_grid(data: bytes, src: str, dataset: str) -> None:
+    """A structured grid's points are implicit (dimensions, origin, spacing): a 3D grid is a
+    volume, and a grid must not declare far more points than the file could describe."""
+    m = re.search(rb"(?m)^[ \t]*DIMENSIONS[ \t]+(\d+)[ \t]+(\d+)[ \t]+(\d+)", data[:HEADER_SCAN])
+    if m is None:
+        raise MeshError(src, f"unparsable VTK {dataset} file: no DIMENSIONS line")
+    dims = [int(x) for x in m.groups()]
+    if min(dims) > 1:
+        raise MeshError(src, f"a 3D VTK {dataset} grid ({dims[0]} x {dims[1]} x {dims[2]} "
+                        "points): a volume, not a surface mesh")
+    n = dims[0] * dims[1] * dims[2]
+    if n > max(10 ** 6, 10 * len(data)):
+        raise MeshError(src, f"the VTK {dataset} grid declares {n} points, far more than a "
+                        f"{len(data)}-byte file describes (corrupt header?)")
 
 
 def _check_legacy_size(data: bytes, src: str, binary: bool, v5: bool) -> None:
@@ -111,37 +130,61 @@ def _check_legacy_size(data: bytes, src: str, binary: bool, v5: bool) -> None:
             need += 3 * a * per
         elif kw == b"CELL_TYPES":
             need += a * per
-        elif v5 and kw != b"CELL_TYPES":  # offsets and connectivity arrays
+        elif v5:  # offsets and connectivity arrays
             need += (a + b) * per
         else:  # n cells, size = n + total corners
             need += b * per
     check_size(src, "VTK section sizes", need, len(data))
 
 
+def _xml_cells(src: str) -> int | None:
+    """The number of cells a .vtu declares (the sum over its pieces), from its first MiB."""
+    try:
+        with open(src, "rb") as fh:
+            head = fh.read(HEADER_SCAN)
+    except OSError:
+        return None
+    found = re.findall(rb"<Piece\b[^>]*?\bNumberOfCells\s*=\s*[\"'](\d+)[\"']", head)
+    return sum(int(x) for x in found) if found else None
+
+
 # --------------------------------------------------------------------------------------------
 # the readers
 # --------------------------------------------------------------------------------------------
 
-def _with_meshio(src: str, fmt: str, meshio_format: str, what: str, **info) -> Parsed:
+class _Unreadable(Exception):
+    """The library could not read the file (as opposed to: read it, and it is no surface)."""
+
+
+def _with_meshio(src: str, fmt: str, meshio_format: str, what: str,
+                 declared_cells: int | None = None, **info) -> Parsed:
     import meshio
 
+    if fmt == "vtu" and declared_cells is None:
+        declared_cells = _xml_cells(src)
     failure = None
     with quiet_library("meshio") as messages:
         try:
             mesh = meshio.read(src, file_format=meshio_format)
         except (Exception, SystemExit) as err:  # noqa: BLE001 (meshio may even call sys.exit)
-            failure = err
+            failure = library_reason(err, messages)
+    if failure is None and declared_cells is not None:
+        got = sum(len(b.data) for b in mesh.cells)
+        if got < declared_cells:  # meshio skips the cell types it does not know
+            failure = (f"it read {got} of the {declared_cells} cells; the others are of a type "
+                       "meshio does not read")
     if failure is not None:
-        if _vtk_available():  # what meshio cannot read (triangle strips, ...), VTK may
+        if _vtk_available():  # what meshio cannot read (triangle strips, ...), VTK reads
             try:
-                parsed = _with_vtk(src, fmt, what, **info)
-            except MeshError:
+                points, blocks = _vtk_read(src, fmt, what)
+            except _Unreadable:
                 pass
             else:
-                parsed.info["meshio_failed"] = library_reason(failure, messages)
-                return parsed
-        raise MeshError(src, f"unparsable {what} file (meshio: "
-                        f"{library_reason(failure, messages)})")
+                return from_blocks(points, blocks, src, fmt, f"{what} file",
+                                   {"reader": "vtk", "meshio_failed": failure, **info})
+        elif declared_cells is not None and "does not read" in failure:
+            raise MeshError(src, f"{what}: meshio {failure}; VTK reads them but {_VTK_MISSING}")
+        raise MeshError(src, f"unparsable {what} file (meshio: {failure})")
     parsed = from_blocks(mesh.points, meshio_blocks(mesh), src, fmt, f"{what} file",
                          {"reader": "meshio", **info})
     parsed.warnings.extend(f"meshio: {m}" for m in messages)
@@ -159,11 +202,20 @@ def _vtk_available() -> bool:
 
 def _with_vtk(src: str, fmt: str, what: str, **info) -> Parsed:
     try:
+        points, blocks = _vtk_read(src, fmt, what)
+    except _Unreadable as err:
+        raise MeshError(src, str(err)) from None
+    return from_blocks(points, blocks, src, fmt, f"{what} file", {"reader": "vtk", **info})
+
+
+def _vtk_read(src: str, fmt: str, what: str):
+    """(points, cell blocks) read by VTK; raises _Unreadable with the one-line reason."""
+    try:
         from vtkmodules.vtkCommonCore import vtkCommand, vtkObject
         from vtkmodules.vtkIOLegacy import vtkDataSetReader
         from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLUnstructuredGridReader
     except ImportError:
-        raise MeshError(src, f"{what} {_VTK_MISSING}") from None
+        raise _Unreadable(f"{what} {_VTK_MISSING}") from None
     if fmt == "vtp":
         reader = vtkXMLPolyDataReader()
     elif fmt == "vtu":
@@ -191,10 +243,20 @@ def _with_vtk(src: str, fmt: str, what: str, **info) -> Parsed:
     if errors or out is None or out.GetNumberOfPoints() == 0 and out.GetNumberOfCells() == 0:
         said = next((_vtk_text(e) for e in errors if e), "") or next(
             (m for m in messages if m), "no data")
-        raise MeshError(src, f"unparsable {what} file (VTK: {said[:200]})")
+        raise _Unreadable(f"unparsable {what} file (VTK: {said[:200]})")
+    if hasattr(out, "GetPolys"):
+        blocks = _poly_blocks(out)
+    else:
+        if not hasattr(out, "GetCellTypesArray"):  # a structured dataset: as an unstructured one
+            from vtkmodules.vtkFiltersCore import vtkAppendFilter
+
+            append = vtkAppendFilter()
+            append.AddInputData(out)
+            append.Update()
+            out = append.GetOutput()
+        blocks = _grid_blocks(out)
     points = _np(out.GetPoints().GetData()) if out.GetPoints() is not None else np.zeros((0, 3))
-    blocks = _poly_blocks(out) if hasattr(out, "GetPolys") else _grid_blocks(out)
-    return from_blocks(points, blocks, src, fmt, f"{what} file", {"reader": "vtk", **info})
+    return points, blocks
 
 
 def _vtk_text(message: str) -> str:

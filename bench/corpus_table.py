@@ -1,0 +1,250 @@
+"""The table of docs/real_world_corpus.md: what ``load_mesh`` makes of real mesh files from the
+public test folders of mesh libraries, against trimesh, meshio, pyvista and libigl (issue 13).
+
+    python bench/corpus_table.py [--mirror DIR] [--work DIR] [--max-bytes N] [--markdown FILE]
+
+``--mirror`` holds bare git clones named ``owner+name/repo`` (or ``owner+name/repo/.git``), as
+the project's fetch tool leaves them: mikedh/trimesh, assimp/assimp, pyvista/vtk-data,
+libigl/libigl-tutorial-data, alecjacobson/common-3d-test-models, PyMesh/PyMesh, nschloe/meshio.
+Every file with a mesh extension that is present (not a Git LFS pointer, not left out of the
+clone) and at most ``--max-bytes`` is extracted (with the other files of its folder that a glTF
+or OBJ may refer to); runs of more than 8 numbered frames of one data set are thinned to the
+first 3. Each file is read by ``load_mesh`` and by each reference that knows its extension
+(tests/reference_readers.py says how counts are taken). Verdicts:
+
+* **equal**: loaded, with the vertex and triangle counts of a reference that read it as a
+  surface;
+* **equal geometry**: loaded with the triangle count of a reference and as many distinct vertex
+  positions, where every reference that read it splits vertices at texture seams (trimesh and
+  VTK do, for OBJ and PLY files with per-corner texture coordinates) so that no raw vertex
+  count is comparable;
+* **refused**: a reference read a surface, ``load_mesh`` refused with a reason (the table gives
+  it; each is one of the refusals docs/SPEC.md §4 lists);
+* **mismatch**: loaded with counts no reference gives, or refused although ...: none is
+  acceptable;
+* **not a surface**: no reference read a surface (points, lines, volumes, unreadable), and
+  ``load_mesh`` refused too; **read, others did not**: ``load_mesh`` read a surface no reference
+  read (listed for review).
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from collections import Counter
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))
+
+MESH_EXT = {".off", ".obj", ".ply", ".stl", ".mesh", ".glb", ".gltf", ".vtk", ".vtu", ".vtp",
+            ".msh"}
+SIDE_EXT = {".bin", ".mtl"}
+#: (repository, licence of its test files as the repository states it)
+SOURCES = [
+    ("mikedh/trimesh", "MIT (the repository's LICENSE.md; some models have their own origin)"),
+    ("assimp/assimp", "BSD-3-Clause for test/models (test/models-nonbsd: other licences)"),
+    ("pyvista/vtk-data", "Apache-2.0 (the repository's LICENSE; data from VTKData)"),
+    ("libigl/libigl-tutorial-data", "per file, see its README (sources partly unknown)"),
+    ("alecjacobson/common-3d-test-models", "per model, see its README"),
+    ("PyMesh/PyMesh", "MPL-2.0 (the project's licence)"),
+    ("nschloe/meshio", "MIT (test meshes are Git LFS pointers: none present)"),
+]
+
+
+def _git_dir(mirror: Path, repo: str) -> Path | None:
+    base = mirror / repo.replace("/", "+") / "repo"
+    for d in (base, base / ".git"):
+        if (d / "HEAD").is_file() and (d / "objects").is_dir():
+            return d
+    return None
+
+
+def _git(gd: Path, *args, binary=False):
+    out = subprocess.run(["git", f"--git-dir={gd}", *args], capture_output=True, check=True)
+    return out.stdout if binary else out.stdout.decode("utf-8", "replace")
+
+
+def _thin(paths: list[str]) -> list[str]:
+    groups: dict[tuple, list[str]] = {}
+    for p in paths:
+        d, name = p.rsplit("/", 1) if "/" in p else ("", p)
+        groups.setdefault((d, re.sub(r"\d+", "#", name)), []).append(p)
+    keep = set()
+    for members in groups.values():
+        members.sort()
+        keep.update(members if len(members) <= 8 else members[:3])
+    return [p for p in paths if p in keep]
+
+
+def collect(mirror: Path, work: Path, max_bytes: int) -> list[dict]:
+    files = []
+    for repo, licence in SOURCES:
+        gd = _git_dir(mirror, repo)
+        if gd is None:
+            print(f"[corpus] {repo}: no clone under {mirror}, skipped", file=sys.stderr)
+            continue
+        commit = _git(gd, "rev-parse", "HEAD").strip()
+        listing = []
+        for line in _git(gd, "ls-tree", "-r", "-l", "HEAD").splitlines():
+            meta, path = line.split("\t", 1)
+            _mode, kind, sha, size = meta.split()
+            listing.append((path, sha, size))
+        by_dir: dict[str, list] = {}
+        for path, sha, size in listing:
+            by_dir.setdefault(path.rsplit("/", 1)[0] if "/" in path else "", []).append(
+                (path, sha, size))
+        candidates = [p for p, _, size in listing if Path(p).suffix.lower() in MESH_EXT
+                      and size.isdigit() and int(size) <= max_bytes]
+        sizes = {p: size for p, _, size in listing}
+        for path in _thin(candidates):
+            data = _git(gd, "cat-file", "blob", f"HEAD:{path}", binary=True) \
+                if _present(gd, path) else None
+            if data is None or data.startswith(b"version https://git-lfs"):
+                continue
+            target = work / repo.replace("/", "+") / path
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(data)
+            if Path(path).suffix.lower() in (".gltf", ".obj"):
+                folder = path.rsplit("/", 1)[0] if "/" in path else ""
+                for side, _sha, size in by_dir.get(folder, []):
+                    if Path(side).suffix.lower() in SIDE_EXT and size.isdigit() and \
+                            int(size) <= max_bytes and _present(gd, side):
+                        (work / repo.replace("/", "+") / side).write_bytes(
+                            _git(gd, "cat-file", "blob", f"HEAD:{side}", binary=True))
+            files.append({"repo": repo, "commit": commit, "path": path, "licence": licence,
+                          "bytes": int(sizes[path]), "file": target})
+    return files
+
+
+def _present(gd: Path, path: str) -> bool:
+    out = subprocess.run(["git", f"--git-dir={gd}", "cat-file", "-e", f"HEAD:{path}"],
+                         capture_output=True)
+    return out.returncode == 0
+
+
+def judge(entry: dict, workers: dict) -> dict:
+    from reference_readers import READERS, surface_counts, surface_geometry
+
+    path = entry["file"]
+    t = time.perf_counter()
+    got = workers["ours"](path)
+    seconds = time.perf_counter() - t
+    if isinstance(got, tuple):
+        ours, geometry, fmt = tuple(got[:2]), (got[2], got[1]), got[3]
+    else:
+        ours, geometry, fmt = got, None, "-"
+    refs = {name: workers[name](path) for name, (_, exts) in READERS.items()
+            if path.suffix.lower() in exts}
+    surfaces = surface_counts(refs)
+    if isinstance(ours, tuple):
+        if ours in surfaces:
+            verdict = "equal"
+        elif geometry in surface_geometry(refs):
+            verdict = "equal geometry"
+        elif surfaces:
+            verdict = "mismatch"
+        else:
+            verdict = "read, others did not"
+    elif str(ours).startswith("error: the reader crashed"):
+        verdict = "mismatch"
+    else:
+        verdict = "refused" if surfaces else "not a surface"
+    return {**entry, "ours": ours, "format": fmt, "refs": refs, "verdict": verdict,
+            "seconds": seconds}
+
+
+def _cell(v) -> str:
+    if isinstance(v, tuple):
+        return f"{v[0]} / {v[1]}" + (f" ({v[2]} pos.)" if len(v) > 2 else "")
+    if v is None:
+        return "no surface"
+    return str(v).replace("|", "\\|")[:90]
+
+
+def markdown(rows: list[dict], args) -> str:
+    counts = Counter(r["verdict"] for r in rows)
+    lines = [
+        "# Real-world mesh files (issue 13)",
+        "",
+        "What `load_mesh` makes of the mesh files in the public test folders of mesh libraries,",
+        "against trimesh, meshio, pyvista (VTK) and libigl. Made by `python "
+        "bench/corpus_table.py "
+        "--markdown docs/real_world_corpus.md`",
+        "(the module's docstring says how files are chosen and how counts are taken); files up "
+        f"to {args.max_bytes // 1_000_000} MB.",
+        "Counts are *vertices / triangles* (after triangulation; for STL the distinct corners), "
+        "with the distinct positions of the vertices in use where they matter.",
+        "",
+        f"**{len(rows)} files tried: {counts['equal']} read with the counts of a reference "
+        f"({counts['equal geometry']} more with its triangles and vertex positions, where the "
+        "references split vertices at texture seams), "
+        f"{counts['refused']} refused with a reason although a reference read a surface, "
+        f"{counts['mismatch']} mismatches; {counts['not a surface']} that no reference read "
+        f"as a surface were refused too, {counts['read, others did not']} read that no "
+        "reference read.**",
+        "",
+        "| source | verdict | count |",
+        "|---|---|---|",
+    ]
+    for (repo, verdict), n in sorted(Counter((r["repo"], r["verdict"]) for r in rows).items()):
+        lines.append(f"| {repo} | {verdict} | {n} |")
+    lines += ["", "Sources (commit read) and the licence of their test files:", ""]
+    for repo, licence in SOURCES:
+        commit = next((r["commit"] for r in rows if r["repo"] == repo), None)
+        if commit:
+            lines.append(f"- [{repo}](https://github.com/{repo}) at `{commit[:10]}`: {licence}")
+    lines += ["", "## Every file", "",
+              "| file | bytes | verdict | load_mesh | trimesh | meshio | pyvista | libigl |",
+              "|---|---|---|---|---|---|---|---|"]
+    order = {"mismatch": 0, "refused": 1, "read, others did not": 2, "equal geometry": 3,
+             "equal": 4, "not a surface": 5}
+    for r in sorted(rows, key=lambda r: (order[r["verdict"]], r["repo"], r["path"])):
+        refs = r["refs"]
+        lines.append(
+            f"| {r['repo'].split('/')[1]}:`{r['path']}` | {r['bytes']} | {r['verdict']} | "
+            f"{_cell(r['ours'])} | {_cell(refs['trimesh']) if 'trimesh' in refs else ''} | "
+            f"{_cell(refs['meshio']) if 'meshio' in refs else ''} | "
+            f"{_cell(refs['pyvista']) if 'pyvista' in refs else ''} | "
+            f"{_cell(refs['libigl']) if 'libigl' in refs else ''} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--mirror", type=Path, default=Path("/work/.mirror"))
+    ap.add_argument("--work", type=Path, default=None, help="where the files are extracted")
+    ap.add_argument("--max-bytes", type=int, default=4_000_000)
+    ap.add_argument("--markdown", type=Path, default=None, help="write the table there")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        work = args.work or Path(tmp)
+        entries = collect(args.mirror, work, args.max_bytes)
+        from reference_readers import READERS, Worker
+
+        workers = {name: Worker(name) for name in ["ours", *READERS]}
+        rows = []
+        for i, e in enumerate(entries, 1):
+            rows.append(judge(e, workers))
+            r = rows[-1]
+            print(f"[{i}/{len(entries)}] {r['verdict']:<22} {r['repo']}:{r['path']}  ours="
+                  f"{_cell(r['ours'])}  refs={ {k: _cell(v) for k, v in r['refs'].items()} }",
+                  file=sys.stderr, flush=True)
+        for w in workers.values():
+            w.close()
+        text = markdown(rows, args)
+    if args.markdown:
+        args.markdown.write_text(text)
+    else:
+        print(text)
+    counts = Counter(r["verdict"] for r in rows)
+    print(dict(counts), file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
