@@ -4,9 +4,33 @@ Argument parsing and start-up only; see :mod:`app.script` for the scripted mode 
 """
 from __future__ import annotations
 
+import importlib.util
 import os
 import sys
 from typing import Optional, Sequence
+
+#: What the window needs: the "gui" extra of pyproject.toml.
+GUI_MODULES = ("PySide6", "pyvista", "pyvistaqt", "matplotlib")
+INSTALL_HINT = ('pip install "dep-viewer[gui]" (in a clone of the source: sh scripts/dev.sh '
+                'setup)')
+
+
+def missing_gui() -> list[str]:
+    """The modules of the GUI extra that cannot be imported (empty when the viewer can start)."""
+    missing = []
+    for name in GUI_MODULES:
+        try:
+            found = importlib.util.find_spec(name) is not None
+        except (ImportError, ValueError):
+            found = False
+        if not found:
+            missing.append(name)
+    if "PySide6" not in missing:
+        try:  # installed but unusable (no Qt libraries for this platform, ...)
+            import PySide6.QtWidgets  # noqa: F401
+        except ImportError as err:
+            missing.append(f"PySide6 ({' '.join(str(err).split())[:80]})")
+    return missing
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -23,6 +47,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         args = script.parse_args(argv)
     except script.ScriptError as err:
         return script.fail(str(err))
+    missing = missing_gui()
+    if missing:  # the library without the viewer's extra: say what to install, no traceback
+        return script.fail(f"the viewer needs the GUI extra, which is not installed (missing: "
+                           f"{', '.join(missing)}): {INSTALL_HINT}")
     scripted = script.is_scripted(args) or args.map
     plan = None
     if scripted:

@@ -35,7 +35,21 @@ from typing import Optional, Sequence
 import dep_core
 
 PROG = "dep-viewer"
-RESOURCES = Path(__file__).resolve().parent.parent / "resources"
+def _resources() -> Path:
+    """Where the demo pair is: package data of ``app`` in an installed wheel (the build copies
+    ``resources/`` there, setup.py), the top-level ``resources/`` folder in a source tree."""
+    import importlib.resources
+
+    try:
+        packaged = Path(str(importlib.resources.files("app") / "resources"))
+    except (ModuleNotFoundError, TypeError):  # not importable as a package (a zip, ...)
+        packaged = None
+    if packaged is not None and (packaged / "demo_a.ply").is_file():
+        return packaged
+    return Path(__file__).resolve().parent.parent / "resources"
+
+
+RESOURCES = _resources()
 #: The bundled demo pair, opened when no mesh is given.
 DEMO_PAIR = (RESOURCES / "demo_a.ply", RESOURCES / "demo_b.ply")
 SCALE_TOLERANCE = 1e-6

@@ -26,7 +26,9 @@ from .script import DEMO_PAIR
 from .session import COLORMAPS, KIND_LABELS, KINDS, SLOTS, Session, other
 from .worker import ComputeQueue, estimate, format_bytes, format_seconds, proxy_size
 
-MESH_FILTER = "Meshes (*.ply *.off *.obj *.stl *.vtk *.mesh *.msh);;All files (*)"
+#: Every extension dep_core reads (from the library, so the dialog never offers what it cannot read)
+MESH_FILTER = ("Meshes (" + " ".join(f"*{e}" for exts in dep_core.SUPPORTED_FORMATS.values()
+                                     for e in exts) + ");;All files (*)")
 MAX_RECENT = 8
 #: The window's default size (the scripted screenshot's size, docs/SPEC.md §7: >= 1200 x 700).
 DEFAULT_SIZE = (1400, 820)

@@ -23,10 +23,8 @@ from .core.mesh import (
     icosphere as icosphere,
     mesh_from_arrays as mesh_from_arrays,
 )
-from .io.meshes import (
-    SUPPORTED_FORMATS as SUPPORTED_FORMATS,
-    load_mesh as load_mesh,
-)
+from .io.formats import SUPPORTED_FORMATS as SUPPORTED_FORMATS
+from .io.meshes import load_mesh as load_mesh
 
 # geodesics and the memory budget
 from .core.geodesics import (

@@ -80,22 +80,30 @@ def _add_compute_options(p: argparse.ArgumentParser, descriptors: Sequence[str])
 def build_parser() -> argparse.ArgumentParser:
     from ._version import __version__
 
+    from .io.formats import extensions
+
     parser = _Parser(prog=PROG, description="DEP shape descriptors (Melzi et al. 2018): "
-                     "compute, match, inspect.")
+                     "compute, match, inspect. Mesh files: " + " ".join(extensions()) + ".")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     kinds = ("dep", "onestep", "agd", "d", "hks", "wks")
 
-    p = sub.add_parser("compute", help="per-vertex descriptors of a mesh")
-    p.add_argument("mesh", metavar="MESH")
+    from .io.formats import describe
+
+    mesh_help = f"a mesh file: {describe()}; the format is read from the content"
+    p = sub.add_parser("compute", help="per-vertex descriptors of a mesh",
+                       description=f"Per-vertex descriptors of a mesh. Meshes: {describe()}.")
+    p.add_argument("mesh", metavar="MESH", help=mesh_help)
     p.add_argument("-o", "--output", required=True, metavar="OUT",
                    help="output file: .csv, .npz or .ply (a .json with provenance beside it)")
     _add_compute_options(p, kinds)
     p.set_defaults(func=cmd_compute)
 
     p = sub.add_parser("match", help="nearest-neighbour correspondence A -> B")
-    p.add_argument("a", metavar="A", help="mesh, or .npz made by `dep compute`")
-    p.add_argument("b", metavar="B", help="mesh, or .npz made by `dep compute`")
+    p.add_argument("a", metavar="A", help="mesh (any format of `dep compute`), or .npz made by "
+                   "`dep compute`")
+    p.add_argument("b", metavar="B", help="mesh (any format of `dep compute`), or .npz made by "
+                   "`dep compute`")
     p.add_argument("-o", "--output", required=True, metavar="OUT.csv")
     p.add_argument("--method", choices=("nn", "fmap"), default="nn",
                    help="nn: nearest neighbours in descriptor space (default); fmap: a "
@@ -107,8 +115,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_compute_options(p, kinds)
     p.set_defaults(func=cmd_match)
 
-    p = sub.add_parser("info", help="mesh summary and what computing on it would cost")
-    p.add_argument("mesh", metavar="MESH")
+    p = sub.add_parser("info", help="mesh summary, and the path and cost of `dep compute` on it")
+    p.add_argument("mesh", metavar="MESH", help=mesh_help)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_info)
 
@@ -386,21 +394,47 @@ def cmd_match(args) -> int:
 
 def cmd_info(args) -> int:
     from .core.descriptors import DescriptorSpec, estimate_seconds
-    from .core.geodesics import estimate_bytes, memory_budget
+    from .core.errors import MemoryBudgetError
+    from .core.geodesics import estimate_bytes, format_size, memory_budget
+    from .core.proxy import estimate_path
     from .io.meshes import load_mesh
 
     mesh = load_mesh(args.mesh)
     info = mesh.summary()
     n = mesh.n_vertices
+    spec = DescriptorSpec()  # what `dep compute MESH` computes: DEP16
     info["exact_path_bytes"] = estimate_bytes(n)
     info["memory_budget_bytes"] = memory_budget()
     info["fits_budget"] = info["exact_path_bytes"] <= info["memory_budget_bytes"]
-    info["estimated_seconds_dep16"] = round(estimate_seconds(n, DescriptorSpec()), 2)
+    info["exact_path_seconds_dep16"] = round(estimate_seconds(n, spec), 2)
+    # docs/SPEC.md §5.5: the path `dep compute` takes (§5.11) and that path's estimates
+    try:
+        plan = estimate_path(n, spec)
+    except MemoryBudgetError as err:
+        info.update(compute_path="none", proxy_size=None, estimated_seconds_dep16=None,
+                    estimated_bytes_dep16=None, compute_path_note=str(err))
+    else:
+        info["compute_path"] = plan["path"]
+        info["proxy_size"] = plan["proxy_size"]
+        info["estimated_seconds_dep16"] = round(plan["seconds"], 2)
+        info["estimated_bytes_dep16"] = plan["bytes"]
     if args.json:
         print(json.dumps(info, indent=2, default=str))
         return 0
-    width = max(len(k) for k in info)
-    for k, v in info.items():
+    human = dict(info)
+    if info["compute_path"] == "exact":
+        human["compute_path"] = "exact (all N x N distances fit the memory budget)"
+    elif info["compute_path"] == "proxy":
+        human["compute_path"] = (f"proxy of {info['proxy_size']} vertices (the exact path needs "
+                                 f"{format_size(info['exact_path_bytes'])}, over the budget of "
+                                 f"{format_size(info['memory_budget_bytes'])}; --exact forces it)")
+    if info["estimated_bytes_dep16"] is not None:
+        human["estimated_seconds_dep16"] = f"{info['estimated_seconds_dep16']} (that path)"
+        human["estimated_bytes_dep16"] = (f"{info['estimated_bytes_dep16']} "
+                                          f"({format_size(info['estimated_bytes_dep16'])}, "
+                                          "that path)")
+    width = max(len(k) for k in human)
+    for k, v in human.items():
         if k == "warnings":
             v = "; ".join(v) if v else "none"
         print(f"{k:<{width}}  {v}")

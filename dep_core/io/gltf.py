@@ -65,7 +65,7 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
             resolver = trimesh.resolvers.FilePathResolver(os.path.dirname(os.path.abspath(src)))
             scene = trimesh.load_scene(io.BytesIO(data), file_type="glb" if binary else "gltf",
                                        resolver=resolver, process=False, skip_materials=True)
-            vertices, faces, counts = _flatten(scene, trimesh)
+            vertices, faces, counts = _flatten(scene, trimesh, _node_order(tree))
         except (Exception, SystemExit) as err:  # noqa: BLE001 (trimesh: KeyError, ValueError, ...)
             failure = err
     if failure is not None:
@@ -90,10 +90,36 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
                   warnings, info)
 
 
-def _flatten(scene, trimesh) -> tuple[np.ndarray, np.ndarray, int]:
-    """All triangle meshes of the scene in world coordinates, concatenated."""
+def _node_order(tree: dict) -> dict:
+    """glTF node name -> its rank in a depth-first walk of the default scene (the file's
+    order; trimesh's scene graph has its own)."""
+    nodes = tree.get("nodes") if isinstance(tree.get("nodes"), list) else []
+    scenes = tree.get("scenes") if isinstance(tree.get("scenes"), list) else []
+    pick = tree.get("scene", 0)
+    scene = scenes[pick] if isinstance(pick, int) and 0 <= pick < len(scenes) else {}
+    roots = scene.get("nodes", []) if isinstance(scene, dict) else []
+    order, seen, stack = {}, set(), list(reversed(roots if isinstance(roots, list) else []))
+    while stack:
+        i = stack.pop()
+        if not isinstance(i, int) or not 0 <= i < len(nodes) or i in seen:
+            continue
+        seen.add(i)
+        node = nodes[i] if isinstance(nodes[i], dict) else {}
+        name = node.get("name")
+        if isinstance(name, str) and name not in order:
+            order[name] = len(order)
+        children = node.get("children", [])
+        stack.extend(reversed(children if isinstance(children, list) else []))
+    return order
+
+
+def _flatten(scene, trimesh, order: dict) -> tuple[np.ndarray, np.ndarray, int]:
+    """All triangle meshes of the scene in world coordinates, concatenated in the file's node
+    order where the names allow (trimesh's order otherwise)."""
     vs, fs, offset, count = [], [], 0, 0
-    for node in scene.graph.nodes_geometry:
+    names = list(scene.graph.nodes_geometry)
+    names.sort(key=lambda n: order.get(n, len(order)))  # stable: unknown names keep their order
+    for node in names:
         transform, name = scene.graph[node]
         geom = scene.geometry.get(name)
         if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:

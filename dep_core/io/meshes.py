@@ -42,22 +42,10 @@ from ..core.errors import MeshError
 from ..core.mesh import Mesh, mesh_from_arrays
 from . import gltf, gmsh, medit, obj, off, ply, stl, vtk
 from ._parsing import HEADER_SCAN, Parsed, looks_binary, transcode
+from .formats import SUPPORTED_FORMATS
 
 __all__ = ["SUPPORTED_FORMATS", "detect_format", "load_mesh"]
 
-#: Formats :func:`load_mesh` reads, and the extensions that go with them.
-SUPPORTED_FORMATS = {
-    "off": (".off",),
-    "obj": (".obj",),
-    "ply": (".ply",),
-    "stl": (".stl",),
-    "medit": (".mesh",),
-    "gltf": (".gltf", ".glb"),
-    "vtk": (".vtk",),
-    "vtu": (".vtu",),
-    "vtp": (".vtp",),
-    "gmsh": (".msh",),
-}
 #: The reader module of each format: ``parse(data, src, ext) -> Parsed``.
 _READERS = {"off": off, "obj": obj, "ply": ply, "stl": stl, "medit": medit, "gltf": gltf,
             "vtk": vtk, "vtu": vtk, "vtp": vtk, "gmsh": gmsh}

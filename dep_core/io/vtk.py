@@ -247,7 +247,9 @@ def _vtk_read(src: str, fmt: str, what: str):
     if hasattr(out, "GetPolys"):
         blocks = _poly_blocks(out)
     else:
-        if not hasattr(out, "GetCellTypesArray"):  # a structured dataset: as an unstructured one
+        from vtkmodules.vtkCommonDataModel import vtkUnstructuredGrid
+
+        if not isinstance(out, vtkUnstructuredGrid):  # a structured dataset: as unstructured
             from vtkmodules.vtkFiltersCore import vtkAppendFilter
 
             append = vtkAppendFilter()
@@ -257,6 +259,12 @@ def _vtk_read(src: str, fmt: str, what: str):
         blocks = _grid_blocks(out)
     points = _np(out.GetPoints().GetData()) if out.GetPoints() is not None else np.zeros((0, 3))
     return points, blocks
+
+
+def _vtk_at_least(major: int, minor: int) -> bool:
+    from vtkmodules.vtkCommonCore import vtkVersion
+
+    return (vtkVersion.GetVTKMajorVersion(), vtkVersion.GetVTKMinorVersion()) >= (major, minor)
 
 
 def _vtk_text(message: str) -> str:
@@ -298,7 +306,8 @@ def _grid_blocks(grid) -> list:
     (file order kept)."""
     if grid.GetNumberOfCells() == 0:
         return []
-    types = _np(grid.GetCellTypesArray()).astype(np.int64)
+    cell_types = grid.GetCellTypes() if _vtk_at_least(9, 6) else grid.GetCellTypesArray()
+    types = _np(cell_types).astype(np.int64)
     conn, sizes = _ragged(grid.GetCells())
     starts = np.cumsum(sizes) - sizes
     blocks, start = [], 0
