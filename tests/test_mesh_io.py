@@ -555,62 +555,568 @@ def test_loading_prints_nothing(tmp_path, capfd):
     assert capfd.readouterr() == ("", "")
 
 
+# ---- real-world quirks (issue 13) -----------------------------------------------------------
+
+SQ_V = "0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 0 0\n2 1 0\n"  # two unit squares side by side
+
+
+def _ascii_ply(elements: str, body: str, extra_header: str = "") -> bytes:
+    return (f"ply\nformat ascii 1.0\n{extra_header}element vertex 6\nproperty float x\n"
+            f"property float y\nproperty float z\n{elements}end_header\n{SQ_V}{body}").encode()
+
+
+FACE = "element face {n}\nproperty list uchar int vertex_indices\n"
+
+
+@pytest.mark.parametrize("body, faces", [
+    ("4 0 1 2 3\n3 1 4 5\n3 1 5 2\n", [[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]]),  # Blender
+    ("3 1 4 5\n3 1 5 2\n4 0 1 2 3\n", [[1, 4, 5], [1, 5, 2], [0, 1, 2], [0, 2, 3]]),
+    ("4 0 1 2 3 4 1 4 5 2\n", [[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]]),  # one line
+])
+def test_ply_ascii_mixed_polygon_sizes(tmp_path, body, faces):
+    n = 2 if body.count("\n") == 1 else body.count("\n")
+    p = tmp_path / "mixed.ply"
+    p.write_bytes(_ascii_ply(FACE.format(n=n), body))
+    m = load_mesh(p)
+    assert m.faces.tolist() == faces
+
+
+def test_ply_ascii_mixed_sizes_truncated_names_the_record(tmp_path):
+    p = tmp_path / "cut.ply"
+    p.write_bytes(_ascii_ply(FACE.format(n=3), "4 0 1 2 3\n3 1 4 5\n3 1 5"))
+    bad(p, "truncated PLY", "face", "record 2 of 3")
+
+
+def test_ply_values_the_header_does_not_declare_read_by_line(tmp_path):
+    p = tmp_path / "vcg.ply"
+    p.write_bytes(_ascii_ply(FACE.format(n=2), "4 0 1 2 3 9 1 1 1\n4 1 4 5 2 9 1 1 1\n"))
+    m = load_mesh(p)
+    assert m.faces.tolist() == [[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]]
+    assert any("more values on their line than the header declares" in w for w in m.warnings)
+    # a record legitimately spread over two lines is still read as the token stream
+    p.write_bytes(_ascii_ply(FACE.format(n=2), "4 0 1\n2 3\n4 1 4 5 2\n"))
+    assert load_mesh(p).faces.tolist() == [[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]]
+
+
+STRIPS = "element tristrips 1\nproperty list int int vertex_indices\n"
+
+
+@pytest.mark.parametrize("binary", [False, True])
+def test_ply_tristrips(tmp_path, binary):
+    strip = [3, 0, 4, 1, 5, 2, -1, 0, 3, 1]  # (3 0 4) (4 0 1) (4 1 5) (5 1 2), restart, (0 3 1)
+    p = tmp_path / "s.ply"
+    if binary:
+        head = _ascii_ply(STRIPS, "").replace(b"ascii", b"binary_little_endian").split(
+            b"end_header\n")[0] + b"end_header\n"
+        xyz = np.array([[float(t) for t in ln.split()] for ln in SQ_V.splitlines()], "<f4")
+        p.write_bytes(head + xyz.tobytes() + struct.pack("<i", len(strip))
+                      + np.array(strip, "<i4").tobytes())
+    else:
+        p.write_bytes(_ascii_ply(STRIPS, f"{len(strip)} " + " ".join(map(str, strip)) + "\n"))
+    m = load_mesh(p)
+    assert m.faces.tolist() == [[3, 0, 4], [4, 0, 1], [4, 1, 5], [5, 1, 2], [0, 3, 1]]
+    assert m.source_info["ply_strip_triangles"] == 5
+
+
+def test_ply_faces_and_strips_in_element_order(tmp_path):
+    p = tmp_path / "fs.ply"
+    p.write_bytes(_ascii_ply(STRIPS + FACE.format(n=1), "4 1 4 2 5\n3 0 1 3\n"))
+    assert load_mesh(p).faces.tolist() == [[1, 4, 2], [2, 4, 5], [0, 1, 3]]
+    p.write_bytes(_ascii_ply(STRIPS, "4 1 4 -2 5\n"))
+    bad(p, "strip index -2")
+
+
+def test_ply_free_text_header_line_tolerated_with_a_warning(tmp_path):
+    p = tmp_path / "t.ply"
+    p.write_bytes(_ascii_ply(FACE.format(n=1), "4 0 1 2 3\n", "Created by an old exporter\n"))
+    m = load_mesh(p)
+    assert m.n_faces == 2
+    assert any("header line 3" in w and "Created by an old exporter" in w for w in m.warnings)
+    # malformed PLY keyword lines are still refused, with their header line
+    p.write_bytes(b"ply\nformat ascii 1.0\nelement vertex\nend_header\n")
+    bad(p, "header line 3")
+    p.write_bytes(b"ply\nformat ascii 1.0\nelement vertex 1\nproperty blob x\nend_header\n0\n")
+    bad(p, "header line 4", "property")
+
+
+@pytest.mark.parametrize("faces", [
+    "4 0 1\n2 3\n",                 # a quad over two lines
+    "4 0\n1\n2\n3\n",               # one index a line (libigl's tutorial data)
+    "4 0 \n1 \n\n2 \n3 \n\n",       # with blank lines between
+    "4\n0 1 2 3\n",
+])
+def test_off_face_records_wrapped_over_lines(tmp_path, faces):
+    p = tmp_path / "w.off"
+    p.write_text("OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n" + faces)
+    assert load_mesh(p).faces.tolist() == [[0, 1, 2], [0, 2, 3]]
+
+
+def test_off_vertex_wrapped_and_records_that_do_not_end_with_their_line(tmp_path):
+    p = tmp_path / "v.off"
+    p.write_text("OFF\n3 1 0\n0 0\n0\n1\n0 0\n0 1 0\n3 0 1 2\n")
+    assert load_mesh(p).vertices.tolist() == [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+    # a short face followed by the next record is an error (not a wrapped record)
+    p.write_text("OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1\n3 0 1 2\n")
+    bad(p, "face 0 on line 6 declares 3 vertices but lists 2")
+
+
+@pytest.mark.parametrize("head", [
+    "OFF3 1 0\n", "COFF3 1 0\n", "OFF3 1\n", "   OFF\n  3 1 0\n", "\t\n \nOFF\n\t3 1 0\n",
+    "\ufeff  OFF 3 1 0\n", "# c\n  OFF3 1 0 # glued\n",
+])
+def test_off_glued_and_indented_headers(tmp_path, head):
+    p = tmp_path / "h.off"
+    colour = " 255 0 0 255" if head.lstrip("\ufeff \t\n").startswith("C") else ""
+    p.write_bytes((head + "".join(f"{v}{colour}\n" for v in ("0 0 0", "1 0 0", "0 1 0"))
+                   + "3 0 1 2\n").encode("utf-8"))
+    m = load_mesh(p)
+    assert m.faces.tolist() == [[0, 1, 2]] and m.n_vertices == 3
+
+
+def test_obj_line_continuation(tmp_path):
+    p = tmp_path / "c.obj"
+    p.write_text("# a comment ending in a backslash \\\nv 0 0 0\nv 1 \\\n 0 0\nv 0 1 0\n"
+                 "v 1 1 0\nf 1 2 \\\n3\nf 2 4 3\n")
+    m = load_mesh(p)
+    assert m.n_vertices == 4 and m.faces.tolist() == [[0, 1, 2], [1, 3, 2]]
+    assert m.source_info["obj_continued_lines"] == 2
+    # line numbers stay the file's after a continuation
+    p.write_text("v 0 0 0\nv 1 \\\n 0 0\nv 0 1 0\nf 1 2 x\n")
+    bad(p, "on line 5", "b'x' is not an integer")
+    p.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3 \\")  # nothing to continue with
+    bad(p, "on line 4")
+
+
+def test_obj_planar_vertices_and_stray_text(tmp_path):
+    p = tmp_path / "p.obj"
+    p.write_text("v 0 0\nv 1 0\nv 0 1\nf 1 2 3\n")
+    m = load_mesh(p)
+    assert m.vertices.tolist() == [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+    assert any("planar" in w for w in m.warnings)
+    p.write_text("v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n")  # mixed: an error, with its line
+    bad(p, "vertex 2 on line 2 has 2 coordinates")
+    p.write_text("# credits\n Contributed by someone\n\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    m = load_mesh(p)
+    assert m.n_faces == 1 and any("1 unrecognised OBJ lines" in w for w in m.warnings)
+
+
+def _text_files():
+    V, F = two_tetrahedra()
+    import tempfile
+    from pathlib import Path
+
+    out = {}
+    with tempfile.TemporaryDirectory() as d:
+        for kind, writer in [("off", write_off), ("obj", write_obj), ("ply", write_ply),
+                             ("stl", lambda p, V, F: write_stl(p, V, F, False))]:
+            out[kind] = writer(Path(d) / f"t.{kind}", V, F).read_bytes().decode("ascii")
+    return out
+
+
+TEXT_FILES = _text_files()
+
+
+@pytest.mark.parametrize("encoding", ["utf-8-sig", "utf-16-le", "utf-16-be", "utf-32-le",
+                                      "utf-32-be"])
+@pytest.mark.parametrize("kind", sorted(TEXT_FILES))
+def test_text_with_a_byte_order_mark(tmp_path, kind, encoding):
+    text = TEXT_FILES[kind].replace("\n", "\r\n") if encoding.startswith("utf-16") else \
+        TEXT_FILES[kind]
+    bom = {"utf-8-sig": b"", "utf-16-le": b"\xff\xfe", "utf-16-be": b"\xfe\xff",
+           "utf-32-le": b"\xff\xfe\x00\x00", "utf-32-be": b"\x00\x00\xfe\xff"}[encoding]
+    p = tmp_path / f"e.{kind}"
+    p.write_bytes(bom + text.encode(encoding))
+    plain = tmp_path / f"plain.{kind}"
+    plain.write_text(TEXT_FILES[kind])
+    m, ref = load_mesh(p), load_mesh(plain)
+    np.testing.assert_array_equal(m.vertices, ref.vertices)
+    np.testing.assert_array_equal(m.faces, ref.faces)
+    assert m.source_info.get("encoding") == (None if encoding == "utf-8-sig" else encoding)
+
+
+def test_broken_utf16_refused(tmp_path):
+    p = tmp_path / "b.off"
+    p.write_bytes(b"\xff\xfe" + "OFF\n".encode("utf-16-le") + b"\x00\xd8\x41")  # lone surrogate
+    bad(p, "UTF-16-LE byte-order mark", "not valid")
+
+
+@pytest.mark.parametrize("name, text, words", [
+    ("a.off", "OFF\n3 1 0\n0 0 0\n1 q 0\n0 1 0\n3 0 1 2\n", ["vertex on line 4", "b'q'"]),
+    ("b.off", "OFF\n# c\n3 1 0\n0 0 0\n1 0 0\n\n0 1 0\n3 0 1 z\n", ["face on line 8"]),
+    ("c.off", "OFF\n3 1 0\n0 0 0\n1 0\n0 1 0\n3 0 1 2\n", ["vertex 1 on line 4"]),
+    ("d.obj", "v 0 0 0\n# c\nv 1 0 q\nv 0 1 0\nf 1 2 3\n", ["vertex on line 3"]),
+    ("e.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 3\nf 1 0 3\n", ["index 0 on line 6"]),
+    ("f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -3\nf 1 2 w\n", ["face on line 5"]),
+    ("g.ply", _ascii_ply(FACE.format(n=1), "4 0 1 2 x\n").decode(), ["on line 16"]),
+    ("h.ply", _ascii_ply(FACE.format(n=2), "3 0 1 2\nfour 0 1 2\n").decode(),
+     ["on line 17", "b'four'"]),
+])
+def test_error_messages_name_the_line(tmp_path, name, text, words):
+    p = tmp_path / name
+    p.write_text(text)
+    bad(p, *words)
+
+
+# ---- formats read through other libraries: glTF (trimesh), VTK (meshio, VTK), Gmsh (meshio) --
+
+def _gltf_json(tmp_path, primitives, extra=None, name="m.gltf"):
+    """A glTF whose buffer is a data: URI: positions of a unit square, two triangles."""
+    import base64
+    import json
+
+    pos = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], "<f4")
+    idx = np.array([0, 1, 2, 0, 2, 3], "<u2")
+    blob = pos.tobytes() + idx.tobytes()
+    tree = {
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0, "name": "n"}], "meshes": [{"primitives": primitives}],
+        "buffers": [{"byteLength": len(blob), "uri": "data:application/octet-stream;base64,"
+                     + base64.b64encode(blob).decode()}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 48},
+                        {"buffer": 0, "byteOffset": 48, "byteLength": 12}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+                       "min": [0, 0, 0], "max": [1, 1, 0]},
+                      {"bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR"}],
+        **(extra or {}),
+    }
+    p = tmp_path / name
+    p.write_text(json.dumps(tree))
+    return p
+
+
+TRI = {"attributes": {"POSITION": 0}, "indices": 1}
+
+
+def test_gltf_and_glb_through_trimesh(tmp_path):
+    import trimesh
+
+    V, F = V_ANISO, F_ANISO
+    mesh = trimesh.Trimesh(V, F, process=False)
+    for name in ("m.glb", "m.gltf"):
+        data = mesh.export(file_type=name.split(".")[1])
+        if isinstance(data, dict):  # .gltf: the JSON and its .bin files
+            for k, v in data.items():
+                (tmp_path / (name if k.endswith(".gltf") else k)).write_bytes(v)
+        else:
+            (tmp_path / name).write_bytes(data)
+        m = load_mesh(tmp_path / name)
+        np.testing.assert_array_equal(m.vertices, V.astype(np.float32))  # glTF stores float32
+        np.testing.assert_array_equal(m.faces, F)
+        assert m.source_info["format"] == "gltf" and m.source_info["reader"] == "trimesh"
+
+
+def test_gltf_primitives_that_are_not_triangles_ignored_with_a_warning(tmp_path):
+    p = _gltf_json(tmp_path, [TRI, {"attributes": {"POSITION": 0}, "mode": 0},
+                              {"attributes": {"POSITION": 0}, "mode": 1}])
+    m = load_mesh(p)
+    assert m.n_faces == 2
+    assert any("2 glTF primitives that are not triangles ignored (1 POINTS, 1 LINES)" in w
+               for w in m.warnings)
+    p = _gltf_json(tmp_path, [{"attributes": {"POSITION": 0}, "mode": 0}])
+    bad(p, "no")
+
+
+def test_gltf_compressed_or_incomplete_refused_by_name(tmp_path, capfd):
+    draco = {"extensions": {"KHR_draco_mesh_compression": {"bufferView": 0,
+                                                           "attributes": {"POSITION": 0}}}}
+    p = _gltf_json(tmp_path, [{**TRI, **draco}],
+                   {"extensionsUsed": ["KHR_draco_mesh_compression"],
+                    "extensionsRequired": ["KHR_draco_mesh_compression"]})
+    bad(p, "KHR_draco_mesh_compression", "not supported")
+    # only "used": the uncompressed data is there and read
+    p = _gltf_json(tmp_path, [{**TRI, **draco}], {"extensionsUsed": ["KHR_draco_mesh_compression"]})
+    assert load_mesh(p).n_faces == 2
+    import json
+
+    tree = json.loads(p.read_text())
+    tree["buffers"][0]["uri"] = "missing.bin"
+    p.write_text(json.dumps(tree))
+    bad(p, "missing.bin", "not beside it")
+    q = tmp_path / "v1.gltf"
+    q.write_text('{"asset": {"version": "1.0"}}')
+    bad(q, "glTF version '1.0'")
+    assert capfd.readouterr() == ("", "")  # trimesh's logging stayed off the terminal
+
+
+def test_glb_container_checks(tmp_path):
+    p = tmp_path / "t.glb"
+    p.write_bytes(b"glTF" + struct.pack("<II", 2, 10 ** 9) + b"\0" * 20)
+    bad(p, "truncated GLB")
+    p.write_bytes(b"glTF" + struct.pack("<II", 1, 32) + b"\0" * 20)
+    bad(p, "GLB container version 1")
+
+
+def _meshio_write(path, cells, points=None, **kw):
+    import meshio
+
+    pts = V_ANISO if points is None else points
+    meshio.write(str(path), meshio.Mesh(pts, cells), **kw)
+    return path
+
+
+@pytest.mark.parametrize("name, kw", [
+    ("a.vtk", {"binary": False}), ("b.vtk", {"binary": True}),
+    ("c.vtk", {"binary": False, "file_format": "vtk42"}),
+    ("d.vtu", {"binary": False}), ("e.vtu", {"binary": True, "compression": None}),
+    ("f.vtu", {"binary": True, "compression": "lzma"}),
+    ("g.msh", {"file_format": "gmsh22", "binary": False}),
+    ("h.msh", {"file_format": "gmsh22", "binary": True}),
+    ("i.msh", {"file_format": "gmsh", "binary": False}),
+    ("j.msh", {"file_format": "gmsh", "binary": True}),
+])
+def test_vtk_and_gmsh_through_meshio(tmp_path, name, kw):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        p = _meshio_write(tmp_path / name, [("triangle", F_ANISO)], **kw)
+    m = load_mesh(p)
+    if name == "d.vtu":  # meshio writes ASCII VTU with 11 decimals
+        np.testing.assert_allclose(m.vertices, V_ANISO, rtol=1e-10)
+    else:
+        np.testing.assert_array_equal(m.vertices, V_ANISO)
+    np.testing.assert_array_equal(m.faces, F_ANISO)
+    assert m.source_info["reader"] == "meshio"
+    assert m.source_info["format"] == {"vtk": "vtk", "vtu": "vtu", "msh": "gmsh"}[name[-3:]]
+
+
+def test_vtk_polydata_and_vtp_through_vtk(tmp_path):
+    from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
+    from vtkmodules.vtkCommonCore import vtkPoints
+    from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
+    from vtkmodules.vtkIOLegacy import vtkPolyDataWriter
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
+
+    poly = vtkPolyData()
+    pts = vtkPoints()
+    pts.SetData(numpy_to_vtk(V_ANISO, deep=True))
+    poly.SetPoints(pts)
+    cells = vtkCellArray()
+    cells.SetData(numpy_to_vtkIdTypeArray(np.arange(0, 3 * len(F_ANISO) + 1, 3), deep=True),
+                  numpy_to_vtkIdTypeArray(F_ANISO.ravel().astype(np.int64), deep=True))
+    poly.SetPolys(cells)
+    for name, writer in (("p.vtk", vtkPolyDataWriter()), ("p.vtp", vtkXMLPolyDataWriter())):
+        writer.SetFileName(str(tmp_path / name))
+        writer.SetInputData(poly)
+        if name.endswith(".vtk"):
+            writer.SetFileTypeToBinary()
+        writer.Write()
+        m = load_mesh(tmp_path / name)
+        np.testing.assert_array_equal(m.vertices, V_ANISO)
+        np.testing.assert_array_equal(m.faces, F_ANISO)
+        assert m.source_info["reader"] == "vtk"
+
+
+def test_vtk_without_the_vtk_package_says_what_to_install(tmp_path, monkeypatch):
+    import dep_core.io.vtk as vtkio
+
+    monkeypatch.setattr(vtkio, "_vtk_available", lambda: False)
+    p = tmp_path / "p.vtk"
+    p.write_text("# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n"
+                 "0 0 0 1 0 0 0 1 0\nPOLYGONS 1 4\n3 0 1 2\n")
+    bad(p, "VTK PolyData", 'pip install "dep-viewer[vtk]"')
+
+
+def test_volume_cells_ignored_beside_a_surface_and_volume_meshes_refused(tmp_path):
+    tet = np.array([[0, 1, 2, 3]])
+    p = _meshio_write(tmp_path / "s.vtu", [("triangle", F_ANISO), ("tetra", tet),
+                                           ("line", np.array([[0, 1]]))])
+    m = load_mesh(p)
+    assert m.n_faces == len(F_ANISO)
+    assert any("2 cells that are not surface cells ignored (1 tetra, 1 line)" in w
+               for w in m.warnings)
+    bad(_meshio_write(tmp_path / "v.msh", [("tetra", tet)], file_format="gmsh22"),
+        "a volume mesh (1 tetra cells)", "extract its boundary")
+    bad(_meshio_write(tmp_path / "l.vtk", [("line", np.array([[0, 1], [1, 2]]))]),
+        "only 2 line cells")
+
+
+def test_second_order_cells_read_by_their_corners(tmp_path):
+    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [.5, 0, 0], [.5, .5, 0], [0, .5, 0.]])
+    p = _meshio_write(tmp_path / "q.vtu", [("triangle6", np.array([[0, 1, 2, 3, 4, 5]]))],
+                      points=pts)
+    m = load_mesh(p)
+    assert m.faces.tolist() == [[0, 1, 2]]
+    assert any("second-order" in w for w in m.warnings)
+
+
+def test_triangle_strips_meshio_cannot_read_go_to_vtk(tmp_path, capfd):
+    p = tmp_path / "strip.vtk"
+    p.write_text("# vtk DataFile Version 4.2\nx\nASCII\nDATASET UNSTRUCTURED_GRID\n"
+                 "POINTS 4 float\n0 0 0 0 1 0 1 0 0 1 1 0\nCELLS 1 5\n4 0 1 2 3\nCELL_TYPES 1\n6\n")
+    m = load_mesh(p)  # meshio calls sys.exit on this one: neither an exit nor a print escapes
+    assert m.faces.tolist() == [[0, 1, 2], [2, 1, 3]] and m.source_info["reader"] == "vtk"
+    assert capfd.readouterr() == ("", "")
+
+
+def test_gmsh_post_processing_sections_skipped(tmp_path):
+    p = _meshio_write(tmp_path / "d.msh", [("triangle", F_ANISO)], file_format="gmsh22",
+                      binary=False)
+    text = p.read_text()
+    # a field whose size meshio would refuse: it is not needed for the mesh
+    p.write_text(text + '$ElementData\n1\n"E"\n1\n0.0\n3\n0\n1\n2\n1 0.5\n2 0.5\n$EndElementData\n')
+    m = load_mesh(p)
+    assert m.n_faces == len(F_ANISO) and m.source_info["gmsh_data_sections_skipped"]
+
+
+@pytest.mark.parametrize("name, content", [
+    ("huge.vtk", b"# vtk DataFile Version 3.0\nx\nBINARY\nDATASET POLYDATA\n"
+                 b"POINTS 10000000000 float\n" + b"\0" * 64),
+    ("huge2.vtk", b"# vtk DataFile Version 3.0\nx\nASCII\nDATASET UNSTRUCTURED_GRID\n"
+                  b"POINTS 3 float\n0 0 0 1 0 0 0 1 0\nCELLS 1 4000000000\n3 0 1 2\n"),
+    ("huge3.vtk", b"# vtk DataFile Version 3.0\nx\nBINARY\nDATASET POLYDATA\nPOINTS 3 float\n"
+                  + b"\0" * 36 + b"\nPOINT_DATA 3\nNORMALS n float\n" + b"\0" * 36
+                  + b"\nPOINT_DATA 900000000\nSCALARS s float 4\nLOOKUP_TABLE default\n"),
+    ("grid.vtk", b"# vtk DataFile Version 3.0\nx\nASCII\nDATASET STRUCTURED_POINTS\n"
+                 b"DIMENSIONS 100000 100000 1\nORIGIN 0 0 0\nSPACING 1 1 1\n"),
+    ("huge.msh", b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n10000000000\n1 0 0 0\n"),
+    ("huge4.msh", b"$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 9000000000 1 9000000000\n"),
+])
+def test_library_formats_check_declared_sizes_first(tmp_path, name, content):
+    p = tmp_path / name
+    p.write_bytes(content)
+    t = time.perf_counter()
+    msg = bad(p)
+    assert time.perf_counter() - t < 1.0, msg
+    assert "declares" in msg or "needs at least" in msg, msg
+
+
+def test_3d_structured_grids_refused_as_volumes(tmp_path):
+    p = tmp_path / "g.vtk"
+    p.write_text("# vtk DataFile Version 3.0\nx\nASCII\nDATASET STRUCTURED_POINTS\n"
+                 "DIMENSIONS 3 3 3\nORIGIN 0 0 0\nSPACING 1 1 1\n")
+    bad(p, "a 3D VTK STRUCTURED_POINTS grid (3 x 3 x 3 points): a volume")
+    p.write_text("# vtk DataFile Version 3.0\nx\nASCII\nDATASET STRUCTURED_POINTS\n"
+                 "DIMENSIONS 3 2 1\nORIGIN 0 0 0\nSPACING 1 1 1\n")
+    m = load_mesh(p)  # a 2D grid is a planar surface of quads
+    assert m.n_vertices == 6 and m.n_faces == 4
+
+
+@pytest.mark.parametrize("name, content, words", [
+    ("x.vti", b'<?xml version="1.0"?>\n<VTKFile type="ImageData" version="1.0">\n</VTKFile>\n',
+     ["VTK XML ImageData files are not read here"]),
+    ("x.vtu", b'<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="1.0">\n<Un',
+     ["unparsable"]),
+    ("x.vtp", b'<?xml version="1.0"?>\n<VTKFile type="PolyData" version="1.0">\n<Poly',
+     ["unparsable"]),
+    ("x.msh", b"$MeshFormat\n1.0 0 8\n$EndMeshFormat\n", ["version"]),
+    ("y.msh", b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n0\n$EndNodes\n", ["no vertices"]),
+    ("x.vtk", b"# vtk DataFile Version 3.0\nx\nEBCDIC\nDATASET POLYDATA\n", ["ASCII or BINARY"]),
+    ("x.glb", b"glTF" + struct.pack("<II", 2, 36) + struct.pack("<I4s", 8, b"JSON") + b"{oops}  "
+     + b"\0" * 8, ["glTF JSON"]),
+])
+def test_library_formats_garbage_is_one_line_and_quiet(tmp_path, capfd, name, content, words):
+    p = tmp_path / name
+    p.write_bytes(content)
+    bad(p, *words)
+    assert capfd.readouterr() == ("", "")
+
+
+def test_library_formats_with_the_wrong_extension_read_as_content(tmp_path):
+    import trimesh
+
+    data = trimesh.Trimesh(V_ANISO, F_ANISO, process=False).export(file_type="glb")
+    p = tmp_path / "really_glb.ply"
+    p.write_bytes(data)
+    m = load_mesh(p)
+    assert m.source_info["format"] == "gltf" and "GLTF" in m.warnings[0]
+    q = _meshio_write(tmp_path / "really_msh.vtk", [("triangle", F_ANISO)], file_format="gmsh22")
+    assert load_mesh(q).source_info["format"] == "gmsh"
+
+
+def test_detect_format_of_the_new_formats():
+    assert detect_format(b"glTF\x02\x00\x00\x00") == "gltf"
+    assert detect_format(b'{"asset": {"version": "2.0"}}') == "gltf"
+    assert detect_format(b"# vtk DataFile Version 3.0\nx\nBINARY\n\x00\x01\x02") == "vtk"
+    assert detect_format(b'<?xml version="1.0"?>\n<VTKFile type="PolyData">') == "vtp"
+    assert detect_format(b'<VTKFile type="UnstructuredGrid" version="1.0">') == "vtu"
+    assert detect_format(b"$MeshFormat\n4.1 0 8\n") == "gmsh"
+    assert detect_format(b"\xff\xfe" + "OFF\n3 1 0\n".encode("utf-16-le")) == "off"
+    assert detect_format(b"OFF8 6 12\n") == "off"
+    assert detect_format(b'<?xml version="1.0"?>\n<VTKFile type="ImageData">') is None
+
+
 # ---- fuzzing: a Mesh or a MeshError, quickly, nothing else ---------------------------------
+#
+# Budget per run (examples): random bytes 200, mutated valid files of the own parsers and the
+# glTF/meshio paths 400, mutated files VTK reads (a child process each) 30, and 100 for each
+# property that a rewriting of a valid file keeps the mesh (wrapped OFF records, OBJ
+# continuations, encodings, PLY records spread over lines, strips against a plain decoder).
 
 def _valid_files() -> dict[str, bytes]:
     import tempfile
+    import warnings
     from pathlib import Path
+
+    import meshio
+    import trimesh
 
     V, F = two_tetrahedra()
     quads = [[0, 1, 3], [1, 2, 3, 4], [2, 0, 4]]
     out = {}
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
+
+        def mio(p, **kw):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                meshio.write(str(p), meshio.Mesh(V, [("triangle", F), ("tetra", [[0, 1, 2, 3]])]),
+                             **kw)
+            return p
+
         makers = {
             "a.off": lambda p: write_off(p, V, F), "q.off": lambda p: write_off(p, V, quads),
             "a.obj": lambda p: write_obj(p, V, F, "vtvn"),
             "a.ply": lambda p: write_ply(p, V, F),
             "b.ply": lambda p: write_ply(p, V, quads, binary=True, face_extra=True),
             "c.ply": lambda p: write_ply(p, V, F, binary=True, big_endian=True),
+            "m.ply": lambda p: write_ply(p, V, quads),  # ASCII, mixed polygon sizes
             "a.stl": lambda p: write_stl(p, V, F), "b.stl": lambda p: write_stl(p, V, F, False),
+            "a.glb": lambda p: p.write_bytes(trimesh.Trimesh(V, F, process=False).export(
+                file_type="glb")) and p,
+            "a.vtk": lambda p: mio(p, binary=False), "b.vtk": lambda p: mio(p, binary=True),
+            "a.vtu": lambda p: mio(p, binary=True, compression="zlib"),
+            "a.msh": lambda p: mio(p, file_format="gmsh22", binary=False),
+            "b.msh": lambda p: mio(p, file_format="gmsh22", binary=True),
         }
         for name, make in makers.items():
-            out[name] = make(d / name).read_bytes()
+            make(d / name)
+            out[name] = (d / name).read_bytes()
+    tri = "".join(f"{x!r} {y!r} {z!r}\n" for x, y, z in V.tolist())
+    out["s.ply"] = (f"ply\nformat ascii 1.0\nelement vertex {len(V)}\nproperty float x\n"
+                    "property float y\nproperty float z\nelement tristrips 1\n"
+                    "property list int int vertex_indices\nend_header\n" + tri
+                    + "7 0 1 3 2 -1 4 2\n").encode()
+    out["w.off"] = (f"OFF\n{len(V)} {len(F)} 0\n{tri}" + "".join(
+        f"3 {a}\n{b} {c}\n" for a, b, c in F.tolist())).encode()
+    out["c.obj"] = ("".join(f"v {x!r} \\\n{y!r} {z!r}\n" for x, y, z in V.tolist()) + "".join(
+        f"f {a + 1} {b + 1} \\\n {c + 1}\n" for a, b, c in F.tolist())).encode()
+    out["u.off"] = b"\xff\xfe" + out["a.off"].decode().replace("\n", "\r\n").encode("utf-16-le")
+    # VTK reads these (in a child process: slower, fuzzed with a smaller budget)
+    out["p.vtk"] = ("# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 5 double\n"
+                    + tri + f"POLYGONS {len(F)} {4 * len(F)}\n"
+                    + "".join(f"3 {a} {b} {c}\n" for a, b, c in F.tolist())
+                    + "TRIANGLE_STRIPS 1 5\n4 0 1 3 2\n").encode()
     return out
 
 
 VALID = _valid_files()
+VTK_READ = {"p.vtk"}  # read by VTK in a child process
 
 
-def _check_one(tmp_path, name: str, data: bytes) -> None:
+def _check_one(tmp_path, name: str, data: bytes, limit: float = 2.0) -> None:
     p = tmp_path / name
     p.write_bytes(data)
     t = time.perf_counter()
     try:
         assert_valid(load_mesh(p))
     except MeshError as err:
-        assert str(err).startswith(str(p) + ": ")
-    assert time.perf_counter() - t < 2.0
+        assert str(err).startswith(str(p) + ": ") and "\n" not in str(err)
+    assert time.perf_counter() - t < limit
 
 
-@settings(max_examples=150, deadline=2000,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(data=st.binary(max_size=600),
-       name=st.sampled_from(["f.off", "f.obj", "f.ply", "f.stl", "f"]),
-       prefix=st.sampled_from([b"", b"OFF\n", b"ply\nformat ascii 1.0\n",
-                               b"ply\nformat binary_little_endian 1.0\n", b"solid ", b"v "]))
-def test_fuzz_random_bytes(tmp_path, data, name, prefix):
-    _check_one(tmp_path, name, prefix + data)
-
-
-@settings(max_examples=200, deadline=2000,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(name=st.sampled_from(sorted(VALID)),
-       edits=st.lists(st.tuples(st.sampled_from(["flip", "insert", "delete", "cut"]),
-                                st.floats(0, 1), st.binary(min_size=1, max_size=8)),
-                      min_size=1, max_size=4))
-def test_fuzz_mutated_valid_files(tmp_path, name, edits):
-    data = bytearray(VALID[name])
+def _mutate(data: bytes, edits) -> bytes:
+    data = bytearray(data)
     for op, where, payload in edits:
         i = int(where * (len(data) - 1)) if data else 0
         if op == "flip" and data:
@@ -621,4 +1127,207 @@ def test_fuzz_mutated_valid_files(tmp_path, name, edits):
             del data[i:i + len(payload)]
         else:
             del data[i:]
-    _check_one(tmp_path, name, bytes(data))
+    return bytes(data)
+
+
+EDITS = st.lists(st.tuples(st.sampled_from(["flip", "insert", "delete", "cut"]), st.floats(0, 1),
+                           st.binary(min_size=1, max_size=8)), min_size=1, max_size=4)
+
+
+@settings(max_examples=200, deadline=2000,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.binary(max_size=600),
+       name=st.sampled_from(["f.off", "f.obj", "f.ply", "f.stl", "f", "f.glb", "f.gltf",
+                             "f.vtu", "f.msh"]),
+       prefix=st.sampled_from([
+           b"", b"OFF\n", b"OFF3 1 0\n", b"ply\nformat ascii 1.0\n",
+           b"ply\nformat binary_little_endian 1.0\n", b"solid ", b"v ", b"\xff\xfe",
+           b"\xfe\xff\x00O\x00F\x00F\x00\n", b"glTF\x02\x00\x00\x00",
+           b'{"asset": {"version": "2.0"}, "meshes": ',
+           b'<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="1.0">',
+           b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n", b"$MeshFormat\n4.1 1 8\n",
+           b"# vtk DataFile Version 3.0\nx\nASCII\nDATASET UNSTRUCTURED_GRID\n",
+           b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+           b"property float z\nelement tristrips 1\nproperty list int int vertex_indices\n"
+           b"end_header\n0 0 0\n1 0 0\n0 1 0\n"]))
+def test_fuzz_random_bytes(tmp_path, data, name, prefix):
+    _check_one(tmp_path, name, prefix + data)
+
+
+@settings(max_examples=400, deadline=2000,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(name=st.sampled_from(sorted(set(VALID) - VTK_READ)), edits=EDITS)
+def test_fuzz_mutated_valid_files(tmp_path, name, edits):
+    _check_one(tmp_path, name, _mutate(VALID[name], edits))
+
+
+@settings(max_examples=30, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(name=st.sampled_from(sorted(VTK_READ)), edits=EDITS)
+def test_fuzz_mutated_files_vtk_reads(tmp_path, name, edits):
+    _check_one(tmp_path, name, _mutate(VALID[name], edits), limit=30.0)
+
+
+def test_fuzzed_loading_prints_nothing(tmp_path, capfd):
+    """The library-backed readers' chatter (meshio's rich warnings and sys.exit, trimesh's
+    logging, VTK's error output) never reaches the terminal, on valid or broken files."""
+    for name, data in VALID.items():
+        for variant in (data, data[: len(data) // 2], data[:-7] + b"\x00garbage"):
+            p = tmp_path / name
+            p.write_bytes(variant)
+            try:
+                load_mesh(p)
+            except MeshError:
+                pass
+    assert capfd.readouterr() == ("", "")
+
+
+# ---- properties: rewriting a valid file the ways real files differ keeps the mesh -----------
+
+MESH_V, MESH_F = icosphere(1)
+MESH_POLY = [list(f) for f in MESH_F[:6]] + [[0, 1, 2, 3][:3]] + [list(f) for f in MESH_F[6:]]
+
+
+def _same(path, ref):
+    m = load_mesh(path)
+    np.testing.assert_array_equal(m.vertices, ref.vertices)
+    np.testing.assert_array_equal(m.faces, ref.faces)
+
+
+@pytest.fixture(scope="module")
+def reference_files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ref")
+    files = {"off": write_off(d / "r.off", MESH_V, MESH_F), "obj": write_obj(d / "r.obj",
+                                                                              MESH_V, MESH_F),
+             "ply": write_ply(d / "r.ply", MESH_V, MESH_F),
+             "stl": write_stl(d / "r.stl", MESH_V, MESH_F, binary=False)}
+    return {k: (p.read_text(), load_mesh(p)) for k, p in files.items()}
+
+
+def _split_tokens(line: str, cuts: list[float], sep: str) -> str:
+    """``line`` with ``sep`` inserted before some of its tokens (chosen by ``cuts``)."""
+    tokens = line.split()
+    if len(tokens) < 2:
+        return line
+    at = {1 + int(c * (len(tokens) - 1)) for c in cuts}
+    return "".join((sep if i in at else " " if i else "") + t for i, t in enumerate(tokens))
+
+
+@settings(max_examples=100, deadline=2000,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(cuts=st.lists(st.lists(st.floats(0, 0.999), max_size=3), min_size=1, max_size=40),
+       blank=st.booleans())
+def test_property_off_records_wrapped_anywhere(tmp_path, reference_files, cuts, blank):
+    text, ref = reference_files["off"]
+    lines = text.split("\n")
+    head, body = lines[:2], lines[2:]
+    out = []
+    for i, ln in enumerate(body):
+        c = cuts[i % len(cuts)]
+        out.append(_split_tokens(ln, c, "\n") if ln.strip() else ln)
+        if blank and i % 7 == 3:
+            out.append("")
+    p = tmp_path / "w.off"
+    p.write_text("\n".join(head + out))
+    _same(p, ref)
+
+
+@settings(max_examples=100, deadline=2000,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(cuts=st.lists(st.lists(st.floats(0, 0.999), max_size=3), min_size=1, max_size=40),
+       crlf=st.booleans())
+def test_property_obj_lines_continued_anywhere(tmp_path, reference_files, cuts, crlf):
+    text, ref = reference_files["obj"]
+    out = [(_split_tokens(ln, cuts[i % len(cuts)], " \\\n  ") if ln[:2] in ("v ", "f ") else ln)
+           for i, ln in enumerate(text.split("\n"))]
+    p = tmp_path / "c.obj"
+    p.write_bytes("\n".join(out).replace("\n", "\r\n" if crlf else "\n").encode())
+    _same(p, ref)
+
+
+@settings(max_examples=100, deadline=2000,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(kind=st.sampled_from(["off", "obj", "ply", "stl"]),
+       encoding=st.sampled_from(["utf-8", "utf-8-sig", "utf-16-le", "utf-16-be", "utf-32-le",
+                                 "utf-32-be"]),
+       crlf=st.booleans(), indent=st.sampled_from(["", " ", "\t", "  \t"]))
+def test_property_encodings_and_whitespace(tmp_path, reference_files, kind, encoding, crlf,
+                                           indent):
+    text, ref = reference_files[kind]
+    if kind != "ply":  # PLY's header keywords must start their lines
+        text = "\n".join(indent + ln for ln in text.split("\n"))
+    text = text.replace("\n", "\r\n") if crlf else text
+    bom = {"utf-16-le": b"\xff\xfe", "utf-16-be": b"\xfe\xff", "utf-32-le": b"\xff\xfe\x00\x00",
+           "utf-32-be": b"\x00\x00\xfe\xff"}.get(encoding, b"")
+    p = tmp_path / f"e.{kind}"
+    p.write_bytes(bom + text.encode(encoding))
+    _same(p, ref)
+
+
+@settings(max_examples=100, deadline=2000,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(sizes=st.lists(st.integers(3, 7), min_size=1, max_size=30), regroup=st.integers(1, 9),
+       binary=st.booleans())
+def test_property_ply_polygons_of_any_sizes_and_line_breaks(tmp_path, sizes, regroup, binary):
+    """Polygons of random sizes, written ASCII with their tokens regrouped over lines (or
+    binary): the faces are the fans of those polygons, as in any order of sizes."""
+    n = 12
+    rng = np.random.default_rng(len(sizes) * 31 + regroup)
+    V = rng.normal(size=(n, 3))
+    polys = [list(rng.choice(n, size=k, replace=False)) for k in sizes]
+    p = tmp_path / "p.ply"
+    if binary:
+        write_ply(p, V, polys, binary=True)
+    else:
+        head = (f"ply\nformat ascii 1.0\nelement vertex {n}\nproperty double x\n"
+                "property double y\nproperty double z\nelement face "
+                f"{len(polys)}\nproperty list uchar int vertex_indices\nend_header\n")
+        rows = "".join(f"{x!r} {y!r} {z!r}\n" for x, y, z in V.tolist())
+        tokens = [str(t) for q in polys for t in [len(q), *q]]
+        body = "\n".join(" ".join(tokens[i:i + regroup]) for i in range(0, len(tokens), regroup))
+        p.write_text(head + rows + body + "\n")
+    m = load_mesh(p)
+    expected = [[q[0], q[j], q[j + 1]] for q in polys for j in range(1, len(q) - 1)]
+    assert m.faces.tolist() == expected
+
+
+def _strips_by_hand(strips):
+    out = []
+    for s in strips:
+        runs, run = [], []
+        for i in s + [-1]:
+            if i < 0:
+                runs.append(run)
+                run = []
+            else:
+                run.append(i)
+        for r in runs:
+            for j in range(len(r) - 2):
+                a, b, c = r[j], r[j + 1], r[j + 2]
+                out.append([b, a, c] if j % 2 else [a, b, c])
+    return out
+
+
+@settings(max_examples=100, deadline=2000,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(strips=st.lists(st.lists(st.integers(-1, 9), max_size=14), min_size=1, max_size=6),
+       binary=st.booleans())
+def test_property_tristrips_decode_as_the_plain_loop(tmp_path, strips, binary):
+    V = np.random.default_rng(7).normal(size=(10, 3))
+    expected = _strips_by_hand(strips)
+    head = (f"ply\nformat {'binary_little_endian' if binary else 'ascii'} 1.0\n"
+            "element vertex 10\nproperty double x\nproperty double y\nproperty double z\n"
+            f"element tristrips {len(strips)}\nproperty list int int vertex_indices\n"
+            "end_header\n").encode()
+    if binary:
+        body = V.astype("<f8").tobytes() + b"".join(
+            struct.pack("<i", len(s)) + np.array(s, "<i4").tobytes() for s in strips)
+    else:
+        body = ("".join(f"{x!r} {y!r} {z!r}\n" for x, y, z in V.tolist()) + "".join(
+            f"{len(s)} " + " ".join(map(str, s)) + "\n" for s in strips)).encode()
+    p = tmp_path / "s.ply"
+    p.write_bytes(head + body)
+    if not expected:
+        bad(p, "no faces")
+        return
+    assert load_mesh(p).faces.tolist() == expected

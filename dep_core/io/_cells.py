@@ -45,7 +45,8 @@ def from_blocks(points, blocks, src: str, fmt: str, what: str,
                 info: dict | None = None) -> Parsed:
     """``blocks``: ``[(cell_type, cells)]`` in file order, with ``cells`` an ``(n, k)`` array, a
     list of index sequences, or a ``(flat indices, sizes)`` pair (cells of varying length)."""
-    points = np.asarray(points, dtype=np.float64)
+    with np.errstate(all="ignore"):  # NaN and overflow are refused by the caller, not printed
+        points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] not in (2, 3):
         raise MeshError(src, f"{what}: points of shape {points.shape}, expected (N, 3)")
     if points.shape[1] == 2:  # a planar mesh: z = 0

@@ -272,7 +272,7 @@ def _ply_ascii(body: bytes, elements, src: str, first_line: int, warnings: list)
     def line(token: int) -> int:  # for messages only
         return line_of_token(body, token, first_line)
 
-    out, pos = {}, 0
+    out, pos, failure = {}, 0, None
     try:
         for e in elements:
             if not e.props or e.count == 0:
@@ -283,14 +283,21 @@ def _ply_ascii(body: bytes, elements, src: str, first_line: int, warnings: list)
                 res = _ply_ascii_walk(tokens, e, pos, src, line)
             out[e.name], pos = res
     except MeshError as err:
-        # Some writers put values the header does not declare at the end of a record's line
-        # (VCGLIB's texture numbers): read one record per line, as trimesh does, if that fits.
-        by_line = _ply_ascii_lines(body, elements, first_line)
-        if by_line is None:
-            raise err from None
+        failure = err
+    if failure is None and pos == len(tokens):
+        return out
+    # Some writers put values the header does not declare at the end of a record's line
+    # (VCGLIB's texture numbers): then the token stream fails, or ends with values left over.
+    # Read one record per line, as trimesh does, if that fits.
+    by_line = _ply_ascii_lines(body, elements, first_line)
+    if by_line is not None and by_line[1]:
         out, extra = by_line
         warnings.append(f"{extra} PLY records have more values on their line than the header "
                         "declares; read one record per line, the extra values ignored")
+        return out
+    if failure is not None:
+        raise failure
+    warnings.append(f"{len(tokens) - pos} values after the last PLY element ignored")
     return out
 
 

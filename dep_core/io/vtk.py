@@ -17,30 +17,20 @@ kept off the terminal.
 """
 from __future__ import annotations
 
+import os
 import re
 
 import numpy as np
 
 from ..core.errors import MeshError
-from ._cells import SURFACE, from_blocks, library_reason, meshio_blocks
-from ._parsing import HEADER_SCAN, Parsed, check_size, quiet_library, ranges
+from ._cells import from_blocks, library_reason, meshio_blocks
+from ._parsing import HEADER_SCAN, Parsed, check_size, quiet_library
 
 #: The VTK XML file types read here, and their format names.
 XML_TYPES = {"UnstructuredGrid": "vtu", "PolyData": "vtp"}
 _XML_TYPE = re.compile(rb"<VTKFile\b[^>]*?\btype\s*=\s*[\"'](\w+)[\"']")
 _VTK_MISSING = ("is read through VTK (the vtk package), which is not installed: "
                 'pip install "dep-viewer[vtk]" (the viewer\'s extra "dep-viewer[gui]" has it too)')
-
-#: VTK cell type ids -> the cell-type names of ``_cells`` (meshio's names).
-VTK_CELL_TYPES = {
-    1: "vertex", 2: "poly_vertex", 3: "line", 4: "polyline", 5: "triangle",
-    6: "triangle_strip", 7: "polygon", 8: "pixel", 9: "quad", 10: "tetra", 11: "voxel",
-    12: "hexahedron", 13: "wedge", 14: "pyramid", 15: "penta_prism", 16: "hexa_prism",
-    21: "line3", 22: "triangle6", 23: "quad8", 24: "tetra10", 25: "hexahedron20",
-    26: "wedge15", 27: "pyramid13", 28: "quad9", 29: "hexahedron27", 34: "triangle7",
-    35: "line4", 42: "polyhedron",
-}
-
 
 def xml_format(head: bytes) -> str | None:
     """'vtu' or 'vtp' for a VTK XML file of a type read here, else None."""
@@ -73,7 +63,9 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
 # --------------------------------------------------------------------------------------------
 
 _SECTION = re.compile(rb"(?m)^[ \t]*(POINTS|CELLS|POLYGONS|TRIANGLE_STRIPS|LINES|VERTICES|"
-                      rb"CELL_TYPES)[ \t]+(\d+)(?:[ \t]+(\d+))?")
+                      rb"CELL_TYPES|POINT_DATA|CELL_DATA|SCALARS|VECTORS|NORMALS|TENSORS|"
+                      rb"TEXTURE_COORDINATES|COLOR_SCALARS|LOOKUP_TABLE|FIELD)\b[ \t]*([^\n]*)")
+_NUMBER = re.compile(rb"^\d+$")
 
 
 def _legacy(data: bytes, src: str) -> Parsed:
@@ -82,7 +74,7 @@ def _legacy(data: bytes, src: str) -> Parsed:
     if len(lines) < 3:
         raise MeshError(src, "truncated VTK file: the header ends before its DATASET line")
     version = lines[0].strip()[len(b"# vtk DataFile Version"):].strip().decode("latin-1")
-    enc = re.search(rb"(?m)^[ \t]*(ASCII|BINARY)[ \t]*\r?$", lines[2], re.I)
+    enc = re.search(rb"(?m)^[ \t]*(ASCII|BINARY)[ \t]*\r?$", lines[2], re.IGNORECASE)
     if enc is None:
         raise MeshError(src, "unparsable VTK header: no ASCII or BINARY line after the title")
     binary = enc.group(1).upper() == b"BINARY"
@@ -120,21 +112,39 @@ def _check_grid(data: bytes, src: str, dataset: str) -> None:
 
 
 def _check_legacy_size(data: bytes, src: str, binary: bool, v5: bool) -> None:
-    """Every declared section must fit: at least 2 bytes per ASCII value, 4 per binary one."""
+    """Every declared section must fit in the file before anything reads it: at least 2 bytes
+    per ASCII value, 4 per binary one (geometry, cells, and the point and cell data arrays,
+    whose sizes follow from POINT_DATA / CELL_DATA n)."""
     per = 4 if binary else 2
-    need = 0
-    for kw, a, b in _SECTION.findall(data):
-        a = int(a)
-        b = int(b) if b else 0
-        if kw == b"POINTS":
-            need += 3 * a * per
-        elif kw == b"CELL_TYPES":
-            need += a * per
-        elif v5:  # offsets and connectivity arrays
-            need += (a + b) * per
-        else:  # n cells, size = n + total corners
-            need += b * per
-    check_size(src, "VTK section sizes", need, len(data))
+    need, n_data = 0, 0
+
+    def ints(rest: bytes) -> list[int]:
+        return [int(t) for t in rest.split() if _NUMBER.match(t)]
+
+    for kw, rest in _SECTION.findall(data):
+        words = rest.split()
+        nums = ints(rest)
+        if kw == b"POINTS" and nums:
+            need += 3 * nums[0]
+        elif kw in (b"CELLS", b"POLYGONS", b"TRIANGLE_STRIPS", b"LINES", b"VERTICES") and nums:
+            need += sum(nums[:2]) if v5 else nums[-1] if len(nums) > 1 else nums[0]
+        elif kw == b"CELL_TYPES" and nums:
+            need += nums[0]
+        elif kw in (b"POINT_DATA", b"CELL_DATA") and nums:
+            n_data = nums[0]
+        elif kw in (b"VECTORS", b"NORMALS"):
+            need += 3 * n_data
+        elif kw == b"TENSORS":
+            need += 9 * n_data
+        elif kw == b"SCALARS":
+            comps = int(words[2]) if len(words) > 2 and _NUMBER.match(words[2]) else 1
+            need += comps * n_data
+        elif kw in (b"TEXTURE_COORDINATES", b"COLOR_SCALARS"):
+            dim = int(words[1]) if len(words) > 1 and _NUMBER.match(words[1]) else 1
+            need += dim * n_data
+        elif kw == b"LOOKUP_TABLE" and len(nums) and len(words) > 1 and words[0] != b"default":
+            need += 4 * nums[-1]
+    check_size(src, "VTK section sizes", need * per if binary else need * 2, len(data))
 
 
 def _xml_cells(src: str) -> int | None:
@@ -209,117 +219,48 @@ def _with_vtk(src: str, fmt: str, what: str, **info) -> Parsed:
 
 
 def _vtk_read(src: str, fmt: str, what: str):
-    """(points, cell blocks) read by VTK; raises _Unreadable with the one-line reason."""
-    try:
-        from vtkmodules.vtkCommonCore import vtkCommand, vtkObject
-        from vtkmodules.vtkIOLegacy import vtkDataSetReader
-        from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLUnstructuredGridReader
-    except ImportError:
-        raise _Unreadable(f"{what} {_VTK_MISSING}") from None
-    if fmt == "vtp":
-        reader = vtkXMLPolyDataReader()
-    elif fmt == "vtu":
-        reader = vtkXMLUnstructuredGridReader()
-    else:
-        reader = vtkDataSetReader()
-        reader.ReadAllScalarsOff()
-        reader.ReadAllVectorsOff()
-    errors: list[str] = []
+    """(points, cell blocks) read by VTK in a child process; raises _Unreadable with the reason.
 
-    def on_error(obj, event, *args):  # an observer keeps VTK from printing the message
-        errors.append(str(args[0]) if args else event)
+    VTK is C++: a corrupt file can make it allocate without bound or crash, which would take the
+    viewer or the command line down with it. So it reads in a process of its own
+    (:mod:`dep_core.io._vtk_child`) with its address space capped, a time limit, and its
+    printing captured; only the arrays come back.
+    """
+    import json
+    import subprocess
+    import sys
+    import tempfile
 
-    for event in (vtkCommand.ErrorEvent, vtkCommand.WarningEvent):
-        reader.AddObserver(event, on_error)
-    reader.SetFileName(src)
-    shown = vtkObject.GetGlobalWarningDisplay()
-    vtkObject.GlobalWarningDisplayOff()
-    try:
-        with quiet_library() as messages:
-            reader.Update()
-    finally:
-        vtkObject.SetGlobalWarningDisplay(shown)
-    out = reader.GetOutput()
-    if errors or out is None or out.GetNumberOfPoints() == 0 and out.GetNumberOfCells() == 0:
-        said = next((_vtk_text(e) for e in errors if e), "") or next(
-            (m for m in messages if m), "no data")
-        raise _Unreadable(f"unparsable {what} file (VTK: {said[:200]})")
-    if hasattr(out, "GetPolys"):
-        blocks = _poly_blocks(out)
-    else:
-        from vtkmodules.vtkCommonDataModel import vtkUnstructuredGrid
-
-        if not isinstance(out, vtkUnstructuredGrid):  # a structured dataset: as unstructured
-            from vtkmodules.vtkFiltersCore import vtkAppendFilter
-
-            append = vtkAppendFilter()
-            append.AddInputData(out)
-            append.Update()
-            out = append.GetOutput()
-        blocks = _grid_blocks(out)
-    points = _np(out.GetPoints().GetData()) if out.GetPoints() is not None else np.zeros((0, 3))
+    if not _vtk_available():
+        raise _Unreadable(f"{what} {_VTK_MISSING}")
+    size = os.path.getsize(src)
+    limit = (3 << 30) + 64 * size  # bytes of address space for the child
+    timeout = 120 + size / 2e6
+    package_root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); "
+            "from dep_core.io._vtk_child import main; sys.exit(main(sys.argv[2:]))")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "arrays.npz")
+        try:
+            run = subprocess.run([sys.executable, "-c", code, package_root, src, fmt, out,
+                                  str(limit)], capture_output=True, timeout=timeout,
+                                 stdin=subprocess.DEVNULL)
+        except subprocess.TimeoutExpired:
+            raise _Unreadable(f"unparsable {what} file (VTK did not finish in "
+                              f"{timeout:.0f} s)") from None
+        if run.returncode != 0 or not os.path.isfile(out):
+            said = ""
+            for line in reversed(run.stdout.decode("utf-8", "replace").splitlines()):
+                if line.startswith("@@"):
+                    said = json.loads(line[2:]).get("error", "")
+                    break
+            if not said:
+                said = ("the reader crashed" if run.returncode < 0 else
+                        "the reader failed (out of memory?)")
+            raise _Unreadable(f"unparsable {what} file (VTK: {said[:200]})")
+        with np.load(out, allow_pickle=False) as arrays:
+            points = arrays["points"]
+            names = [str(n) for n in arrays["names"]]
+            blocks = [(name, (arrays[f"flat{i}"], arrays[f"sizes{i}"]))
+                      for i, name in enumerate(names)]
     return points, blocks
-
-
-def _vtk_at_least(major: int, minor: int) -> bool:
-    from vtkmodules.vtkCommonCore import vtkVersion
-
-    return (vtkVersion.GetVTKMajorVersion(), vtkVersion.GetVTKMinorVersion()) >= (major, minor)
-
-
-def _vtk_text(message: str) -> str:
-    """VTK's error text without its object and source-line preamble."""
-    text = " ".join(message.split())
-    return re.sub(r"^.*?\): ", "", text) if "): " in text else text
-
-
-def _np(array) -> np.ndarray:
-    from vtkmodules.util.numpy_support import vtk_to_numpy
-
-    return np.array(vtk_to_numpy(array))
-
-
-def _ragged(cell_array) -> tuple[np.ndarray, np.ndarray]:
-    """(flat connectivity, cell sizes) of a vtkCellArray."""
-    offsets = _np(cell_array.GetOffsetsArray()).astype(np.int64)
-    conn = _np(cell_array.GetConnectivityArray()).astype(np.int64)
-    return conn, np.diff(offsets)
-
-
-def _poly_blocks(poly) -> list:
-    """A vtkPolyData's cells, as ``_cells`` blocks: polygons, then strips (VTK's cell order);
-    vertices and lines counted."""
-    blocks = []
-    for getter, name in ((poly.GetVerts, "vertex"), (poly.GetLines, "line")):
-        n = getter().GetNumberOfCells()
-        if n:
-            blocks.append((name, np.zeros((n, 0), np.int64)))
-    for getter, name in ((poly.GetPolys, "polygon"), (poly.GetStrips, "triangle_strip")):
-        conn, sizes = _ragged(getter())
-        if sizes.size:
-            blocks.append((name, (conn, sizes)))
-    return blocks
-
-
-def _grid_blocks(grid) -> list:
-    """A vtkUnstructuredGrid's cells as ``_cells`` blocks, one per run of equal cell types
-    (file order kept)."""
-    if grid.GetNumberOfCells() == 0:
-        return []
-    cell_types = grid.GetCellTypes() if _vtk_at_least(9, 6) else grid.GetCellTypesArray()
-    types = _np(cell_types).astype(np.int64)
-    conn, sizes = _ragged(grid.GetCells())
-    starts = np.cumsum(sizes) - sizes
-    blocks, start = [], 0
-    cut = np.flatnonzero(np.diff(types)) + 1
-    for end in list(cut) + [types.size]:
-        name = VTK_CELL_TYPES.get(int(types[start]), f"vtk-type-{int(types[start])}")
-        ks = sizes[start:end]
-        flat = conn[starts[start]:starts[end - 1] + ks[-1]]
-        if name in SURFACE and SURFACE[name] is not None:  # second order: the corners
-            keep = np.minimum(ks, SURFACE[name])
-            flat = flat[ranges(starts[start:end] - starts[start], keep)]
-            ks = keep
-        blocks.append((name, (flat, ks)))
-        start = end
-    return blocks
