@@ -92,6 +92,34 @@ def corpus(folder: Path) -> list[tuple[str, Path]]:
          (folder / "sphere.off").read_bytes())
     text("unknown content (.xyz)", "points.xyz", "1 2 3\n4 5 6\n7 8 9\n")
     text("headerless OFF named .off", "headerless.off", f"3 1 0\n{TRI}3 0 1 2\n")
+    # the formats read through libraries (issue 13)
+    text("GLB declaring more bytes than it has", "trunc.glb",
+         b"glTF" + struct.pack("<II", 2, 10 ** 9) + b"\0" * 40)
+    text("binary garbage (.glb)", "garbage.glb",
+         np.random.default_rng(2).integers(0, 256, 3000, dtype=np.uint8).tobytes())
+    text("glTF whose buffer file is missing", "nobin.gltf",
+         '{"asset": {"version": "2.0"}, "buffers": [{"byteLength": 48, "uri": "gone.bin"}], '
+         '"bufferViews": [{"buffer": 0, "byteLength": 48}], "accessors": [{"bufferView": 0, '
+         '"componentType": 5126, "count": 4, "type": "VEC3"}], "meshes": [{"primitives": '
+         '[{"attributes": {"POSITION": 0}}]}], "nodes": [{"mesh": 0}], "scenes": [{"nodes": '
+         '[0]}], "scene": 0}')
+    text("glTF requiring Draco compression", "draco.gltf",
+         '{"asset": {"version": "2.0"}, "extensionsRequired": ["KHR_draco_mesh_compression"]}')
+    text("VTK declaring 10^10 points", "huge.vtk",
+         b"# vtk DataFile Version 3.0\nx\nBINARY\nDATASET POLYDATA\nPOINTS 10000000000 float\n"
+         + b"\0" * 64)
+    text("VTK 3D image grid (a volume)", "grid.vtk",
+         "# vtk DataFile Version 3.0\nx\nASCII\nDATASET STRUCTURED_POINTS\n"
+         "DIMENSIONS 64 64 64\nORIGIN 0 0 0\nSPACING 1 1 1\n")
+    text("Gmsh volume mesh only (tetrahedra)", "tets.msh",
+         "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n4\n1 0 0 0\n2 1 0 0\n3 0 1 0\n"
+         "4 0 0 1\n$EndNodes\n$Elements\n1\n1 4 2 0 1 1 2 3 4\n$EndElements\n")
+    text("Gmsh declaring 10^10 nodes", "huge.msh",
+         b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n10000000000\n1 0 0 0\n")
+    text("truncated VTU", "trunc.vtu",
+         b'<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="1.0">\n<Unstr')
+    text("UTF-16 byte-order mark, broken text", "bad16.obj",
+         b"\xff\xfe" + "v 0 0 0\n".encode("utf-16-le") + b"\x00\xd8\x41")
     (folder / "a_folder.off").mkdir()
     cases.append(("a folder named .off", folder / "a_folder.off"))
     cases.append(("missing file", folder / "missing.off"))

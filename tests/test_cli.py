@@ -169,6 +169,40 @@ def test_info(sphere_file, cache_env):
     assert run("info", sphere_file[0], env=cache_env).returncode == 0
 
 
+def test_info_names_the_path_compute_takes_and_its_cost(sphere_file, cache_env):
+    """docs/SPEC.md §5.5: exact when N x N fits the budget, else the proxy of K vertices that
+    `dep compute` builds, with that path's estimates (not the exact path's)."""
+    path, V, _ = sphere_file
+    info = json.loads(run("info", path, "--json", env=cache_env).stdout)
+    assert info["compute_path"] == "exact" and info["proxy_size"] is None
+    assert info["estimated_seconds_dep16"] == info["exact_path_seconds_dep16"]
+    assert info["estimated_bytes_dep16"] == info["exact_path_bytes"]
+    small = {**cache_env, "DEP_MEMORY_BUDGET": str(dep_core.estimate_bytes(len(V)) // 4)}
+    info = json.loads(run("info", path, "--json", env=small).stdout)
+    k = dep_core.choose_proxy(len(V), budget=dep_core.estimate_bytes(len(V)) // 4)
+    assert info["compute_path"] == "proxy" and info["proxy_size"] == k < len(V)
+    assert info["fits_budget"] is False
+    assert info["estimated_seconds_dep16"] < info["exact_path_seconds_dep16"]
+    assert dep_core.estimate_bytes(k) <= info["estimated_bytes_dep16"] < info["exact_path_bytes"]
+    human = run("info", path, env=small).stdout
+    assert f"proxy of {k} vertices" in human and "--exact forces it" in human
+    # the proxy is the one dep compute announces
+    r = run("compute", path, "-o", str(path) + ".csv", "--no-cache", env=small)
+    assert r.returncode == 0 and f"proxy of {k} vertices" in r.stderr
+    none = run("info", path, "--json", env={**cache_env, "DEP_MEMORY_BUDGET": "10K"})
+    info = json.loads(none.stdout)
+    assert none.returncode == 0 and info["compute_path"] == "none"
+    assert "not even a proxy" in info["compute_path_note"]
+
+
+def test_help_lists_every_supported_extension():
+    for args in (["--help"], ["compute", "--help"], ["info", "--help"]):
+        text = run(*args).stdout
+        for exts in dep_core.SUPPORTED_FORMATS.values():
+            for e in exts:
+                assert e in text, (args, e)
+
+
 def test_version():
     r = run("--version")
     assert r.returncode == 0 and dep_core.__version__ in r.stdout

@@ -1019,7 +1019,7 @@ def test_library_formats_with_the_wrong_extension_read_as_content(tmp_path):
     p = tmp_path / "really_glb.ply"
     p.write_bytes(data)
     m = load_mesh(p)
-    assert m.source_info["format"] == "gltf" and "GLTF" in m.warnings[0]
+    assert m.source_info["format"] == "gltf" and "which is glTF" in m.warnings[0]
     q = _meshio_write(tmp_path / "really_msh.vtk", [("triangle", F_ANISO)], file_format="gmsh22")
     assert load_mesh(q).source_info["format"] == "gmsh"
 

@@ -142,8 +142,9 @@ def meshio_blocks(mesh) -> list:
     return [(block.type, block.data) for block in mesh.cells]
 
 
-def library_reason(err: BaseException, messages: list[str]) -> str:
-    """A one-line reason from a library's exception (or, if it has no text, what it printed)."""
+def library_reason(err: BaseException, messages: list[str], src: str | None = None) -> str:
+    """A one-line reason from a library's exception (or, if it has no text, what it printed);
+    the file's own path, which the message already starts with, is left out."""
     text = "" if isinstance(err, SystemExit) else " ".join(str(err).split())
     if isinstance(err, KeyError) and text:
         text = f"missing key {text}"
@@ -156,4 +157,6 @@ def library_reason(err: BaseException, messages: list[str]) -> str:
         where = frames[-1] if frames else None
         text = type(err).__name__ + (f" in {where.name} ({where.filename.rsplit('/', 1)[-1]}:"
                                      f"{where.lineno})" if where else "")
+    if src:
+        text = text.replace(src, "the file")
     return text[:200]

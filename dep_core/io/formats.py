@@ -27,6 +27,13 @@ FORMAT_NAMES = {
 }
 
 
+#: The short name messages use, per format.
+SHORT_NAMES = {
+    "off": "OFF", "obj": "OBJ", "ply": "PLY", "stl": "STL", "medit": "Medit", "gltf": "glTF",
+    "vtk": "VTK", "vtu": "VTU", "vtp": "VTP", "gmsh": "Gmsh",
+}
+
+
 def extensions() -> list[str]:
     """Every supported extension, in the order of :data:`SUPPORTED_FORMATS`.
 

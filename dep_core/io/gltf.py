@@ -74,7 +74,7 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
         if missing and "." in missing[-6:]:
             raise MeshError(src, f"the glTF file refers to '{missing[:80]}', which is not beside "
                             "it (a glTF's .bin buffers must be in its folder)")
-        raise MeshError(src, f"unparsable glTF file (trimesh: {library_reason(failure, messages)})")
+        raise MeshError(src, f"unparsable glTF file (trimesh: {library_reason(failure, messages, src)})")
     placeholder = next((m for m in messages if "placeholder" in m), None)
     if placeholder:
         raise MeshError(src, f"glTF geometry trimesh could not decode ({placeholder[:160]})")

@@ -44,7 +44,8 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
         declared.append(count)
     if declared[0] == 0:
         raise MeshError(src, "the mesh has no vertices (the Gmsh file declares 0 nodes)")
-    check_size(src, "Gmsh node and element counts", need, len(data))
+    check_size(src, " and ".join(f"{n} {what}" for n, what in zip(declared, ("nodes", "elements"))
+                                 if n is not None) or "Gmsh sections", need, len(data))
     import meshio
 
     failure = None
@@ -62,7 +63,7 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
         except (Exception, SystemExit) as err:  # noqa: BLE001 (meshio may even call sys.exit)
             failure = err
     if failure is not None:
-        raise MeshError(src, f"unparsable Gmsh file (meshio: {library_reason(failure, messages)})")
+        raise MeshError(src, f"unparsable Gmsh file (meshio: {library_reason(failure, messages, src)})")
     info = {"reader": "meshio", "gmsh_version": version,
             "gmsh_data_sections_skipped": stripped is not None,
             "gmsh_encoding": "binary" if binary else "ascii"}

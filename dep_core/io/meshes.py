@@ -42,7 +42,7 @@ from ..core.errors import MeshError
 from ..core.mesh import Mesh, mesh_from_arrays
 from . import gltf, gmsh, medit, obj, off, ply, stl, vtk
 from ._parsing import HEADER_SCAN, Parsed, looks_binary, transcode
-from .formats import SUPPORTED_FORMATS
+from .formats import SHORT_NAMES, SUPPORTED_FORMATS
 
 __all__ = ["SUPPORTED_FORMATS", "detect_format", "load_mesh"]
 
@@ -213,7 +213,7 @@ def _is_binary_stl(data: bytes) -> bool:
 
 
 def _names() -> str:
-    names = [f.upper() for f in SUPPORTED_FORMATS]
+    names = [SHORT_NAMES[f] for f in SUPPORTED_FORMATS]
     return ", ".join(names[:-1]) + " or " + names[-1]
 
 
@@ -236,7 +236,7 @@ def _unknown_format_message(data: bytes, ext: str) -> str:
                     "here")
     start = data[:24]
     if hint:
-        return (f"unparsable content: the extension says {hint.upper()} but the file ({what}, "
+        return (f"unparsable content: the extension says {SHORT_NAMES[hint]} but the file ({what}, "
                 f"starting {start!r}) is not a valid file of any format read here "
                 f"({_names()})")
     return f"unknown format: the content ({what}, starting {start!r}) is not {_names()}"
@@ -247,11 +247,12 @@ def _build_mesh(p: Parsed, src: str, ext: str) -> Mesh:
     expected = SUPPORTED_FORMATS.get(p.format, ())
     if ext not in expected:
         said = f"the extension '{ext}'" if ext else "the file has no extension; its content"
+        name = SHORT_NAMES[p.format]
         if ext:
-            warnings.append(f"{said} does not match the content, which is "
-                            f"{p.format.upper()}; read as {p.format.upper()}")
+            warnings.append(f"{said} does not match the content, which is {name}; read as "
+                            f"{name}")
         else:
-            warnings.append(f"{said} is {p.format.upper()}")
+            warnings.append(f"{said} is {name}")
     warnings.extend(p.warnings)
     faces, tri_warnings, n_poly = _triangulate(p.corners, p.sizes)
     warnings.extend(tri_warnings)

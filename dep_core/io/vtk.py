@@ -144,7 +144,7 @@ def _check_legacy_size(data: bytes, src: str, binary: bool, v5: bool) -> None:
             need += dim * n_data
         elif kw == b"LOOKUP_TABLE" and len(nums) and len(words) > 1 and words[0] != b"default":
             need += 4 * nums[-1]
-    check_size(src, "VTK section sizes", need * per if binary else need * 2, len(data))
+    check_size(src, f"VTK sections of {need} values in all", need * per, len(data))
 
 
 def _xml_cells(src: str) -> int | None:
@@ -172,12 +172,13 @@ def _with_meshio(src: str, fmt: str, meshio_format: str, what: str,
 
     if fmt == "vtu" and declared_cells is None:
         declared_cells = _xml_cells(src)
-    failure = None
+    error = None
     with quiet_library("meshio") as messages:
         try:
             mesh = meshio.read(src, file_format=meshio_format)
         except (Exception, SystemExit) as err:  # noqa: BLE001 (meshio may even call sys.exit)
-            failure = library_reason(err, messages)
+            error = err
+    failure = None if error is None else library_reason(error, messages, src)  # (messages: now)
     if failure is None and declared_cells is not None:
         got = sum(len(b.data) for b in mesh.cells)
         if got < declared_cells:  # meshio skips the cell types it does not know
