@@ -56,6 +56,41 @@ SOURCES = [
 ]
 
 
+NOTES = """
+## The refusals, and the files compared by geometry
+
+Each refusal is one of docs/SPEC.md §4's, for a file that is broken (most come from assimp's
+regression folders for broken input):
+
+- `ant-half.ply` declares 912 faces and holds 259 (a truncated file: trimesh and VTK read the
+  259 that are there);
+- `number_formats.obj` has coordinates such as `3.1+e2`, which are not numbers (libigl's
+  `strtod` and trimesh read `3.1`);
+- `BoxWithInfinites.glb` has infinite coordinates;
+- `IncorrectVertexArrays/Cube.gltf` has attribute arrays of different lengths (trimesh stops on
+  an assertion; VTK reads it);
+- `AllIndicesOutOfRange.gltf` and `IndexOutOfRange.gltf` index vertices that do not exist;
+- `invalid/malformed.obj` uses the index 0 (OBJ indices start at 1).
+
+`fuze.ply` and `fuze_ascii.ply` give each face corner a texture coordinate: trimesh and VTK split
+the 502 vertices into 664 there (libigl crashed and meshio failed on them), so the comparison is
+of the triangles and the distinct vertex positions. `load_mesh` keeps the file's 502 vertices.
+
+## What this run changed in the loader
+
+The first run (80 files, issue 13) found the quirks `load_mesh` now reads: ASCII PLY with
+mixed polygon sizes, PLY triangle strips (`igea.ply`, equal to libigl's), OFF faces wrapped over
+lines (libigl's `inspired_mesh_quads_*.off`), OBJ continuation lines, UTF-16 (`box_UTF16BE.obj`),
+glued OFF counts, free-text PLY header lines. This run added: VCGLIB's undeclared values after
+PLY records (`fuze_ascii.ply`: one record per line, as trimesh), a stray text line before OBJ
+records (`cow.obj`), 2D OBJ vertices (PyMesh), Gmsh field sections meshio refuses (`hand.msh`),
+VTK cells meshio skips or cannot read (triangle strips: read by VTK), 2D structured VTK grids,
+glTF Draco refused only when required. VTK's own OBJ reader crashed the reference process on
+`cubevt.obj`: a C++ reader can, on a file it does not expect, which is why `load_mesh` runs VTK
+(for PolyData) in a child process of its own.
+"""
+
+
 def _git_dir(mirror: Path, repo: str) -> Path | None:
     base = mirror / repo.replace("/", "+") / "repo"
     for d in (base, base / ".git"):
@@ -198,6 +233,7 @@ def markdown(rows: list[dict], args) -> str:
         commit = next((r["commit"] for r in rows if r["repo"] == repo), None)
         if commit:
             lines.append(f"- [{repo}](https://github.com/{repo}) at `{commit[:10]}`: {licence}")
+    lines += ["", NOTES.strip(), ""]
     lines += ["", "## Every file", "",
               "| file | bytes | verdict | load_mesh | trimesh | meshio | pyvista | libigl |",
               "|---|---|---|---|---|---|---|---|"]

@@ -158,5 +158,7 @@ def library_reason(err: BaseException, messages: list[str], src: str | None = No
         text = type(err).__name__ + (f" in {where.name} ({where.filename.rsplit('/', 1)[-1]}:"
                                      f"{where.lineno})" if where else "")
     if src:
-        text = text.replace(src, "the file")
+        text = text.replace(f"file {src}", "the file").replace(src, "the file")
+    if text.startswith(("Error: ", "Warning: ")):  # meshio's rich-printed prefix
+        text = text.split(": ", 1)[1]
     return text[:200]
