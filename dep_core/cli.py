@@ -79,7 +79,6 @@ def _add_compute_options(p: argparse.ArgumentParser, descriptors: Sequence[str])
 
 def build_parser() -> argparse.ArgumentParser:
     from ._version import __version__
-
     from .io.formats import extensions
 
     parser = _Parser(prog=PROG, description="DEP shape descriptors (Melzi et al. 2018): "
@@ -124,7 +123,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("action", choices=("info", "clear"))
     p.set_defaults(func=cmd_cache)
 
-    from .evaluation import descriptor_eval as evaluate  # argparse set-up only; the evaluation imports its numerics lazily
+    from .evaluation import (
+        descriptor_eval as evaluate,  # argparse set-up only; the evaluation imports its numerics lazily
+    )
 
     evaluate.add_parser(sub).set_defaults(func=evaluate.run)
     return parser
@@ -203,9 +204,9 @@ def _announce(mesh, spec, n: Optional[int] = None) -> None:
 
 
 def _compute(mesh, spec, args, label: str):
-    from .io.cache import default_cache
     from .core.descriptors import compute_descriptor
     from .core.proxy import build_proxy, choose_proxy
+    from .io.cache import default_cache
 
     # docs/SPEC.md §5: exact if the N x N work fits the budget, else a proxy; --exact / --proxy K
     k = choose_proxy(mesh.n_vertices, distance_based=spec.needs_geodesics,
@@ -374,8 +375,8 @@ def cmd_match(args) -> int:
     if args.method == "fmap":
         return _match_fmap(args, out)
     spec = _spec_from_args(args)
-    from .io.export import export_matches
     from .core.matching import default_normalization, nearest_neighbours, normalize_descriptors
+    from .io.export import export_matches
 
     da, kind_a = _descriptor_of(args.a, spec, args, "A")
     db, kind_b = _descriptor_of(args.b, spec, args, "B")

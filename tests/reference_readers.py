@@ -264,9 +264,8 @@ class Worker:
 
 def _serve(reader: str) -> None:
     import json
-    import sys
-
     import os
+    import sys
 
     fn = ours if reader == "ours" else READERS[reader][0]
     answers = os.fdopen(os.dup(1), "w")  # libigl prints on fd 1: send that to /dev/null

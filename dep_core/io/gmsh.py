@@ -16,7 +16,6 @@ from ..core.errors import MeshError
 from ._cells import from_blocks, library_reason, meshio_blocks
 from ._parsing import HEADER_SCAN, Parsed, check_size, quiet_library
 
-
 _DATA_SECTION = re.compile(rb"(?s)(?:^|(?<=\n))\$(NodeData|ElementData|ElementNodeData)[ \t]*\r?\n"
                            rb".*?\$End\1[ \t]*(?:\r?\n|$)")
 

@@ -407,7 +407,9 @@ def _ply_ascii_walk(tokens, e, pos, src, line):
     what = f"PLY {name}"
     vals = {}
     for p in e.props:
-        where = (lambda i, key=p[0]: f" on line {line(_token_of(tokens, e, start, key, i))}")
+        def where(i, key=p[0]):
+            return f" on line {line(_token_of(tokens, e, start, key, i))}"
+
         v = floats(cols[p[0]], src, what, where)
         vals[p[0]] = v if len(p) == 2 else (v, np.array(counts[p[0]], np.int64))
     return vals, pos
