@@ -394,10 +394,9 @@ def cmd_match(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .core.descriptors import DescriptorSpec, estimate_seconds
+    from .core.descriptors import DescriptorSpec, estimate_path, estimate_seconds
     from .core.errors import MemoryBudgetError
     from .core.geodesics import estimate_bytes, format_size, memory_budget
-    from .core.proxy import estimate_path
     from .io.meshes import load_mesh
 
     mesh = load_mesh(args.mesh)

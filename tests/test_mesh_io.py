@@ -750,6 +750,8 @@ def test_broken_utf16_refused(tmp_path):
     ("g.ply", _ascii_ply(FACE.format(n=1), "4 0 1 2 x\n").decode(), ["on line 16"]),
     ("h.ply", _ascii_ply(FACE.format(n=2), "3 0 1 2\nfour 0 1 2\n").decode(),
      ["on line 17", "b'four'"]),
+    ("i.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+              "vertex 0 q 0\nendloop\nendfacet\nendsolid x\n", ["STL vertex on line 6"]),
 ])
 def test_error_messages_name_the_line(tmp_path, name, text, words):
     p = tmp_path / name

@@ -123,48 +123,6 @@ def choose_proxy(n_vertices: int, *, distance_based: bool = True, float64: bool 
     return k
 
 
-#: Rough costs of the proxy path beyond the descriptor on K vertices, per original vertex, on
-#: the benchmark machine (bench/bench_large.py, 163,842 vertices: decimation 2.8 s,
-#: interpolation 0.05 s, peak 0.58 GB of which 0.38 GB the proxy's N x N work).
-PROXY_SECONDS_PER_VERTEX = 1.8e-5
-PROXY_BYTES_PER_VERTEX = 1024
-
-
-def estimate_path(n_vertices: int, spec=None, *, exact: bool = False,
-                  proxy: Optional[int] = None, budget: Optional[int] = None) -> dict:
-    """Which path ``dep compute`` takes on a mesh of N vertices, and its rough time and memory.
-
-    Returns ``{"path": "exact" | "proxy", "proxy_size": K or None, "seconds": s, "bytes": b}``
-    for the descriptor ``spec`` (default DEP16) with the same ``exact`` / ``proxy`` choices as
-    :func:`choose_proxy` (which raises :class:`MemoryBudgetError` when no path fits). Exact:
-    the estimates of ``estimate_seconds`` and ``estimate_bytes`` at N. Proxy: those at K plus
-    the decimation and interpolation, linear in N.
-
-    Examples
-    --------
-    >>> estimate_path(5000)["path"]
-    'exact'
-    >>> p = estimate_path(200_000)
-    >>> p["path"], p["proxy_size"], p["seconds"] < 60
-    ('proxy', 8000, True)
-    """
-    from .descriptors import DescriptorSpec, estimate_seconds
-    from .geodesics import estimate_bytes
-
-    spec = DescriptorSpec() if spec is None else spec
-    n = int(n_vertices)
-    k = choose_proxy(n, distance_based=spec.needs_geodesics, float64=spec.float64,
-                     exact=exact, proxy=proxy, budget=budget)
-    size = n if k is None else k
-    seconds = estimate_seconds(size, spec)
-    need = estimate_bytes(size, spec.float64) if spec.needs_geodesics else 0
-    if k is not None:
-        seconds += PROXY_SECONDS_PER_VERTEX * n
-        need += PROXY_BYTES_PER_VERTEX * n
-    return {"path": "exact" if k is None else "proxy", "proxy_size": k, "seconds": seconds,
-            "bytes": int(need)}
-
-
 def build_proxy(mesh: Mesh, k: int = DEFAULT_PROXY_SIZE, *,
                 progress: Optional[ProgressCallback] = None,
                 cancel: Optional[CancelCheck] = None) -> Proxy:

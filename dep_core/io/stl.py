@@ -31,10 +31,13 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
     return Parsed(vertices, inverse, np.full(n_tri, 3, np.int64), "stl", info=info)
 
 
+_VERTEX = re.compile(rb"\bvertex\s+(\S+)\s+(\S+)\s+(\S+)")
+
+
 def _stl_ascii(data: bytes, src: str) -> np.ndarray:
     if b"\x00" in data:
         raise MeshError(src, "unparsable content: binary data inside an ascii STL file")
-    coords = re.findall(rb"\bvertex\s+(\S+)\s+(\S+)\s+(\S+)", data)
+    coords = _VERTEX.findall(data)
     n_loops = len(re.findall(rb"\bendloop\b", data))
     if not re.search(rb"\bendsolid\b", data[-4096:]) and not re.search(rb"\bendsolid\b", data):
         raise MeshError(src, "truncated ascii STL: no 'endsolid' at the end")
@@ -42,7 +45,15 @@ def _stl_ascii(data: bytes, src: str) -> np.ndarray:
         raise MeshError(src, f"unparsable ascii STL: {len(coords)} 'vertex' lines in "
                         f"{n_loops} facets (each facet needs exactly 3)")
     flat = [c for xyz in coords for c in xyz]
-    return floats(flat, src, "STL vertex").reshape(-1, 3)
+
+    def where(i: int) -> str:  # the line of the i-th coordinate (for the message only)
+        for k, m in enumerate(_VERTEX.finditer(data)):
+            if k == i // 3:
+                line = data.count(b"\n", 0, m.start()) + 1
+                return f" on line {line}"
+        return ""
+
+    return floats(flat, src, "STL vertex", where).reshape(-1, 3)
 
 
 def _weld(soup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
