@@ -26,6 +26,7 @@ from .core.mesh import (
 from .io.meshes import (
     SUPPORTED_FORMATS as SUPPORTED_FORMATS,
     load_mesh as load_mesh,
+    parse_mesh as parse_mesh,
 )
 
 # geodesics and the memory budget

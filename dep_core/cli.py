@@ -16,6 +16,7 @@ from typing import Optional, Sequence
 
 PROG = "dep"
 OUTPUT_FORMATS = (".csv", ".npz", ".ply")
+KINDS = ("dep", "onestep", "agd", "d", "hks", "wks")
 
 
 class UsageError(Exception):
@@ -38,6 +39,16 @@ def _scales_arg(text: str) -> tuple[float, ...]:
     return out
 
 
+def _nonnegative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = -1
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return v
+
+
 def _positive_int(text: str) -> int:
     try:
         v = int(text)
@@ -48,10 +59,28 @@ def _positive_int(text: str) -> int:
     return v
 
 
-def _add_compute_options(p: argparse.ArgumentParser, descriptors: Sequence[str]) -> None:
-    p.add_argument("--descriptor", choices=descriptors, default=None,
-                   help="which descriptor (default: dep; for match --method fmap, WKS and DEP "
-                   "side by side)")
+def _kinds_arg(text: str) -> tuple[str, ...]:
+    kinds = tuple(k.strip() for k in text.split(",") if k.strip())
+    bad = [k for k in kinds if k not in KINDS]
+    if bad or not kinds:
+        raise argparse.ArgumentTypeError(f"unknown descriptor {','.join(bad) or text!r}; "
+                                         f"choose from {', '.join(KINDS)}")
+    if len(set(kinds)) != len(kinds):
+        raise argparse.ArgumentTypeError(f"a descriptor is named twice in {text!r}")
+    return kinds
+
+
+def _add_compute_options(p: argparse.ArgumentParser, descriptors: Sequence[str],
+                         several: bool = False) -> None:
+    if several:
+        p.add_argument("--descriptor", type=_kinds_arg, default=("dep",),
+                       metavar="KIND[,KIND...]",
+                       help=f"descriptors to compute, comma-separated ({', '.join(descriptors)}; "
+                       "default: dep); the DEP family of one mesh shares its geodesics")
+    else:
+        p.add_argument("--descriptor", choices=descriptors, default=None,
+                       help="which descriptor (default: dep; for match --method fmap, WKS and "
+                       "DEP side by side)")
     sc = p.add_mutually_exclusive_group()
     sc.add_argument("--scales", type=_scales_arg, metavar="D1,D2,...",
                     help="scales δ in (0, 1] (default: the 16 of the paper's Fig. 3)")
@@ -84,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "compute, match, inspect.")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    kinds = ("dep", "onestep", "agd", "d", "hks", "wks")
+    kinds = KINDS
 
     p = sub.add_parser("compute", help="per-vertex descriptors of a mesh")
     p.add_argument("mesh", metavar="MESH")
@@ -111,6 +140,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("mesh", metavar="MESH")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("batch", help="descriptors for many meshes on Dask (local cluster or "
+                       "a running one)")
+    p.add_argument("inputs", nargs="+", metavar="INPUT",
+                   help="mesh files, folders (their mesh files) or quoted glob patterns")
+    p.add_argument("-o", "--output", required=True, metavar="OUTDIR",
+                   help="folder for <stem>.<kind>.<csv|npz>, their .json and manifest.csv")
+    p.add_argument("--format", choices=("csv", "npz"), default="csv",
+                   help="output format (default: csv)")
+    eng = p.add_mutually_exclusive_group()
+    eng.add_argument("--workers", type=_positive_int, metavar="N",
+                     help="worker processes of the local cluster (default: as many as the "
+                     "cores and the memory budget allow)")
+    eng.add_argument("--scheduler", metavar="ADDRESS",
+                     help="a running Dask scheduler, e.g. tcp://host:8786 (its workers need the "
+                     "project installed, not the files)")
+    p.add_argument("--retries", type=_nonnegative_int, default=2, metavar="R",
+                   help="times a task lost with its worker runs again (default: 2)")
+    _add_compute_options(p, kinds, several=True)
+    p.set_defaults(func=cmd_batch)
 
     p = sub.add_parser("cache", help="the descriptor cache")
     p.add_argument("action", choices=("info", "clear"))
@@ -382,6 +431,32 @@ def cmd_match(args) -> int:
                           "method": args.method, "normalize": method,
                           "descriptor": kind_a, "parameters": spec.to_dict()})
     return 0
+
+
+def cmd_batch(args) -> int:
+    from .batch.inputs import expand_inputs
+    from .batch.run import BatchOptions, run_batch
+
+    _check_proxy(args)
+    specs = tuple(_spec_from_args(args, kind) for kind in args.descriptor)
+    inputs = expand_inputs(args.inputs)           # two inputs with one stem: exit 2 here
+    options = BatchOptions(Path(args.output), specs, fmt=args.format, exact=args.exact,
+                           proxy=args.proxy, jobs=args.jobs, use_cache=not args.no_cache,
+                           cache_geodesics=args.cache_geodesics, workers=args.workers,
+                           scheduler=args.scheduler, retries=args.retries)
+    report = run_batch(inputs, options, note=_note)
+    summary = (f"{report.count('ok')} ok, {report.count('skipped')} skipped, "
+               f"{report.failed} failed; manifest: {Path(args.output) / 'manifest.csv'}")
+    if report.interrupted:
+        _note(f"interrupted; finished outputs kept ({summary})")
+        return 130
+    _note(summary)
+    reasons = list(dict.fromkeys(r.message for r in report.rows if r.status == "failed"))
+    for reason in reasons[:20]:                  # one line per failed input, not per kind
+        _note(f"failed: {reason}")
+    if len(reasons) > 20:
+        _note(f"... and {len(reasons) - 20} more failures (manifest.csv has them all)")
+    return 2 if report.failed else 0
 
 
 def cmd_info(args) -> int:

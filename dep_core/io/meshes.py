@@ -35,7 +35,7 @@ from ..core.mesh import Mesh, mesh_from_arrays
 from . import medit, obj, off, ply, stl
 from ._parsing import HEADER_SCAN, Parsed, looks_binary
 
-__all__ = ["SUPPORTED_FORMATS", "detect_format", "load_mesh"]
+__all__ = ["SUPPORTED_FORMATS", "detect_format", "load_mesh", "parse_mesh"]
 
 #: Formats :func:`load_mesh` reads, and the extensions that go with them.
 SUPPORTED_FORMATS = {
@@ -91,8 +91,26 @@ def load_mesh(path: str | os.PathLike) -> Mesh:
     (3, 1, 'off')
     """
     src = os.fspath(path) if isinstance(path, os.PathLike) else str(path)
+    return parse_mesh(_read_file(src), src)
+
+
+def parse_mesh(data: bytes, name: str) -> Mesh:
+    """A mesh from the bytes of a mesh file, validated as :func:`load_mesh` does.
+
+    ``name`` stands for the file in messages and :attr:`Mesh.name`; its extension is the
+    format hint. This is how a process that cannot see the file (a ``dep batch`` worker on
+    another machine) reads what the client sent it.
+
+    Examples
+    --------
+    >>> m = parse_mesh(b"OFF\\n3 1 0\\n0 0 0\\n1 0 0\\n0 1 0\\n3 0 1 2\\n", "tri.off")
+    >>> m.name, m.n_faces
+    ('tri.off', 1)
+    """
+    src = str(name)
     try:
-        data = _read_file(src)
+        if not data.strip():
+            raise MeshError(src, "the file is empty")
         ext = Path(src).suffix.lower()
         fmt = detect_format(data)
         if fmt is None:
@@ -173,8 +191,6 @@ def _read_file(src: str) -> bytes:
         raise MeshError(src, "permission denied") from None
     except OSError as err:
         raise MeshError(src, f"cannot read the file ({err.strerror or err})") from None
-    if not data.strip():
-        raise MeshError(src, "the file is empty")
     return data
 
 
