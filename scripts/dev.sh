@@ -61,8 +61,7 @@ test)
     status=0
     $XVFB "$SCREEN" "$VENV/bin/python" -m pytest -q "$@" || status=$?
     if [ "$status" -eq 5 ]; then
-        say "pytest collected no tests"
-        status=0
+        say "pytest collected no tests: that is a failure"
     fi
     exit "$status"
     ;;

@@ -9,8 +9,6 @@ import time
 import numpy as np
 import pytest
 
-pytest.importorskip("pytestqt")
-pytest.importorskip("pyvistaqt")
 
 from PySide6.QtCore import QPoint, Qt, QTimer  # noqa: E402
 

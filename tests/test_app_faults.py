@@ -14,8 +14,6 @@ import os
 import numpy as np
 import pytest
 
-pytest.importorskip("pytestqt")
-pytest.importorskip("pyvistaqt")
 
 from PySide6.QtCore import Qt  # noqa: E402
 

@@ -13,8 +13,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("pytestqt")
-pytest.importorskip("pyvistaqt")
 
 import dep_core
 

@@ -14,7 +14,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 #: Bottom to top: a module may import its own layer and the ones before it.
-LAYERS = ("core", "io", "correspondence", "evaluation", "cli")
+LAYERS = ("core", "io", "correspondence", "batch", "evaluation", "cli")
 #: Leaf modules every layer may import (no imports of their own from the package).
 LEAVES = {"dep_core._version"}
 

@@ -120,7 +120,6 @@ def test_geodesics_agree_between_poses(committed):
 
 def test_dep_core_reads_the_demo_files(committed):
     """The library's loader gives the file's vertices in file order (docs/SPEC.md §4)."""
-    pytest.importorskip("dep_core.io.meshes", reason="dep_core.io.meshes not written yet")
     import dep_core
 
     mesh = dep_core.load_mesh(RESOURCES / "demo_a.ply")
