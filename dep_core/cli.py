@@ -116,7 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("action", choices=("info", "clear"))
     p.set_defaults(func=cmd_cache)
 
-    from .evaluation import descriptor_eval as evaluate  # argparse set-up only; the evaluation imports its numerics lazily
+    from .evaluation import command as evaluate  # argparse only; the runs import lazily
 
     evaluate.add_parser(sub).set_defaults(func=evaluate.run)
     return parser

@@ -1,4 +1,5 @@
-"""dep_core.evaluation.descriptor_eval: the docs/SPEC.md §8 protocol on small generated meshes (never the real data).
+"""dep_core.evaluation (``dep evaluate``): the docs/SPEC.md §8 protocol on small generated
+meshes (never the real data).
 
 A bumpy icosphere and its permuted, rigidly moved copy have identical DEP descriptors up to
 rounding, so every source's true match beats every other target vertex: the AUC is exactly
@@ -12,11 +13,11 @@ from meshgen import bumpy_sphere as bumpy
 from meshgen import moved_copy, square_grid, write_off
 
 from dep_core.core import matching
-from dep_core.evaluation import descriptor_eval as ev
-from dep_core.correspondence.ground_truth import TruthDistances
 from dep_core.core.descriptors import compute_descriptor
 from dep_core.core.errors import DepError
 from dep_core.core.mesh import mesh_from_arrays
+from dep_core.correspondence.ground_truth import TruthDistances
+from dep_core.evaluation import command, datasets, descriptors, metrics, protocol, shapes
 
 
 @pytest.fixture(scope="module")
@@ -31,18 +32,18 @@ def pair(tmp_path_factory):
 
 
 def _dataset(d):
-    p = ev.Pair("toy", "a", "b", ("map", str(d / "a2b.map")))
-    return ev.Dataset("toy", "toy", {"a": d / "a.off", "b": d / "b.off"}, [p])
+    p = datasets.Pair("toy", "a", "b", ("map", str(d / "a2b.map")))
+    return datasets.Dataset("toy", "toy", {"a": d / "a.off", "b": d / "b.off"}, [p])
 
 
 def test_permuted_moved_copy_auc_one_and_zero_error(pair):
     d, a, b, a_to_b = pair
     ds = _dataset(d)
     ds.ablations = False
-    variants = [v for v in ev.MAIN_VARIANTS if v.name in ("DEP16", "DEP100", "HKS100")]
-    run = ev.Evaluation([ds], cache=None, variants=variants).run()
+    variants = [v for v in protocol.MAIN_VARIANTS if v.name in ("DEP16", "DEP100", "HKS100")]
+    run = descriptors.Evaluation([ds], cache=None, variants=variants).run()
     res = run.results()["table"]["toy"]
-    sources, negatives = ev.sample_auc(np.arange(a.n_vertices), b.n_vertices)
+    sources, negatives = metrics.sample_auc(np.arange(a.n_vertices), b.n_vertices)
     ties = (negatives == a_to_b[sources][:, None]).mean()   # y = gt(x) itself counts 1/2
     assert ties > 0
     for name in ("DEP16", "DEP100"):
@@ -54,16 +55,16 @@ def test_permuted_moved_copy_auc_one_and_zero_error(pair):
 
 def test_sampling_protocol_seeds():
     src = np.array([7, 3, 3, 9] + list(range(10, 3000)))
-    s, y = ev.sample_auc(src, 500)
+    s, y = metrics.sample_auc(src, 500)
     cand = np.unique(src)
     np.testing.assert_array_equal(
         s, np.random.default_rng(0).choice(cand, 1000, replace=False))
     np.testing.assert_array_equal(
         y, np.random.default_rng(1).integers(0, 500, (1000, 200)))
-    s2, y2 = ev.sample_auc(src, 500)                     # reproducible
+    s2, y2 = metrics.sample_auc(src, 500)                     # reproducible
     np.testing.assert_array_equal(s, s2)
     np.testing.assert_array_equal(y, y2)
-    few, yf = ev.sample_auc([5, 2, 2, 8], 10)             # fewer than 1000: all, sorted
+    few, yf = metrics.sample_auc([5, 2, 2, 8], 10)             # fewer than 1000: all, sorted
     assert few.tolist() == [2, 5, 8] and yf.shape == (3, 200)
     assert yf.max() < 10
 
@@ -73,29 +74,29 @@ def test_ties_count_one_half():
     fb = np.array([[0.0], [2.0], [1.0], [3.0]])
     # source 0: true 0 (d 0): negatives 0 (tie), 1 (win), 3 (win) -> 5 of 6
     # source 1: true 2 (d 0): negatives 2 (tie), 0 (win: d 1 > 0) , 2 (tie) -> 4 of 6
-    w, dp, dn = ev.auc_wins(fa, fb, [0, 1], [0, 2], np.array([[0, 1, 3], [2, 0, 2]]))
+    w, _, _ = metrics.auc_wins(fa, fb, [0, 1], [0, 2], np.array([[0, 1, 3], [2, 0, 2]]))
     assert w.tolist() == [5, 4]
     hist = np.bincount(w, minlength=7)
-    assert ev.auc_from_wins(hist) == pytest.approx(9 / 12)
-    assert ev.pooled_threshold_auc(np.array([1.0]), np.array([1.0, 0.0, 2.0])) == 0.5
+    assert metrics.auc_from_wins(hist) == pytest.approx(9 / 12)
+    assert metrics.pooled_threshold_auc(np.array([1.0]), np.array([1.0, 0.0, 2.0])) == 0.5
 
 
 def test_roc_area_is_the_auc():
     rng = np.random.default_rng(5)
-    hist = rng.integers(0, 20, 2 * ev.N_NEGATIVES + 1).astype(float)
-    fpr, tpr = ev.roc_curve(hist)
+    hist = rng.integers(0, 20, 2 * protocol.N_NEGATIVES + 1).astype(float)
+    fpr, tpr = metrics.roc_curve(hist)
     assert np.all(np.diff(fpr) >= 0) and np.all(np.diff(tpr) >= 0)
     area = np.sum(np.diff(fpr) * tpr[1:])                 # right-continuous step curve
-    assert area == pytest.approx(ev.auc_from_wins(hist), abs=1.0 / (2 * ev.N_NEGATIVES) + 1e-12)
+    assert area == pytest.approx(metrics.auc_from_wins(hist), abs=1.0 / (2 * protocol.N_NEGATIVES) + 1e-12)
 
 
 def test_error_curve_monotone_from_zero():
     err = np.array([0.0, 0.0, 0.01, 0.2, 0.3, np.inf])
-    c = ev.error_curve(err)
+    c = metrics.error_curve(err)
     assert c[0] == pytest.approx(2 / 6)                   # exact hits at τ = 0
     assert np.all(np.diff(c) >= 0)
     assert c[-1] == pytest.approx(4 / 6)                  # 0.3 and inf never within 0.25
-    st = ev.Stats()
+    st = metrics.Stats()
     st.add_errors(err)
     s = st.summary()
     assert s["unreachable"] == 1 and s["mean_error"] == pytest.approx(0.51 / 5)
@@ -109,16 +110,16 @@ def test_vts_map_and_symmetric_readers(tmp_path):
     (tmp_path / "a.vts").write_text("1\n3\n5\n")
     (tmp_path / "b.vts").write_text("2\n2\n25\n")
     (tmp_path / "b.sym.vts").write_text("24\n4\n1\n")
-    p = ev.Pair("x", "a", "b", ("vts", str(tmp_path / "a.vts"), str(tmp_path / "b.vts"),
+    p = datasets.Pair("x", "a", "b", ("vts", str(tmp_path / "a.vts"), str(tmp_path / "b.vts"),
                                 str(tmp_path / "b.sym.vts")))
-    gt = ev.pair_ground_truth(p, 5, 25)
+    gt = datasets.pair_ground_truth(p, 5, 25)
     assert gt.src.tolist() == [0, 2, 4] and gt.tgt.tolist() == [1, 1, 24]
     assert gt.sym.tolist() == [23, 3, 0]
     (tmp_path / "m.map").write_text("3\n-1\n0\n")
-    gm = ev.pair_ground_truth(ev.Pair("x", "a", "b", ("map", str(tmp_path / "m.map"))), 3, 4)
+    gm = datasets.pair_ground_truth(datasets.Pair("x", "a", "b", ("map", str(tmp_path / "m.map"))), 3, 4)
     assert gm.src.tolist() == [0, 2] and gm.tgt.tolist() == [3, 0] and gm.sym is None
     with pytest.raises(DepError, match="m.map"):
-        ev.pair_ground_truth(ev.Pair("x", "a", "b", ("map", str(tmp_path / "m.map"))), 4, 4)
+        datasets.pair_ground_truth(datasets.Pair("x", "a", "b", ("map", str(tmp_path / "m.map"))), 4, 4)
 
 
 def test_symmetric_ground_truth_takes_the_minimum():
@@ -164,10 +165,10 @@ def test_unscaled_hks_wks_equal_the_unnormalised_area_computation(pair):
 def test_shape_descriptors_equal_compute_descriptor(pair):
     _, a, _, _ = pair
     names = ["dep16", "onestep", "hks", "wks"]
-    got, geo = ev.shape_descriptors(a, names)
+    got, geo = shapes.shape_descriptors(a, names)
     assert geo is not None and geo.shape == (a.n_vertices, a.n_vertices)
     for name in names:
-        ref = compute_descriptor(a, ev._spec(name)).values
+        ref = compute_descriptor(a, protocol.raw_spec(name)).values
         np.testing.assert_allclose(got[name], ref, rtol=1e-12, atol=0)
 
 
@@ -175,7 +176,7 @@ def test_combined_blocks_weigh_the_same():
     rng = np.random.default_rng(2)
     ra = {"dep16": rng.normal(size=(50, 16)) * 0.01 + 1, "wks": rng.normal(size=(50, 100))}
     rb = {"dep16": rng.normal(size=(40, 16)) * 0.01 + 1, "wks": rng.normal(size=(40, 100))}
-    fa, fb = ev.pair_features(ev.Variant("c", ("dep16", "wks")), ra, rb)
+    fa, fb = descriptors.pair_features(protocol.Variant("c", ("dep16", "wks")), ra, rb)
     pooled = np.vstack([fa, fb])
     assert pooled[:, :16].var(0).sum() == pytest.approx(1.0)
     assert pooled[:, 16:].var(0).sum() == pytest.approx(1.0)
@@ -184,17 +185,17 @@ def test_combined_blocks_weigh_the_same():
 def test_faust_pairs_and_process_order(tmp_path):
     for i in (0, 1, 2, 80, 81, 95):
         (tmp_path / f"tr_reg_{i:03d}.off").write_text("")
-    ds = ev.faust_orig(tmp_path)
+    ds = datasets.faust_orig(tmp_path)
     assert len(ds.pairs) == 15
     intra = {(p.source, p.target) for p in ds.pairs if p.group == "intra"}
     assert intra == {("tr_reg_000", "tr_reg_001"), ("tr_reg_000", "tr_reg_002"),
                      ("tr_reg_001", "tr_reg_002"), ("tr_reg_080", "tr_reg_081")}
-    order = ev._process_order(ds)
+    order = datasets.process_order(ds)
     pos = {n: i for i, n in enumerate(order)}
     assert all(pos[p.source] < pos[p.target] for p in ds.pairs)
-    cyc = ev.Dataset("c", "c", {"x": None, "y": None},
-                     [ev.Pair("c", "x", "y", ()), ev.Pair("c", "y", "x", ())])
-    assert sorted(ev._process_order(cyc)) == ["x", "y"]
+    cyc = datasets.Dataset("c", "c", {"x": None, "y": None},
+                     [datasets.Pair("c", "x", "y", ()), datasets.Pair("c", "y", "x", ())])
+    assert sorted(datasets.process_order(cyc)) == ["x", "y"]
 
 
 def test_bcicp_keeps_present_pairs(tmp_path):
@@ -204,28 +205,28 @@ def test_bcicp_keeps_present_pairs(tmp_path):
         (vtx / f"{n}.off").write_text("")
     (vtx / "corres" / "cat1.sym.vts").write_text("1\n")
     (tmp_path / "test_pairs.txt").write_text("cat0\tcat1\ncat0\tcat9\ndog0\tcat0\n\n")
-    ds = ev.bcicp(tmp_path, "tosca")
+    ds = datasets.bcicp(tmp_path, "tosca")
     assert [(p.source, p.target) for p in ds.pairs] == [("cat0", "cat1"), ("dog0", "cat0")]
     assert ds.pairs[0].gt[3].endswith("cat1.sym.vts") and ds.pairs[1].gt[3] is None
     with pytest.raises(DepError, match="test_pairs.txt"):
         (tmp_path / "test_pairs.txt").write_text("cat0 cat1 cat2\n")
-        ev.bcicp(tmp_path, "tosca")
+        datasets.bcicp(tmp_path, "tosca")
 
 
 def test_command_line_end_to_end(pair, tmp_path):
-    d, a, b, a_to_b = pair
+    _, a, b, a_to_b = pair
     data = tmp_path / "data" / "cat_lion_pyFM"
     data.mkdir(parents=True)
     write_off(data / "lion-00.off", a.vertices, a.faces)
     write_off(data / "cat-00.off", b.vertices, b.faces)
     (data / "lion2cat").write_text("\n".join(str(int(i)) for i in a_to_b) + "\n")
     parser = argparse.ArgumentParser()
-    ev.add_parser(parser.add_subparsers(dest="command"))
+    command.add_parser(parser.add_subparsers(dest="command"))
     out = tmp_path / "out"
     args = parser.parse_args(["evaluate", "--data", str(tmp_path / "data"), "--datasets",
                               "catlion", "--out", str(out), "--no-cache", "--no-sweep",
                               "--no-plots"])
-    assert ev.run(args) == 0
+    assert command.run(args) == 0
     md = (out / "results.md").read_text()
     assert "cat-lion" in md and "DEP16" in md
     import json
@@ -234,4 +235,4 @@ def test_command_line_end_to_end(pair, tmp_path):
     assert res["table"]["catlion"]["DEP16"]["mean_error"] == 0.0
     bad = parser.parse_args(["evaluate", "--data", str(tmp_path / "nope"), "--no-cache"])
     with pytest.raises(DepError, match="nope"):
-        ev.run(bad)
+        command.run(bad)

@@ -1,4 +1,4 @@
-"""dep_core.evaluation.map_eval (``dep evaluate --maps``) on small generated meshes, never the data.
+"""dep_core.evaluation.maps (``dep evaluate --maps``) on small generated meshes, never the data.
 
 A bumpy icosphere and its permuted, rigidly moved copy are isometric with a known map, so the
 functional-map pipeline must recover it (error 0), the variants' errors must be read through
@@ -12,9 +12,8 @@ import pytest
 from meshgen import bumpy_sphere as bumpy
 from meshgen import moved_copy, write_off
 
-from dep_core.evaluation import descriptor_eval as ev
-from dep_core.evaluation import map_eval as em
 from dep_core.core.errors import ParameterError
+from dep_core.evaluation import command, datasets, maps, protocol
 
 
 @pytest.fixture(scope="module")
@@ -49,18 +48,18 @@ def data(tmp_path_factory):
 @pytest.fixture(scope="module")
 def results(data):
     root, _ = data
-    ds = em.map_datasets(root, ("tosca", "catlion"))
-    return em.MapEvaluation(ds, cache=None).run().results()
+    ds = datasets.map_datasets(root, ("tosca", "catlion"))
+    return maps.MapEvaluation(ds, cache=None).run().results()
 
 
 def test_datasets_keep_present_pairs_only(data):
     root, _ = data
-    ds = em.map_datasets(root, ("tosca", "catlion"))
+    ds = datasets.map_datasets(root, ("tosca", "catlion"))
     assert [(p.source, p.target) for d in ds for p in d.pairs] == [("cat0", "cat1"),
                                                                  ("lion-00", "cat-00")]
     assert set(ds[0].shapes) == {"cat0", "cat1"}
     with pytest.raises(ParameterError, match="shrec16"):
-        em.map_datasets(root, ("shrec16",))
+        datasets.map_datasets(root, ("shrec16",))
 
 
 def test_pipeline_recovers_the_isometry(results):
@@ -72,7 +71,7 @@ def test_pipeline_recovers_the_isometry(results):
 
 
 def test_every_variant_is_scored_on_every_row(results):
-    names = [v.name for v in em.MAP_VARIANTS]
+    names = [v.name for v in protocol.MAP_VARIANTS]
     assert results["rows"] == ["tosca", "catlion"]
     for row in results["rows"]:
         assert list(results["table"][row]) == names
@@ -95,19 +94,19 @@ def test_symmetric_truth_only_lowers_the_error(results):
 
 
 def test_paper_columns_are_scales_1_20_40_60_80_100():
-    assert [c + 1 for c in em.PAPER_COLUMNS] == [1, 20, 40, 60, 80, 100]
+    assert [c + 1 for c in protocol.PAPER_COLUMNS] == [1, 20, 40, 60, 80, 100]
     raw = {"hks": np.tile(np.arange(100.0), (3, 1))}
-    fig9_hks = next(v for v in em.FIG9_VARIANTS if v.blocks == ("hks",))
+    fig9_hks = next(v for v in protocol.FIG9_VARIANTS if v.blocks == ("hks",))
     assert fig9_hks.descriptors(raw)[0].tolist() == [0, 19, 39, 59, 79, 99]
 
 
 def test_command_line_writes_tables_and_figures(data, tmp_path):
     root, _ = data
     parser = argparse.ArgumentParser()
-    ev.add_parser(parser.add_subparsers(dest="command"))
+    command.add_parser(parser.add_subparsers(dest="command"))
     args = parser.parse_args(["evaluate", "--maps", "--data", str(root), "--datasets",
                               "catlion", "--out", str(tmp_path), "--no-cache"])
-    assert ev.run(args) == 0
+    assert command.run(args) == 0
     out = tmp_path / "fmaps"
     md = (out / "maps.md").read_text()
     assert "Fig. 9" in md and "Fig. 11" in md and "cat/lion (1)" in md
@@ -117,7 +116,7 @@ def test_command_line_writes_tables_and_figures(data, tmp_path):
     bad = parser.parse_args(["evaluate", "--maps", "--data", str(root), "--datasets", "faust",
                              "--no-cache"])
     with pytest.raises(ParameterError, match="faust"):
-        ev.run(bad)
+        command.run(bad)
 
 
 def test_paper_mix_weights_intra_and_inter():
@@ -127,9 +126,9 @@ def test_paper_mix_weights_intra_and_inter():
 
     res = {"rows": ["faust5k:intra", "faust5k:inter"], "variants": {"v": {}},
            "table": {"faust5k:intra": row(1.0, 0.5), "faust5k:inter": row(2.0, 1.5)}}
-    mix = em.with_paper_mix(res)["table"]["faust5k:mix"]["v"]
+    mix = maps.with_paper_mix(res)["table"]["faust5k:mix"]["v"]
     assert mix["mean_error_plain"] == pytest.approx(0.1 * 1.0 + 0.9 * 2.0)
     assert mix["curve_sym"] == pytest.approx([0.1 * 0.5 + 0.9 * 1.5, 1.0])
     assert res["rows"][0] == "faust5k:mix" and mix["pairs"] == 4
     only_tosca = {"rows": ["tosca"], "variants": {"v": {}}, "table": {"tosca": row(1.0, 1.0)}}
-    assert em.with_paper_mix(only_tosca)["rows"] == ["tosca"]
+    assert maps.with_paper_mix(only_tosca)["rows"] == ["tosca"]
