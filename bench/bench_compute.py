@@ -1,6 +1,9 @@
 """Benchmark of `dep compute` against one plain scipy Dijkstra call (docs/SPEC.md §9, issue 2).
 
-    python bench/bench_compute.py [MESH] [--runs 3]
+    python bench/bench_compute.py [MESH] [--data DIR] [--runs 3]
+
+MESH defaults to FAUST_orig_6890/tr_reg_000.off in the data folder (``--data DIR``, else
+``$DEP_DATA_DIR``, else ../shared/data beside the repository: bench/datadir.py).
 
 Measures, in one run on the same machine:
   * baseline: one ``scipy.sparse.csgraph.dijkstra`` call over all sources of the mesh's edge
@@ -26,8 +29,7 @@ import tempfile
 import time
 from pathlib import Path
 
-DEFAULT_MESH = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / \
-    "FAUST_orig_6890" / "tr_reg_000.off"
+from datadir import FAUST_MESH, add_data_argument, data_dir
 
 
 def dijkstra_baseline(mesh_path: Path) -> tuple[float, int]:
@@ -63,12 +65,15 @@ def dep_command(mesh: Path, out: Path, extra: list[str]) -> list[str]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("mesh", nargs="?", default=str(DEFAULT_MESH))
+    ap.add_argument("mesh", nargs="?", default=None,
+                    help="the mesh (default: FAUST_orig_6890/tr_reg_000.off in the data folder)")
+    add_data_argument(ap)
     ap.add_argument("--runs", type=int, default=3)
     args = ap.parse_args()
-    mesh = Path(args.mesh).resolve()
+    mesh = Path(args.mesh or data_dir(args.data) / FAUST_MESH).resolve()
     if not mesh.exists():
-        sys.exit(f"{mesh}: not found (the FAUST data lives in ../shared/data)")
+        sys.exit(f"{mesh}: not found (give MESH, or the data folder with --data or "
+                 "DEP_DATA_DIR: docs/DATASETS.md)")
     work = Path(tempfile.mkdtemp(prefix="dep-bench-"))
     env = dict(os.environ)
     try:

@@ -8,9 +8,11 @@ Usage (from the repository root, venv active)::
     python bench/bench_fmaps.py table              # both + docs/results/fmaps/comparison.md
     python bench/bench_fmaps.py speed              # pipeline time on two ~5000-vertex meshes
 
-The paper's Figs. 9 and 11 over every test pair are ``dep evaluate --maps`` (dep_core/evaluate_maps.py).
+The paper's Figs. 9 and 11 over every test pair are ``dep evaluate --maps``
+(dep_core/evaluation/maps.py).
 
-Data are read from ``DEP_DATA`` (default ``/work/shared/data``); nothing of it is written out
+Data are read from ``--data DIR``, else ``$DEP_DATA_DIR``, else ``../shared/data`` beside the
+repository (bench/datadir.py); nothing of it is written out
 except error statistics. Ground truth (FAUST_5k_BCICP SOURCE.md): ``A.vts`` line k and ``B.vts``
 line k are the same point, 1-based; ``*.sym.vts`` is the left-right symmetric ground truth.
 The error is docs/SPEC.md §8's: Dijkstra distance on the target's edge graph / sqrt(target area),
@@ -20,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -30,10 +31,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from datadir import add_data_argument, data_dir
+
 import dep_core
 from dep_core.correspondence.ground_truth import geodesic_error
 
-DATA = Path(os.environ.get("DEP_DATA", "/work/shared/data"))
+DATA = data_dir()   # main() sets it from --data
 OUT = ROOT / "docs" / "results" / "fmaps"
 TAUS = np.linspace(0.0, 0.25, 101)
 
@@ -338,7 +341,9 @@ def cmd_speed(args):
 
 
 def main(argv=None):
+    global DATA
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    add_data_argument(ap)
     sub = ap.add_subparsers(dest="cmd", required=True)
     for name in ("quality", "peer"):
         p = sub.add_parser(name)
@@ -359,6 +364,7 @@ def main(argv=None):
     p = sub.add_parser("speed")
     p.add_argument("--runs", type=int, default=3)
     args = ap.parse_args(argv)
+    DATA = data_dir(args.data)
     {"quality": cmd_quality, "peer": cmd_peer, "table": cmd_table, "speed": cmd_speed}[args.cmd](args)
 
 

@@ -1,7 +1,10 @@
 """Benchmark of the viewer's responsiveness (issue 3) and its load / click targets (issue 6).
 
     xvfb-run -a -s "-screen 0 1600x900x24" .venv/bin/python bench/bench_viewer.py \
-        [--mesh PATH] [--mesh-b PATH] [--runs 3] [--clicks 20] [--json OUT.json]
+        [--mesh PATH] [--mesh-b PATH] [--data DIR] [--runs 3] [--clicks 20] [--json OUT.json]
+
+``--mesh`` defaults to FAUST_orig_6890/tr_reg_000.off in the data folder (``--data DIR``, else
+``$DEP_DATA_DIR``, else ../shared/data beside the repository: bench/datadir.py).
 
 Each run is a fresh process (imports, GL start-up and the numba cache load are paid in it, as a
 user pays them) with a cold descriptor cache (a new empty ``DEP_CACHE_DIR``, docs/SPEC.md §9). In
@@ -43,9 +46,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+from datadir import FAUST_MESH, add_data_argument, data_dir
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_MESH = ROOT / ".." / "shared" / "data" / "FAUST_orig_6890" / "tr_reg_000.off"
 TICK_MS = 10
 GAP_GOAL = 0.250  # s, issue 3
 CLICK_GOAL = 0.100  # s, issue 6 (median, on a 163,842-vertex mesh)
@@ -534,7 +537,9 @@ def print_summary(s: dict) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--mesh", default=str(DEFAULT_MESH))
+    ap.add_argument("--mesh", default=None,
+                    help="mesh of view A (default: FAUST_orig_6890/tr_reg_000.off in the data "
+                    "folder)")
     ap.add_argument("--mesh-b", default=None, help="mesh of view B (default: the same file)")
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--clicks", type=int, default=20)
@@ -546,8 +551,9 @@ def main() -> None:
                          "put the stacks seen during the largest gaps in the JSON")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--child-out", default=None, help=argparse.SUPPRESS)
+    add_data_argument(ap)
     args = ap.parse_args()
-    args.mesh = str(Path(args.mesh).resolve())
+    args.mesh = str(Path(args.mesh or data_dir(args.data) / FAUST_MESH).resolve())
     args.mesh_b = str(Path(args.mesh_b).resolve()) if args.mesh_b else args.mesh
     if args.child:
         sys.path.insert(0, str(ROOT))
@@ -555,7 +561,8 @@ def main() -> None:
         return
     for p in {args.mesh, args.mesh_b}:
         if not Path(p).is_file():
-            sys.exit(f"{p}: not found (the FAUST data lives in ../shared/data)")
+            sys.exit(f"{p}: not found (give --mesh, or the data folder with --data or "
+                     "DEP_DATA_DIR: docs/DATASETS.md)")
     if not os.environ.get("DISPLAY") and os.environ.get("QT_QPA_PLATFORM") != "offscreen":
         sys.exit('no display: run under xvfb-run -a -s "-screen 0 1600x900x24"')
     mach = machine()

@@ -3,48 +3,56 @@ smallest scale?
 
 The paper's 6 columns of DEP100 are scales 1, 20, 40, 60, 80, 100 (δ = 0.01, 0.2, ..., 1). On a
 5000-vertex mesh the δ = 0.01 ball holds a handful of vertices. This runs the Fig. 9 set-up of
-``dep evaluate --maps`` (dep_core/evaluate_maps.py) on 6 FAUST_5k inter pairs and 6 TOSCA pairs
+``dep evaluate --maps`` (dep_core/evaluation/maps.py) on 6 FAUST_5k inter pairs and 6 TOSCA pairs
 (every 47th) with DEP's columns as in the paper, with δ = 0.1 in place of δ = 0.01, and with a
 mid-range set, beside HKS; it prints the mean error (symmetric ground truth accepted).
 
-    python bench/fmaps_dep_columns.py          # ~4 min on the shared 2-core machine
+    python bench/fmaps_dep_columns.py [--data DIR]   # ~4 min on the shared 2-core machine
+
+The data folder: ``--data DIR``, else ``$DEP_DATA_DIR``, else ../shared/data beside the
+repository (bench/datadir.py).
 """
 from __future__ import annotations
 
-import os
+import argparse
 import sys
 from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import dep_core
-from dep_core.evaluation import map_eval as em
-from dep_core.evaluation.map_eval import FIGURE_OPTIONS, MapVariant
+from datadir import add_data_argument, data_dir
 
-DATA = os.environ.get("DEP_DATA_DIR", "/work/shared/data")
+import dep_core
+from dep_core.evaluation.datasets import map_datasets
+from dep_core.evaluation.maps import MapEvaluation
+from dep_core.evaluation.protocol import FIGURE_OPTIONS, PAPER_COLUMNS, MapVariant
+from dep_core.evaluation.report import MAP_ROW_TITLES
+
 OPTS = replace(FIGURE_OPTIONS, operator="lbo", w_dcomm=1.0)
 VARIANTS = [
     MapVariant("DEP paper columns (δ 0.01, 0.2, 0.4, 0.6, 0.8, 1)", "fig9", ("dep100",),
-               em.PAPER_COLUMNS, OPTS),
+               PAPER_COLUMNS, OPTS),
     MapVariant("DEP δ 0.1 for 0.01", "fig9", ("dep100",), (9, 19, 39, 59, 79, 99), OPTS),
     MapVariant("DEP δ 0.05, 0.1, 0.2, 0.4, 0.7, 1", "fig9", ("dep100",), (4, 9, 19, 39, 69, 99),
                OPTS),
-    MapVariant("HKS paper columns", "fig9", ("hks",), em.PAPER_COLUMNS, OPTS),
+    MapVariant("HKS paper columns", "fig9", ("hks",), PAPER_COLUMNS, OPTS),
 ]
 
 
-def main() -> None:
-    faust, tosca = em.map_datasets(DATA, ("faust5k", "tosca"))
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_data_argument(ap)
+    args = ap.parse_args(argv)
+    faust, tosca = map_datasets(data_dir(args.data), ("faust5k", "tosca"))
     faust.pairs = [p for p in faust.pairs if p.group == "inter"][:6]
     tosca.pairs = tosca.pairs[::47][:6]
     for ds in (faust, tosca):
-        used = {p.source for p in ds.pairs} | {p.target for p in ds.pairs}
-        ds.shapes = {n: path for n, path in ds.shapes.items() if n in used}
-    run = em.MapEvaluation([faust, tosca], dep_core.default_cache(), variants=VARIANTS,
-                           log=lambda m: print(m, flush=True)).run()
+        ds.keep_used_shapes()
+    run = MapEvaluation([faust, tosca], dep_core.default_cache(), variants=VARIANTS,
+                        log=lambda m: print(m, flush=True)).run()
     for row, table in run.results()["table"].items():
-        print(f"\n{em.ROW_TITLES[row]} ({next(iter(table.values()))['pairs']} pairs)")
+        print(f"\n{MAP_ROW_TITLES[row]} ({next(iter(table.values()))['pairs']} pairs)")
         for name, s in table.items():
             print(f"  {name:52s} {s['mean_error_sym']:.4f}")
 

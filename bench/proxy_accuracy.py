@@ -1,6 +1,9 @@
 """How far proxy DEP is from exact DEP, and what it does to matching (issue 6).
 
-    python bench/proxy_accuracy.py [--data ../shared/data] [--json OUT.json]
+    python bench/proxy_accuracy.py [--data DIR] [--json OUT.json]
+
+The data folder: ``--data DIR``, else ``$DEP_DATA_DIR``, else ../shared/data beside the
+repository (bench/datadir.py).
 
 1. *Error where exact still fits*: FAUST ``tr_reg_000`` subdivided once (midpoint, libigl
    ``upsample``: 27,554 vertices; exact needs 4.2 GiB, run with an 8 GiB budget) and the
@@ -9,8 +12,8 @@
    vertices: per scale, the relative error |p - e| / e (median, 90th, 99th percentile, max),
    the error relative to the column's spread over the surface (median |p - e| / std(e)) and the
    correlation of p with e.
-2. *Matching*: AUC (docs/SPEC.md §8, ``dep_core.evaluation.descriptor_eval.sample_auc`` / ``auc_wins``: 1000 sources,
-   200 negatives, ties 1/2) on FAUST_orig_6890 pairs (000 -> 001 same subject, 000 -> 080 another
+2. *Matching*: AUC (docs/SPEC.md §8, ``dep_core.evaluation.metrics.sample_auc`` / ``auc_wins``: 1000
+   sources, 200 negatives, ties 1/2) on FAUST_orig_6890 pairs (000 -> 001 same subject, 000 -> 080 another
    subject; identity ground truth), raw DEP16, exact vs both shapes on 2000-vertex proxies.
 
 The research data is read, never copied. Prints tables; ``--json`` keeps the numbers.
@@ -27,6 +30,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
+
+from datadir import add_data_argument, data_dir
 
 
 def error_table(exact: np.ndarray, prox: np.ndarray, scales) -> list[dict]:
@@ -71,7 +76,7 @@ def study_errors(mesh, ks, label: str) -> dict:
 
 
 def auc(fa: np.ndarray, fb: np.ndarray) -> float:
-    from dep_core.evaluation.descriptor_eval import auc_wins, sample_auc
+    from dep_core.evaluation.metrics import auc_wins, sample_auc
 
     n = len(fa)
     sources, negatives = sample_auc(np.arange(n), len(fb))
@@ -105,11 +110,12 @@ def study_auc(data: Path, pairs, k: int) -> list[dict]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", type=Path, default=ROOT / ".." / "shared" / "data")
+    add_data_argument(ap)
     ap.add_argument("--json", default=None)
     ap.add_argument("--skip-faust-fine", action="store_true")
     ap.add_argument("--skip-sphere", action="store_true")
     args = ap.parse_args(argv)
+    args.data = data_dir(args.data)
     import os
 
     os.environ.setdefault("DEP_MEMORY_BUDGET", "8G")

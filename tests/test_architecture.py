@@ -160,3 +160,14 @@ def test_importing_the_library_and_the_cli_loads_no_gui():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=ROOT, check=True).stdout.strip()
     assert out == ""
+
+
+def test_the_package_names_no_development_data_folder():
+    """Nothing in dep_core (code, docstrings, examples) points at the development machine's data
+    folder: ``dep evaluate`` reads ``--data`` or ``DEP_DATA_DIR`` (docs/SPEC.md §8.1)."""
+    bad = []
+    for path in sorted(p for p in (ROOT / "dep_core").rglob("*") if p.suffix in (".py", ".pyi")):
+        text = path.read_text(encoding="utf-8")
+        bad += [f"{path.relative_to(ROOT)}: {word}" for word in
+                ("shared/data", "../shared", "/work/shared") if word in text]
+    assert not bad, "\n".join(bad)

@@ -236,3 +236,69 @@ def test_command_line_end_to_end(pair, tmp_path):
     bad = parser.parse_args(["evaluate", "--data", str(tmp_path / "nope"), "--no-cache"])
     with pytest.raises(DepError, match="nope"):
         command.run(bad)
+
+
+def test_without_a_data_folder_exit_2_naming_what_is_needed(monkeypatch, capsys, tmp_path):
+    """docs/SPEC.md §8.1: neither --data nor DEP_DATA_DIR: status 2, one line on stderr naming
+    both ways, the dataset folders of the requested run and docs/DATASETS.md; nothing written."""
+    from dep_core import cli
+
+    monkeypatch.delenv("DEP_DATA_DIR", raising=False)
+    monkeypatch.setenv("DEP_CACHE_DIR", str(tmp_path / "cache"))
+    out = tmp_path / "out"
+    assert cli.main(["evaluate", "--quick", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    for words in ("--data", "DEP_DATA_DIR", "docs/DATASETS.md", "DIR/FAUST_orig_6890/",
+                  "DIR/FAUST_5k_BCICP/", "DIR/TOSCA_Isometric_5k_BCICP/", "DIR/cat_lion_pyFM/"):
+        assert words in err, words
+    assert "SHREC16" not in err                      # --quick does not read it
+    assert not out.exists()
+    # the map evaluation and a --datasets subset name only the folders they read
+    assert cli.main(["evaluate", "--maps", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "FAUST_5k_BCICP" in err and "FAUST_orig_6890" not in err
+    assert cli.main(["evaluate", "--datasets", "shrec16", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "DIR/SHREC16_cuts_sample_DPFM/" in err and "cat_lion" not in err
+
+
+def test_the_command_without_data_in_a_fresh_process(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "DEP_DATA_DIR"}
+    env["DEP_CACHE_DIR"] = str(tmp_path / "cache")
+    r = subprocess.run([sys.executable, "-m", "dep_core", "evaluate", "--quick", "--out",
+                        str(tmp_path / "out")], env=env, capture_output=True, text=True,
+                       timeout=120, check=False)
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.startswith("dep: ") and r.stderr.count("\n") == 1
+    assert "DEP_DATA_DIR" in r.stderr and "docs/DATASETS.md" in r.stderr
+
+
+def test_data_folder_from_the_option_or_the_environment(monkeypatch, tmp_path):
+    parser = argparse.ArgumentParser()
+    command.add_parser(parser.add_subparsers(dest="command"))
+    monkeypatch.setenv("DEP_DATA_DIR", str(tmp_path))
+    args = parser.parse_args(["evaluate"])
+    assert command.data_folder(args, ["faust"]) == tmp_path
+    other = tmp_path / "other"
+    other.mkdir()
+    args = parser.parse_args(["evaluate", "--data", str(other)])
+    assert command.data_folder(args, ["faust"]) == other      # --data wins
+    monkeypatch.setenv("DEP_DATA_DIR", str(tmp_path / "nope"))
+    with pytest.raises(DepError, match="nope: no such folder"):
+        command.data_folder(parser.parse_args(["evaluate"]), ["faust"])
+
+
+def test_a_data_folder_without_the_datasets_exit_2_naming_the_missing_one(tmp_path, capsys,
+                                                                          monkeypatch):
+    from dep_core import cli
+
+    monkeypatch.setenv("DEP_CACHE_DIR", str(tmp_path / "cache"))
+    assert cli.main(["evaluate", "--quick", "--data", str(tmp_path), "--no-cache", "--out",
+                     str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "FAUST_orig_6890" in err and "not found" in err and err.count("\n") == 1
