@@ -113,10 +113,13 @@ def default_jobs() -> int:
 
 
 def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: Optional[int] = None,
-                       report: Optional[Reporter] = None,
-                       chunk_seconds: float = 0.25) -> tuple[np.ndarray, float]:
+                       report: Optional[Reporter] = None, chunk_seconds: float = 0.25,
+                       sources: Optional[np.ndarray] = None) -> tuple[np.ndarray, float]:
     """All-pairs shortest path lengths of a symmetric non-negative CSR graph, and the largest
-    finite one (the diameter, found on the way so no second pass over the matrix is needed)."""
+    finite one (the diameter, found on the way so no second pass over the matrix is needed).
+
+    ``sources``: only the rows of these vertices, ``(len(sources), N)`` — bit for bit the rows
+    of the full matrix (the same float64 search, rounded to ``dtype`` the same way)."""
     report = report or Reporter()
     g = sp.csr_matrix(graph)
     n = g.shape[0]
@@ -124,26 +127,28 @@ def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: Optional
     indices = g.indices.astype(np.int64)
     weights = g.data.astype(np.float64)
     jobs = default_jobs() if jobs is None else max(1, int(jobs))
-    out = np.empty((n, n), dtype=dtype)
-    sources = np.arange(n, dtype=np.int64)
-    row_max = np.zeros(n, dtype=np.float64)
+    sources = np.arange(n, dtype=np.int64) if sources is None else \
+        np.asarray(sources, dtype=np.int64)
+    m = sources.shape[0]
+    out = np.empty((m, n), dtype=dtype)
+    row_max = np.zeros(m, dtype=np.float64)
     old_threads = numba.get_num_threads()
     numba.set_num_threads(min(jobs, numba.config.NUMBA_NUM_THREADS))
     try:
         start = 0
         chunk = max(jobs, 8)
         report(0.0, "geodesics")
-        while start < n:
-            stop = min(n, start + chunk)
+        while start < m:
+            stop = min(m, start + chunk)
             t0 = time.perf_counter()
             _rows(indptr, indices, weights, sources[start:stop], out, start,
                   min(jobs, stop - start), row_max)
             dt = time.perf_counter() - t0
             start = stop
-            report(start / n, "geodesics")
+            report(start / m, "geodesics")
             # grow/shrink chunks so each takes about chunk_seconds
             rate = (stop - (stop - chunk)) / max(dt, 1e-6)
             chunk = int(min(max(jobs, rate * chunk_seconds), 4096))
     finally:
         numba.set_num_threads(old_threads)
-    return out, float(row_max.max()) if n else 0.0
+    return out, float(row_max.max()) if m else 0.0

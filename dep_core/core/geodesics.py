@@ -120,6 +120,29 @@ def geodesic_distances(mesh: Mesh, method: str = "dijkstra", *, float64: bool = 
     return g, float(diam)
 
 
+def geodesic_rows(mesh: Mesh, sources, *, jobs: Optional[int] = None) -> np.ndarray:
+    """Dijkstra distances from ``sources`` to every vertex, ``(len(sources), N)`` float32.
+
+    Exactly the rows of ``geodesic_distances(mesh)`` (the same search, the same rounding),
+    without the N x N matrix; different components are ``inf`` apart.
+
+    Examples
+    --------
+    >>> import dep_core
+    >>> m = dep_core.mesh_from_arrays(*dep_core.icosphere(1))
+    >>> full = dep_core.geodesic_distances(m)
+    >>> bool((geodesic_rows(m, [3, 0]) == full[[3, 0]]).all())
+    True
+    """
+    from ._dijkstra import all_pairs_dijkstra
+
+    src = np.asarray(sources, dtype=np.int64).ravel()
+    if src.size and (src.min() < 0 or src.max() >= mesh.n_vertices):
+        raise ParameterError(f"{mesh.name}: source vertices must lie in [0, {mesh.n_vertices})")
+    rows, _ = all_pairs_dijkstra(mesh.edge_graph, dtype=np.float32, jobs=jobs, sources=src)
+    return rows
+
+
 def _symmetrise_inplace(g: np.ndarray) -> None:
     n = g.shape[0]
     step = 512

@@ -182,16 +182,17 @@ def eigenpairs(mesh: Mesh, k: int = 100, normalize_area: bool = True,
     Ma = M[active][:, active].tocsc()
     if solver == "auto":
         solver = "dense" if (n_act <= DENSE_MAX_VERTICES or 2 * k >= n_act) else "sparse"
-    if solver == "dense":
-        evals, vecs = _dense_eigh(La, Ma, k)
-    else:
-        from threadpoolctl import threadpool_limits
+    from threadpoolctl import threadpool_limits
 
-        area = float(mass.sum())
-        # ARPACK's many small BLAS calls run 5-10x slower with two BLAS threads on a shared
-        # 2-core machine than with one (measured on a 6890-vertex FAUST mesh)
-        with threadpool_limits(limits=1, user_api="blas"):
-            evals, vecs = _sparse_eigsh(La, Ma, k, SHIFT / area)
+    # One BLAS thread, for two reasons: ARPACK's many small BLAS calls run 5-10x slower with
+    # two threads on a shared 2-core machine (measured on a 6890-vertex FAUST mesh), and
+    # LAPACK's dense eigh sums in another order on another thread count, so HKS/WKS would
+    # differ in the last bits between processes (a dep batch worker, the CLI, the viewer)
+    with threadpool_limits(limits=1, user_api="blas"):
+        if solver == "dense":
+            evals, vecs = _dense_eigh(La, Ma, k)
+        else:
+            evals, vecs = _sparse_eigsh(La, Ma, k, SHIFT / float(mass.sum()))
     evecs = np.zeros((mesh.n_vertices, k))
     evecs[active] = vecs
     return evals, evecs

@@ -270,9 +270,11 @@ class TruthDistances:
             self.table, self.row_of = geodesic_distances(mesh_b), np.arange(n)
             self.method = "all-pairs"
         else:
-            from scipy.sparse.csgraph import dijkstra
+            from ..core.geodesics import geodesic_rows
 
-            self.table = dijkstra(mesh_b.edge_graph, directed=False, indices=rows)
+            # the rows of the all-pairs matrix, bit for bit: the errors do not depend on
+            # whether a caller had that matrix at hand (a cache hit, another process)
+            self.table = geodesic_rows(mesh_b, rows)
             self.row_of = np.full(n, -1, dtype=np.int64)
             self.row_of[rows] = np.arange(rows.size)
             self.method = "rows"

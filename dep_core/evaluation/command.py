@@ -58,7 +58,41 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--cache-max", default="4G", metavar="SIZE",
                    help="size cap of the descriptor cache during the run (default 4G: the "
                    "full run stores about 2.3 GB of descriptors)")
+    eng = p.add_mutually_exclusive_group()
+    eng.add_argument("--workers", type=_positive, metavar="N",
+                     help="run the per-shape and per-pair work on a local Dask cluster of N "
+                     "worker processes (the tables are those of the sequential run)")
+    eng.add_argument("--scheduler", metavar="ADDRESS",
+                     help="run it on a running Dask cluster, e.g. tcp://host:8786 (docs/BATCH.md)")
     return p
+
+
+def _positive(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return v
+
+
+def _on_engine(args) -> bool:
+    return bool(getattr(args, "workers", None) or getattr(args, "scheduler", None))
+
+
+def _run(evaluation, args, runner_name: str, log: Log):
+    """``evaluation.run()``, or the same work on the Dask engine (docs/SPEC.md §10)."""
+    if not _on_engine(args):
+        return evaluation.run()
+    from ..batch.engine import Engine
+    from . import parallel
+
+    with Engine(workers=args.workers, scheduler=args.scheduler) as engine:
+        log(engine.describe() + (f"; dashboard: {engine.dashboard}" if engine.dashboard else ""))
+        run = parallel.EngineRun(engine, args.cache_max, not args.no_cache, args.jobs)
+        getattr(parallel, runner_name)(evaluation, run)
+    return evaluation
 
 
 def run(args) -> int:
@@ -137,8 +171,8 @@ def run_descriptors(args) -> int:
     log, cache = stderr_log("dep evaluate"), open_cache(args)
     datasets = load_datasets(data, keys, quick, _ablations_on(args))
     sweep = set() if (args.no_sweep or quick) else sweep_pairs(datasets)
-    res = Evaluation(datasets, cache, args.jobs, sweep=sweep, log=log).run() \
-        .results_with_histograms()
+    evaluation = Evaluation(datasets, cache, args.jobs, sweep=sweep, log=log)
+    res = _run(evaluation, args, "run_descriptor_evaluation", log).results_with_histograms()
     if not (quick or args.no_experiment or "faust" not in keys):
         t1 = time.perf_counter()
         res["geodesic_experiment"] = geodesic_method_experiment(data, cache, args.jobs, log)
@@ -184,7 +218,8 @@ def run_maps(args) -> int:
     data = data_folder(args, keys)
     log, cache = stderr_log("dep evaluate --maps"), open_cache(args)
     datasets = map_datasets(data, keys, bool(args.quick))
-    res = MapEvaluation(datasets, cache, args.jobs, log=log).run().results()
+    res = _run(MapEvaluation(datasets, cache, args.jobs, log=log), args, "run_map_evaluation",
+               log).results()
     wall = time.perf_counter() - t0
     argv = ["--maps"] + (["--quick"] if args.quick else []) + ["--out", str(args.out)]
     if keys != list(MAP_DATASETS):

@@ -23,7 +23,15 @@ from pathlib import Path
 import numpy as np
 
 from ..core.matching import nearest_neighbours
-from .datasets import TITLES, Dataset, Pair, faust_orig, pair_ground_truth, process_order
+from .datasets import (
+    TITLES,
+    Dataset,
+    GroundTruth,
+    Pair,
+    faust_orig,
+    pair_ground_truth,
+    process_order,
+)
 from .metrics import Stats, auc_wins, finite_mean, sample_auc
 from .protocol import (
     ABLATIONS,
@@ -31,6 +39,7 @@ from .protocol import (
     EXPERIMENT_FAUST,
     EXPERIMENT_METHODS,
     EXPERIMENT_VARIANT,
+    GLOBAL_NEGATIVES,
     MAIN_VARIANTS,
     N_NEGATIVES,
     N_SOURCES,
@@ -99,17 +108,60 @@ class PairSample:
     truth: object            # TruthDistances
 
 
-def pair_sample(pair: Pair, mesh_a, mesh_b, geo_b, timer: Timer) -> PairSample:
-    """Read the pair's ground truth and draw its AUC sample."""
+def pair_sample(pair: Pair, mesh_a, mesh_b, geo_b, timer: Timer,
+                gt: GroundTruth | None = None) -> PairSample:
+    """Read the pair's ground truth (unless given) and draw its AUC sample."""
     from ..correspondence.ground_truth import TruthDistances, correspondence_lookup
 
-    gt = pair_ground_truth(pair, mesh_a.n_vertices, mesh_b.n_vertices)
+    gt = gt if gt is not None else pair_ground_truth(pair, mesh_a.n_vertices, mesh_b.n_vertices)
     lut = correspondence_lookup(gt.src, gt.tgt, mesh_a.n_vertices)
     sources, negatives = sample_auc(gt.src, mesh_b.n_vertices)
     uniq_src, inv_src = np.unique(gt.src, return_inverse=True)
     with timer("geodesics (errors)"):
         truth = TruthDistances(mesh_b, gt.tgt, gt.sym, distances=geo_b)
     return PairSample(sources, negatives, lut[sources], uniq_src, inv_src, truth)
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One variant to score on a pair, and the table rows its result counts in."""
+
+    variant: Variant
+    sweep: bool                   # a normalisation-sweep variant (results kept apart)
+    rows: tuple[str, ...]
+
+
+@dataclass
+class Score:
+    """A variant's result on one pair: what :class:`Stats` pools (AUC wins, the distances the
+    pooled-threshold AUC needs) and the geodesic errors (None without curves)."""
+
+    wins2: np.ndarray
+    d_pos: np.ndarray
+    d_neg: np.ndarray             # the first GLOBAL_NEGATIVES columns only
+    errors: np.ndarray | None
+
+
+def score_variant(v: Variant, a, b, sample: PairSample, timer: Timer) -> Score:
+    """Score one variant on one pair; ``a``, ``b`` are (mesh, raw descriptors)."""
+    (mesh_a, desc_a), (mesh_b, desc_b) = a, b
+    with timer("normalise"):
+        fa, fb = pair_features(v, desc_a, desc_b, mesh_a.total_area, mesh_b.total_area)
+    with timer("AUC"):
+        wins2, d_pos, d_neg = auc_wins(fa, fb, sample.sources, sample.positives,
+                                       sample.negatives)
+    err = None
+    if v.curves:
+        with timer("matching (nearest neighbours)"):
+            nn = nearest_neighbours(fa[sample.gt_sources], fb)[0][sample.gt_inverse]
+        with timer("geodesic errors"):
+            err = sample.truth.errors(nn)
+    return Score(wins2, d_pos, d_neg[:, :GLOBAL_NEGATIVES], err)
+
+
+def score_pair(entries, a, b, sample: PairSample, timer: Timer) -> list[Score]:
+    """Every entry's :class:`Score` on one pair (the work of a pair, wherever it runs)."""
+    return [score_variant(e.variant, a, b, sample, timer) for e in entries]
 
 
 class Evaluation:
@@ -192,45 +244,36 @@ class Evaluation:
 
     # -- one pair ----------------------------------------------------------------------------
 
-    def _pair_variants(self, ds: Dataset, pair: Pair) -> list:
-        """(variant, where its results go, the rows they count in) for one pair."""
-        rows = [ds.key] + ([f"{ds.key}:{pair.group}"] if pair.group else [])
-        out = [(v, self.stats, rows) for v in self._variants(ds, self.variants)]
+    def entries(self, ds: Dataset, pair: Pair) -> list[Entry]:
+        """The variants scored on ``pair`` and the rows each counts in."""
+        rows = (ds.key,) + ((f"{ds.key}:{pair.group}",) if pair.group else ())
+        out = [Entry(v, False, rows) for v in self._variants(ds, self.variants)]
         if pair in self.sweep:
-            out += [(v, self.sweep_stats, [ds.key])
-                    for v in self._variants(ds, sweep_variants())]
+            out += [Entry(v, True, (ds.key,)) for v in self._variants(ds, sweep_variants())]
         return out
-
-    def _score(self, v: Variant, a, b, sample: PairSample):
-        """AUC wins (and distances) and, if ``v`` has curves, the geodesic errors."""
-        (mesh_a, desc_a), (mesh_b, desc_b) = a, b
-        with self.timer("normalise"):
-            fa, fb = pair_features(v, desc_a, desc_b, mesh_a.total_area, mesh_b.total_area)
-        with self.timer("AUC"):
-            auc = auc_wins(fa, fb, sample.sources, sample.positives, sample.negatives)
-        if not v.curves:
-            return auc, None
-        with self.timer("matching (nearest neighbours)"):
-            nn = nearest_neighbours(fa[sample.gt_sources], fb)[0][sample.gt_inverse]
-        with self.timer("geodesic errors"):
-            err = sample.truth.errors(nn)
-        return auc, err
 
     def _evaluate_pair(self, ds, pair, a, b, geo_b) -> None:
         sample = pair_sample(pair, a[0], b[0], geo_b, self.timer)
+        entries = self.entries(ds, pair)
+        self.record(ds, pair, entries, score_pair(entries, a, b, sample, self.timer))
+
+    def record(self, ds: Dataset, pair: Pair, entries: Sequence[Entry],
+               scores: Sequence[Score]) -> None:
+        """Pool one pair's scores (in the order pairs are recorded: the same order in every
+        run, so that the pooled sums are the same too)."""
         record = {"dataset": ds.key, "source": pair.source, "target": pair.target,
                   "group": pair.group}
-        for v, store, keys in self._pair_variants(ds, pair):
-            auc, err = self._score(v, a, b, sample)
-            for key in keys:
-                st = store[(key, v.name)]
-                st.add_auc(*auc)
-                if err is not None:
-                    st.add_errors(err)
-            if store is self.stats:
-                record[v.name] = {"auc": float(auc[0].mean() / (2 * N_NEGATIVES))}
-                if err is not None:
-                    record[v.name]["mean_error"] = finite_mean(err)
+        for e, s in zip(entries, scores):
+            store = self.sweep_stats if e.sweep else self.stats
+            for key in e.rows:
+                st = store[(key, e.variant.name)]
+                st.add_auc(s.wins2, s.d_pos, s.d_neg)
+                if s.errors is not None:
+                    st.add_errors(s.errors)
+            if not e.sweep:
+                record[e.variant.name] = {"auc": float(s.wins2.mean() / (2 * N_NEGATIVES))}
+                if s.errors is not None:
+                    record[e.variant.name]["mean_error"] = finite_mean(s.errors)
         self.pair_rows.append(record)
 
     # -- results -----------------------------------------------------------------------------

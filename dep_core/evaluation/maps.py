@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .datasets import Dataset, Pair, pair_ground_truth, process_order
+from .datasets import Dataset, GroundTruth, Pair, pair_ground_truth, process_order
 from .metrics import MapStats, finite_mean, weighted_rows
 from .protocol import BASIS_SIZE, MAP_ROWS, MAP_VARIANTS, OPERATOR_SIZE, PAPER_MIX, TAUS, MapVariant
 from .shapes import shape_descriptors
@@ -85,13 +85,41 @@ class TruthPair:
         return self.plain.errors(pred), None if self.sym is None else self.sym.errors(pred)
 
 
-def truth_pair(pair: Pair, a: ShapeData, b: ShapeData, g_b: np.ndarray) -> TruthPair:
+def truth_pair(pair: Pair, a: ShapeData, b: ShapeData, g_b: np.ndarray,
+               gt: GroundTruth | None = None) -> TruthPair:
     from ..correspondence.ground_truth import TruthDistances
 
-    gt = pair_ground_truth(pair, a.mesh.n_vertices, b.mesh.n_vertices)
+    gt = gt if gt is not None else pair_ground_truth(pair, a.mesh.n_vertices,
+                                                     b.mesh.n_vertices)
     plain = TruthDistances(b.mesh, gt.tgt, distances=g_b)
     sym = None if gt.sym is None else TruthDistances(b.mesh, gt.tgt, gt.sym, distances=g_b)
     return TruthPair(gt.src, plain, sym)
+
+
+@dataclass
+class MapScore:
+    """One variant's map on one pair: its errors (plain, and with the symmetric truth) and the
+    seconds it took."""
+
+    plain: np.ndarray
+    sym: np.ndarray | None
+    seconds: float
+
+
+def map_pair(variants: Sequence[MapVariant], a: ShapeData, b: ShapeData,
+             truth: TruthPair) -> list[MapScore]:
+    """Every variant's map A → B and its errors (the work of a pair, wherever it runs)."""
+    from ..correspondence.fmaps import fmap_match
+
+    out = []
+    for v in variants:
+        t0 = time.perf_counter()
+        tgt, _ = fmap_match(a.mesh, b.mesh, v.descriptors(a.raw), v.descriptors(b.raw),
+                            v.options, bases=(a.basis, b.basis))
+        secs = time.perf_counter() - t0
+        plain, sym = truth.errors(tgt)
+        out.append(MapScore(plain, sym, secs))
+    return out
 
 
 class MapEvaluation:
@@ -143,22 +171,31 @@ class MapEvaluation:
             self._run_pair(p, shapes[p.source], shapes[p.target], g)
 
     def _run_pair(self, pair: Pair, a: ShapeData, b: ShapeData, g_b: np.ndarray) -> None:
-        from ..correspondence.fmaps import fmap_match
+        self.record(pair, map_pair(self.variants, a, b, truth_pair(pair, a, b, g_b)))
 
-        truth = truth_pair(pair, a, b, g_b)
+    def record(self, pair: Pair, scores: Sequence[MapScore]) -> None:
+        """Pool one pair's scores (every run records the pairs in the same order)."""
         label = f"{pair.source}-{pair.target}"
         line = []
-        for v in self.variants:
-            t0 = time.perf_counter()
-            tgt, _ = fmap_match(a.mesh, b.mesh, v.descriptors(a.raw), v.descriptors(b.raw),
-                                v.options, bases=(a.basis, b.basis))
-            secs = time.perf_counter() - t0
-            self.timer.add(f"maps: {v.figure}", secs)
-            plain, sym = truth.errors(tgt)
-            self.stats[(pair.row, v.name)].add(label, plain, sym, secs)
-            line.append(f"{v.name.split(' ', 1)[-1]} {finite_mean(plain if sym is None else sym):.3f}")
+        for v, s in zip(self.variants, scores):
+            self.timer.add(f"maps: {v.figure}", s.seconds)
+            self.stats[(pair.row, v.name)].add(label, s.plain, s.sym, s.seconds)
+            shown = s.plain if s.sym is None else s.sym
+            line.append(f"{v.name.split(' ', 1)[-1]} {finite_mean(shown):.3f}")
         self.done += 1
         self.log(f"[{self.done}/{self.total}] {pair.row} {label}: " + ", ".join(line))
+
+    def order(self, ds: Dataset) -> list[Pair]:
+        """The pairs of ``ds`` in the order :meth:`run` records them."""
+        by_target = defaultdict(list)
+        for p in ds.pairs:
+            by_target[p.target].append(p)
+        seen, out = set(), []
+        for name in process_order(ds):
+            seen.add(name)
+            out += [p for p in by_target[name] if p.source in seen]
+        done = set(out)
+        return out + [p for p in ds.pairs if p not in done]
 
     def results(self) -> dict:
         rows = [r for r in MAP_ROWS if any(k[0] == r for k in self.stats)]

@@ -86,21 +86,15 @@ def auc_wins(fa: np.ndarray, fb: np.ndarray, sources, positives, negatives
     >>> w.tolist()          # source 1: a tie with its own match (1/2) and a win
     [4, 3]
     """
+    from ._kernels import pair_distances
+
     s = np.asarray(sources, dtype=np.int64)
-    neg = np.asarray(negatives, dtype=np.int64)
-    # one (S, N_B) distance table from a matrix product on centred data (the gather of
-    # (S, 200, D) differences is 10x slower); d(x, gt(x)) and d(x, y) are read from the same
-    # table, so a negative that is the true match itself ties exactly
-    centre = fb.mean(axis=0)
-    xa = fa[s] - centre
-    xb = fb - centre
-    dots = xa @ xb.T                                  # (S, N_B); only 201 per row are used
-    na = np.einsum("ij,ij->i", xa, xa)
-    nb = np.einsum("ij,ij->i", xb, xb)
-    rows = np.arange(s.size)
+    neg = np.asarray(negatives, dtype=np.int64).reshape(s.size, -1)
     pos = np.asarray(positives, dtype=np.int64)
-    d_pos = np.sqrt(np.maximum(na + nb[pos] - 2.0 * dots[rows, pos], 0.0))
-    d_neg = np.sqrt(np.maximum(na[:, None] + nb[neg] - 2.0 * dots[rows[:, None], neg], 0.0))
+    # d(x, gt(x)) and d(x, y) by the same loop, so a negative that is the true match itself
+    # ties exactly; only these 201 distances per source are computed, by direct differences
+    d = pair_distances(fa[s], fb, np.concatenate([pos[:, None], neg], axis=1))
+    d_pos, d_neg = d[:, 0], d[:, 1:]
     wins2 = 2 * (d_pos[:, None] < d_neg).sum(1) + (d_pos[:, None] == d_neg).sum(1)
     return wins2.astype(np.int64), d_pos, d_neg
 

@@ -1,0 +1,86 @@
+"""``dep evaluate --workers 2`` (dep_core.evaluation.parallel): the same tables as the
+sequential run, on generated meshes and a real local Dask cluster (docs/SPEC.md §10)."""
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+import pytest
+from meshgen import bumpy_sphere, moved_copy, write_off
+
+from dep_core.evaluation import command
+
+pytestmark = pytest.mark.slow
+
+#: What a run's results may differ in: when and how long.
+VOLATILE = ("timings", "wall_seconds", "command", "created", "seconds", "seconds_median")
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    """cat_lion_pyFM (lion -> cat a moved copy) and a TOSCA-style folder of three deformed
+    copies with .vts ground truth on 300 points and a (wrong) symmetric one."""
+    root = tmp_path_factory.mktemp("data")
+    va, fa = bumpy_sphere(2)
+    vb, fb, a_to_b = moved_copy(va, fa)
+    cl = root / "cat_lion_pyFM"
+    cl.mkdir()
+    write_off(cl / "lion-00.off", va, fa)
+    write_off(cl / "cat-00.off", vb, fb)
+    (cl / "lion2cat").write_text("\n".join(str(int(i)) for i in a_to_b) + "\n")
+    to = root / "TOSCA_Isometric_5k_BCICP"
+    corres = to / "vtx_5k" / "corres"
+    corres.mkdir(parents=True)
+    rng = np.random.default_rng(3)
+    pts = np.arange(0, len(va), 2)
+    for k in range(3):
+        v = va * (1.0 + 0.05 * k) + 0.02 * k * np.sin(3 * va[:, [1, 2, 0]])
+        write_off(to / "vtx_5k" / f"cat{k}.off", v, fa)
+        (corres / f"cat{k}.vts").write_text("\n".join(str(int(i) + 1) for i in pts) + "\n")
+        (corres / f"cat{k}.sym.vts").write_text(
+            "\n".join(str(int(i) + 1) for i in rng.integers(0, len(va), pts.size)) + "\n")
+    (to / "test_pairs.txt").write_text("cat0 cat1\ncat0 cat2\ncat1 cat2\ncat2 cat0\n")
+    return root
+
+
+def _run(data, out, *extra):
+    parser = argparse.ArgumentParser()
+    command.add_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["evaluate", "--data", str(data), "--datasets", "tosca,catlion",
+                              "--out", str(out), "--no-cache", "--no-plots", *extra])
+    assert command.run(args) == 0
+
+
+def _stable(obj, key=""):
+    """The results without their timings (a map row's per-pair entries end with seconds)."""
+    if isinstance(obj, dict):
+        return {k: _stable(v, k) for k, v in obj.items() if k not in VOLATILE}
+    if isinstance(obj, list):
+        if key == "per_pair":
+            return [_stable(v[:-1]) for v in obj]
+        return [_stable(v) for v in obj]
+    return obj
+
+
+def test_descriptor_tables_identical_on_two_workers(data, tmp_path):
+    _run(data, tmp_path / "seq", "--quick")
+    _run(data, tmp_path / "par", "--quick", "--workers", "2")
+    seq = json.loads((tmp_path / "seq" / "results.json").read_text())
+    par = json.loads((tmp_path / "par" / "results.json").read_text())
+    assert set(seq["table"]) == {"tosca", "catlion"} and seq["pairs"]
+    assert _stable(par) == _stable(seq)
+    tables = []
+    for d in ("seq", "par"):
+        md = (tmp_path / d / "results.md").read_text()
+        tables.append(md[md.index("\n## "):].split("## Time per stage")[0])
+    assert "| DEP16" in tables[0] and tables[0] == tables[1]      # the same tables
+
+
+def test_map_tables_identical_on_two_workers(data, tmp_path):
+    _run(data, tmp_path / "seq", "--maps", "--quick")
+    _run(data, tmp_path / "par", "--maps", "--quick", "--workers", "2")
+    seq = json.loads((tmp_path / "seq" / "fmaps" / "maps.json").read_text())
+    par = json.loads((tmp_path / "par" / "fmaps" / "maps.json").read_text())
+    assert set(seq["table"]) == {"tosca", "catlion"}
+    assert _stable(par) == _stable(seq)
