@@ -16,7 +16,7 @@ from PySide6.QtWidgets import (QComboBox, QDialog, QDialogButtonBox, QDoubleSpin
 
 import dep_core
 
-from .session import NORMALIZATIONS, Parameters
+from .model import NORMALIZATIONS, Parameters
 
 SETTINGS_ORG = "dep-viewer"
 SETTINGS_APP = "dep-viewer"

@@ -20,7 +20,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from dep_core.core.errors import DepError
+from dep_core import DepError
 
 from .polyscope_view import (EXIT_NO_BACKEND, default_column, read_payload, side_by_side_offset,
                              transferred_colors, xyz_colors)

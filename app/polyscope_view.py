@@ -32,7 +32,7 @@ from typing import Any, Optional, Sequence, Union
 
 import numpy as np
 
-from dep_core.core.errors import ParameterError
+from dep_core import ParameterError
 
 PAYLOAD_VERSION = 1
 TEMP_PREFIX = "dep-polyscope-"
@@ -126,7 +126,7 @@ def build_payload(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Option
 
     Parameters
     ----------
-    mesh_a, mesh_b : dep_core.core.mesh.Mesh
+    mesh_a, mesh_b : dep_core.Mesh
     desc_a, desc_b : (N_a, D), (N_b, D) arrays, or None for no descriptor
     columns : sequence of D str
     dissimilarity : array or (array, picked), optional
@@ -144,7 +144,7 @@ def build_payload(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Option
 
     Examples
     --------
-    >>> from dep_core.core.mesh import mesh_from_arrays
+    >>> from dep_core import mesh_from_arrays
     >>> m = mesh_from_arrays(np.eye(3), [[0, 1, 2]], name="tri")
     >>> p = build_payload(m, m, np.zeros((3, 1)), np.zeros((3, 1)), ["dep_0.05"])
     >>> str(p["columns"][0]), int(p["picked"])
@@ -240,7 +240,7 @@ def write_payload(path: Union[str, Path], payload: dict[str, np.ndarray]) -> Pat
     Examples
     --------
     >>> import tempfile, os
-    >>> from dep_core.core.mesh import mesh_from_arrays
+    >>> from dep_core import mesh_from_arrays
     >>> m = mesh_from_arrays(np.eye(3), [[0, 1, 2]])
     >>> d = tempfile.mkdtemp()
     >>> p = write_payload(os.path.join(d, "p.npz"), build_payload(m, m, None, None, []))
@@ -296,7 +296,7 @@ def launch_inspector(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Opt
 
     Parameters
     ----------
-    mesh_a, mesh_b : dep_core.core.mesh.Mesh
+    mesh_a, mesh_b : dep_core.Mesh
     desc_a, desc_b : (N_a, D), (N_b, D) arrays (None: no descriptor)
     columns : sequence of D str
         Column names, used as quantity names (``dep_0.05``...).

@@ -18,7 +18,7 @@ Choices where docs/SPEC.md §7 is silent:
 * the screenshot is the whole window at :data:`app.window.DEFAULT_SIZE` (1400 x 820), with the 3D
   views' GL content painted in; ``--export-csv`` also writes ``dep_core``'s JSON sidecars.
 * ``--map`` computes the dense correspondence A → B (a functional map from the descriptor,
-  ``dep_core.correspondence.fmaps.fmap_match``) after the descriptors and shows it: A's checkerboard pattern
+  ``dep_core.compute_correspondence``) after the descriptors and shows it: A's checkerboard pattern
   on A and carried to B (on A the per-vertex geodesic error instead, when a ground truth is
   loaded, e.g. the demo pair's identity).
 * without ``--exit`` the window stays open after the actions. Ctrl-C in the terminal closes the
@@ -170,7 +170,7 @@ def run(window, plan: Plan, app) -> None:
     """Carry out a checked plan on a shown window. Raises ScriptError on failure."""
     from PySide6.QtCore import QEventLoop
 
-    window.session.set_kind(plan.kind)
+    window.model.set_kind(plan.kind)
     for slot in ("A", "B"):
         mesh, path = plan.meshes[slot]
         window.set_mesh(slot, mesh, path)
@@ -184,18 +184,18 @@ def run(window, plan: Plan, app) -> None:
         loop.exec()
     if window.errors:
         raise ScriptError(window.errors[0].replace("\n", " "))
-    missing = window.session.missing()
+    missing = window.model.missing()
     if missing:
         raise ScriptError(f"the {plan.kind.upper()} descriptor of {', '.join(missing)} "
                           "was not computed")
     if plan.scale_index is not None:
-        window.session.set_scale_index(plan.scale_index)
+        window.model.set_scale_index(plan.scale_index)
     if plan.pick is not None:
-        window.session.set_pick(*plan.pick)
-    if plan.map:  # the dense map A -> B, shown as A's pattern carried to B (app.fmap_view)
+        window.model.set_pick(*plan.pick)
+    if plan.map:  # the dense map A -> B, shown as A's pattern carried to B (app.model.maps)
         n_err = len(window.errors)
         window.compute_correspondence(wait=True)
-        if len(window.errors) > n_err or window.fmap is None:
+        if len(window.errors) > n_err or window.model.correspondence is None:
             msg = window.errors[-1] if len(window.errors) > n_err else "no map was computed"
             raise ScriptError(f"--map: {msg}".replace("\n", " "))
     window.refresh()

@@ -1,18 +1,20 @@
 """The main window: two mesh views side by side, the δ slider, menus, status and progress.
 
-It wires the pieces together and holds no numerics: meshes come from ``dep_core.load_mesh``,
-descriptors from the worker (``dep_core.compute_descriptor``), everything derived from a pick
-from the :class:`~app.session.Session`. User-facing failures become dialogs (or, in the scripted
-mode, entries of :attr:`MainWindow.errors`) and the rest of the window keeps working.
+It holds no state and no numerics of its own: the state is the Qt-free
+:class:`~app.model.ViewerModel` (:attr:`MainWindow.model`), which the window changes through its
+setters and redraws from when it emits an event; meshes come from ``dep_core.load_mesh``,
+descriptors and the correspondence from jobs (:mod:`app.model.jobs`) run by the generic worker
+(:class:`~app.worker.JobQueue`; one queue for the descriptors, one for the correspondence).
+User-facing failures become dialogs (or, in the scripted mode, entries of
+:attr:`MainWindow.errors`) and the rest of the window keeps working.
 """
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Optional
 
 import numpy as np
-from PySide6.QtCore import QPoint, Qt, QTimer, Signal
+from PySide6.QtCore import QBuffer, QByteArray, QIODevice, QPoint, Qt, QTimer, Signal
 from PySide6.QtGui import QAction, QActionGroup, QImage, QKeySequence, QPainter, QPixmap
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QFileDialog, QHBoxLayout, QLabel,
                                QMainWindow, QMessageBox, QProgressBar, QPushButton, QSizePolicy,
@@ -22,9 +24,10 @@ import dep_core
 
 from . import panels
 from .mesh_view import MeshView
+from .model import (COLORMAPS, KIND_LABELS, KINDS, SLOTS, ViewerModel, correspondence_job,
+                    descriptor_job, estimate, format_bytes, format_seconds, other, proxy_size)
 from .script import DEMO_PAIR
-from .session import COLORMAPS, KIND_LABELS, KINDS, SLOTS, Session, other
-from .worker import ComputeQueue, estimate, format_bytes, format_seconds, proxy_size
+from .worker import JobQueue
 
 MESH_FILTER = "Meshes (*.ply *.off *.obj *.stl *.vtk *.mesh *.msh);;All files (*)"
 MAX_RECENT = 8
@@ -54,23 +57,18 @@ class MainWindow(QMainWindow):
         self.use_settings = use_settings
         self.interactive = interactive
         self.errors: list[str] = []
-        self.session = Session(self)
-        if use_settings:
-            self.session.params = panels.load_parameters()
+        self.model = ViewerModel(panels.load_parameters() if use_settings else None)
         if cache == "default":
             try:
                 cache = dep_core.default_cache()
             except Exception:  # an unusable cache folder must not stop the viewer
                 cache = None
-        self.queue = ComputeQueue(cache=cache, jobs=jobs, parent=self)
+        self.cache, self.jobs = cache, jobs
+        self.queue = JobQueue(self)       # descriptors, one at a time
+        self.map_queue = JobQueue(self)   # the correspondence A -> B
         self.views = {s: MeshView(s) for s in SLOTS}
         self._linked = False
         self._demo_pick: Optional[int] = None
-        # dense correspondence A -> B (app.fmap_view): the result dict, its job, display flag
-        self.fmap: Optional[dict] = None
-        self._fmap_job = None
-        self._fmap_error: Optional[np.ndarray] = None
-        self.show_map = False
         self._plot_pending = False
         self._refresh_timer = QTimer(self, singleShot=True, interval=0)
         self._refresh_timer.timeout.connect(self.refresh)
@@ -192,7 +190,7 @@ class MainWindow(QMainWindow):
                                    lambda: self.ask_correspondence("vts"))
         a["gt_map"] = self._action(".map / map file (0-based, line i = target of i)…",
                                    lambda: self.ask_correspondence("map"))
-        a["gt_clear"] = self._action("Clear correspondence", self.session.clear_ground_truth)
+        a["gt_clear"] = self._action("Clear correspondence", self.model.clear_ground_truth)
         a["exp_a"] = self._action("Descriptors of A (CSV)…", lambda: self.export_descriptors("A"))
         a["exp_b"] = self._action("Descriptors of B (CSV)…", lambda: self.export_descriptors("B"))
         a["exp_map"] = self._action("Dissimilarity map (CSV)…", lambda: self.export_dissimilarity())
@@ -208,10 +206,10 @@ class MainWindow(QMainWindow):
         a["polyscope"] = self._action("Inspect in Polyscope", self.inspect_in_polyscope, "Ctrl+I",
                                       tip="Both meshes, every scale, the heatmap and the "
                                           "matches in a polyscope window")
-        a["clear_pick"] = self._action("Clear pick", lambda: self.session.set_pick(None), "Esc")
+        a["clear_pick"] = self._action("Clear pick", lambda: self.model.set_pick(None), "Esc")
         a["fmap"] = self._action("Compute correspondence", self.compute_correspondence, "F6",
                                  tip="Dense map A → B by a functional map from the computed "
-                                     "descriptors (dep_core.correspondence.fmaps)")
+                                     "descriptors (dep_core.compute_correspondence)")
         a["show_map"] = self._action("Show correspondence", self.set_show_map, "M", True,
                                      "A's pattern carried to B (and the error on A when a "
                                      "ground truth is loaded)")
@@ -257,33 +255,47 @@ class MainWindow(QMainWindow):
         self._update_recent_menus()
 
     def _connect(self) -> None:
-        s = self.session
+        m = self.model
         for slot in SLOTS:
             self.views[slot].vertexPicked.connect(lambda i, sl=slot: self.on_vertex_picked(sl, i))
-        s.descriptorChanged.connect(self._on_descriptor_changed)
-        s.columnAdded.connect(self._on_column_added)
-        s.scaleChanged.connect(lambda _i: self.refresh())
-        s.kindChanged.connect(self._on_kind_changed)
-        s.pickChanged.connect(self.refresh)
-        s.displayChanged.connect(self.refresh)
-        s.groundTruthChanged.connect(self._on_ground_truth_changed)
-        s.meshChanged.connect(lambda _slot: self.clear_correspondence())
-        self.slider.valueChanged.connect(s.set_scale_index)
+        # the model's events (psygnal): the window redraws from the model, never the reverse
+        ev = m.events
+        ev.mesh.connect(self._on_mesh_changed)
+        ev.descriptor.connect(self._on_descriptor_changed)
+        ev.column.connect(self._on_column_added)
+        ev.kind.connect(self._on_kind_changed)
+        ev.scale.connect(self.refresh)
+        ev.pick.connect(self.refresh)
+        ev.display.connect(self.refresh)
+        ev.ground_truth.connect(self.refresh)
+        ev.parameters.connect(self._on_parameters_changed)
+        ev.correspondence.connect(self.refresh)
+        # the controls write into the model
+        self.slider.valueChanged.connect(m.set_scale_index)
         self.kind_box.currentIndexChanged.connect(
-            lambda i: s.set_kind(self.kind_box.itemData(i)))
-        self.cmap_box.currentTextChanged.connect(s.set_colormap)
-        self.range_box.currentIndexChanged.connect(lambda i: s.set_shared_range(i == 0))
-        self.self_box.toggled.connect(s.set_self_dissimilarity)
-        self.clear_btn.clicked.connect(lambda: s.set_pick(None))
+            lambda i: m.set_kind(self.kind_box.itemData(i)))
+        self.cmap_box.currentTextChanged.connect(m.set_colormap)
+        self.range_box.currentIndexChanged.connect(lambda i: m.set_shared_range(i == 0))
+        self.self_box.toggled.connect(m.set_self_dissimilarity)
+        self.clear_btn.clicked.connect(lambda: m.set_pick(None))
         self.cancel_btn.clicked.connect(self.cancel_computation)
+        # the jobs' reports
         q = self.queue
         q.started.connect(self._on_job_started)
         q.progress.connect(self._on_job_progress)
-        q.column.connect(lambda sl, k, i, v: s.add_column(sl, k, i, v))
+        q.column.connect(lambda job, i, v: m.add_column(job.slot, job.kind, i, v, job.inputs))
         q.finished.connect(self._on_job_finished)
         q.failed.connect(self._on_job_failed)
         q.cancelled.connect(self._on_job_cancelled)
         q.idle.connect(lambda: self._show_progress(False))
+        mq = self.map_queue
+        mq.started.connect(self._on_map_started)
+        mq.progress.connect(self._on_map_progress)
+        mq.finished.connect(self._on_map_finished)
+        mq.failed.connect(lambda _job, msg: self.error("Correspondence failed", msg))
+        mq.cancelled.connect(lambda _job: self.info.setText(
+            "Correspondence cancelled (F6 computes it again)."))
+        mq.idle.connect(self._on_map_idle)
 
     # ================================================================= errors
     def error(self, title: str, message: str) -> None:
@@ -318,8 +330,13 @@ class MainWindow(QMainWindow):
 
     def set_mesh(self, slot: str, mesh, path: Optional[str] = None) -> None:
         """Show ``mesh`` in ``slot`` and compute its descriptor (a running job for it stops)."""
-        self.queue.cancel(slot)
-        self.session.set_mesh(slot, mesh, path)
+        self.model.set_mesh(slot, mesh, path)  # -> _on_mesh_changed
+
+    def _on_mesh_changed(self, slot: str) -> None:
+        m = self.model
+        mesh, path = m.meshes[slot], m.paths[slot]
+        self.queue.cancel(slot)                 # its jobs were for the old mesh
+        self.map_queue.cancel(report=False)     # so was a running correspondence
         name = Path(path).name if path else mesh.name
         warn = f" — <span style='color:#a60'>{len(mesh.warnings)} warning(s)</span>" \
             if mesh.warnings else ""
@@ -330,8 +347,8 @@ class MainWindow(QMainWindow):
             self.views[slot].title.setToolTip("\n".join(mesh.warnings))
         if self._linked:
             self.set_linked_cameras(True)
-        names = [Path(p).name if p else (m.name if m else "–")
-                 for p, m in ((self.session.paths[s], self.session.meshes[s]) for s in SLOTS)]
+        names = [Path(p).name if p else (mm.name if mm else "–")
+                 for p, mm in ((m.paths[s], m.meshes[s]) for s in SLOTS)]
         self.setWindowTitle(f"DEP Viewer — {names[0]}  ↔  {names[1]}")
         self.compute_missing()
         self.refresh()
@@ -346,36 +363,37 @@ class MainWindow(QMainWindow):
         self.load_demo_ground_truth()
         if pick:
             # the tip of a hand: a vertex whose match is easy to judge at a glance
-            self._demo_pick = int(np.argmax(self.session.meshes["A"].vertices[:, 0]))
+            self._demo_pick = int(np.argmax(self.model.meshes["A"].vertices[:, 0]))
             self._apply_demo_pick()
         return True
 
     def load_demo_ground_truth(self) -> None:
         """The demo pair shares its vertices (resources/make_demo.py): identity ground truth."""
-        s = self.session
-        n = s.meshes["A"].n_vertices
-        if s.meshes["B"].n_vertices == n:
-            s.set_ground_truth(np.arange(n), np.arange(n), "identity (demo pair)")
+        m = self.model
+        n = m.meshes["A"].n_vertices
+        if m.meshes["B"].n_vertices == n:
+            m.set_ground_truth(np.arange(n), np.arange(n), "identity (demo pair)")
 
     def _apply_demo_pick(self) -> None:
-        if self._demo_pick is not None and self.session.normalized() is not None:
-            if self.session.pick is None:
-                self.session.set_pick("A", self._demo_pick)
+        if self._demo_pick is not None and self.model.normalized() is not None:
+            if self.model.pick is None:
+                self.model.set_pick("A", self._demo_pick)
             self._demo_pick = None
 
     # ================================================================= computing
     def compute_missing(self) -> None:
         """Queue the current descriptor for every loaded mesh that lacks it."""
-        kind = self.session.kind
+        m = self.model
+        kind = m.kind
         try:
-            spec = self.session.params.spec(kind)
+            spec = m.params.spec(kind)
         except dep_core.DepError as err:
             self.error("Bad parameters", str(err))
             return
-        todo = self.session.missing(kind)
+        todo = m.missing(kind)
         if not todo:
             return
-        n = [self.session.meshes[s].n_vertices for s in todo]
+        n = [m.meshes[s].n_vertices for s in todo]
         secs = sum(estimate(k, kind)[0] for k in n)
         mem = max((estimate(k, kind)[1] or 0) for k in n)
         msg = f"Computing {KIND_LABELS[kind]} for {' and '.join(todo)}: estimated " \
@@ -388,13 +406,13 @@ class MainWindow(QMainWindow):
             msg += f", {format_bytes(mem)} of memory"
         self.info.setText(msg)
         for s in todo:
-            if (s, kind) not in self.session.partial:
-                self.session.begin_columns(s, kind, len(spec.column_names()))
-            self.queue.submit(s, self.session.meshes[s], spec)
+            m.begin_columns(s, kind, len(spec.column_names()))
+            self.queue.submit(descriptor_job(s, m.meshes[s], spec, cache=self.cache,
+                                             jobs=self.jobs))
 
     def cancel_computation(self) -> None:
-        if self._fmap_job is not None and not self.queue.busy:
-            self._fmap_job.stop_event.set()   # the job stops at its next step
+        if self.map_queue.busy and not self.queue.busy:
+            self.map_queue.cancel()   # the job stops at its next step
             return
         self.queue.cancel()
         self.info.setText("Computation cancelled (F5 computes again).")
@@ -406,43 +424,47 @@ class MainWindow(QMainWindow):
         if not on:
             self.progress.setValue(0)
 
-    def _on_job_started(self, slot: str, kind: str, n: int) -> None:
+    def _on_job_started(self, job) -> None:
         self._show_progress(True)
         self.progress.setValue(0)
-        self.progress.setFormat(f"{slot} · {KIND_LABELS.get(kind, kind)} %p%")
-        self.stage.setText(f"{slot}: starting")
+        self.progress.setFormat(f"{job.slot} · {KIND_LABELS.get(job.kind, job.kind)} %p%")
+        self.stage.setText(f"{job.slot}: starting")
 
-    def _on_job_progress(self, slot, kind, fraction, stage, left) -> None:
+    def _on_job_progress(self, job, fraction, stage, left) -> None:
         self.progress.setValue(int(1000 * fraction))
         eta = f" — {format_seconds(left)} left" if left >= 0 else ""
-        self.stage.setText(f"{slot}: {stage}{eta}")
+        self.stage.setText(f"{job.slot}: {stage}{eta}")
 
-    def _on_job_finished(self, slot: str, kind: str, result) -> None:
-        self.session.set_result(slot, kind, result)
+    def _on_job_finished(self, job, result) -> None:
+        slot, kind = job.slot, job.kind
+        if not self.model.set_result(slot, kind, result, job.inputs):
+            return  # for a mesh or parameters replaced meanwhile
         self._apply_demo_pick()
         src = "from the cache" if result.from_cache else \
             f"in {format_seconds(sum(result.timings.values()))}"
         via = "" if not result.proxy_size else \
             f", computed on a proxy of {result.proxy_size} vertices and interpolated to all " \
-            f"{self.session.meshes[slot].n_vertices}"
+            f"{self.model.meshes[slot].n_vertices}"
         self.info.setText(f"{KIND_LABELS.get(kind, kind)} of {slot} ready {src}{via}.")
 
-    def _on_job_failed(self, slot: str, kind: str, message: str) -> None:
-        self.session.partial.pop((slot, kind), None)
+    def _on_job_failed(self, job, message: str) -> None:
+        self.model.drop_partial(job.slot, job.kind)
         self.error("Computation failed",
-                   f"Computing {KIND_LABELS.get(kind, kind)} for mesh {slot} failed: {message}")
+                   f"Computing {KIND_LABELS.get(job.kind, job.kind)} for mesh {job.slot} "
+                   f"failed: {message}")
         self.refresh()
 
-    def _on_job_cancelled(self, slot: str, kind: str) -> None:
-        self.stage.setText(f"{slot}: cancelled")
+    def _on_job_cancelled(self, job) -> None:
+        self.stage.setText(f"{job.slot}: cancelled")
 
     def _on_descriptor_changed(self, slot: str, kind: str) -> None:
-        if kind == self.session.kind:
+        self._drop_stale_map_job()
+        if kind == self.model.kind:
             self.schedule_refresh()
 
     def _on_column_added(self, slot: str, kind: str, q: int) -> None:
         # only the column on screen changes the picture: the GUI thread skips the others
-        if kind == self.session.kind and q == self.session.scale_index:
+        if kind == self.model.kind and q == self.model.scale_index:
             self.schedule_refresh()
 
     def _on_kind_changed(self, kind: str) -> None:
@@ -451,56 +473,41 @@ class MainWindow(QMainWindow):
         self.compute_missing()
         self.refresh()
 
+    def _on_parameters_changed(self) -> None:
+        self._drop_stale_map_job()
+        self.schedule_refresh()
+
+    def _drop_stale_map_job(self) -> None:
+        """A running correspondence whose descriptors were replaced is of no use: stop it."""
+        job = self.map_queue.current
+        if job is not None and not self.model.inputs_current(job.inputs):
+            self.map_queue.cancel(report=False)
+
     # ================================================================= picking and display
     def on_vertex_picked(self, slot: str, index: int) -> None:
-        self.session.set_pick(slot, index)
+        self.model.set_pick(slot, index)
 
     def schedule_refresh(self) -> None:
         if not self._refresh_timer.isActive():
             self._refresh_timer.start()
 
-    def _shown(self, slot: str) -> tuple[Optional[np.ndarray], str, bool]:
-        """(values, colour-bar title, is_dissimilarity) for one view."""
-        s = self.session
-        if self.show_map and self.fmap is not None:
-            return self._map_shown(slot)
-        pick = s.pick
-        if pick is not None and (pick[0] != slot or s.self_dissimilarity):
-            d = s.dissimilarity_map(slot)
-            if d is not None:
-                return d, f"distance to\n{pick[0]}:{pick[1]}", True
-        vals = s.values(slot)
-        if vals is None or s.scale_index >= vals.shape[1]:
-            return None, "", False
-        if s.kind == "dep":
-            title = f"DEP\nscale {s.scales()[s.scale_index]:g}"  # VTK fonts lack δ
-        else:
-            title = f"{KIND_LABELS[s.kind]}\n{s.scale_label().split(' ', 1)[1]}"
-        return vals[:, s.scale_index], title, False
-
     def refresh(self) -> None:
-        """Redraw both views, the slider, the plot and the status line from the session."""
-        s = self.session
+        """Redraw both views, the slider, the plot and the status line from the model."""
+        m = self.model
         self._sync_controls()
-        shown = {slot: self._shown(slot) for slot in SLOTS if s.meshes[slot] is not None}
-        for slot, (vals, title, dis) in shown.items():
-            group = [v for sl, (v, _t, d) in shown.items() if d == dis and v is not None]
-            if s.shared_range and vals is not None and len(group) > 1:
-                clim = _finite_range(np.concatenate(group))
-            else:
-                clim = _finite_range(vals)
-            self.views[slot].set_scalars(vals, clim, s.colormap, title)
-        best, truth = s.best_match(), s.true_match()
+        for slot, shown in m.displayed().items():
+            self.views[slot].set_scalars(shown.values, shown.clim, m.colormap, shown.title)
+        best, truth = m.best_match(), m.true_match()
         # the heatmap's view now, the picked one (and the plot) once the event loop runs: a
         # click's answer is on screen after one frame; VTK's own render on the button release
         # then draws the picked view's marker and the deferred frame is dropped
-        order = SLOTS if s.pick is None or s.pick[0] == "B" else SLOTS[::-1]
+        order = SLOTS if m.pick is None or m.pick[0] == "B" else SLOTS[::-1]
         for k, slot in enumerate(order):
             view = self.views[slot]
-            if s.meshes[slot] is None:
+            if m.meshes[slot] is None:
                 continue
             view.set_markers(
-                pick=s.pick[1] if s.pick and s.pick[0] == slot else None,
+                pick=m.pick[1] if m.pick and m.pick[0] == slot else None,
                 best=best[1] if best and best[0] == slot else None,
                 truth=truth[1] if truth and truth[0] == slot else None)
             view.render() if k == 0 else view.render_soon()
@@ -512,42 +519,39 @@ class MainWindow(QMainWindow):
     def _deferred_plot(self) -> None:
         """The descriptor plot of the current pick (matplotlib: after the heatmap's frame)."""
         self._plot_pending = False
-        s = self.session
-        self._update_plot(s.best_match(), s.true_match())
+        m = self.model
+        self._update_plot(m.best_match(), m.true_match())
 
     def _sync_controls(self) -> None:
-        s = self.session
-        n = s.n_columns()
+        m = self.model
+        n = m.n_columns()
         self.slider.blockSignals(True)
         self.slider.setRange(0, max(n - 1, 0))
-        self.slider.setValue(s.scale_index)
+        self.slider.setValue(m.scale_index)
         self.slider.setTickInterval(1 if n <= 32 else 10)
         self.slider.blockSignals(False)
-        self.scale_label.setText(s.scale_label())
-        if self.cmap_box.currentText() != s.colormap:
-            self.cmap_box.setCurrentText(s.colormap)
+        self.scale_label.setText(m.scale_label())
+        if self.cmap_box.currentText() != m.colormap:
+            self.cmap_box.setCurrentText(m.colormap)
         for act in self.cmap_group.actions():
-            act.setChecked(act.text() == s.colormap)
-        self.clear_btn.setEnabled(s.pick is not None)
-        both = s.normalized() is not None
+            act.setChecked(act.text() == m.colormap)
+        self.clear_btn.setEnabled(m.pick is not None)
+        both = m.normalized() is not None
         for k in ("exp_map", "exp_nn", "polyscope"):
             self.actions_[k].setEnabled(both)
-        # the same test as stacked_descriptors(s) is not None, without stacking 163K-row
-        # arrays on every refresh (17 ms each at 163,842 vertices)
-        have = any(s.result("A", k) is not None and s.result("B", k) is not None
-                   and s.result("A", k).values.shape[1] == s.result("B", k).values.shape[1]
-                   for k in KINDS)
-        self.actions_["fmap"].setEnabled(have and self._fmap_job is None)
-        self.actions_["show_map"].setEnabled(self.fmap is not None)
-        self.actions_["show_map"].setChecked(self.show_map and self.fmap is not None)
-        self.actions_["exp_fmap"].setEnabled(self.fmap is not None)
-        self.actions_["exp_a"].setEnabled(s.result("A") is not None)
-        self.actions_["exp_b"].setEnabled(s.result("B") is not None)
+        self.actions_["fmap"].setEnabled(m.can_compute_correspondence()
+                                         and not self.map_queue.busy)
+        have_map = m.correspondence is not None
+        self.actions_["show_map"].setEnabled(have_map)
+        self.actions_["show_map"].setChecked(m.show_map)
+        self.actions_["exp_fmap"].setEnabled(have_map)
+        self.actions_["exp_a"].setEnabled(m.result("A") is not None)
+        self.actions_["exp_b"].setEnabled(m.result("B") is not None)
         for k in ("gt_identity", "gt_vts", "gt_map"):
-            self.actions_[k].setEnabled(all(s.meshes[x] is not None for x in SLOTS))
+            self.actions_[k].setEnabled(all(m.meshes[x] is not None for x in SLOTS))
 
     def _update_plot(self, best, truth) -> None:
-        s = self.session
+        s = self.model
         if s.pick is None or s.values(s.pick[0]) is None:
             if not self.plot.empty:
                 self.plot.show_curves(None, None, None, None, "")
@@ -566,7 +570,7 @@ class MainWindow(QMainWindow):
         self.plot.ax.set_ylabel(KIND_LABELS[s.kind], fontsize=8)
 
     def _update_status(self, best, truth) -> None:
-        s = self.session
+        s = self.model
         if s.pick is None:
             if s.ground_truth is not None and not self.queue.busy:
                 self.info.setText(f"Ground truth: {s.gt_label}. Click a vertex.")
@@ -643,14 +647,12 @@ class MainWindow(QMainWindow):
 
     def load_correspondence(self, path_a: Optional[str] = None, path_b: Optional[str] = None,
                             kind: Optional[str] = None) -> bool:
-        from dep_core.correspondence.ground_truth import load_correspondence
-
-        s = self.session
+        s = self.model
         if s.meshes["A"] is None or s.meshes["B"] is None:
             self.error("Cannot load correspondence", "Load both meshes first.")
             return False
         try:
-            src, tgt = load_correspondence(path_a, path_b, kind, n_a=s.meshes["A"].n_vertices,
+            src, tgt = dep_core.load_correspondence(path_a, path_b, kind, n_a=s.meshes["A"].n_vertices,
                                            n_b=s.meshes["B"].n_vertices)
             label = kind or "map"
             if path_a:
@@ -668,8 +670,8 @@ class MainWindow(QMainWindow):
         return path or None
 
     def _stem(self, slot: str) -> str:
-        p = self.session.paths[slot]
-        return Path(p).stem if p else (self.session.meshes[slot].name or slot)
+        p = self.model.paths[slot]
+        return Path(p).stem if p else (self.model.meshes[slot].name or slot)
 
     def _export(self, what: str, fn) -> bool:
         try:
@@ -682,19 +684,19 @@ class MainWindow(QMainWindow):
 
     def export_descriptors(self, slot: str, path: Optional[str] = None) -> bool:
         """Write the current descriptor of ``slot`` as CSV in the ``dep compute`` format."""
-        res = self.session.result(slot)
+        res = self.model.result(slot)
         if res is None:
-            self.error("Export failed", f"Mesh {slot} has no {KIND_LABELS[self.session.kind]} yet.")
+            self.error("Export failed", f"Mesh {slot} has no {KIND_LABELS[self.model.kind]} yet.")
             return False
         path = path or self._ask_save(f"Export descriptors of {slot}",
-                                      f"{self._stem(slot)}_{self.session.kind}.csv")
+                                      f"{self._stem(slot)}_{self.model.kind}.csv")
         if not path:
             return False
         return self._export(f"the descriptors of {slot}", lambda: dep_core.export_descriptors(
-            path, self.session.meshes[slot], res))
+            path, self.model.meshes[slot], res))
 
     def export_dissimilarity(self, path: Optional[str] = None) -> bool:
-        s = self.session
+        s = self.model
         if s.pick is None:
             self.error("Export failed", "Pick a vertex first: the map is the distance to it.")
             return False
@@ -708,15 +710,13 @@ class MainWindow(QMainWindow):
                                       f"{s.pick[1]}.csv")
         if not path:
             return False
-        from dep_core.io.export import export_scalar_map
-
         extra = {"picked": {"mesh": s.pick[0], "vertex": s.pick[1]}, "descriptor": s.kind,
                  "normalization": s.normalization()}
-        return self._export("the dissimilarity map", lambda: export_scalar_map(
+        return self._export("the dissimilarity map", lambda: dep_core.export_scalar_map(
             path, s.meshes[target], d, "dissimilarity", extra=extra))
 
     def export_matches(self, path: Optional[str] = None) -> bool:
-        s = self.session
+        s = self.model
         m = s.matches()
         if m is None:
             self.error("Export failed", "The descriptors of both meshes are not ready yet.")
@@ -730,135 +730,77 @@ class MainWindow(QMainWindow):
         return self._export("the matches", lambda: dep_core.export_matches(
             path, m[0], m[1], m[2], extra=extra))
 
-    # ================================================================= correspondence (fmaps)
+    # ================================================================= correspondence
     def compute_correspondence(self, wait: bool = False) -> bool:
-        """Start the functional-map job A → B from every descriptor computed on both meshes."""
-        from .fmap_view import CorrespondenceJob, stacked_descriptors
-
-        s = self.session
-        stacked = stacked_descriptors(s)
-        if stacked is None:
+        """Start the correspondence job A → B from every descriptor computed on both meshes."""
+        inputs = self.model.correspondence_inputs()
+        if inputs is None:
             self.error("Cannot compute the correspondence",
                        "Load both meshes and compute their descriptors first.")
             return False
-        if self._fmap_job is not None:
+        if self.map_queue.busy:
             return False
-        job = CorrespondenceJob(s.meshes["A"], s.meshes["B"], *stacked, parent=self)
-        job.succeeded.connect(self._on_fmap_done)
-        job.failed.connect(self._on_fmap_failed)
-        job.progress.connect(self._on_fmap_progress)
-        job.cancelled.connect(self._on_fmap_cancelled)
-        job.finished.connect(self._on_fmap_finished)
-        self._fmap_job = job
+        self.map_queue.submit(correspondence_job(inputs))
+        self.info.setText(f"Computing the correspondence A → B from {inputs.label}…")
+        self._sync_controls()
+        if wait:
+            from PySide6.QtCore import QEventLoop
+            from PySide6.QtWidgets import QApplication
+
+            if self.map_queue.busy:
+                loop = QEventLoop()
+                self.map_queue.idle.connect(loop.quit)
+                loop.exec()
+                self.map_queue.idle.disconnect(loop.quit)
+            QApplication.processEvents()
+        return True
+
+    def _on_map_started(self, _job) -> None:
         if not self.queue.busy:     # the status bar's bar and Cancel belong to this job now
             self._show_progress(True)
             self.progress.setValue(0)
             self.progress.setFormat("correspondence %p%")
-        self.info.setText(f"Computing the correspondence A → B from "
-                          f"{' + '.join(k.upper() for k in stacked[2])}…")
-        self._sync_controls()
-        job.start()
-        if wait:
-            from PySide6.QtCore import QEventLoop
 
-            loop = QEventLoop()
-            job.finished.connect(loop.quit)
-            if job.isRunning():
-                loop.exec()
-            from PySide6.QtWidgets import QApplication
-
-            QApplication.processEvents()
-        return True
-
-    def _on_fmap_done(self, result: dict) -> None:
-        self.fmap = result
-        self._fmap_error = None
-        self.show_map = True
-        t = result.get("seconds", sum(result.get("timings", {}).values()))
-        self.info.setText(f"Correspondence A → B from "
-                          f"{' + '.join(k.upper() for k in result['kinds'])} in {t:.1f} s "
-                          f"(functional map, operator {result['options']['operator'].upper()})."
-                          " View ▸ Show correspondence toggles it.")
-        self.refresh()
-
-    def _on_fmap_progress(self, fraction: float, stage: str) -> None:
+    def _on_map_progress(self, _job, fraction: float, stage: str, _left: float) -> None:
         if self.queue.busy:         # a descriptor job owns the bar
             return
         self.progress.setValue(int(1000 * fraction))
         self.stage.setText(f"correspondence: {stage}")
 
-    def _on_fmap_cancelled(self) -> None:
-        self.info.setText("Correspondence cancelled (F6 computes it again).")
+    def _on_map_finished(self, job, correspondence) -> None:
+        m = self.model
+        if not m.set_correspondence(job.inputs, correspondence):
+            self.info.setText("The correspondence was dropped: its meshes or descriptors "
+                              "changed while it was computed (F6 computes it again).")
+            return
+        m.set_show_map(True)
+        c = m.correspondence
+        self.info.setText(f"Correspondence A → B from {job.inputs.label} in "
+                          f"{correspondence.seconds:.1f} s (functional map, operator "
+                          f"{c.operator.upper()}). View ▸ Show correspondence toggles it.")
 
-    def _on_fmap_failed(self, message: str) -> None:
-        self.error("Correspondence failed", message)
-
-    def _on_fmap_finished(self) -> None:
-        self._fmap_job = None
+    def _on_map_idle(self) -> None:
         if not self.queue.busy:
             self._show_progress(False)
         self._sync_controls()
 
-    def clear_correspondence(self) -> None:
-        if self._fmap_job is not None:
-            self._fmap_job.stop_event.set()  # its result is dropped
-            self._fmap_job.succeeded.disconnect(self._on_fmap_done)
-            self._fmap_job.cancelled.disconnect(self._on_fmap_cancelled)
-        self.fmap = None
-        self._fmap_error = None
-        self.show_map = False
-
     def set_show_map(self, on: bool) -> None:
-        self.show_map = bool(on) and self.fmap is not None
-        self.refresh()
-
-    def _on_ground_truth_changed(self) -> None:
-        self._fmap_error = None
-        self.refresh()
-
-    def correspondence_error(self) -> Optional[np.ndarray]:
-        """Per-vertex geodesic error on A of the map (NaN without ground truth), or None."""
-        s = self.session
-        if self.fmap is None or s.ground_truth is None:
-            return None
-        if self._fmap_error is None:
-            from .fmap_view import map_error
-
-            self._fmap_error = map_error(s.meshes["B"], self.fmap["target"],
-                                         s.ground_truth["A"])
-        return self._fmap_error
-
-    def _map_shown(self, slot: str):
-        from .fmap_view import pattern, pull_back
-
-        s = self.session
-        if "pattern" not in self.fmap:
-            pa = pattern(s.meshes["A"].vertices)
-            self.fmap["pattern"] = pa
-            self.fmap["pattern_b"] = pull_back(pa, self.fmap["target"], s.meshes["B"].vertices)
-        if slot == "A":
-            err = self.correspondence_error()
-            if err is not None:
-                return err, "map error\n(/sqrt area)", "map-error"
-            return self.fmap["pattern"], "pattern\non A", False
-        return self.fmap["pattern_b"], "pattern\nfrom A", False
+        self.model.set_show_map(on)
+        self._sync_controls()  # the action's check mark, when the model said no
 
     def export_correspondence(self, path: Optional[str] = None) -> bool:
         """Write the map A → B as ``source,target,distance`` CSV (the ``dep match`` format)."""
-        if self.fmap is None:
+        c = self.model.correspondence
+        if c is None:
             self.error("Export failed", "Compute the correspondence first.")
             return False
         path = path or self._ask_save("Export correspondence map",
                                       f"{self._stem('A')}_to_{self._stem('B')}_fmap.csv")
         if not path:
             return False
-        s = self.session
-        tgt = self.fmap["target"]
-        extra = {"A": s.paths["A"], "B": s.paths["B"], "method": "fmap",
-                 "descriptors": self.fmap["kinds"],
-                 "options": {k: v for k, v in self.fmap["options"].items()}}
+        extra = c.export_extra(dict(self.model.paths))
         return self._export("the correspondence", lambda: dep_core.export_matches(
-            path, np.arange(len(tgt)), tgt, self.fmap["distance"], extra=extra))
+            path, np.arange(len(c.target)), c.target, c.distance, extra=extra))
 
     def grab_image(self) -> QImage:
         """The whole window as the user sees it, with the 3D views' GL content painted in."""
@@ -882,22 +824,26 @@ class MainWindow(QMainWindow):
         path = path or self._ask_save("Save screenshot", "dep_viewer.png", "PNG (*.png)")
         if not path:
             return False
-        img = self.grab_image()
-        tmp = f"{path}.part.png"
-        ok = img.save(tmp, "PNG")
-        if ok:
-            os.replace(tmp, path)
-        else:
-            if os.path.exists(tmp):
-                os.remove(tmp)
-            self.error("Screenshot failed", f"{path}: cannot write the PNG file")
+        data = QByteArray()
+        buf = QBuffer(data)
+        buf.open(QIODevice.WriteOnly)
+        ok = self.grab_image().save(buf, "PNG")
+        buf.close()
+        if not ok:
+            self.error("Screenshot failed", f"{path}: cannot encode the window as PNG")
+            return False
+        png = bytes(data.data())
+        try:
+            dep_core.atomic_write(path, lambda fh: fh.write(png))
+        except dep_core.DepError as err:   # ExportError: "<file>: <problem>"
+            self.error("Screenshot failed", str(err))
             return False
         self.info.setText(f"Saved {path}.")
         return True
 
     # ================================================================= parameters, polyscope
     def edit_parameters(self) -> None:
-        dlg = panels.ParametersDialog(self.session.params, self)
+        dlg = panels.ParametersDialog(self.model.params, self)
         if not dlg.exec():
             return
         try:
@@ -908,17 +854,17 @@ class MainWindow(QMainWindow):
         self.apply_parameters(params)
 
     def apply_parameters(self, params) -> None:
-        if params == self.session.params:
+        if params == self.model.params:
             return
         self.queue.cancel()
-        self.session.set_parameters(params)
+        self.model.set_parameters(params)  # drops what the new parameters make stale
         if self.use_settings:
             panels.save_parameters(params)
         self.compute_missing()
         self.refresh()
 
     def inspect_in_polyscope(self) -> None:
-        s = self.session
+        s = self.model
         ra, rb = s.result("A"), s.result("B")
         if ra is None or rb is None:
             self.error("Polyscope", "Both descriptors must be computed first.")
@@ -944,8 +890,8 @@ class MainWindow(QMainWindow):
     # ================================================================= recent files, drops
     def _last_dir(self) -> str:
         for slot in SLOTS:
-            if self.session.paths[slot]:
-                return str(Path(self.session.paths[slot]).parent)
+            if self.model.paths[slot]:
+                return str(Path(self.model.paths[slot]).parent)
         return str(Path.home())
 
     def _recent(self) -> list[str]:
@@ -991,13 +937,12 @@ class MainWindow(QMainWindow):
 
     # ================================================================= closing
     def closeEvent(self, event) -> None:  # noqa: N802 - Qt API
-        # cancel and go: the job threads stop at their next check, nobody waits for them here
+        # cancel and go: the descriptor jobs stop at their next check, nobody waits for them
+        # here (the process's exit does, app.main); the correspondence must not outlive its
+        # window: it stops at its next step (well under a second) and is waited for
         self.queue.shutdown()
-        if self._fmap_job is not None:
-            # the correspondence thread is this window's child: it must not outlive it, so it
-            # is stopped at its next step (well under a second) and waited for
-            self._fmap_job.stop_event.set()
-            self._fmap_job.wait(5000)
+        self.map_queue.shutdown()
+        self.map_queue.wait(5.0)
         for v in self.views.values():
             try:
                 v.plotter.close()
@@ -1005,17 +950,3 @@ class MainWindow(QMainWindow):
                 pass
         super().closeEvent(event)
 
-
-def _finite_range(values: Optional[np.ndarray]) -> Optional[tuple[float, float]]:
-    if values is None:
-        return None
-    v = np.asarray(values, dtype=np.float64).ravel()
-    if v.size == 0:
-        return None
-    lo, hi = float(np.fmin.reduce(v)), float(np.fmax.reduce(v))  # NaN-skipping, no copy
-    if np.isfinite(lo) and np.isfinite(hi):
-        return lo, hi
-    v = v[np.isfinite(v)]  # infinities (rare): the slow path
-    if v.size == 0:
-        return None
-    return float(v.min()), float(v.max())

@@ -52,7 +52,7 @@ def front_vertex(view):
 
 def test_load_and_compute_match_dep_core(qtbot, viewer, sphere_files, dialogs):
     load_pair(qtbot, viewer, sphere_files)
-    s = viewer.session
+    s = viewer.model
     assert not dialogs
     for slot in "AB":
         mesh = dep_core.load_mesh(sphere_files["AB".index(slot)])
@@ -67,7 +67,7 @@ def test_load_and_compute_match_dep_core(qtbot, viewer, sphere_files, dialogs):
 
 def test_slider_steps_the_scale_with_arrow_keys(qtbot, viewer, sphere_files):
     load_pair(qtbot, viewer, sphere_files)
-    s = viewer.session
+    s = viewer.model
     viewer.slider.setFocus()
     assert s.scale_index == 0 and viewer.scale_label.text() == "δ = 0.01"
     qtbot.keyClick(viewer.slider, Qt.Key_Right)
@@ -88,13 +88,13 @@ def test_mouse_click_picks_vertex_and_shows_dissimilarity(qtbot, viewer, sphere_
     with qtbot.waitSignal(view_a.vertexPicked, timeout=5000) as sig:
         click_vertex(qtbot, view_a, target)
     assert sig.args == [target]
-    assert viewer.session.pick == ("A", target)
-    da, db = viewer.session.result("A").values, viewer.session.result("B").values
+    assert viewer.model.pick == ("A", target)
+    da, db = viewer.model.result("A").values, viewer.model.result("B").values
     expect = dep_core.dissimilarity(da[target], db)  # DEP is compared raw (docs/SPEC.md §3)
     np.testing.assert_allclose(view_b.displayed_values(), expect, rtol=1e-12, atol=1e-15)
     # the picked mesh keeps its score map; the best match is the argmin, marked on B
     np.testing.assert_array_equal(view_a.displayed_values(), da[:, 0])
-    best = viewer.session.best_match()
+    best = viewer.model.best_match()
     assert best[:2] == ("B", int(np.argmin(expect)))
     assert "best" in view_b.plotter.actors and "pick" in view_a.plotter.actors
     assert f"A:{target}" in viewer.info.text()
@@ -103,15 +103,15 @@ def test_mouse_click_picks_vertex_and_shows_dissimilarity(qtbot, viewer, sphere_
     qtbot.mousePress(widget, Qt.LeftButton, pos=QPoint(300, 300))
     qtbot.mouseMove(widget, QPoint(360, 330))
     qtbot.mouseRelease(widget, Qt.LeftButton, pos=QPoint(360, 330))
-    assert viewer.session.pick == ("A", target)
+    assert viewer.model.pick == ("A", target)
 
 
 def test_hks_dissimilarity_is_zscored(qtbot, viewer, sphere_files):
     load_pair(qtbot, viewer, sphere_files)
     viewer.kind_box.setCurrentIndex(1)  # HKS
-    assert viewer.session.kind == "hks"
+    assert viewer.model.kind == "hks"
     wait_idle(qtbot, viewer)
-    s = viewer.session
+    s = viewer.model
     ha, hb = s.result("A", "hks").values, s.result("B", "hks").values
     assert ha.shape == (642, 100)
     s.set_pick("B", 7)
@@ -123,7 +123,7 @@ def test_hks_dissimilarity_is_zscored(qtbot, viewer, sphere_files):
 def test_ground_truth_marks_true_match_and_error(qtbot, viewer, sphere_files):
     load_pair(qtbot, viewer, sphere_files)
     assert viewer.load_correspondence(kind="identity")
-    s = viewer.session
+    s = viewer.model
     s.set_pick("A", 5)
     assert s.true_match() == ("B", 5)
     assert "truth" in viewer.views["B"].plotter.actors
@@ -137,7 +137,7 @@ def test_ground_truth_marks_true_match_and_error(qtbot, viewer, sphere_files):
 
 def test_csv_exports_equal_dep_core(qtbot, viewer, sphere_files, tmp_path, dialogs):
     load_pair(qtbot, viewer, sphere_files)
-    s = viewer.session
+    s = viewer.model
     out = tmp_path / "viewer_a.csv"
     assert viewer.export_descriptors("A", str(out))
     ref = tmp_path / "ref_a.csv"
@@ -168,10 +168,10 @@ def test_bad_file_shows_dialog_and_app_keeps_working(qtbot, viewer, sphere_files
     bad.write_text("OFF\n3 1 0\n0 0 0\n1 0\n")
     assert not viewer.open_mesh("A", str(bad))
     assert len(dialogs) == 1 and "broken.off" in dialogs[0][2]
-    assert viewer.session.meshes["A"] is None
+    assert viewer.model.meshes["A"] is None
     assert viewer.open_mesh("B", sphere_files[1])
     wait_idle(qtbot, viewer)
-    assert viewer.session.result("B") is not None
+    assert viewer.model.result("B") is not None
 
 
 def test_worker_exception_becomes_dialog(qtbot, viewer, sphere_pair, dialogs, monkeypatch):
@@ -182,13 +182,13 @@ def test_worker_exception_becomes_dialog(qtbot, viewer, sphere_pair, dialogs, mo
     viewer.set_mesh("A", sphere_pair[0])
     wait_idle(qtbot, viewer)
     assert dialogs and "solver exploded" in dialogs[-1][2]
-    assert viewer.session.result("A") is None
+    assert viewer.model.result("A") is None
 
 
 def _slow_params(viewer, q=400):
-    from app.session import Parameters
+    from app.model import Parameters
 
-    viewer.session.params = Parameters(num_scales=q)
+    viewer.model.set_parameters(Parameters(num_scales=q))
 
 
 def test_cancel_stops_the_computation(qtbot, viewer, sphere_pair, dialogs):
@@ -198,14 +198,14 @@ def test_cancel_stops_the_computation(qtbot, viewer, sphere_pair, dialogs):
     qtbot.waitUntil(lambda: viewer.progress.value() > 0, timeout=WAIT)
     qtbot.mouseClick(viewer.cancel_btn, Qt.LeftButton)
     wait_idle(qtbot, viewer, 10_000)
-    assert viewer.session.result("A") is None
+    assert viewer.model.result("A") is None
     assert not dialogs
     assert not viewer.progress.isVisible()
     # F5 computes again
-    viewer.session.params = type(viewer.session.params)()
+    viewer.model.set_parameters(type(viewer.model.params)())
     viewer.compute_missing()
     wait_idle(qtbot, viewer)
-    assert viewer.session.result("A") is not None
+    assert viewer.model.result("A") is not None
 
 
 def test_new_mesh_during_computation_replaces_the_job(qtbot, viewer, sphere_pair, dialogs,
@@ -219,14 +219,14 @@ def test_new_mesh_during_computation_replaces_the_job(qtbot, viewer, sphere_pair
     small = mesh_from_arrays(v, f, name="small")
     viewer.set_mesh("A", small)
     wait_idle(qtbot, viewer)
-    res = viewer.session.result("A")
+    res = viewer.model.result("A")
     assert res is not None and res.values.shape == (162, 200)
     assert not dialogs
 
 
 def test_columns_arrive_scale_by_scale(qtbot, viewer, sphere_pair):
     seen = []
-    viewer.queue.column.connect(lambda slot, kind, q, v: seen.append(q))
+    viewer.queue.column.connect(lambda job, q, v: seen.append(q))
     viewer.set_mesh("A", sphere_pair[0])
     wait_idle(qtbot, viewer)
     assert sorted(seen) == list(range(16))
@@ -259,7 +259,7 @@ def test_gui_stays_responsive_while_computing(qtbot, viewer, shapes):
     viewer.set_mesh("A", mesh)
     wait_idle(qtbot, viewer, 120_000)
     timer.stop()
-    assert viewer.session.result("A") is not None
+    assert viewer.model.result("A") is not None
     gaps = np.diff(ticks)
     assert len(ticks) > 10
     print(f"largest event-loop gap: {gaps.max() * 1000:.0f} ms over {ticks[-1] - ticks[0]:.1f} s")
@@ -288,7 +288,7 @@ def test_no_arguments_opens_the_demo_with_ground_truth(qtbot, viewer, dialogs):
         pytest.skip("resources/demo_*.ply not generated")
     assert viewer.open_demo()
     wait_idle(qtbot, viewer, 120_000)
-    s = viewer.session
+    s = viewer.model
     assert s.ground_truth is not None and s.pick is not None and s.pick[0] == "A"
     assert s.true_match() == ("B", s.pick[1])   # identity ground truth
     assert s.match_error() is not None and "geodesic error" in viewer.info.text()
@@ -305,7 +305,7 @@ def test_drop_linked_cameras_parameters_and_polyscope_failure(qtbot, viewer, sph
     ev = QDropEvent(QPointF(10, 10), Qt.CopyAction, mime, Qt.LeftButton, Qt.NoModifier)
     viewer.dropEvent(ev)
     wait_idle(qtbot, viewer)
-    assert viewer.session.paths["B"] == sphere_files[1]
+    assert viewer.model.paths["B"] == sphere_files[1]
     # linked cameras: one camera object for both renderers, and back
     viewer.set_linked_cameras(True)
     ra, rb = (viewer.views[s].plotter.renderer for s in "AB")
@@ -313,11 +313,11 @@ def test_drop_linked_cameras_parameters_and_polyscope_failure(qtbot, viewer, sph
     viewer.set_linked_cameras(False)
     assert ra.GetActiveCamera() is not rb.GetActiveCamera()
     # parameters: new scales drop the DEP results and recompute them
-    from app.session import Parameters
+    from app.model import Parameters
 
     viewer.apply_parameters(Parameters(num_scales=4))
     wait_idle(qtbot, viewer)
-    assert viewer.session.result("A").columns == ["dep_0.25", "dep_0.5", "dep_0.75", "dep_1"]
+    assert viewer.model.result("A").columns == ["dep_0.25", "dep_0.5", "dep_0.75", "dep_1"]
     assert viewer.slider.maximum() == 3
     # the polyscope inspector failing to start is a dialog, not a crash
     import app.polyscope_view as pv_mod
@@ -334,7 +334,7 @@ def test_parameters_persist_in_qsettings(qtbot, tmp_path):
     from PySide6.QtCore import QSettings
 
     from app import panels
-    from app.session import Parameters
+    from app.model import Parameters
 
     QSettings.setPath(QSettings.IniFormat, QSettings.UserScope, str(tmp_path))
     QSettings.setDefaultFormat(QSettings.IniFormat)
@@ -352,7 +352,7 @@ def test_inspect_in_polyscope_passes_a_valid_payload(qtbot, viewer, sphere_files
     import app.polyscope_view as pv_mod
 
     load_pair(qtbot, viewer, sphere_files)
-    viewer.session.set_pick("B", 11)
+    viewer.model.set_pick("B", 11)
     calls = []
 
     def record(*args, **kwargs):
@@ -364,6 +364,6 @@ def test_inspect_in_polyscope_passes_a_valid_payload(qtbot, viewer, sphere_files
     viewer.inspect_in_polyscope()
     assert len(calls) == 1
     p = calls[0]
-    np.testing.assert_allclose(p["dissimilarity"], viewer.session.dissimilarity_map("A"))
+    np.testing.assert_allclose(p["dissimilarity"], viewer.model.dissimilarity_map("A"))
     assert int(p["picked"]) == 11 and str(p["pick_side"]) == "B"
     assert p["desc_a"].shape == (642, 16) and p["matches"].shape == (642,)

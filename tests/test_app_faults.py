@@ -31,9 +31,9 @@ def wait_idle(qtbot, win, timeout=WAIT):
 
 
 def slow(win, q=300):
-    from app.session import Parameters
+    from app.model import Parameters
 
-    win.session.params = Parameters(num_scales=q)
+    win.model.set_parameters(Parameters(num_scales=q))
 
 
 def test_loading_the_other_mesh_during_a_computation(qtbot, viewer, sphere_pair, sphere_files,
@@ -43,12 +43,12 @@ def test_loading_the_other_mesh_during_a_computation(qtbot, viewer, sphere_pair,
     qtbot.waitUntil(lambda: viewer.progress.value() > 0, timeout=WAIT)
     assert viewer.open_mesh("B", sphere_files[1])  # while A computes
     wait_idle(qtbot, viewer)
-    spec = viewer.session.params.spec("dep")
+    spec = viewer.model.params.spec("dep")
     for slot, mesh in zip("AB", sphere_pair):
-        res = viewer.session.result(slot)
+        res = viewer.model.result(slot)
         assert res is not None and res.values.shape == (mesh.n_vertices, 100)
-    ref = dep_core.compute_descriptor(viewer.session.meshes["B"], spec).values
-    np.testing.assert_allclose(viewer.session.result("B").values, ref, rtol=1e-9, atol=0)
+    ref = dep_core.compute_descriptor(viewer.model.meshes["B"], spec).values
+    np.testing.assert_allclose(viewer.model.result("B").values, ref, rtol=1e-9, atol=0)
     assert not dialogs
 
 
@@ -64,12 +64,12 @@ def test_repeated_cancel(qtbot, viewer, sphere_pair, dialogs):
             qtbot.mouseClick(viewer.cancel_btn, Qt.LeftButton)
             viewer.cancel_computation()
         wait_idle(qtbot, viewer, 10_000)
-        assert viewer.session.result("A") is None and not viewer.progress.isVisible()
+        assert viewer.model.result("A") is None and not viewer.progress.isVisible()
     assert viewer.queue.wait(10.0) and not worker._LIVE
-    viewer.session.params = type(viewer.session.params)()
+    viewer.model.set_parameters(type(viewer.model.params)())
     viewer.compute_missing()
     wait_idle(qtbot, viewer)
-    np.testing.assert_allclose(viewer.session.result("A").values,
+    np.testing.assert_allclose(viewer.model.result("A").values,
                                dep_core.compute_descriptor(sphere_pair[0]).values,
                                rtol=1e-9, atol=0)
     assert not dialogs
@@ -141,7 +141,7 @@ def test_corrupt_cache_entry_is_recomputed(qtbot, tmp_path, sphere_pair, dialogs
                 path.write_bytes(garbage)
             win.set_mesh("A", mesh)
             wait_idle(qtbot, win)
-            res = win.session.result("A")
+            res = win.model.result("A")
             assert res is not None and not res.from_cache
             np.testing.assert_allclose(res.values, ref, rtol=1e-9, atol=0)
             assert cache.get(cache_key(mesh, dep_core.DescriptorSpec())).shape == ref.shape
@@ -158,13 +158,13 @@ def test_the_gui_says_a_proxy_was_used(qtbot, viewer, sphere_pair, dialogs, monk
     viewer.set_mesh("A", mesh)
     assert "on a proxy of about" in viewer.info.text()
     wait_idle(qtbot, viewer)
-    res = viewer.session.result("A")
+    res = viewer.model.result("A")
     assert res is not None and res.proxy_size and res.proxy_size < mesh.n_vertices
     assert f"proxy of {res.proxy_size} vertices" in viewer.info.text()
     ref = dep_core.compute_descriptor(mesh, proxy="auto")
     assert ref.proxy_size == res.proxy_size
     np.testing.assert_allclose(res.values, ref.values, rtol=1e-9, atol=0)
-    viewer.session.set_pick("A", 5)
+    viewer.model.set_pick("A", 5)
     qtbot.waitUntil(lambda: f"on a proxy of {res.proxy_size}" in viewer.info.text(),
                     timeout=5000)
     assert not dialogs

@@ -1,6 +1,7 @@
 """The viewer's dense correspondence (issue 5): the "Compute correspondence" action equals
-dep_core.correspondence.fmaps.fmap_match called directly, the views show A's pattern and its transfer to B,
-the per-vertex error with a ground truth, the CSV export, and ``--map`` in the scripted mode.
+dep_core.correspondence.fmaps.fmap_match (and dep_core.compute_correspondence) called directly,
+the views show A's pattern and its transfer to B, the per-vertex error with a ground truth, the
+CSV export, and ``--map`` in the scripted mode.
 """
 from __future__ import annotations
 
@@ -33,38 +34,40 @@ def _load(qtbot, win, files):
 def _map(qtbot, win):
     assert win.actions_["fmap"].isEnabled()
     win.actions_["fmap"].trigger()
-    qtbot.waitUntil(lambda: win.fmap is not None, timeout=WAIT)
-    qtbot.waitUntil(lambda: win._fmap_job is None, timeout=WAIT)
+    qtbot.waitUntil(lambda: win.model.correspondence is not None, timeout=WAIT)
+    qtbot.waitUntil(lambda: not win.map_queue.busy, timeout=WAIT)
 
 
 def test_correspondence_equals_fmap_match_and_is_shown(qtbot, viewer, sphere_files, dialogs):
-    from app.fmap_view import pattern, pull_back
+    from app.model import pattern, pull_back
     from dep_core.correspondence import fmaps
 
     assert not viewer.actions_["fmap"].isEnabled()  # nothing loaded yet
     _load(qtbot, viewer, sphere_files)
     _map(qtbot, viewer)
     assert not dialogs
-    s = viewer.session
+    s = viewer.model
     ma, mb = s.meshes["A"], s.meshes["B"]
     # as `dep match --method fmap`: meshes this small take the LBO+DEP operator
-    assert viewer.fmap["options"]["operator"] == "lbo+dep"
+    c = s.correspondence
+    assert isinstance(c.correspondence, dep_core.Correspondence)
+    assert c.operator == "lbo+dep" and c.kinds == ("dep",)
     tgt, dist = fmaps.fmap_match(ma, mb, s.result("A").values, s.result("B").values,
                                  distances_a=dep_core.geodesic_distances(ma),
                                  distances_b=dep_core.geodesic_distances(mb))
     # the same map as the one entry point the CLI calls
     res = dep_core.compute_correspondence(ma, mb, s.result("A").values, s.result("B").values)
     np.testing.assert_array_equal(res.target, tgt)
-    np.testing.assert_array_equal(viewer.fmap["target"], tgt)
-    np.testing.assert_allclose(viewer.fmap["distance"], dist)
-    assert viewer.show_map and viewer.actions_["show_map"].isChecked()
+    np.testing.assert_array_equal(c.target, tgt)
+    np.testing.assert_allclose(c.distance, dist)
+    assert s.show_map and viewer.actions_["show_map"].isChecked()
     pa = pattern(ma.vertices)
     np.testing.assert_array_equal(viewer.views["A"].displayed_values(), pa)
     np.testing.assert_array_equal(viewer.views["B"].displayed_values(),
                                   pull_back(pa, tgt, mb.vertices))
     # toggling the display gives the descriptor back
     viewer.actions_["show_map"].trigger()
-    assert not viewer.show_map
+    assert not s.show_map
     np.testing.assert_array_equal(viewer.views["A"].displayed_values(),
                                   s.result("A").values[:, s.scale_index])
 
@@ -75,9 +78,9 @@ def test_map_error_with_ground_truth_and_export(qtbot, viewer, sphere_files, tmp
     _load(qtbot, viewer, sphere_files)
     _map(qtbot, viewer)
     assert viewer.load_correspondence(kind="identity")
-    tgt = viewer.fmap["target"]
+    tgt = viewer.model.correspondence.target
     n = len(tgt)
-    err = geodesic_error(viewer.session.meshes["B"], tgt, np.arange(n))
+    err = geodesic_error(viewer.model.meshes["B"], tgt, np.arange(n))
     np.testing.assert_allclose(viewer.views["A"].displayed_values(), err)
     out = tmp_path / "map.csv"
     assert viewer.export_correspondence(str(out))
@@ -85,11 +88,11 @@ def test_map_error_with_ground_truth_and_export(qtbot, viewer, sphere_files, tmp
     assert rows[0] == ["source", "target", "distance"] and len(rows) == n + 1
     np.testing.assert_array_equal([int(r[1]) for r in rows[1:]], tgt)
     ref = tmp_path / "ref.csv"
-    dep_core.export_matches(str(ref), np.arange(n), tgt, viewer.fmap["distance"])
+    dep_core.export_matches(str(ref), np.arange(n), tgt, viewer.model.correspondence.distance)
     assert out.read_text() == ref.read_text()
     # a new mesh drops the map
     assert viewer.open_mesh("B", sphere_files[0])
-    assert viewer.fmap is None and not viewer.actions_["exp_fmap"].isEnabled()
+    assert viewer.model.correspondence is None and not viewer.actions_["exp_fmap"].isEnabled()
     assert not dialogs
 
 
@@ -107,20 +110,21 @@ def test_scripted_map_screenshot(tmp_path, sphere_files):
 def test_correspondence_falls_back_to_the_laplacian_when_a_mesh_needs_a_proxy(
         qtbot, monkeypatch):
     """Above the memory budget the job keeps no geodesics: operator LBO, as the CLI does."""
-    from app.fmap_view import CorrespondenceJob
+    from app.model import MapInputs, correspondence_job
+    from app.worker import JobQueue
 
     v, f = dep_core.icosphere(2)
     m = dep_core.mesh_from_arrays(v, f)
     d = dep_core.wks(m, n=20, k=40)
     results = []
+    queue = JobQueue()
+    queue.finished.connect(lambda job, res: results.append(res))
     for budget, operator in (("64K", "lbo"), ("1G", "lbo+dep")):
         monkeypatch.setenv("DEP_MEMORY_BUDGET", budget)   # 162 vertices need ~157 KB exact
-        job = CorrespondenceJob(m, m, d, d, ["wks"])
-        job.succeeded.connect(results.append)
-        with qtbot.waitSignal(job.finished, timeout=WAIT):
-            job.start()
-        assert results[-1]["options"]["operator"] == operator
-        np.testing.assert_array_equal(results[-1]["target"], np.arange(m.n_vertices))
+        with qtbot.waitSignal(queue.idle, timeout=WAIT):
+            queue.submit(correspondence_job(MapInputs(m, m, d, d, ("wks",), ())))
+        assert results[-1].operator == operator
+        np.testing.assert_array_equal(results[-1].target, np.arange(m.n_vertices))
 
 
 def test_correspondence_progress_and_cancel(qtbot, viewer, sphere_files, dialogs):
@@ -128,17 +132,19 @@ def test_correspondence_progress_and_cancel(qtbot, viewer, sphere_files, dialogs
     follows a job that runs to the end."""
     _load(qtbot, viewer, sphere_files)
     viewer.compute_correspondence()
-    job = viewer._fmap_job
+    job = viewer.map_queue.current
+    assert job is not None and job.kind == "correspondence"
     assert viewer.cancel_btn.isVisibleTo(viewer) and viewer.progress.isVisibleTo(viewer)
-    with qtbot.waitSignal(job.cancelled, timeout=WAIT):
+    with qtbot.waitSignal(viewer.map_queue.cancelled, timeout=WAIT) as sig:
         viewer.cancel_btn.click()           # long before the job can have finished
-    qtbot.waitUntil(lambda: viewer._fmap_job is None, timeout=WAIT)
-    assert viewer.fmap is None and "cancelled" in viewer.info.text()
+    assert sig.args == [job]
+    qtbot.waitUntil(lambda: not viewer.map_queue.busy, timeout=WAIT)
+    assert viewer.model.correspondence is None and "cancelled" in viewer.info.text()
     assert not viewer.progress.isVisibleTo(viewer) and not dialogs
     values = []
     viewer.progress.valueChanged.connect(values.append)
     _map(qtbot, viewer)                     # and it computes again afterwards
-    assert viewer.fmap is not None and not dialogs
+    assert viewer.model.correspondence is not None and not dialogs
     shown = values[:-1]                     # the last one is the reset when the bar hides
     assert shown == sorted(shown) and max(shown) >= 900
 
@@ -148,8 +154,8 @@ def test_close_during_the_correspondence_stops_it(qtbot, viewer, sphere_files, d
 
     _load(qtbot, viewer, sphere_files)
     viewer.compute_correspondence()
-    job = viewer._fmap_job
+    job = viewer.map_queue.current
     t0 = time.perf_counter()
     viewer.close()
-    assert job.isFinished() and time.perf_counter() - t0 < 2.0
+    assert job.done.is_set() and time.perf_counter() - t0 < 2.0
     assert not dialogs

@@ -1,0 +1,195 @@
+"""The viewer's computations as jobs, without Qt: what runs off the GUI thread and what the user
+is told about it.
+
+A :class:`Job` is one call of a ``dep_core`` entry point wrapped as ``run(progress, cancel,
+on_column)``, plus what the window says about it. :func:`descriptor_job` calls
+``dep_core.compute_descriptor(..., proxy="auto")`` (over the memory budget a proxy, as the CLI,
+docs/SPEC.md §5); :func:`correspondence_job` calls ``dep_core.compute_correspondence``. The
+generic worker (:mod:`app.worker`) runs any job on a thread and hands what it raised to
+:func:`failure_message`, the one error ladder. :func:`estimate` and :func:`proxy_size` say
+beforehand what a descriptor will cost.
+"""
+from __future__ import annotations
+
+import sys
+import threading
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import dep_core
+
+from .maps import MapInputs
+
+#: ``run(progress, cancel, on_column) -> result``
+JobFunction = Callable[[dep_core.ProgressCallback | None, dep_core.CancelCheck | None,
+                        Callable[[int, Any], None] | None], Any]
+
+
+@dataclass(eq=False)
+class Job:
+    """One computation for the worker.
+
+    Attributes
+    ----------
+    kind : str
+        'dep', 'hks', 'wks' or 'correspondence'.
+    what : str
+        What it computes, for messages: 'DEP', 'the correspondence'.
+    run : callable
+        ``run(progress, cancel, on_column)``; returns the result or raises.
+    slot : str or None
+        The mesh slot of a descriptor job.
+    inputs : object
+        What it computes from (the Mesh, or the :class:`~app.model.maps.MapInputs`): the
+        model drops a result whose inputs are no longer its own.
+    spec : DescriptorSpec or None
+    subject : str
+        Prefix of the out-of-memory message (the mesh's name).
+    n_vertices : int
+    stop : threading.Event
+        Set to cancel; ``stop.is_set`` is the ``cancel=`` callable dep_core polls.
+    done : threading.Event
+        Set by the worker thread when ``run`` has returned or raised.
+    """
+
+    kind: str
+    what: str
+    run: JobFunction
+    slot: str | None = None
+    inputs: Any = None
+    spec: dep_core.DescriptorSpec | None = None
+    subject: str = ""
+    n_vertices: int = 0
+    stop: threading.Event = field(default_factory=threading.Event, repr=False)
+    done: threading.Event = field(default_factory=threading.Event, repr=False)
+
+    def cancel(self) -> None:
+        self.stop.set()
+
+    @property
+    def cancelled(self) -> bool:
+        return self.stop.is_set()
+
+    def same_work(self, other: Job) -> bool:
+        """Whether ``other`` computes the same thing (the queue skips a duplicate)."""
+        return (self.kind, self.slot, self.spec) == (other.kind, other.slot, other.spec) and \
+            self.inputs is other.inputs
+
+
+def descriptor_job(slot: str, mesh: dep_core.Mesh, spec: dep_core.DescriptorSpec, *,
+                   cache=None, jobs: int | None = None) -> Job:
+    """``dep_core.compute_descriptor(mesh, spec, proxy="auto")`` for one mesh slot."""
+
+    def run(progress, cancel, on_column):
+        return dep_core.compute_descriptor(mesh, spec, jobs=jobs, cache=cache,
+                                           progress=progress, cancel=cancel,
+                                           on_column=on_column, proxy="auto")
+
+    return Job(kind=spec.kind, what=spec.kind.upper(), run=run, slot=slot, inputs=mesh,
+               spec=spec, subject=f"{mesh.name}: " if mesh.name else "",
+               n_vertices=mesh.n_vertices)
+
+
+def correspondence_job(inputs: MapInputs,
+                       options: dep_core.CorrespondenceOptions | None = None) -> Job:
+    """``dep_core.compute_correspondence`` A → B from :class:`MapInputs`."""
+    options = options or dep_core.CorrespondenceOptions()
+
+    def run(progress, cancel, _on_column):
+        return dep_core.compute_correspondence(inputs.mesh_a, inputs.mesh_b, inputs.desc_a,
+                                               inputs.desc_b, options, progress=progress,
+                                               cancel=cancel)
+
+    return Job(kind="correspondence", what="the correspondence", run=run, inputs=inputs,
+               n_vertices=inputs.mesh_a.n_vertices)
+
+
+def failure_message(job: Job, err: BaseException) -> str | None:
+    """What the user reads when ``job`` raised ``err``: None for a cancel, else one line.
+
+    A ``dep_core.DepError`` (bad input, parameters, memory budget) is its own message; a
+    ``MemoryError`` says what ran out; anything else is a bug: its traceback goes to stderr and
+    the user reads 'TypeName: message'.
+
+    Examples
+    --------
+    >>> job = Job(kind="dep", what="DEP", run=None, subject="cat: ")
+    >>> failure_message(job, dep_core.Cancelled()) is None
+    True
+    >>> failure_message(job, dep_core.ParameterError("scale 2 is not in (0, 1]"))
+    'scale 2 is not in (0, 1]'
+    >>> failure_message(job, MemoryError())
+    'cat: out of memory computing DEP'
+    """
+    if isinstance(err, dep_core.Cancelled):
+        return None
+    if isinstance(err, dep_core.DepError):
+        return str(err)
+    if isinstance(err, MemoryError):
+        return f"{job.subject}out of memory computing {job.what}"
+    traceback.print_exception(type(err), err, err.__traceback__, file=sys.stderr)
+    return f"{type(err).__name__}: {err}"
+
+
+# ------------------------------------------------------------------------------- estimates
+def estimate(n_vertices: int, kind: str) -> tuple[float, int | None]:
+    """(seconds, bytes) expected for a descriptor of a mesh with ``n_vertices`` vertices.
+
+    Examples
+    --------
+    >>> t, b = estimate(1000, "dep")
+    >>> 0 < t < 1, b > 0
+    (True, True)
+    """
+    if kind in ("hks", "wks"):
+        return dep_core.estimate_seconds(n_vertices, dep_core.DescriptorSpec(kind=kind)), None
+    k = proxy_size(n_vertices, kind) or n_vertices  # above the budget the work is the proxy's
+    seconds = dep_core.estimate_seconds(k, dep_core.DescriptorSpec(kind=kind))
+    return seconds, int(dep_core.estimate_bytes(k))
+
+
+def proxy_size(n_vertices: int, kind: str) -> int | None:
+    """The proxy size ``compute_descriptor(..., proxy="auto")`` will use, or None (exact).
+
+    Examples
+    --------
+    >>> proxy_size(1000, "dep") is None, proxy_size(200_000, "dep")
+    (True, 8000)
+    """
+    try:
+        return dep_core.choose_proxy(n_vertices, distance_based=kind not in ("hks", "wks"))
+    except dep_core.DepError:  # not even a proxy fits: the job itself will say so
+        return None
+
+
+def format_seconds(seconds: float) -> str:
+    """'0.4 s', '12 s', '3 min 5 s'.
+
+    Examples
+    --------
+    >>> format_seconds(0.42), format_seconds(12.3), format_seconds(185)
+    ('0.4 s', '12 s', '3 min 5 s')
+    """
+    if seconds < 10:
+        return f"{seconds:.1f} s"
+    if seconds < 60:
+        return f"{seconds:.0f} s"
+    return f"{int(seconds // 60)} min {int(seconds % 60)} s"
+
+
+def format_bytes(n: int) -> str:
+    return dep_core.format_size(n)
+
+
+__all__ = [
+    "Job",
+    "correspondence_job",
+    "descriptor_job",
+    "estimate",
+    "failure_message",
+    "format_bytes",
+    "format_seconds",
+    "proxy_size",
+]

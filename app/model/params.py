@@ -1,0 +1,94 @@
+"""The viewer's vocabulary: mesh slots, descriptor kinds, colour maps and the parameters.
+
+Plain values, no Qt: the parameters dialog edits a :class:`Parameters`, the model keeps one and
+turns it into the ``dep_core.DescriptorSpec`` of each descriptor kind.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import dep_core
+
+SLOTS = ("A", "B")
+KINDS = ("dep", "hks", "wks")
+KIND_LABELS = {"dep": "DEP", "hks": "HKS", "wks": "WKS"}
+COLORMAPS = ("viridis", "inferno", "plasma", "coolwarm", "jet", "turbo", "hot_r", "bone")
+NORMALIZATIONS = ("default", "none", "zscore", "minmax")
+
+
+def other(slot: str) -> str:
+    """The other slot.
+
+    Examples
+    --------
+    >>> other("A"), other("B")
+    ('B', 'A')
+    """
+    return "B" if slot == "A" else "A"
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """What the parameters dialog sets; the defaults are ``dep_core``'s (CSV = ``dep compute``).
+
+    ``scales`` None means the paper's 16 scales; ``num_scales`` > 0 means δ_k = k/Q.
+
+    Examples
+    --------
+    >>> Parameters(num_scales=4).dep_scales()
+    (0.25, 0.5, 0.75, 1.0)
+    >>> Parameters().spec("hks") == dep_core.DescriptorSpec(kind="hks")
+    True
+    """
+
+    scales: tuple[float, ...] | None = None
+    num_scales: int = 0
+    c: float = dep_core.DescriptorSpec().c
+    geodesic: str = "dijkstra"
+    normalization: str = "default"
+
+    def dep_scales(self) -> tuple[float, ...]:
+        if self.num_scales > 0:
+            return tuple(dep_core.uniform_scales(self.num_scales))
+        if self.scales:
+            return tuple(self.scales)
+        return tuple(dep_core.PAPER_SCALES)
+
+    def spec(self, kind: str) -> dep_core.DescriptorSpec:
+        """The DescriptorSpec for a descriptor kind (raises ParameterError on bad values)."""
+        if kind == "dep":
+            return dep_core.DescriptorSpec(kind="dep", scales=self.dep_scales(), c=self.c,
+                                           geodesic=self.geodesic)
+        return dep_core.DescriptorSpec(kind=kind)
+
+    def same_dep(self, other: Parameters) -> bool:
+        """Whether both give the same DEP descriptor (only the normalisation may differ)."""
+        return (self.dep_scales(), self.c, self.geodesic) == \
+            (other.dep_scales(), other.c, other.geodesic)
+
+
+def normalization_for(kind: str, choice: str) -> str:
+    """The normalisation actually used for matching (docs/SPEC.md §3).
+
+    Examples
+    --------
+    >>> normalization_for("dep", "default"), normalization_for("hks", "default")
+    ('none', 'zscore')
+    >>> normalization_for("dep", "minmax")
+    'minmax'
+    """
+    if choice != "default":
+        return choice
+    return dep_core.default_normalization(kind)
+
+
+__all__ = [
+    "COLORMAPS",
+    "KINDS",
+    "KIND_LABELS",
+    "NORMALIZATIONS",
+    "SLOTS",
+    "Parameters",
+    "normalization_for",
+    "other",
+]

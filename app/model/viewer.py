@@ -1,0 +1,576 @@
+"""The state of one viewer window, without Qt: :class:`ViewerModel` and its events.
+
+The model holds everything the window shows: the mesh (and its file) in each slot A and B, the
+descriptor results and the columns of running computations, the descriptor kind and scale, the
+pick, the parameters, the display options, the ground truth and the correspondence. It changes
+only through its setters, each of which emits the matching event of :class:`ViewerEvents`
+(psygnal; only on a real change). Views and the window subscribe; they never write state.
+
+Everything derived (the dissimilarity map of a pick, its best and true match and the match's
+geodesic error, the nearest-neighbour matches, the normalised descriptors, the map's per-vertex
+error, and what each view shows) is computed here through ``dep_core``'s public API, so tests
+compare it with ``dep_core`` directly (tests/test_model.py).
+
+Stale state is dropped where it arises:
+
+* a new mesh in a slot drops that slot's results and partial columns, the pick, the ground
+  truth and the correspondence;
+* new parameters that change the DEP descriptor drop every DEP result (the window recomputes)
+  and a correspondence made from DEP;
+* a result, column or map arriving for inputs that are no longer the model's (a mesh replaced,
+  parameters changed while it ran) is ignored.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+from psygnal import Signal, SignalGroup
+
+import dep_core
+
+from .maps import MapInputs, MapResult
+from .params import COLORMAPS, KIND_LABELS, KINDS, SLOTS, Parameters, normalization_for, other
+
+
+class ViewerEvents(SignalGroup):
+    """What changed in a :class:`ViewerModel` (psygnal signals: ``events.pick.connect(f)``).
+
+    ``mesh(slot)``: a mesh was put in ``slot``; its results are gone (``pick``,
+    ``ground_truth`` and ``correspondence`` follow when those were dropped too).
+    ``descriptor(slot, kind)``: a whole result arrived or was dropped.
+    ``column(slot, kind, q)``: column ``q`` of a running computation arrived.
+    ``kind(kind)``, ``scale(index)``: the descriptor kind or the scale shown.
+    ``pick(pick)``: the picked vertex, ``(slot, index)`` or None.
+    ``display()``: colour map, shared range, self-dissimilarity or the map display.
+    ``ground_truth()``, ``parameters()``, ``correspondence()``: a new one, or none.
+    """
+
+    mesh = Signal(str)
+    descriptor = Signal(str, str)
+    column = Signal(str, str, int)
+    kind = Signal(str)
+    scale = Signal(int)
+    pick = Signal(object)
+    display = Signal()
+    ground_truth = Signal()
+    parameters = Signal()
+    correspondence = Signal()
+
+
+@dataclass(frozen=True)
+class Shown:
+    """What one view shows: values (None: grey), colour-bar title, range group, range."""
+
+    values: np.ndarray | None
+    title: str
+    group: str                   # views of one group share the range: 'scalars', ...
+    clim: tuple[float, float] | None = None
+
+
+class ViewerModel:
+    """The viewer's state and everything derived from it (see the module docstring).
+
+    Parameters
+    ----------
+    params : Parameters, optional
+        Initial parameters (the window passes the saved ones).
+
+    Examples
+    --------
+    >>> import dep_core
+    >>> m = ViewerModel()
+    >>> seen = []
+    >>> _ = m.events.mesh.connect(seen.append)
+    >>> m.set_mesh("A", dep_core.mesh_from_arrays(*dep_core.icosphere(1)), "a.off")
+    >>> seen, m.missing()
+    (['A'], ['A'])
+    """
+
+    def __init__(self, params: Parameters | None = None):
+        self.events = ViewerEvents()
+        self._meshes: dict[str, dep_core.Mesh | None] = {s: None for s in SLOTS}
+        self._paths: dict[str, str | None] = {s: None for s in SLOTS}
+        self._results: dict[tuple[str, str], dep_core.DescriptorResult] = {}
+        self._partial: dict[tuple[str, str], np.ndarray] = {}
+        self._params = params or Parameters()
+        self._kind = "dep"
+        self._scale_index = 0
+        self._pick: tuple[str, int] | None = None
+        self._colormap = "viridis"
+        self._shared_range = True
+        self._self_dissimilarity = False
+        self._show_map = False
+        self._ground_truth: dict[str, np.ndarray] | None = None  # slot -> lookup to other
+        self._gt_label = ""
+        self._map: MapResult | None = None
+        self._map_error: np.ndarray | None = None
+        self._norm_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._dis_cache: dict[str, tuple] = {}  # target -> (desc A, desc B, pick, map)
+
+    # ================================================================ state (read-only)
+    @property
+    def meshes(self) -> Mapping[str, dep_core.Mesh | None]:
+        return MappingProxyType(self._meshes)
+
+    @property
+    def paths(self) -> Mapping[str, str | None]:
+        return MappingProxyType(self._paths)
+
+    @property
+    def params(self) -> Parameters:
+        return self._params
+
+    @property
+    def kind(self) -> str:
+        return self._kind
+
+    @property
+    def scale_index(self) -> int:
+        return self._scale_index
+
+    @property
+    def pick(self) -> tuple[str, int] | None:
+        return self._pick
+
+    @property
+    def colormap(self) -> str:
+        return self._colormap
+
+    @property
+    def shared_range(self) -> bool:
+        return self._shared_range
+
+    @property
+    def self_dissimilarity(self) -> bool:
+        return self._self_dissimilarity
+
+    @property
+    def show_map(self) -> bool:
+        """Whether the views show the correspondence (only ever True with one)."""
+        return self._show_map and self._map is not None
+
+    @property
+    def ground_truth(self) -> Mapping[str, np.ndarray] | None:
+        """Per slot, each vertex's ground-truth match on the other mesh (-1: none), or None."""
+        return None if self._ground_truth is None else MappingProxyType(self._ground_truth)
+
+    @property
+    def gt_label(self) -> str:
+        return self._gt_label
+
+    @property
+    def correspondence(self) -> MapResult | None:
+        return self._map
+
+    # ================================================================ meshes and results
+    def set_mesh(self, slot: str, mesh: dep_core.Mesh, path: str | None = None) -> None:
+        """Put a mesh in a slot; its results, the pick, the ground truth and the map go."""
+        _check_slot(slot)
+        self._meshes[slot] = mesh
+        self._paths[slot] = None if path is None else str(path)
+        for store in (self._results, self._partial):
+            for key in [k for k in store if k[0] == slot]:
+                del store[key]
+        self._norm_cache.clear()
+        had_pick, had_gt = self._pick is not None, self._ground_truth is not None
+        had_map = self._map is not None
+        self._pick = None
+        self._ground_truth, self._gt_label = None, ""
+        self._drop_map()
+        self.events.mesh.emit(slot)
+        if had_pick:
+            self.events.pick.emit(None)
+        if had_gt:
+            self.events.ground_truth.emit()
+        if had_map:
+            self.events.correspondence.emit()
+
+    def set_parameters(self, params: Parameters) -> None:
+        """New parameters. When they change the DEP descriptor, every DEP result and a map
+        made from DEP are dropped (the window recomputes them)."""
+        if params == self._params:
+            return
+        old = self._params
+        self._params = params
+        self._norm_cache.clear()
+        dropped = []
+        if not params.same_dep(old):
+            for store in (self._results, self._partial):
+                for key in [k for k in store if k[1] == "dep"]:
+                    del store[key]
+                    dropped.append(key[0])
+        clamped = False
+        if self._kind == "dep":
+            index = min(self._scale_index, len(params.dep_scales()) - 1)
+            clamped, self._scale_index = index != self._scale_index, index
+        stale_map = self._map is not None and bool(dropped) and "dep" in self._map.kinds
+        if stale_map:
+            self._drop_map()
+        self.events.parameters.emit()
+        for slot in SLOTS:
+            if slot in dropped:
+                self.events.descriptor.emit(slot, "dep")
+        if clamped:
+            self.events.scale.emit(self._scale_index)
+        if stale_map:
+            self.events.correspondence.emit()
+
+    def begin_columns(self, slot: str, kind: str, n_columns: int) -> None:
+        """A computation starts: its columns arrive one by one (NaN until then). Columns
+        already there (of a cancelled run of the same computation) are kept."""
+        mesh = self._meshes[slot]
+        if mesh is None:
+            return
+        arr = self._partial.get((slot, kind))
+        if arr is None or arr.shape != (mesh.n_vertices, n_columns):
+            self._partial[(slot, kind)] = np.full((mesh.n_vertices, n_columns), np.nan)
+
+    def add_column(self, slot: str, kind: str, q: int, values: np.ndarray,
+                   mesh: dep_core.Mesh | None = None) -> None:
+        """Column ``q`` of a running computation (for ``mesh``, when given)."""
+        if mesh is not None and mesh is not self._meshes[slot]:
+            return
+        arr = self._partial.get((slot, kind))
+        if arr is None or q >= arr.shape[1] or len(values) != arr.shape[0]:
+            return
+        arr[:, q] = values
+        self.events.column.emit(slot, kind, int(q))
+
+    def drop_partial(self, slot: str, kind: str) -> None:
+        """A computation failed: its columns go."""
+        if self._partial.pop((slot, kind), None) is not None:
+            self.events.descriptor.emit(slot, kind)
+
+    def set_result(self, slot: str, kind: str, result: dep_core.DescriptorResult,
+                   mesh: dep_core.Mesh | None = None) -> bool:
+        """A finished result; False (and ignored) when it is not for the slot's mesh or the
+        current parameters any more."""
+        current = self._meshes[slot]
+        if current is None or (mesh is not None and mesh is not current) or \
+                result.values.shape[0] != current.n_vertices or \
+                result.spec != self._params.spec(kind):
+            return False
+        self._results[(slot, kind)] = result
+        self._partial.pop((slot, kind), None)
+        self._norm_cache.clear()
+        self.events.descriptor.emit(slot, kind)
+        return True
+
+    def result(self, slot: str, kind: str | None = None
+               ) -> dep_core.DescriptorResult | None:
+        return self._results.get((slot, kind or self._kind))
+
+    def has_partial(self, slot: str, kind: str | None = None) -> bool:
+        return (slot, kind or self._kind) in self._partial
+
+    def missing(self, kind: str | None = None) -> list[str]:
+        """Slots with a mesh but without a finished result of this kind."""
+        kind = kind or self._kind
+        return [s for s in SLOTS if self._meshes[s] is not None and (s, kind) not in self._results]
+
+    def values(self, slot: str, kind: str | None = None) -> np.ndarray | None:
+        """(N, D) descriptor, complete or partial (NaN columns), or None."""
+        kind = kind or self._kind
+        res = self._results.get((slot, kind))
+        if res is not None:
+            return res.values
+        return self._partial.get((slot, kind))
+
+    # ================================================================ kind and scale
+    def columns(self, kind: str | None = None) -> list[str]:
+        kind = kind or self._kind
+        for slot in SLOTS:
+            res = self._results.get((slot, kind))
+            if res is not None:
+                return list(res.columns)
+        return list(self._params.spec(kind).column_names())
+
+    def scales(self) -> tuple[float, ...]:
+        return self._params.dep_scales()
+
+    def n_columns(self) -> int:
+        return len(self.columns())
+
+    def scale_label(self, index: int | None = None) -> str:
+        """'δ = 0.05' for DEP, 'HKS t #3' style for the spectral descriptors."""
+        i = self._scale_index if index is None else index
+        if self._kind == "dep":
+            return f"δ = {self.scales()[i]:g}"
+        what = "t" if self._kind == "hks" else "e"
+        return f"{KIND_LABELS[self._kind]} {what} #{i}"
+
+    def set_scale_index(self, index: int) -> None:
+        index = int(min(max(index, 0), self.n_columns() - 1))
+        if index != self._scale_index:
+            self._scale_index = index
+            self.events.scale.emit(index)
+
+    def set_kind(self, kind: str) -> None:
+        if kind not in KINDS:
+            raise ValueError(f"unknown descriptor {kind!r}")
+        if kind != self._kind:
+            self._kind = kind
+            self._scale_index = min(self._scale_index, self.n_columns() - 1)
+            self.events.kind.emit(kind)
+
+    # ================================================================ display options
+    def set_colormap(self, name: str) -> None:
+        if name not in COLORMAPS:
+            raise ValueError(f"unknown colour map {name!r}")
+        if name != self._colormap:
+            self._colormap = name
+            self.events.display.emit()
+
+    def set_shared_range(self, shared: bool) -> None:
+        if bool(shared) != self._shared_range:
+            self._shared_range = bool(shared)
+            self.events.display.emit()
+
+    def set_self_dissimilarity(self, on: bool) -> None:
+        if bool(on) != self._self_dissimilarity:
+            self._self_dissimilarity = bool(on)
+            self.events.display.emit()
+
+    def set_show_map(self, on: bool) -> None:
+        """Show the correspondence instead of the descriptor (only when there is one)."""
+        on = bool(on) and self._map is not None
+        if on != self._show_map:
+            self._show_map = on
+            self.events.display.emit()
+
+    # ================================================================ pick and matching
+    def set_pick(self, slot: str | None, index: int | None = None) -> None:
+        """Pick vertex ``index`` of mesh ``slot`` (None: no pick); IndexError off the mesh."""
+        if slot is None:
+            pick = None
+        else:
+            mesh = self._meshes[slot]
+            if mesh is None or index is None or not (0 <= int(index) < mesh.n_vertices):
+                raise IndexError(f"vertex {index} is not on mesh {slot}")
+            pick = (slot, int(index))
+        if pick != self._pick:
+            self._pick = pick
+            self.events.pick.emit(pick)
+
+    def normalization(self, kind: str | None = None) -> str:
+        return normalization_for(kind or self._kind, self._params.normalization)
+
+    def normalized(self, kind: str | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+        """Both descriptors, normalised for matching (docs/SPEC.md §3), once both are complete."""
+        kind = kind or self._kind
+        ra, rb = self._results.get(("A", kind)), self._results.get(("B", kind))
+        if ra is None or rb is None:
+            return None
+        method = self.normalization(kind)
+        key = (kind, method)
+        if key not in self._norm_cache:
+            na, nb = dep_core.normalize_descriptors(ra.values, rb.values, method=method)
+            self._norm_cache[key] = (np.asarray(na), np.asarray(nb))
+        return self._norm_cache[key]
+
+    def dissimilarity_map(self, target: str) -> np.ndarray | None:
+        """Descriptor-space distance from the picked vertex to every vertex of ``target``."""
+        if self._pick is None:
+            return None
+        pair = self.normalized()
+        if pair is None:
+            return None
+        slot, i = self._pick
+        row = (pair[0] if slot == "A" else pair[1])[i]
+        desc = pair[0] if target == "A" else pair[1]
+        # one computation per pick: a click asks for it three times (view, best match, plot);
+        # the cache holds the normalised arrays themselves, so a new pair never hits it
+        hit = self._dis_cache.get(target)
+        if hit is not None and hit[0] is pair[0] and hit[1] is pair[1] and hit[2] == self._pick:
+            return hit[3]
+        d = np.asarray(dep_core.dissimilarity(row, desc), dtype=np.float64)
+        d.flags.writeable = False  # shared by the callers
+        self._dis_cache[target] = (pair[0], pair[1], self._pick, d)
+        return d
+
+    def best_match(self) -> tuple[str, int, float] | None:
+        """(slot, vertex, distance) of the picked vertex's nearest neighbour on the other mesh."""
+        if self._pick is None:
+            return None
+        target = other(self._pick[0])
+        d = self.dissimilarity_map(target)
+        if d is None:
+            return None
+        j = int(np.argmin(d))
+        return target, j, float(d[j])
+
+    def true_match(self) -> tuple[str, int] | None:
+        """(slot, vertex) of the picked vertex's ground-truth match, or None."""
+        if self._pick is None or self._ground_truth is None:
+            return None
+        slot, i = self._pick
+        j = int(self._ground_truth[slot][i])
+        return (other(slot), j) if j >= 0 else None
+
+    def match_error(self) -> float | None:
+        """Geodesic error of the best match, in sqrt(area) units (docs/SPEC.md §8)."""
+        best, truth = self.best_match(), self.true_match()
+        if best is None or truth is None:
+            return None
+        return float(dep_core.geodesic_error(self._meshes[best[0]], [best[1]], [truth[1]])[0])
+
+    def matches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Nearest-neighbour matches A -> B in descriptor space: (source, target, distance)."""
+        pair = self.normalized()
+        if pair is None:
+            return None
+        tgt, dist = dep_core.nearest_neighbours(pair[0], pair[1])
+        return np.arange(len(tgt)), tgt, dist
+
+    # ================================================================ ground truth
+    def set_ground_truth(self, src: np.ndarray, tgt: np.ndarray, label: str) -> None:
+        """Vertex ``src[k]`` of A corresponds to vertex ``tgt[k]`` of B (DepError without both
+        meshes)."""
+        ma, mb = self._meshes["A"], self._meshes["B"]
+        if ma is None or mb is None:
+            raise dep_core.DepError("load both meshes before their correspondence")
+        self._ground_truth = {"A": dep_core.correspondence_lookup(src, tgt, ma.n_vertices),
+                              "B": dep_core.correspondence_lookup(tgt, src, mb.n_vertices)}
+        self._gt_label = str(label)
+        self._map_error = None
+        self.events.ground_truth.emit()
+
+    def clear_ground_truth(self) -> None:
+        if self._ground_truth is not None:
+            self._ground_truth, self._gt_label, self._map_error = None, "", None
+            self.events.ground_truth.emit()
+
+    # ================================================================ correspondence
+    def correspondence_inputs(self) -> MapInputs | None:
+        """Both meshes and every descriptor kind computed on both, side by side (None if none)."""
+        ma, mb = self._meshes["A"], self._meshes["B"]
+        if ma is None or mb is None:
+            return None
+        kinds, sources = self._map_kinds()
+        if not kinds:
+            return None
+        return MapInputs(ma, mb, np.hstack([ra.values for ra, _ in sources]),
+                         np.hstack([rb.values for _, rb in sources]), tuple(kinds),
+                         tuple(sources))
+
+    def can_compute_correspondence(self) -> bool:
+        """Whether :meth:`correspondence_inputs` has something (without stacking anything)."""
+        return self._meshes["A"] is not None and self._meshes["B"] is not None and \
+            bool(self._map_kinds()[0])
+
+    def _map_kinds(self) -> tuple[list[str], list[tuple]]:
+        kinds, sources = [], []
+        for kind in KINDS:
+            ra, rb = self._results.get(("A", kind)), self._results.get(("B", kind))
+            if ra is not None and rb is not None and ra.values.shape[1] == rb.values.shape[1]:
+                kinds.append(kind)
+                sources.append((ra, rb))
+        return kinds, sources
+
+    def set_correspondence(self, inputs: MapInputs,
+                           correspondence: dep_core.Correspondence) -> bool:
+        """A computed map; False (and ignored) when its inputs are no longer the model's."""
+        if not self.inputs_current(inputs):
+            return False
+        self._map = MapResult(correspondence, inputs)
+        self._map_error = None
+        self.events.correspondence.emit()
+        return True
+
+    def clear_correspondence(self) -> None:
+        if self._map is not None:
+            self._drop_map()
+            self.events.correspondence.emit()
+
+    def _drop_map(self) -> None:
+        self._map, self._map_error = None, None
+        self._show_map = False
+
+    def inputs_current(self, inputs: MapInputs) -> bool:
+        """Whether ``inputs`` are still the model's meshes and descriptor results."""
+        if inputs.mesh_a is not self._meshes["A"] or inputs.mesh_b is not self._meshes["B"]:
+            return False
+        return all(self._results.get(("A", k)) is ra and self._results.get(("B", k)) is rb
+                   for k, (ra, rb) in zip(inputs.kinds, inputs.sources))
+
+    def map_error(self) -> np.ndarray | None:
+        """Per-vertex geodesic error on A of the map (NaN without ground truth), or None."""
+        if self._map is None or self._ground_truth is None:
+            return None
+        if self._map_error is None:
+            self._map_error = self._map.correspondence.errors(self._meshes["B"],
+                                                              self._ground_truth["A"])
+        return self._map_error
+
+    # ================================================================ what the views show
+    def shown(self, slot: str) -> Shown:
+        """What the view of ``slot`` shows: the map, the pick's dissimilarity, or the current
+        descriptor column (the range is left to :meth:`displayed`)."""
+        if self.show_map:
+            if slot == "A":
+                err = self.map_error()
+                if err is not None:
+                    return Shown(err, "map error\n(/sqrt area)", "map-error")
+                return Shown(self._map.pattern, "pattern\non A", "scalars")
+            return Shown(self._map.pulled, "pattern\nfrom A", "scalars")
+        pick = self._pick
+        if pick is not None and (pick[0] != slot or self._self_dissimilarity):
+            d = self.dissimilarity_map(slot)
+            if d is not None:
+                return Shown(d, f"distance to\n{pick[0]}:{pick[1]}", "dissimilarity")
+        vals = self.values(slot)
+        if vals is None or self._scale_index >= vals.shape[1]:
+            return Shown(None, "", "scalars")
+        if self._kind == "dep":
+            title = f"DEP\nscale {self.scales()[self._scale_index]:g}"  # VTK fonts lack δ
+        else:
+            title = f"{KIND_LABELS[self._kind]}\n{self.scale_label().split(' ', 1)[1]}"
+        return Shown(vals[:, self._scale_index], title, "scalars")
+
+    def displayed(self) -> dict[str, Shown]:
+        """:meth:`shown` for every slot with a mesh, with its colour range: shared by the
+        views of one group when the range is shared."""
+        shown = {slot: self.shown(slot) for slot in SLOTS if self._meshes[slot] is not None}
+        out = {}
+        for slot, sh in shown.items():
+            group = [s.values for s in shown.values()
+                     if s.group == sh.group and s.values is not None]
+            if self._shared_range and sh.values is not None and len(group) > 1:
+                clim = finite_range(np.concatenate(group))
+            else:
+                clim = finite_range(sh.values)
+            out[slot] = Shown(sh.values, sh.title, sh.group, clim)
+        return out
+
+
+def finite_range(values: np.ndarray | None) -> tuple[float, float] | None:
+    """(min, max) of the finite values, or None.
+
+    Examples
+    --------
+    >>> finite_range(np.array([2.0, np.nan, -1.0])), finite_range(np.array([np.nan]))
+    ((-1.0, 2.0), None)
+    """
+    if values is None:
+        return None
+    v = np.asarray(values, dtype=np.float64).ravel()
+    if v.size == 0:
+        return None
+    lo, hi = float(np.fmin.reduce(v)), float(np.fmax.reduce(v))  # NaN-skipping, no copy
+    if np.isfinite(lo) and np.isfinite(hi):
+        return lo, hi
+    v = v[np.isfinite(v)]  # infinities (rare): the slow path
+    if v.size == 0:
+        return None
+    return float(v.min()), float(v.max())
+
+
+def _check_slot(slot: str) -> None:
+    if slot not in SLOTS:
+        raise ValueError(f"unknown mesh slot {slot!r}; choose A or B")
+
+
+__all__ = ["Shown", "ViewerEvents", "ViewerModel", "finite_range"]
