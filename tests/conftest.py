@@ -1,4 +1,4 @@
-"""GUI fixtures for the viewer tests (tests/test_app*.py); nothing here runs for other tests.
+"""Fixtures for the viewer tests (tests/test_app*.py, and tests/test_model.py without Qt).
 
 The meshes are built here: an icosphere and a deformed copy of it (same vertices in the same
 order, so the ground truth is the identity), written as OFF files when a test needs files.
