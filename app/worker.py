@@ -15,20 +15,22 @@ stops at its next progress step, and :meth:`JobQueue.wait` / :func:`stop_all` wa
 """
 from __future__ import annotations
 
+import threading
 import time
 import warnings
 
 import numpy as np
 from PySide6.QtCore import QObject, Signal, Slot
-from superqt.utils import create_worker
+from superqt.utils import FunctionWorker, create_worker
 
 from .model import Job, failure_message
 
 #: Progress signals at most this often (seconds): the GUI thread stays idle between them.
 PROGRESS_INTERVAL = 0.05
 
-#: Jobs whose thread has not reported back yet, of every queue of the process (:func:`stop_all`).
+#: Jobs whose thread is still running, of every queue of the process (:func:`stop_all`).
 _LIVE: set[Job] = set()
+_LIVE_LOCK = threading.Lock()
 
 
 class _Relay(QObject):
@@ -37,6 +39,21 @@ class _Relay(QObject):
 
     progressed = Signal(object, float, str)   # job, fraction, stage
     column = Signal(object, int, object)      # job, q, values
+
+
+class _JobWorker(FunctionWorker):
+    """superqt's FunctionWorker that marks its job done once it has sent its last signal
+    (so that waiting for ``job.done`` before the process exits is waiting for the thread)."""
+
+    job: Job
+
+    def run(self) -> None:
+        try:
+            super().run()   # the function, then returned / errored, finished, _finished
+        finally:
+            with _LIVE_LOCK:
+                _LIVE.discard(self.job)
+            self.job.done.set()
 
 
 def _execute(job: Job, relay: _Relay):
@@ -52,10 +69,7 @@ def _execute(job: Job, relay: _Relay):
     def column(q: int, values) -> None:
         relay.column.emit(job, int(q), np.array(values, dtype=np.float64, copy=True))
 
-    try:
-        return job.run(progress, job.stop.is_set, column)
-    finally:
-        job.done.set()
+    return job.run(progress, job.stop.is_set, column)
 
 
 class JobQueue(QObject):
@@ -80,7 +94,7 @@ class JobQueue(QObject):
         super().__init__(parent)
         self._pending: list[Job] = []
         self.current: Job | None = None
-        self._started: set[Job] = set()    # this queue's jobs whose thread is still running
+        self._started: list[Job] = []      # this queue's jobs, until their thread is done
         self._quiet: set[Job] = set()      # cancelled with report=False
         self._t0 = 0.0
         self._closed = False
@@ -124,7 +138,9 @@ class JobQueue(QObject):
 
     def wait(self, timeout: float = 5.0) -> bool:
         """Block until this queue's job threads have stopped (tests, exit); True if in time."""
-        return _wait(list(self._started), timeout)
+        ok = _wait(self._started, timeout)
+        self._started = [j for j in self._started if not j.done.is_set()]
+        return ok
 
     # -------------------------------------------------------------- internals
     def _next(self) -> None:
@@ -136,15 +152,18 @@ class JobQueue(QObject):
         relay.column.connect(self._on_column)
         # a superqt FunctionWorker on Qt's global thread pool; it keeps its arguments (and so
         # the relay) until it has run
-        worker = create_worker(_execute, job, relay, _start_thread=False, _ignore_errors=True)
+        worker = create_worker(_execute, job, relay, _worker_class=_JobWorker,
+                               _start_thread=False, _ignore_errors=True)
+        worker.job = job
         worker.signals.job = job  # which job a returned / errored / finished signal is from
         worker.returned.connect(self._on_returned)
         worker.errored.connect(self._on_errored)
         worker.warned.connect(self._on_warned)
         worker.finished.connect(self._on_finished)
         self.current = job
-        self._started.add(job)
-        _LIVE.add(job)
+        self._started = [j for j in self._started if not j.done.is_set()] + [job]
+        with _LIVE_LOCK:
+            _LIVE.add(job)
         self._t0 = time.monotonic()
         self.started.emit(job)
         worker.start()
@@ -201,8 +220,6 @@ class JobQueue(QObject):
         job = self._job()
         if job is None:
             return
-        _LIVE.discard(job)
-        self._started.discard(job)
         self._quiet.discard(job)
         if job is self.current:
             self.current = None
@@ -221,7 +238,8 @@ def _wait(jobs: list[Job], timeout: float) -> bool:
 
 def stop_all(timeout: float = 1.0) -> bool:
     """Cancel every job of the process and wait up to ``timeout``; True if all stopped."""
-    jobs = list(_LIVE)
+    with _LIVE_LOCK:
+        jobs = list(_LIVE)
     for job in jobs:
         job.cancel()
     return _wait(jobs, timeout)

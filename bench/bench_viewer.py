@@ -23,7 +23,7 @@ one run, on the real ``MainWindow`` (``app.window``) under Xvfb:
    the projected position of a visible vertex, alternating A and B) once the descriptors are
    ready; the time from the click to the end of the other view's completed frame that shows
    the new heatmap (pick, dissimilarity, recolour, markers, render). The heatmap shown is checked
-   against ``Session.dissimilarity_map``. Baseline: a plain re-render of the same view.
+   against ``ViewerModel.dissimilarity_map``. Baseline: a plain re-render of the same view.
 
 The medians over runs are printed with the machine and written as JSON with ``--json``.
 A warm-up process compiles the numba kernels first (cached on disk, paid once per install).
@@ -170,7 +170,7 @@ class Child:
         t_call = time.perf_counter() - t0
         if not ok:
             raise SystemExit(f"bench_viewer: cannot open the meshes: {win.errors}")
-        ma, mb = win.session.meshes["A"], win.session.meshes["B"]
+        ma, mb = win.model.meshes["A"], win.model.meshes["B"]
         self.spin_until(lambda: self.first_frame_after("A", t0, ma) is not None
                         and self.first_frame_after("B", t0, mb) is not None, 60,
                         "the first frames")
@@ -204,14 +204,14 @@ class Child:
         events: list[tuple[float, str]] = []
         q = win.queue
         conns = [
-            (q.started, lambda s, k, n: events.append((time.perf_counter(),
-                                                       f"{s} {k}: job started"))),
-            (q.progress, lambda s, k, f, st, left: events.append(
-                (time.perf_counter(), f"{s} {k}: {st} ({f:.0%})"))),
-            (q.column, lambda s, k, i, v: events.append((time.perf_counter(),
-                                                         f"{s} {k}: column {i} arrived"))),
-            (q.finished, lambda s, k, r: events.append(
-                (time.perf_counter(), f"{s} {k}: result arrived"
+            (q.started, lambda j: events.append((time.perf_counter(),
+                                                 f"{j.slot} {j.kind}: job started"))),
+            (q.progress, lambda j, f, st, left: events.append(
+                (time.perf_counter(), f"{j.slot} {j.kind}: {st} ({f:.0%})"))),
+            (q.column, lambda j, i, v: events.append(
+                (time.perf_counter(), f"{j.slot} {j.kind}: column {i} arrived"))),
+            (q.finished, lambda j, r: events.append(
+                (time.perf_counter(), f"{j.slot} {j.kind}: result arrived"
                                       f"{' (from cache)' if r.from_cache else ''}"))),
         ]
         for sig, fn in conns:
@@ -223,7 +223,7 @@ class Child:
         if kind == "dep":
             win.compute_missing()
         else:
-            win.session.set_kind(kind)  # the descriptor box: queues it for both views
+            win.model.set_kind(kind)  # the descriptor box: queues it for both views
         if not q.busy:
             raise SystemExit(f"bench_viewer: no {kind} job was queued")
         self.spin_until(lambda: not q.busy, 1800, f"the {kind} jobs")
@@ -232,7 +232,7 @@ class Child:
         timer.stop()
         for sig, fn in conns:
             sig.disconnect(fn)
-        res = [win.session.result(s, kind) for s in "AB"]
+        res = [win.model.result(s, kind) for s in "AB"]
         if any(r is None for r in res):
             raise SystemExit(f"bench_viewer: the {kind} job failed: {win.errors}")
         st = gap_stats([t for t in ticks if t >= t0 - TICK_MS / 1000], events, self.sampler)
@@ -268,7 +268,7 @@ class Child:
         from PySide6.QtCore import QPoint, Qt
         from PySide6.QtTest import QTest
 
-        win, s = self.win, self.win.session
+        win, s = self.win, self.win.model
         if s.kind != "dep":
             s.set_kind("dep")
         if s.missing("dep") and not win.queue.busy:

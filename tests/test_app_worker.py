@@ -77,7 +77,7 @@ def test_errors_become_one_failed_signal(qtbot, queue, capsys, exc, message):
     assert seen.events[1] == ("failed", j, message)
     err = capsys.readouterr().err
     assert ("Traceback" in err) == isinstance(exc, RuntimeError)  # a bug: the trace on stderr
-    assert j.done.is_set() and j not in worker._LIVE
+    assert j.done.wait(5.0) and j not in worker._LIVE
 
 
 def test_result_progress_and_columns(qtbot, queue):

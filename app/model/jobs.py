@@ -51,7 +51,8 @@ class Job:
     stop : threading.Event
         Set to cancel; ``stop.is_set`` is the ``cancel=`` callable dep_core polls.
     done : threading.Event
-        Set by the worker thread when ``run`` has returned or raised.
+        Set by the worker thread once ``run`` has returned or raised and the worker has sent
+        its last signal.
     """
 
     kind: str
