@@ -335,8 +335,10 @@ class MainWindow(QMainWindow):
     def _on_mesh_changed(self, slot: str) -> None:
         m = self.model
         mesh, path = m.meshes[slot], m.paths[slot]
-        self.queue.cancel(slot)                 # its jobs were for the old mesh
-        self.map_queue.cancel(report=False)     # so was a running correspondence
+        # the jobs for the old mesh stop, and nothing they report reaches the user (a late
+        # failure would drop the new job's columns)
+        self.queue.cancel(slot, report=False)
+        self.map_queue.cancel(report=False)
         name = Path(path).name if path else mesh.name
         warn = f" — <span style='color:#a60'>{len(mesh.warnings)} warning(s)</span>" \
             if mesh.warnings else ""
@@ -856,7 +858,7 @@ class MainWindow(QMainWindow):
     def apply_parameters(self, params) -> None:
         if params == self.model.params:
             return
-        self.queue.cancel()
+        self.queue.cancel(report=False)    # jobs for the old parameters
         self.model.set_parameters(params)  # drops what the new parameters make stale
         if self.use_settings:
             panels.save_parameters(params)

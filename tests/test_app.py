@@ -266,10 +266,16 @@ def test_gui_stays_responsive_while_computing(qtbot, viewer, shapes):
     assert gaps.max() < 1.0, f"the GUI froze for {gaps.max():.2f} s"
 
 
-def test_screenshot_has_window_size_and_shows_the_views(qtbot, viewer, sphere_files, tmp_path):
+def test_screenshot_has_window_size_and_shows_the_views(qtbot, viewer, sphere_files, tmp_path,
+                                                        dialogs):
     load_pair(qtbot, viewer, sphere_files)
     path = tmp_path / "shot.png"
     assert viewer.save_screenshot(str(path))
+    assert not dialogs and not list(tmp_path.glob(".shot.png*"))  # atomic: no temporary left
+    bad = tmp_path / "no_such_dir" / "shot.png"
+    assert not viewer.save_screenshot(str(bad))
+    assert dialogs[-1][:2] == ("critical", "Screenshot failed") and "does not exist" in \
+        dialogs[-1][2] and str(bad) in dialogs[-1][2]
     from PySide6.QtGui import QImage
 
     img = QImage(str(path))
