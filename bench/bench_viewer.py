@@ -1,7 +1,10 @@
 """Benchmark of the viewer's responsiveness (issue 3) and its load / click targets (issue 6).
 
     xvfb-run -a -s "-screen 0 1600x900x24" .venv/bin/python bench/bench_viewer.py \
-        [--mesh PATH] [--mesh-b PATH] [--runs 3] [--clicks 20] [--json OUT.json]
+        [--mesh PATH] [--mesh-b PATH] [--data DIR] [--runs 3] [--clicks 20] [--json OUT.json]
+
+``--mesh`` defaults to FAUST_orig_6890/tr_reg_000.off in the data folder (``--data DIR``, else
+``$DEP_DATA_DIR``, else ../shared/data beside the repository: bench/datadir.py).
 
 Each run is a fresh process (imports, GL start-up and the numba cache load are paid in it, as a
 user pays them) with a cold descriptor cache (a new empty ``DEP_CACHE_DIR``, docs/SPEC.md §9). In
@@ -23,7 +26,7 @@ one run, on the real ``MainWindow`` (``app.window``) under Xvfb:
    the projected position of a visible vertex, alternating A and B) once the descriptors are
    ready; the time from the click to the end of the other view's completed frame that shows
    the new heatmap (pick, dissimilarity, recolour, markers, render). The heatmap shown is checked
-   against ``Session.dissimilarity_map``. Baseline: a plain re-render of the same view.
+   against ``ViewerModel.dissimilarity_map``. Baseline: a plain re-render of the same view.
 
 The medians over runs are printed with the machine and written as JSON with ``--json``.
 A warm-up process compiles the numba kernels first (cached on disk, paid once per install).
@@ -43,9 +46,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+from datadir import FAUST_MESH, add_data_argument, data_dir
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_MESH = ROOT / ".." / "shared" / "data" / "FAUST_orig_6890" / "tr_reg_000.off"
 TICK_MS = 10
 GAP_GOAL = 0.250  # s, issue 3
 CLICK_GOAL = 0.100  # s, issue 6 (median, on a 163,842-vertex mesh)
@@ -170,7 +173,7 @@ class Child:
         t_call = time.perf_counter() - t0
         if not ok:
             raise SystemExit(f"bench_viewer: cannot open the meshes: {win.errors}")
-        ma, mb = win.session.meshes["A"], win.session.meshes["B"]
+        ma, mb = win.model.meshes["A"], win.model.meshes["B"]
         self.spin_until(lambda: self.first_frame_after("A", t0, ma) is not None
                         and self.first_frame_after("B", t0, mb) is not None, 60,
                         "the first frames")
@@ -204,14 +207,14 @@ class Child:
         events: list[tuple[float, str]] = []
         q = win.queue
         conns = [
-            (q.started, lambda s, k, n: events.append((time.perf_counter(),
-                                                       f"{s} {k}: job started"))),
-            (q.progress, lambda s, k, f, st, left: events.append(
-                (time.perf_counter(), f"{s} {k}: {st} ({f:.0%})"))),
-            (q.column, lambda s, k, i, v: events.append((time.perf_counter(),
-                                                         f"{s} {k}: column {i} arrived"))),
-            (q.finished, lambda s, k, r: events.append(
-                (time.perf_counter(), f"{s} {k}: result arrived"
+            (q.started, lambda j: events.append((time.perf_counter(),
+                                                 f"{j.slot} {j.kind}: job started"))),
+            (q.progress, lambda j, f, st, left: events.append(
+                (time.perf_counter(), f"{j.slot} {j.kind}: {st} ({f:.0%})"))),
+            (q.column, lambda j, i, v: events.append(
+                (time.perf_counter(), f"{j.slot} {j.kind}: column {i} arrived"))),
+            (q.finished, lambda j, r: events.append(
+                (time.perf_counter(), f"{j.slot} {j.kind}: result arrived"
                                       f"{' (from cache)' if r.from_cache else ''}"))),
         ]
         for sig, fn in conns:
@@ -223,7 +226,7 @@ class Child:
         if kind == "dep":
             win.compute_missing()
         else:
-            win.session.set_kind(kind)  # the descriptor box: queues it for both views
+            win.model.set_kind(kind)  # the descriptor box: queues it for both views
         if not q.busy:
             raise SystemExit(f"bench_viewer: no {kind} job was queued")
         self.spin_until(lambda: not q.busy, 1800, f"the {kind} jobs")
@@ -232,7 +235,7 @@ class Child:
         timer.stop()
         for sig, fn in conns:
             sig.disconnect(fn)
-        res = [win.session.result(s, kind) for s in "AB"]
+        res = [win.model.result(s, kind) for s in "AB"]
         if any(r is None for r in res):
             raise SystemExit(f"bench_viewer: the {kind} job failed: {win.errors}")
         st = gap_stats([t for t in ticks if t >= t0 - TICK_MS / 1000], events, self.sampler)
@@ -268,7 +271,7 @@ class Child:
         from PySide6.QtCore import QPoint, Qt
         from PySide6.QtTest import QTest
 
-        win, s = self.win, self.win.session
+        win, s = self.win, self.win.model
         if s.kind != "dep":
             s.set_kind("dep")
         if s.missing("dep") and not win.queue.busy:
@@ -534,7 +537,9 @@ def print_summary(s: dict) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--mesh", default=str(DEFAULT_MESH))
+    ap.add_argument("--mesh", default=None,
+                    help="mesh of view A (default: FAUST_orig_6890/tr_reg_000.off in the data "
+                    "folder)")
     ap.add_argument("--mesh-b", default=None, help="mesh of view B (default: the same file)")
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--clicks", type=int, default=20)
@@ -546,8 +551,9 @@ def main() -> None:
                          "put the stacks seen during the largest gaps in the JSON")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--child-out", default=None, help=argparse.SUPPRESS)
+    add_data_argument(ap)
     args = ap.parse_args()
-    args.mesh = str(Path(args.mesh).resolve())
+    args.mesh = str(Path(args.mesh or data_dir(args.data) / FAUST_MESH).resolve())
     args.mesh_b = str(Path(args.mesh_b).resolve()) if args.mesh_b else args.mesh
     if args.child:
         sys.path.insert(0, str(ROOT))
@@ -555,7 +561,8 @@ def main() -> None:
         return
     for p in {args.mesh, args.mesh_b}:
         if not Path(p).is_file():
-            sys.exit(f"{p}: not found (the FAUST data lives in ../shared/data)")
+            sys.exit(f"{p}: not found (give --mesh, or the data folder with --data or "
+                     "DEP_DATA_DIR: docs/DATASETS.md)")
     if not os.environ.get("DISPLAY") and os.environ.get("QT_QPA_PLATFORM") != "offscreen":
         sys.exit('no display: run under xvfb-run -a -s "-screen 0 1600x900x24"')
     mach = machine()

@@ -24,7 +24,10 @@ from .core.mesh import (
     mesh_from_arrays as mesh_from_arrays,
 )
 from .io.formats import SUPPORTED_FORMATS as SUPPORTED_FORMATS
-from .io.meshes import load_mesh as load_mesh
+from .io.meshes import (
+    load_mesh as load_mesh,
+    parse_mesh as parse_mesh,
+)
 
 # geodesics and the memory budget
 from .core.geodesics import (

@@ -1026,6 +1026,35 @@ def test_library_formats_with_the_wrong_extension_read_as_content(tmp_path):
     assert load_mesh(q).source_info["format"] == "gmsh"
 
 
+def test_library_formats_from_bytes_without_a_file(tmp_path):
+    """parse_mesh (a dep batch worker has the bytes, not the file) reads every format as
+    load_mesh does, through a temporary copy for the readers that want a file name."""
+    from dep_core.io.meshes import parse_mesh
+
+    files = {"m.vtu": _meshio_write(tmp_path / "m.vtu", [("triangle", F_ANISO)]),
+             "m.msh": _meshio_write(tmp_path / "m.msh", [("triangle", F_ANISO)],
+                                    file_format="gmsh22"),
+             "m.vtk": _meshio_write(tmp_path / "m.vtk", [("triangle", F_ANISO)])}
+    p = tmp_path / "p.vtk"
+    p.write_text("# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n"
+                 "0 0 0 1 0 0 0 1 0\nPOLYGONS 1 4\n3 0 1 2\n")
+    files["p.vtk"] = p
+    q = tmp_path / "m.mesh"
+    q.write_text("MeshVersionFormatted 1\nDimension 3\nVertices\n3\n0 0 0 0\n1 0 0 0\n"
+                 "0 1 0 0\nTriangles\n1\n1 2 3 0\nEnd\n")
+    files["m.mesh"] = q
+    for name, path in files.items():
+        ref = load_mesh(path)
+        m = parse_mesh(path.read_bytes(), f"/nowhere/{name}")
+        assert m.name == f"/nowhere/{name}"
+        np.testing.assert_array_equal(m.vertices, ref.vertices)
+        np.testing.assert_array_equal(m.faces, ref.faces)
+    with pytest.raises(MeshError) as err:
+        parse_mesh(b"# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n"
+                   b"0 0 0 1 0 0\n", "/nowhere/bad.vtk")
+    assert str(err.value).startswith("/nowhere/bad.vtk: ") and "/tmp" not in str(err.value)
+
+
 def test_detect_format_of_the_new_formats():
     assert detect_format(b"glTF\x02\x00\x00\x00") == "gltf"
     assert detect_format(b'{"asset": {"version": "2.0"}}') == "gltf"

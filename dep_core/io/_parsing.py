@@ -302,3 +302,25 @@ def quiet_library(*loggers: str) -> Iterator[list]:
             if para:
                 messages.append(para)
         messages.extend(str(w.message) for w in (caught or []))
+
+
+@contextlib.contextmanager
+def file_with(data: bytes, src: str, suffix: str) -> Iterator[str]:
+    """A path to a file holding exactly ``data``, for readers that want a file name (meshio,
+    libigl, VTK): ``src`` itself when it is that file, else a temporary copy named ``*suffix``
+    (when the bytes were decoded from UTF-16, or came without a file: :func:`parse_mesh`)."""
+    try:
+        same = os.path.isfile(src) and os.path.getsize(src) == len(data)
+        if same:
+            with open(src, "rb") as fh:
+                same = fh.read(65536) == data[:65536]
+    except OSError:
+        same = False
+    if same:
+        yield src
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "mesh" + suffix)
+        with open(path, "wb") as fh:
+            fh.write(data)
+        yield path

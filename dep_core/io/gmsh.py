@@ -8,13 +8,11 @@ mesh without surface elements is refused (docs/SPEC.md §4).
 """
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 
 from ..core.errors import MeshError
 from ._cells import from_blocks, library_reason, meshio_blocks
-from ._parsing import HEADER_SCAN, Parsed, check_size, quiet_library
+from ._parsing import HEADER_SCAN, Parsed, check_size, file_with, quiet_library
 
 _DATA_SECTION = re.compile(rb"(?s)(?:^|(?<=\n))\$(NodeData|ElementData|ElementNodeData)[ \t]*\r?\n"
                            rb".*?\$End\1[ \t]*(?:\r?\n|$)")
@@ -51,18 +49,15 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
     # the post-processing sections (fields on nodes and elements) are not needed, and meshio
     # refuses files whose field sizes it does not expect: read the mesh without them
     stripped = _DATA_SECTION.sub(b"", data) if _DATA_SECTION.search(data) else None
-    with quiet_library("meshio") as messages, tempfile.TemporaryDirectory() as tmp:
-        target = src
-        if stripped is not None:
-            target = os.path.join(tmp, "mesh.msh")
-            with open(target, "wb") as fh:
-                fh.write(stripped)
+    with quiet_library("meshio") as messages, \
+            file_with(data if stripped is None else stripped, src, ".msh") as target:
         try:
             mesh = meshio.read(target, file_format="gmsh")
         except (Exception, SystemExit) as err:  # noqa: BLE001 (meshio may even call sys.exit)
             failure = err
     if failure is not None:
-        raise MeshError(src, f"unparsable Gmsh file (meshio: {library_reason(failure, messages, src)})")
+        reason = library_reason(failure, messages, target)
+        raise MeshError(src, f"unparsable Gmsh file (meshio: {reason})")
     info = {"reader": "meshio", "gmsh_version": version,
             "gmsh_data_sections_skipped": stripped is not None,
             "gmsh_encoding": "binary" if binary else "ascii"}

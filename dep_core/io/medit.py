@@ -1,15 +1,12 @@
-"""Medit ``.mesh`` reader through libigl (the one format read by a native library), with its
-printing kept off the terminal."""
+"""Medit ``.mesh`` reader through libigl, with its printing kept off the terminal."""
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 
 import numpy as np
 
 from ..core.errors import MeshError
-from ._parsing import Parsed, check_size, first_line, quiet_native
+from ._parsing import Parsed, check_size, file_with, first_line, quiet_native
 
 _MEDIT_WIDTH = {b"Vertices": 4, b"Triangles": 4, b"Quadrilaterals": 5, b"Tetrahedra": 5,
                 b"Edges": 3, b"Hexahedra": 9, b"Corners": 1, b"Ridges": 1,
@@ -26,13 +23,8 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
     import igl
 
     failure = None
-    with tempfile.TemporaryDirectory() as tmp:
-        # libigl picks the reader from the extension; give it the right one.
-        target = src
-        if ext != ".mesh":
-            target = os.path.join(tmp, "mesh.mesh")
-            with open(target, "wb") as fh:
-                fh.write(data)
+    # libigl reads a file and picks the reader from its extension: give it one that is right
+    with file_with(data, src if ext == ".mesh" else "", ".mesh") as target:
         with quiet_native() as log:
             try:
                 v, _tets, f = igl.readMESH(target)

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..core.errors import MeshError
 from ._cells import from_blocks, library_reason, meshio_blocks
-from ._parsing import HEADER_SCAN, Parsed, check_size, quiet_library
+from ._parsing import HEADER_SCAN, Parsed, check_size, file_with, quiet_library
 
 #: The VTK XML file types read here, and their format names.
 XML_TYPES = {"UnstructuredGrid": "vtu", "PolyData": "vtp"}
@@ -50,12 +50,21 @@ def xml_refusal(head: bytes) -> str | None:
 
 def parse(data: bytes, src: str, ext: str) -> Parsed:
     head = data[:HEADER_SCAN].lstrip()
-    if head.startswith(b"# vtk DataFile Version"):
-        return _legacy(data, src)
-    fmt = xml_format(head)
-    if fmt == "vtp":
-        return _with_vtk(src, "vtp", "VTK XML PolyData (.vtp)")
-    return _with_meshio(src, "vtu", "vtu", "VTK XML UnstructuredGrid (.vtu)")
+    legacy = head.startswith(b"# vtk DataFile Version")
+    fmt = "vtk" if legacy else xml_format(head)
+    if legacy:
+        _legacy_checks(data, src)  # sizes first, before any library reads a byte
+    with file_with(data, src, "." + fmt) as path:
+        try:
+            if legacy:
+                return _legacy(data, path)
+            if fmt == "vtp":
+                return _with_vtk(path, "vtp", "VTK XML PolyData (.vtp)")
+            return _with_meshio(path, "vtu", "vtu", "VTK XML UnstructuredGrid (.vtu)")
+        except MeshError as err:  # name the file the user gave, not a temporary copy
+            if path == src:
+                raise
+            raise MeshError(src, err.problem.replace(path, "the file")) from None
 
 
 # --------------------------------------------------------------------------------------------
@@ -68,7 +77,22 @@ _SECTION = re.compile(rb"(?m)^[ \t]*(POINTS|CELLS|POLYGONS|TRIANGLE_STRIPS|LINES
 _NUMBER = re.compile(rb"^\d+$")
 
 
+def _legacy_checks(data: bytes, src: str) -> None:
+    """The header checks of a legacy file (raise MeshError naming ``src``)."""
+    _legacy_header(data, src, check=True)
+
+
 def _legacy(data: bytes, src: str) -> Parsed:
+    version, dataset = _legacy_header(data, src, check=False)
+    info = {"vtk_version": version, "vtk_dataset": dataset}
+    if dataset == "POLYDATA":
+        return _with_vtk(src, "vtk", "VTK PolyData", **info)
+    declared = re.search(rb"(?m)^[ \t]*CELL_TYPES[ \t]+(\d+)", data)
+    cells = int(declared.group(1)) if declared else None
+    return _with_meshio(src, "vtk", "vtk", f"VTK {dataset}", cells, **info)
+
+
+def _legacy_header(data: bytes, src: str, check: bool) -> tuple[str, str]:
     head = data[:4096]
     lines = head.split(b"\n", 2)
     if len(lines) < 3:
@@ -84,15 +108,11 @@ def _legacy(data: bytes, src: str) -> Parsed:
             raise MeshError(src, "a VTK file with field data only (no DATASET): not a mesh")
         raise MeshError(src, "unparsable VTK file: no DATASET line")
     dataset = m.group(1).decode("latin-1").upper()
-    _check_legacy_size(data, src, binary=binary, v5=version.startswith("5"))
-    info = {"vtk_version": version, "vtk_dataset": dataset}
-    if dataset == "POLYDATA":
-        return _with_vtk(src, "vtk", "VTK PolyData", **info)
-    if dataset in ("STRUCTURED_POINTS", "STRUCTURED_GRID", "RECTILINEAR_GRID"):
-        _check_grid(data, src, dataset)
-    declared = re.search(rb"(?m)^[ \t]*CELL_TYPES[ \t]+(\d+)", data)
-    cells = int(declared.group(1)) if declared else None
-    return _with_meshio(src, "vtk", "vtk", f"VTK {dataset}", cells, **info)
+    if check:
+        _check_legacy_size(data, src, binary=binary, v5=version.startswith("5"))
+        if dataset in ("STRUCTURED_POINTS", "STRUCTURED_GRID", "RECTILINEAR_GRID"):
+            _check_grid(data, src, dataset)
+    return version, dataset
 
 
 def _check_grid(data: bytes, src: str, dataset: str) -> None:
