@@ -10,7 +10,7 @@ import sys
 from typing import Optional, Sequence
 
 #: What the window needs: the "gui" extra of pyproject.toml.
-GUI_MODULES = ("PySide6", "pyvista", "pyvistaqt", "matplotlib")
+GUI_MODULES = ("PySide6", "pyvista", "pyvistaqt", "matplotlib", "superqt", "psygnal")
 INSTALL_HINT = ('pip install "dep-viewer[gui]" (in a clone of the source: sh scripts/dev.sh '
                 'setup)')
 

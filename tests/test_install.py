@@ -26,7 +26,8 @@ def _no(*modules: str) -> str:
             "runpy.run_path('main.py', run_name='__main__')")
 
 
-@pytest.mark.parametrize("modules", [("PySide6",), ("pyvista", "pyvistaqt"), ("matplotlib",)])
+@pytest.mark.parametrize("modules", [("PySide6",), ("pyvista", "pyvistaqt"), ("matplotlib",),
+                                     ("superqt",)])
 def test_viewer_without_the_gui_extra_says_what_to_install(modules):
     r = subprocess.run([sys.executable, "-c", _no(*modules)], cwd=ROOT, capture_output=True,
                        text=True, timeout=120)
