@@ -29,12 +29,21 @@ from vtkmodules.vtkFiltersCore import vtkQuadricClustering
 from vtkmodules.vtkRenderingCore import vtkCellPicker
 from vtkmodules.vtkRenderingAnnotation import vtkScalarBarActor
 
+from .model import camera as cam
+from .model.colour import tick_format
+
 #: Marker colours: picked vertex, best match (the paper's white ball), true match.
 PICK_COLOR = "#e8112d"
 BEST_COLOR = "white"
 TRUTH_COLOR = "#1fd65f"
 BACKGROUND = ("#1d2330", "#3a4458")  # bottom, top gradient: the white ball stays visible
 NAN_COLOR = "#9a9a9a"
+#: Back faces (the inside of an open or cut surface) in this colour, so holes read as holes.
+BACKFACE_COLOR = "#c8a2c8"
+#: Rendering styles of View ▸ Rendering.
+STYLES = ("surface", "surface with edges", "wireframe")
+MARKER_NAMES = {"pick": "picked vertex", "best": "best match", "truth": "true match"}
+MARKER_KEYS = {"pick": "P", "best": "B", "truth": "T"}
 CLICK_SLOP = 4  # pixels a click may move and still count as a click
 #: Above this many triangles a software OpenGL draws a display mesh instead of the mesh itself
 #: (llvmpipe, 2 cores: 327,680 triangles take 0.2-0.3 s a frame, 40K about 0.05 s).
@@ -133,42 +142,11 @@ def closed_outward(faces: np.ndarray, vertices: np.ndarray) -> bool:
     return float(np.einsum("ij,ij->i", a, np.cross(b, d)).sum()) > 0.0  # signed volume
 
 
-def default_camera(vertices: np.ndarray) -> tuple[tuple, tuple, tuple]:
-    """(position, focal point, view-up) of a front view of a shape.
-
-    Up is the longest bounding-box axis, preferring y, then z, then x when extents are within
-    10% (standing figures: FAUST is y-up, the demo figure z-up); the camera looks along the
-    shortest remaining axis (the figure's depth), from its negative side.
-
-    Examples
-    --------
-    >>> v = np.array([[0, 0, 0], [0.3, 1.7, 0.2]])
-    >>> default_camera(v)[2]
-    (0.0, 1.0, 0.0)
-    """
-    v = np.asarray(vertices, dtype=np.float64)
-    lo, hi = v.min(0), v.max(0)
-    ext = hi - lo
-    center = 0.5 * (lo + hi)
-    order = (1, 2, 0)  # preference for "up" among near-equal extents
-    top = ext.max()
-    up_axis = next(a for a in order if ext[a] >= 0.9 * top)
-    rest = [a for a in range(3) if a != up_axis]
-    depth_axis = min(rest, key=lambda a: ext[a])
-    up = [0.0, 0.0, 0.0]
-    up[up_axis] = 1.0
-    direction = np.zeros(3)
-    # look from the side that keeps a right-handed (x right) picture for y-up and z-up shapes
-    direction[depth_axis] = 1.0 if up_axis == 1 else -1.0
-    dist = 3.0 * max(float(np.linalg.norm(ext)), 1e-12)
-    pos = center + direction * dist
-    return tuple(pos), tuple(center), tuple(up)
-
-
 class MeshView(QWidget):
     """A titled 3D view of one mesh slot."""
 
     vertexPicked = Signal(int)
+    cameraMoved = Signal()
 
     def __init__(self, slot: str, parent: Optional[QWidget] = None):
         super().__init__(parent)
@@ -186,6 +164,11 @@ class MeshView(QWidget):
         self._tree = None  # mesh vertices (cKDTree), picking on a display mesh
         self._markers: dict[str, object] = {}
         self.display_note = ""  # "" or what the display mesh is, for the status line
+        self.style, self.flat, self.backface = "surface", False, True
+        self._log = False
+        self._marker_at: dict[str, Optional[int]] = {"pick": None, "best": None, "truth": None}
+        self._hidden: list[str] = []
+        self._cue_key: Optional[tuple] = None
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.setSpacing(2)
@@ -197,6 +180,7 @@ class MeshView(QWidget):
         self.plotter.set_background(BACKGROUND[0], top=BACKGROUND[1])
         layout.addWidget(self.plotter.interactor, 1)
         self.bar = self._make_scalar_bar()
+        self.cue = self._make_cue()
         self.picker = vtkCellPicker()
         self.picker.SetTolerance(0.0005)
         self.locator: Optional[vtkStaticCellLocator] = None
@@ -205,6 +189,15 @@ class MeshView(QWidget):
         self._render_timer = QTimer(self, singleShot=True, interval=0)
         self._render_timer.timeout.connect(self.render)
         self.plotter.render_window.AddObserver("EndEvent", lambda *_a: self._render_timer.stop())
+        # the occlusion cue follows the camera: checked when a rotation or zoom ends
+        self.plotter.iren.interactor.AddObserver("EndInteractionEvent",
+                                                 lambda *_a: self._after_camera_move())
+        self.plotter.iren.interactor.AddObserver("MouseWheelForwardEvent",
+                                                 lambda *_a: self._cue_later())
+        self.plotter.iren.interactor.AddObserver("MouseWheelBackwardEvent",
+                                                 lambda *_a: self._cue_later())
+        self._cue_timer = QTimer(self, singleShot=True, interval=120)
+        self._cue_timer.timeout.connect(self._after_camera_move)
         # Qt-level filter, not VTK observers: the camera style grabs VTK's event focus on a
         # press, so VTK observers never see the matching release
         self.plotter.interactor.installEventFilter(self)
@@ -214,7 +207,7 @@ class MeshView(QWidget):
         bar = vtkScalarBarActor()
         bar.SetOrientationToVertical()
         bar.SetNumberOfLabels(5)
-        bar.SetLabelFormat("%-#6.3g")
+        bar.SetLabelFormat("%.3g")
         bar.SetBarRatio(0.25)
         bar.UnconstrainedFontSizeOn()
         bar.SetMaximumWidthInPixels(90)
@@ -236,6 +229,22 @@ class MeshView(QWidget):
         self.plotter.renderer.AddViewProp(bar)
         return bar
 
+    def _make_cue(self):
+        """The occlusion cue: a line of text at the top left of the view."""
+        from vtkmodules.vtkRenderingCore import vtkTextActor
+
+        t = vtkTextActor()
+        prop = t.GetTextProperty()
+        prop.SetFontSize(14)
+        prop.SetColor(1.0, 0.85, 0.3)
+        prop.SetFontFamilyToArial()
+        prop.ShadowOn()
+        t.GetPositionCoordinate().SetCoordinateSystemToNormalizedViewport()
+        t.GetPositionCoordinate().SetValue(0.015, 0.93)
+        t.SetVisibility(False)
+        self.plotter.renderer.AddViewProp(t)
+        return t
+
     def set_mesh(self, mesh, label: str = "") -> None:
         """Show a new mesh (grey until scalars arrive) and frame it."""
         self.clear_markers()
@@ -254,9 +263,8 @@ class MeshView(QWidget):
         self.actor = self.plotter.add_mesh(
             poly, scalars="values", cmap="viridis", nan_color=NAN_COLOR, show_scalar_bar=False,
             name="surface", render=False, specular=0.15, reset_camera=False, clim=(0.0, 1.0))
-        self.actor.prop.interpolation = "phong"
-        if self._tree is not None and closed_outward(mesh.faces, mesh.vertices):
-            self.actor.prop.culling = "back"  # never visible there; half the raster work
+        self._closed = closed_outward(mesh.faces, mesh.vertices)
+        self._apply_style()
         self.surface = poly
         self.bar.SetLookupTable(self.actor.mapper.lookup_table)
         self.locator = vtkStaticCellLocator()  # built once: a pick is then a tree query
@@ -268,6 +276,7 @@ class MeshView(QWidget):
         self._make_markers()
         note = f" — <i>{self.display_note}</i>" if self.display_note else ""
         self.title.setText((label or f"<b>{self.slot}</b>") + note)
+        self._cue_key = None
         self.reset_view(render=False)
         self.render()
 
@@ -314,10 +323,14 @@ class MeshView(QWidget):
         self.render()
 
     def set_scalars(self, values: Optional[np.ndarray], clim: Optional[tuple[float, float]],
-                    cmap: str, title: str) -> None:
-        """Colour the surface by ``values`` (NaN = grey) on the range ``clim``."""
+                    cmap: str, title: str, log: bool = False) -> None:
+        """Colour the surface by ``values`` (NaN = grey) on the range ``clim`` (a log10 colour
+        scale with ``log``; the range is then positive). The colour bar shows only when some
+        value is finite: a grey mesh has none."""
         if self.surface is None:
             return
+        if clim is None:
+            values = None if values is None or not np.isfinite(values).any() else values
         n = self.mesh.n_vertices
         vals = np.full(n, np.nan) if values is None else np.asarray(values, dtype=np.float64)
         if clim is None or not np.all(np.isfinite(clim)):
@@ -325,7 +338,7 @@ class MeshView(QWidget):
         lo, hi = float(clim[0]), float(clim[1])
         if not hi > lo:
             hi = lo + max(abs(lo) * 1e-6, 1e-12)
-        key = (cmap, lo, hi, title, values is not None)
+        key = (cmap, lo, hi, title, values is not None, bool(log))
         same = np.array_equal(vals, self._values, equal_nan=True)
         if same and key == self._shown_key:
             return  # nothing changed: no upload, and the caller's frame stays cheap
@@ -343,8 +356,16 @@ class MeshView(QWidget):
         if self._shown_key is None or self._shown_key[0] != cmap:
             lut.cmap = cmap  # rebuilds the table: only when it changes
             lut.nan_color = NAN_COLOR
-        if self._shown_key is None or self._shown_key[1:3] != (lo, hi):
+        if self._shown_key is None or self._shown_key[1:3] != (lo, hi) or \
+                self._shown_key[5] != bool(log):
+            if bool(log) != self._log:
+                if log:
+                    lut.SetScaleToLog10()
+                else:
+                    lut.SetScaleToLinear()
+                self._log = bool(log)
             self.actor.mapper.scalar_range = (lo, hi)
+            self.bar.SetLabelFormat(tick_format(lo, hi, log))
         self.bar.SetTitle(title)
         self.bar.SetVisibility(values is not None)
         if not same:
@@ -358,6 +379,7 @@ class MeshView(QWidget):
         return np.array(self._values)
 
     def _marker(self, name: str, index: Optional[int]) -> None:
+        self._marker_at[name] = None if index is None else int(index)
         actor = self._markers.get(name)
         if actor is None:
             return
@@ -373,6 +395,7 @@ class MeshView(QWidget):
         self._marker("pick", pick)
         self._marker("best", best)
         self._marker("truth", truth)
+        self.update_cue()
 
     def marker_shown(self, name: str) -> bool:
         """Whether the marker ``name`` ('pick', 'best', 'truth') is on screen."""
@@ -415,16 +438,165 @@ class MeshView(QWidget):
         if self.software_gl:
             rw.SetMultiSamples(0)
 
-    def reset_view(self, render: bool = True) -> None:
-        """A front view (see :func:`default_camera`), the mesh filling most of the view."""
-        if self.mesh is None:
-            return
-        pos, focal, up = default_camera(self.mesh.vertices)
-        self.plotter.camera_position = [pos, focal, up]
-        self.plotter.reset_camera(render=False)
-        self.plotter.camera.zoom(1.15)
+    # ------------------------------------------------------------------ camera
+    def aspect(self) -> float:
+        w = self.plotter.interactor
+        return max(w.width(), 1) / max(w.height(), 1)
+
+    def apply_camera(self, c: cam.Camera, render: bool = True) -> None:
+        camera = self.plotter.camera
+        camera.SetViewAngle(cam.VIEW_ANGLE)
+        camera.SetPosition(*c.position)
+        camera.SetFocalPoint(*c.focal_point)
+        camera.SetViewUp(*c.view_up)
+        camera.SetWindowCenter(-c.window_center[0], -c.window_center[1])
+        self.plotter.renderer.ResetCameraClippingRange()
+        self._after_camera_move(render=False)
         if render:
             self.render()
+
+    def current_camera(self) -> cam.Camera:
+        c = self.plotter.camera
+        wc = c.GetWindowCenter()
+        return cam.Camera(tuple(c.GetPosition()), tuple(c.GetFocalPoint()), tuple(c.GetViewUp()),
+                          (-wc[0], -wc[1]))
+
+    def _draw_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """The triangles on screen (the display mesh, when one is drawn)."""
+        if self._to_mesh is not None:
+            return self._display
+        return self.mesh.vertices, self.mesh.faces
+
+    def frame(self, direction, up, render: bool = True) -> None:
+        """Look along ``-direction`` with ``up`` upward, the whole shape in view."""
+        if self.mesh is None:
+            return
+        self._up = np.asarray(up, dtype=np.float64)
+        self.apply_camera(cam.frame(self.mesh.vertices, direction, up, self.aspect()), render)
+
+    def reset_view(self, render: bool = True, direction=None, up=None) -> None:
+        """Frame the mesh whole from ``direction`` (default: the last one set)."""
+        if self.mesh is None:
+            return
+        if up is not None:
+            self._up = np.asarray(up, dtype=np.float64)
+        up = getattr(self, "_up", np.array([0.0, 1.0, 0.0]))
+        if direction is None:
+            direction = getattr(self, "_direction", None)
+            if direction is None:
+                direction = cam.view_direction(self.mesh.vertices, cam.axis_name(
+                    int(np.argmax(np.abs(up))), float(up[int(np.argmax(np.abs(up)))])))
+        self._direction = np.asarray(direction, dtype=np.float64)
+        self.frame(self._direction, up, render)
+
+    def turn_to_show(self, indices, prefer=None, render: bool = True) -> None:
+        """Turn (framed whole) to the direction nearest to ``prefer`` (default: the first
+        vertex's normal) from which every vertex of ``indices`` is visible."""
+        if self.mesh is None:
+            return
+        idx = [int(i) for i in indices if i is not None]
+        if not idx:
+            return
+        V, F = self.mesh.vertices, self.mesh.faces
+        if prefer is None:
+            n = self._normals()[idx[0]]
+            prefer = n if np.linalg.norm(n) > 0 else self.current_camera().direction
+        up = getattr(self, "_up", np.array([0.0, 1.0, 0.0]))
+        DV, DF = self._draw_points()
+        c = cam.turn_to_show(DV, DF, V[idx], up, prefer, self.aspect(),
+                             tolerance=self._radius * 1.5)
+        # framed on the mesh itself (the display mesh is for drawing only)
+        self.apply_camera(cam.frame(V, c.direction, up, self.aspect()), render)
+
+    def _normals(self) -> np.ndarray:
+        key = id(self.mesh)
+        if getattr(self, "_normals_key", None) != key:
+            self._normals_cache = cam.vertex_normals(self.mesh.vertices, self.mesh.faces)
+            self._normals_key = key
+        return self._normals_cache
+
+    # ------------------------------------------------------------------ occlusion cue
+    def hidden_markers(self) -> list[str]:
+        """The markers on screen that the surface hides from the eye ('pick', 'best', ...)."""
+        if self.mesh is None:
+            return []
+        names = [n for n, i in self._marker_at.items() if i is not None]
+        if not names:
+            return []
+        DV, DF = self._draw_points()
+        pts = self.mesh.vertices[[self._marker_at[n] for n in names]]
+        hidden = cam.occluded(DV, DF, self.plotter.camera.GetPosition(), pts,
+                              tolerance=self._radius * 1.5)
+        return [n for n, h in zip(names, hidden) if h]
+
+    def update_cue(self) -> None:
+        """Say which markers are behind the surface (checked when markers or camera change)."""
+        c = self.plotter.camera
+        key = (tuple(self._marker_at.items()), c.GetPosition(), c.GetFocalPoint())
+        if key == self._cue_key:
+            return
+        self._cue_key = key
+        self._hidden = self.hidden_markers()
+        if self._hidden:
+            what = ", ".join(f"{MARKER_NAMES[n]} ({MARKER_KEYS[n]} looks at it)"
+                             for n in self._hidden)
+            self.cue.SetInput(f"hidden behind the surface: {what}")
+        self.cue.SetVisibility(bool(self._hidden))
+
+    @property
+    def hidden(self) -> list[str]:
+        return list(self._hidden)
+
+    def _cue_later(self) -> None:
+        self._cue_timer.start()
+
+    def _after_camera_move(self, render: bool = True) -> None:
+        was = list(self._hidden)
+        self.update_cue()
+        self.cameraMoved.emit()
+        if render and was != self._hidden:
+            self.render_soon()
+
+    # ------------------------------------------------------------------ rendering style
+    def set_style(self, style: Optional[str] = None, flat: Optional[bool] = None,
+                  backface: Optional[bool] = None) -> None:
+        """Surface / surface with edges / wireframe, flat or smooth shading, coloured back
+        faces."""
+        if style is not None:
+            if style not in STYLES:
+                raise ValueError(f"unknown style {style!r}")
+            self.style = style
+        if flat is not None:
+            self.flat = bool(flat)
+        if backface is not None:
+            self.backface = bool(backface)
+        self._apply_style()
+        self.render_soon()
+
+    def _apply_style(self) -> None:
+        if self.actor is None:
+            return
+        prop = self.actor.GetProperty()
+        prop.SetRepresentationToWireframe() if self.style == "wireframe" else \
+            prop.SetRepresentationToSurface()
+        prop.SetEdgeVisibility(self.style == "surface with edges")
+        prop.SetEdgeColor(0.1, 0.1, 0.1)
+        prop.SetLineWidth(1.0)
+        prop.SetInterpolationToFlat() if self.flat else prop.SetInterpolationToPhong()
+        closed = getattr(self, "_closed", False)
+        if self.backface and not closed:
+            from vtkmodules.vtkRenderingCore import vtkProperty
+
+            back = vtkProperty()
+            back.DeepCopy(prop)
+            back.SetColor(*pv.Color(BACKFACE_COLOR).float_rgb)
+            back.SetAmbient(0.25)
+            self.actor.SetBackfaceProperty(back)
+            prop.SetBackfaceCulling(False)
+        else:
+            self.actor.SetBackfaceProperty(None)
+            # a closed, outward surface never shows a back face: culling halves the raster work
+            prop.SetBackfaceCulling(bool(closed) and self.style != "wireframe")
 
     # ------------------------------------------------------------------ picking
     def _vtk_xy(self, event) -> tuple[int, int]:

@@ -1,10 +1,13 @@
 """Side panels of the main window: the parameters dialog and the descriptor plot (paper Fig. 6).
 
 The dialog's choices persist through QSettings (``load_parameters`` / ``save_parameters``); the
-scripted mode never calls them, so scripted runs use the library defaults.
+scripted mode never calls them, so scripted runs use the library defaults. :func:`settings` is
+the user's file unless ``DEP_VIEWER_SETTINGS`` names another ini file (the test suite points it
+at a temporary one: ``QSettings(org, app)`` ignores ``QSettings.setDefaultFormat``).
 """
 from __future__ import annotations
 
+import os
 from typing import Optional, Sequence
 
 import numpy as np
@@ -23,7 +26,15 @@ SETTINGS_APP = "dep-viewer"
 GEODESICS = ("dijkstra", "heat", "exact")
 
 
+#: An ini file to use instead of the user's settings (tests, portable set-ups).
+SETTINGS_ENV = "DEP_VIEWER_SETTINGS"
+
+
 def settings() -> QSettings:
+    """The viewer's settings: ``$DEP_VIEWER_SETTINGS`` (an ini file) or the user's own."""
+    path = os.environ.get(SETTINGS_ENV)
+    if path:
+        return QSettings(path, QSettings.IniFormat)
     return QSettings(SETTINGS_ORG, SETTINGS_APP)
 
 

@@ -68,10 +68,14 @@ class MainWindow(QMainWindow):
         self.map_queue = JobQueue(self)   # the correspondence A -> B
         self.views = {s: MeshView(s) for s in SLOTS}
         self._linked = False
+        self._following = False
         self._demo_pick: Optional[int] = None
         self._plot_pending = False
         self._refresh_timer = QTimer(self, singleShot=True, interval=0)
         self._refresh_timer.timeout.connect(self.refresh)
+        # the plot after a burst of δ steps settles (matplotlib redraws take tens of ms)
+        self._plot_timer = QTimer(self, singleShot=True, interval=150)
+        self._plot_timer.timeout.connect(self._deferred_plot)
         self.setWindowTitle("DEP Viewer")
         self.setAcceptDrops(True)
         self._build_central()
@@ -264,8 +268,9 @@ class MainWindow(QMainWindow):
         ev.descriptor.connect(self._on_descriptor_changed)
         ev.column.connect(self._on_column_added)
         ev.kind.connect(self._on_kind_changed)
-        ev.scale.connect(self.refresh)
+        ev.scale.connect(self._on_scale_changed)
         ev.pick.connect(self.refresh)
+        ev.camera.connect(self.reset_views)
         ev.display.connect(self.refresh)
         ev.ground_truth.connect(self.refresh)
         ev.parameters.connect(self._on_parameters_changed)
@@ -347,8 +352,11 @@ class MainWindow(QMainWindow):
                   f"{mesh.n_faces:,} faces{warn}")
         if mesh.warnings:
             self.views[slot].title.setToolTip("\n".join(mesh.warnings))
-        if self._linked:
-            self.set_linked_cameras(True)
+        self._frame(slot)
+        other_slot = other(slot)
+        if m.meshes[other_slot] is not None and \
+                not np.allclose(m.view_direction(other_slot), self.views[other_slot]._direction):
+            self._frame(other_slot)   # one direction for both views: A's sets it
         names = [Path(p).name if p else (mm.name if mm else "–")
                  for p, mm in ((m.paths[s], m.meshes[s]) for s in SLOTS)]
         self.setWindowTitle(f"DEP Viewer — {names[0]}  ↔  {names[1]}")
@@ -497,8 +505,7 @@ class MainWindow(QMainWindow):
         """Redraw both views, the slider, the plot and the status line from the model."""
         m = self.model
         self._sync_controls()
-        for slot, shown in m.displayed().items():
-            self.views[slot].set_scalars(shown.values, shown.clim, m.colormap, shown.title)
+        self._apply_scalars()
         best, truth = m.best_match(), m.true_match()
         # the heatmap's view now, the picked one (and the plot) once the event loop runs: a
         # click's answer is on screen after one frame; VTK's own render on the button release
@@ -517,6 +524,23 @@ class MainWindow(QMainWindow):
         if not self._plot_pending:
             self._plot_pending = True
             QTimer.singleShot(0, self._deferred_plot)
+
+    def _apply_scalars(self) -> None:
+        m = self.model
+        for slot, shown in m.displayed().items():
+            self.views[slot].set_scalars(shown.values, shown.clim, m.colormap, shown.title,
+                                         log=m.colour.log)
+
+    def _on_scale_changed(self, _index: int) -> None:
+        """A δ step: the colours change now, the frames once the event loop is free (a burst
+        of steps draws only the latest), the plot's marker line a little later."""
+        self._sync_controls()
+        self._apply_scalars()
+        for slot in SLOTS:
+            if self.model.meshes[slot] is not None:
+                self.views[slot].render_soon()
+        self._update_status(self.model.best_match(), self.model.true_match())
+        self._plot_timer.start()
 
     def _deferred_plot(self) -> None:
         """The descriptor plot of the current pick (matplotlib: after the heatmap's frame)."""
@@ -600,33 +624,97 @@ class MainWindow(QMainWindow):
         self.info.setText("  ·  ".join(parts))
 
     # ================================================================= views and cameras
+    def _frame(self, slot: str, render: bool = True) -> None:
+        """Frame the view of ``slot`` whole, from the common direction, its up upward."""
+        m = self.model
+        if m.meshes[slot] is None:
+            return
+        from .model.camera import axis_vector
+
+        self.views[slot].reset_view(render=render, direction=m.view_direction(slot),
+                                    up=axis_vector(m.up_axis(slot)))
+
     def reset_views(self) -> None:
-        for v in self.views.values():
-            v.reset_view()
+        """Both views framed whole from the same direction, the up axis upward (R)."""
+        for slot in SLOTS:
+            self._frame(slot)
+
+    def set_up_axis(self, choice: str) -> None:
+        self.model.set_up(choice)      # -> camera event -> reset_views
+        self._sync_controls()
+
+    def look_at(self, what: str) -> bool:
+        """Turn the view holding the pick ('pick'), its best match ('best') or its true match
+        ('truth') so that the marker faces the camera, unhidden (the shape stays framed)."""
+        m = self.model
+        target = {"pick": m.pick, "best": (m.best_match() or (None, None))[:2],
+                  "truth": m.true_match()}[what]
+        if not target or target[0] is None:
+            self.info.setText({"pick": "Nothing is picked: click a vertex first.",
+                               "best": "No best match yet: pick a vertex once both "
+                                       "descriptors are computed.",
+                               "truth": "No true match: load a ground truth (File ▸ Load "
+                                        "correspondence) and pick a vertex."}[what])
+            return False
+        slot, index = target
+        self.views[slot].turn_to_show([index])
         if self._linked:
-            self.set_linked_cameras(True)
+            self._follow(slot)
+        return True
+
+    def turn_to_pick(self) -> None:
+        """Each view turned so that its markers (the pick; the best and true match) show."""
+        m = self.model
+        if m.pick is None:
+            return
+        best, truth = m.best_match(), m.true_match()
+        for slot in SLOTS:
+            marks = []
+            if m.pick[0] == slot:
+                marks.append(m.pick[1])
+            if best and best[0] == slot:
+                marks.append(best[1])
+            if truth and truth[0] == slot:
+                marks.append(truth[1])
+            if marks:
+                self.views[slot].turn_to_show(marks)
 
     def set_linked_cameras(self, on: bool) -> None:
-        """Share A's camera with B (both rotate together), or give B its own copy back."""
-        from vtkmodules.vtkRenderingCore import vtkCamera
-
+        """Rotate and zoom both views together, each keeping its own shape framed: the other
+        view follows the direction, the up and the zoom relative to its framing (shapes of
+        different sizes both stay whole)."""
         self._linked = bool(on)
         self.actions_["link"].setChecked(self._linked)
-        a, b = self.views["A"].plotter, self.views["B"].plotter
-        if self._linked:
-            b.renderer.SetActiveCamera(a.renderer.GetActiveCamera())
-        else:
-            cam = vtkCamera()
-            cam.DeepCopy(a.renderer.GetActiveCamera())
-            b.renderer.SetActiveCamera(cam)
         if not getattr(self, "_link_observers", False):
-            # re-render the other view whenever one view's camera moves
-            for me, you in (("A", "B"), ("B", "A")):
+            for me in SLOTS:
                 self.views[me].plotter.iren.interactor.AddObserver(
-                    "InteractionEvent", lambda *_a, y=you: self._linked and self.views[y].render())
+                    "InteractionEvent", lambda *_a, me=me: self._linked and self._follow(me))
+                self.views[me].cameraMoved.connect(
+                    lambda me=me: self._linked and not self._following and self._follow(me))
             self._link_observers = True
-        for v in self.views.values():
-            v.render()
+        if self._linked:
+            src = "A" if self.model.meshes["A"] is not None else "B"
+            self._follow(src)
+
+    def _follow(self, src: str) -> None:
+        """The other view takes ``src``'s direction, up and relative zoom."""
+        from .model import camera as cam
+
+        dst = other(src)
+        a, b = self.views[src], self.views[dst]
+        if a.mesh is None or b.mesh is None or self._following:
+            return
+        self._following = True
+        try:
+            c = a.current_camera()
+            ref = cam.frame(a.mesh.vertices, c.direction, c.view_up, a.aspect())
+            ratio = c.distance / max(ref.distance, 1e-300)
+            mine = cam.frame(b.mesh.vertices, c.direction, c.view_up, b.aspect())
+            pos = np.asarray(mine.focal_point) + mine.direction * mine.distance * ratio
+            b.apply_camera(cam.Camera(tuple(pos), mine.focal_point, mine.view_up,
+                                      mine.window_center))
+        finally:
+            self._following = False
 
     # ================================================================= ground truth
     def ask_correspondence(self, kind: str) -> None:

@@ -82,3 +82,67 @@ def viewer(qtbot, tmp_path, monkeypatch, dialogs):
     win.queue.shutdown()
     assert win.queue.wait(10.0), "a job thread did not stop"
     win.close()
+
+
+# ------------------------------------------------------------------ the user's config and cache
+def _real_locations() -> dict:
+    """Where the viewer would keep its settings and descriptor cache for the user running the
+    suite (read once, before any test changes the environment)."""
+    import os
+    from pathlib import Path
+
+    config = Path(os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config")
+    cache = os.environ.get("DEP_CACHE_DIR")
+    if not cache:
+        import platformdirs
+
+        cache = platformdirs.user_cache_dir("dep-viewer")
+    return {"settings": config / "dep-viewer" / "dep-viewer.conf", "cache": Path(cache)}
+
+
+def _snapshot(path) -> tuple:
+    """(exists, and for each file below it: name, size, mtime) of a file or folder."""
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.exists():
+        return (False,)
+    files = [path] if path.is_file() else sorted(p for p in path.rglob("*") if p.is_file())
+    return (True, tuple((str(p), p.stat().st_size, p.stat().st_mtime_ns) for p in files))
+
+
+REAL_LOCATIONS = _real_locations()
+REAL_SNAPSHOT = {k: _snapshot(v) for k, v in REAL_LOCATIONS.items()}
+
+
+@pytest.fixture(scope="session")
+def _private_homes(tmp_path_factory):
+    """Config and cache homes shared by the session (matplotlib's font cache is built once)."""
+    base = tmp_path_factory.mktemp("homes")
+    return base / "config", base / "cache"
+
+
+@pytest.fixture(autouse=True)
+def private_user_dirs(tmp_path_factory, monkeypatch, _private_homes):
+    """Every test runs against a temporary settings file and descriptor cache: the viewer's
+    settings go to ``$DEP_VIEWER_SETTINGS`` (a fresh ini file), the cache to ``$DEP_CACHE_DIR``,
+    and XDG config and cache homes point into the session's temporary folder (subprocesses
+    inherit all of them). Returns the settings file and the cache folder."""
+    base = tmp_path_factory.mktemp("user")
+    ini, cache = base / "settings.ini", base / "cache"
+    monkeypatch.setenv("DEP_VIEWER_SETTINGS", str(ini))
+    monkeypatch.setenv("DEP_CACHE_DIR", str(cache))
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(_private_homes[0]))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(_private_homes[1]))
+    return ini, cache
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """The whole run fails if it changed the user's settings or descriptor cache."""
+    changed = [k for k, v in REAL_LOCATIONS.items() if _snapshot(v) != REAL_SNAPSHOT[k]]
+    if changed:
+        import sys
+
+        sys.stderr.write("\nthe test suite changed the user's "
+                         + " and ".join(f"{k} ({REAL_LOCATIONS[k]})" for k in changed) + "\n")
+        session.exitstatus = 1

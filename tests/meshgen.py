@@ -153,6 +153,86 @@ def two_components(level: int = 1, offset: float = 3.0) -> tuple[np.ndarray, np.
     return np.concatenate([V, V + [offset, 0.0, 0.0]]), np.concatenate([F, F + V.shape[0]])
 
 
+def box(center=(0.0, 0.0, 0.0), size=(1.0, 1.0, 1.0), n: int = 4
+        ) -> tuple[np.ndarray, np.ndarray]:
+    """A closed axis-aligned box, each side an ``n`` × ``n`` grid, outward triangles.
+
+    >>> V, F = box(n=2)
+    >>> V.shape, F.shape
+    ((26, 3), (48, 3))
+    """
+    g = np.linspace(-0.5, 0.5, n + 1)
+    verts: dict[tuple, int] = {}
+    V, F = [], []
+
+    def vid(p):
+        key = tuple(np.round(p, 12))
+        if key not in verts:
+            verts[key] = len(V)
+            V.append(p)
+        return verts[key]
+
+    for axis in range(3):
+        for sign in (-1.0, 1.0):
+            a, b = [k for k in range(3) if k != axis]
+            for i in range(n):
+                for j in range(n):
+                    quad = []
+                    for di, dj in ((0, 0), (1, 0), (1, 1), (0, 1)):
+                        p = np.zeros(3)
+                        p[axis], p[a], p[b] = 0.5 * sign, g[i + di], g[j + dj]
+                        quad.append(vid(p))
+                    # outward: (a, b, axis) right-handed for sign +1
+                    if (sign > 0) == ((a, b, axis) in ((0, 1, 2), (1, 2, 0), (2, 0, 1))):
+                        F += [[quad[0], quad[1], quad[2]], [quad[0], quad[2], quad[3]]]
+                    else:
+                        F += [[quad[0], quad[2], quad[1]], [quad[0], quad[3], quad[2]]]
+    V = np.asarray(V) * np.asarray(size, float) + np.asarray(center, float)
+    return V, np.asarray(F, dtype=np.int64)
+
+
+def _union(parts) -> tuple[np.ndarray, np.ndarray]:
+    Vs, Fs, off = [], [], 0
+    for V, F in parts:
+        Vs.append(V)
+        Fs.append(F + off)
+        off += len(V)
+    return np.concatenate(Vs), np.concatenate(Fs)
+
+
+def quadruped(n: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """A box-modelled four-legged animal, z up, its body along y (TOSCA / SHREC'16 style):
+    body 1.2 long, 0.35 wide, legs 0.45 tall, a head at +y, a tail at -y. Separate boxes.
+
+    >>> V, F = quadruped(2)
+    >>> [round(float(e), 2) for e in np.ptp(V, axis=0)]
+    [0.35, 1.65, 1.0]
+    """
+    parts = [box((0, 0, 0.65), (0.35, 1.2, 0.4), n)]                     # body
+    for x in (-0.12, 0.12):
+        for y in (-0.5, 0.5):
+            parts.append(box((x, y, 0.225), (0.09, 0.09, 0.45), n))       # legs
+    parts.append(box((0, 0.7, 0.9), (0.22, 0.3, 0.2), n))                 # head
+    parts.append(box((0, -0.7, 0.8), (0.06, 0.2, 0.06), n))               # tail
+    return _union(parts)
+
+
+def human(n: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """A box-modelled standing human, y up, facing +z (FAUST style), 1.75 tall: legs, torso,
+    arms hanging a little out from the body, a head. Separate boxes.
+
+    >>> V, F = human(2)
+    >>> [round(float(e), 2) for e in np.ptp(V, axis=0)]
+    [0.7, 1.75, 0.25]
+    """
+    parts = [box((-0.1, 0.42, 0), (0.14, 0.84, 0.16), n), box((0.1, 0.42, 0), (0.14, 0.84, 0.16), n),
+             box((0, 1.15, 0), (0.42, 0.62, 0.25), n),                     # torso
+             box((0, 1.62, 0), (0.2, 0.26, 0.22), n)]                      # head
+    for x in (-0.3, 0.3):
+        parts.append(box((x, 1.1, 0), (0.1, 0.7, 0.1), n))                # arms
+    return _union(parts)
+
+
 # --------------------------------------------------------------------------------------------
 # writers (exact: %.17g for ascii, float64 for binary PLY)
 # --------------------------------------------------------------------------------------------

@@ -310,12 +310,28 @@ def test_drop_linked_cameras_parameters_and_polyscope_failure(qtbot, viewer, sph
     viewer.dropEvent(ev)
     wait_idle(qtbot, viewer)
     assert viewer.model.paths["B"] == sphere_files[1]
-    # linked cameras: one camera object for both renderers, and back
+    # linked cameras: a real drag in A turns B the same way, each shape kept framed (its
+    # own camera: shapes of different sizes are not cropped), and back
     viewer.set_linked_cameras(True)
-    ra, rb = (viewer.views[s].plotter.renderer for s in "AB")
-    assert ra.GetActiveCamera() is rb.GetActiveCamera()
+    va, vb = viewer.views["A"], viewer.views["B"]
+    widget = va.plotter.interactor
+    c = widget.rect().center()
+    d0 = va.current_camera().direction
+    qtbot.mousePress(widget, Qt.LeftButton, pos=c)
+    for dx in range(10, 130, 10):
+        qtbot.mouseMove(widget, QPoint(c.x() + dx, c.y() + dx // 3))
+    qtbot.mouseRelease(widget, Qt.LeftButton, pos=QPoint(c.x() + 120, c.y() + 40))
+    da, db = va.current_camera().direction, vb.current_camera().direction
+    assert not np.allclose(da, d0, atol=0.05)                   # A was turned
+    np.testing.assert_allclose(db, da, atol=1e-6)               # B followed
+    assert va.plotter.renderer.GetActiveCamera() is not vb.plotter.renderer.GetActiveCamera()
     viewer.set_linked_cameras(False)
-    assert ra.GetActiveCamera() is not rb.GetActiveCamera()
+    qtbot.mousePress(widget, Qt.LeftButton, pos=c)
+    for dx in range(10, 90, 10):
+        qtbot.mouseMove(widget, QPoint(c.x() - dx, c.y()))
+    qtbot.mouseRelease(widget, Qt.LeftButton, pos=QPoint(c.x() - 80, c.y()))
+    assert not np.allclose(vb.current_camera().direction, va.current_camera().direction,
+                           atol=1e-3)
     # parameters: new scales drop the DEP results and recompute them
     from app.model import Parameters
 
@@ -334,22 +350,45 @@ def test_drop_linked_cameras_parameters_and_polyscope_failure(qtbot, viewer, sph
     assert dialogs and "no GL" in dialogs[-1][2]
 
 
-def test_parameters_persist_in_qsettings(qtbot, tmp_path):
-    from PySide6.QtCore import QSettings
-
+def test_parameters_persist_in_qsettings(qtbot, private_user_dirs):
     from app import panels
     from app.model import Parameters
 
-    QSettings.setPath(QSettings.IniFormat, QSettings.UserScope, str(tmp_path))
-    QSettings.setDefaultFormat(QSettings.IniFormat)
-    try:
-        p = Parameters(scales=(0.05, 0.5, 1.0), c=0.2, geodesic="heat", normalization="zscore")
-        panels.save_parameters(p)
-        assert panels.load_parameters() == p
-        dlg = panels.ParametersDialog(p)
-        assert dlg.parameters() == p
-    finally:
-        QSettings.setDefaultFormat(QSettings.NativeFormat)
+    ini, _cache = private_user_dirs
+    assert panels.settings().fileName() == str(ini)   # the suite's file, never the user's
+    p = Parameters(scales=(0.05, 0.5, 1.0), c=0.2, geodesic="heat", normalization="zscore")
+    panels.save_parameters(p)
+    assert panels.load_parameters() == p
+    assert "heat" in ini.read_text()
+    dlg = panels.ParametersDialog(p)
+    assert dlg.parameters() == p
+
+
+def test_the_suite_never_touches_the_users_settings_or_cache(qtbot, private_user_dirs,
+                                                              sphere_pair):
+    """A window that reads and writes settings and the default cache, as a user's does: every
+    write lands in the test's temporary files, the user's files are as they were."""
+    import conftest
+    from app import panels
+    from app.model import Parameters
+    from app.window import MainWindow
+
+    ini, cache = private_user_dirs
+    win = MainWindow(use_settings=True, interactive=False)   # cache="default"
+    qtbot.addWidget(win)
+    assert win.cache is not None and str(win.cache.directory) == str(cache)
+    win.apply_parameters(Parameters(num_scales=3))
+    win.set_mesh("A", sphere_pair[0], "/tmp/sphere_a.off")
+    qtbot.waitUntil(lambda: not win.queue.busy, timeout=WAIT)
+    win._add_recent("/tmp/sphere_a.off")
+    assert panels.load_parameters() == Parameters(num_scales=3)
+    assert ini.is_file() and any(cache.rglob("*"))
+    win.queue.shutdown()
+    win.queue.wait(10.0)
+    win.close()
+    for key, where in conftest.REAL_LOCATIONS.items():
+        assert conftest._snapshot(where) == conftest.REAL_SNAPSHOT[key], where
+        assert not str(where).startswith(str(ini.parent))
 
 
 def test_inspect_in_polyscope_passes_a_valid_payload(qtbot, viewer, sphere_files, monkeypatch):

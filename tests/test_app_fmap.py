@@ -79,7 +79,14 @@ def test_map_error_with_ground_truth_and_export(qtbot, viewer, sphere_files, tmp
     tgt = viewer.model.correspondence.target
     n = len(tgt)
     err = geodesic_error(viewer.model.meshes["B"], tgt, np.arange(n))
+    from app.model import pattern
+
+    # A shows its source pattern; View ▸ Map error on A shows the error instead
+    np.testing.assert_array_equal(viewer.views["A"].displayed_values(),
+                                  pattern(viewer.model.meshes["A"].vertices))
+    viewer.actions_["map_error"].trigger()
     np.testing.assert_allclose(viewer.views["A"].displayed_values(), err)
+    assert f"{np.mean(err):.3g}" in viewer.info.text()         # the mean error is shown
     out = tmp_path / "map.csv"
     assert viewer.export_correspondence(str(out))
     rows = list(csv.reader(out.open()))

@@ -14,6 +14,7 @@ import pytest
 from meshgen import icosphere
 
 import dep_core
+from app.model.colour import ColourSettings
 from app.model import (
     COLORMAPS,
     MapInputs,
@@ -203,10 +204,16 @@ def test_kind_and_scale(pair):
     assert rec.take() == [("kind", ("hks",))] and m.kind == "hks"
     assert m.columns() == m.result("A").columns and m.n_columns() == 100
     m.set_scale_index(42)
-    assert m.scale_label() == "HKS t #42" and m.scale_label(3) == "HKS t #3"
-    m.set_kind("wks")
-    assert m.scale_label() == "WKS e #42" and m.missing() == ["A", "B"]
-    m.set_kind("dep")                            # back to 16 columns: the index is clamped
+    assert m.scale_label() == "HKS time 43 of 100" and m.scale_label(3) == "HKS time 4 of 100"
+    m.set_kind("wks")                            # each kind keeps its own scale (first: 0)
+    assert m.scale_index == 0
+    assert m.scale_label() == "WKS energy 1 of 100" and m.missing() == ["A", "B"]
+    m.set_kind("dep")                            # DEP's own index comes back
+    assert m.scale_index == 0
+    m.set_scale_index(15)
+    m.set_kind("hks")
+    assert m.scale_index == 42
+    m.set_kind("dep")
     assert m.scale_index == 15
     with pytest.raises(ValueError):
         m.set_kind("sift")
@@ -298,6 +305,7 @@ def test_ground_truth_and_the_match_error(pair):
 def test_what_the_views_show_and_their_ranges(pair):
     _, b, res = pair
     m, _ = loaded(pair)
+    m.set_colour(ColourSettings(mode="minmax"))   # the range mechanics on plain min-max
     m.set_scale_index(2)
     shown = m.displayed()
     for slot in "AB":
@@ -408,7 +416,15 @@ def test_the_correspondence_and_what_the_views_derive_from_it(pair):
     np.testing.assert_allclose(err[have], dep_core.geodesic_error(b, corr.target[have], have))
     assert np.isnan(err[1::2]).all()
     np.testing.assert_array_equal(err, corr.errors(b, m.ground_truth["A"]))
+    # A keeps its source pattern (the transfer can be compared); the error map is a toggle
+    assert m.shown("A").title == "pattern\non A"
+    np.testing.assert_array_equal(m.shown("A").values, c.pattern)
+    m.set_map_view("error")
+    assert rec.take()[-1] == ("display", ())
     assert m.shown("A").group == "map-error" and m.shown("A").values is err
+    assert m.map_mean_error() == pytest.approx(float(np.nanmean(err)))
+    t, frac = m.map_error_curve([0.0, 0.05, 1e9])
+    assert frac[-1] == 1.0 and frac[1] == np.mean(err[have] <= 0.05)
     m.set_ground_truth(np.arange(n), np.arange(n), "identity")    # a new truth, a new error
     assert not np.isnan(m.map_error()).any()
     rec.take()

@@ -3,6 +3,8 @@
 * :mod:`~app.model.params`: the slots, descriptor kinds, colour maps and :class:`Parameters`;
 * :mod:`~app.model.viewer`: :class:`ViewerModel`, the state of one window, and the psygnal
   events it emits (:class:`ViewerEvents`); everything derived from the state;
+* :mod:`~app.model.camera`: the up axis, framing, occlusion and turning of the views;
+* :mod:`~app.model.colour`: the colour range (percentile clip, manual, log, lock);
 * :mod:`~app.model.maps`: the correspondence as the views show it (:class:`MapInputs`,
   :class:`MapResult`, the checkerboard pattern and its pull-back);
 * :mod:`~app.model.jobs`: the computations as :class:`Job` objects for the worker
@@ -20,6 +22,8 @@ from .jobs import (
                    format_seconds,
                    proxy_size,
 )
+from . import camera
+from .colour import ColourSettings, colour_range, tick_format
 from .maps import CELLS, MapInputs, MapResult, pattern, pull_back
 from .params import (
                    COLORMAPS,
@@ -35,6 +39,10 @@ from .viewer import Shown, ViewerEvents, ViewerModel, finite_range
 
 __all__ = [
                    "CELLS",
+                   "ColourSettings",
+                   "camera",
+                   "colour_range",
+                   "tick_format",
                    "COLORMAPS",
                    "KINDS",
                    "KIND_LABELS",

@@ -61,6 +61,35 @@ class Parameters:
                                            geodesic=self.geodesic)
         return dep_core.DescriptorSpec(kind=kind)
 
+    def differences(self) -> list[str]:
+        """What differs from the defaults, in words (empty for the defaults).
+
+        Examples
+        --------
+        >>> Parameters().differences()
+        []
+        >>> Parameters(scales=(0.05, 0.5, 1.0), c=0.2, geodesic="heat").differences()
+        ['3 scales (0.05, 0.5, 1)', 'c = 0.2', 'heat geodesics']
+        >>> Parameters(num_scales=100, normalization="zscore").differences()
+        ['δ = k/100', 'zscore normalisation']
+        """
+        d = Parameters()
+        out = []
+        if self.dep_scales() != d.dep_scales():
+            if self.num_scales > 0:
+                out.append(f"δ = k/{self.num_scales}")
+            else:
+                sc = self.dep_scales()
+                listed = ", ".join(f"{x:g}" for x in sc[:4]) + (", …" if len(sc) > 4 else "")
+                out.append(f"{len(sc)} scales ({listed})")
+        if self.c != d.c:
+            out.append(f"c = {self.c:g}")
+        if self.geodesic != d.geodesic:
+            out.append(f"{self.geodesic} geodesics")
+        if self.normalization != d.normalization:
+            out.append(f"{self.normalization} normalisation")
+        return out
+
     def same_dep(self, other: Parameters) -> bool:
         """Whether both give the same DEP descriptor (only the normalisation may differ)."""
         return (self.dep_scales(), self.c, self.geodesic) == \

@@ -31,6 +31,9 @@ from psygnal import Signal, SignalGroup
 
 import dep_core
 
+from .camera import UP_CHOICES, guess_up
+from .camera import view_direction as _view_direction
+from .colour import ColourSettings, colour_range
 from .maps import MapInputs, MapResult
 from .params import COLORMAPS, KIND_LABELS, KINDS, SLOTS, Parameters, normalization_for, other
 
@@ -46,6 +49,8 @@ class ViewerEvents(SignalGroup):
     ``pick(pick)``: the picked vertex, ``(slot, index)`` or None.
     ``display()``: colour map, shared range, self-dissimilarity or the map display.
     ``ground_truth()``, ``parameters()``, ``correspondence()``: a new one, or none.
+    ``camera()``: the up-axis choice changed (the views are framed anew).
+    ``landmarks()``: the list of landmarks changed.
     """
 
     mesh = Signal(str)
@@ -58,6 +63,8 @@ class ViewerEvents(SignalGroup):
     ground_truth = Signal()
     parameters = Signal()
     correspondence = Signal()
+    camera = Signal()
+    landmarks = Signal()
 
 
 @dataclass(frozen=True)
@@ -109,6 +116,13 @@ class ViewerModel:
         self._map_error: np.ndarray | None = None
         self._norm_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._dis_cache: dict[str, tuple] = {}  # target -> (desc A, desc B, pick, map)
+        self._up = "auto"
+        self._colour = ColourSettings()
+        self._range_cache: dict = {}
+        self._scale_by_kind: dict[str, int] = {}
+        self._landmarks: list[tuple[str, int]] = []
+        self._map_view = "pattern"   # what A shows with the map: 'pattern' or 'error'
+        self._up_cache: dict[str, tuple] = {}   # slot -> (mesh, guessed up)
 
     # ================================================================ state (read-only)
     @property
@@ -165,6 +179,45 @@ class ViewerModel:
     def correspondence(self) -> MapResult | None:
         return self._map
 
+    @property
+    def up(self) -> str:
+        """The up-axis choice: 'auto' or '+x' … '-z' (:data:`app.model.camera.UP_CHOICES`)."""
+        return self._up
+
+    # ================================================================ camera
+    def set_up(self, choice: str) -> None:
+        """The up axis of both views ('auto': guessed per mesh, :func:`app.model.camera.guess_up`)."""
+        if choice not in UP_CHOICES:
+            raise ValueError(f"unknown up axis {choice!r}; choose one of "
+                             f"{', '.join(UP_CHOICES)}")
+        if choice != self._up:
+            self._up = choice
+            self.events.camera.emit()
+
+    def up_axis(self, slot: str) -> str:
+        """The up axis the view of ``slot`` uses: the choice, or the guess for its mesh."""
+        mesh = self._meshes[slot]
+        if self._up != "auto" or mesh is None:
+            return "+y" if self._up == "auto" else self._up
+        hit = self._up_cache.get(slot)
+        if hit is None or hit[0] is not mesh:
+            hit = (mesh, guess_up(mesh.vertices, mesh.faces))
+            self._up_cache[slot] = hit
+        return hit[1]
+
+    def view_direction(self, slot: str) -> np.ndarray:
+        """Where the view of ``slot`` looks from (unit vector from the shape to the eye): one
+        direction for both views, taken from A (or B alone), when both use the same up axis;
+        otherwise each from its own mesh."""
+        up = self.up_axis(slot)
+        ref = "A" if self._meshes["A"] is not None else slot
+        if self._meshes[ref] is None or self.up_axis(ref) != up:
+            ref = slot
+        mesh = self._meshes[ref]
+        if mesh is None:
+            return np.array([0.0, 0.0, 1.0])
+        return _view_direction(mesh.vertices, up)
+
     # ================================================================ meshes and results
     def set_mesh(self, slot: str, mesh: dep_core.Mesh, path: str | None = None) -> None:
         """Put a mesh in a slot; its results, the pick, the ground truth and the map go."""
@@ -177,6 +230,9 @@ class ViewerModel:
         self._norm_cache.clear()
         had_pick, had_gt = self._pick is not None, self._ground_truth is not None
         had_map = self._map is not None
+        had_lm = any(lm[0] == slot for lm in self._landmarks)
+        self._landmarks = [lm for lm in self._landmarks if lm[0] != slot]
+        self._range_cache.clear()
         self._pick = None
         self._ground_truth, self._gt_label = None, ""
         self._drop_map()
@@ -187,6 +243,8 @@ class ViewerModel:
             self.events.ground_truth.emit()
         if had_map:
             self.events.correspondence.emit()
+        if had_lm:
+            self.events.landmarks.emit()
 
     def set_parameters(self, params: Parameters) -> None:
         """New parameters. When they change the DEP descriptor, every DEP result and a map
@@ -206,7 +264,7 @@ class ViewerModel:
         if self._kind == "dep":
             index = min(self._scale_index, len(params.dep_scales()) - 1)
             clamped, self._scale_index = index != self._scale_index, index
-        stale_map = self._map is not None and bool(dropped) and "dep" in self._map.kinds
+        stale_map = self._map is not None and not self.inputs_current(self._map.inputs)
         if stale_map:
             self._drop_map()
         self.events.parameters.emit()
@@ -256,8 +314,16 @@ class ViewerModel:
         self._results[(slot, kind)] = result
         self._partial.pop((slot, kind), None)
         self._norm_cache.clear()
+        self._range_cache.clear()
         self.events.descriptor.emit(slot, kind)
+        self._drop_stale_map()
         return True
+
+    def _drop_stale_map(self) -> None:
+        """A map whose descriptors are no longer the model's is cleared (never shown stale)."""
+        if self._map is not None and not self.inputs_current(self._map.inputs):
+            self._drop_map()
+            self.events.correspondence.emit()
 
     def result(self, slot: str, kind: str | None = None
                ) -> dep_core.DescriptorResult | None:
@@ -295,12 +361,13 @@ class ViewerModel:
         return len(self.columns())
 
     def scale_label(self, index: int | None = None) -> str:
-        """'δ = 0.05' for DEP, 'HKS t #3' style for the spectral descriptors."""
+        """'δ = 0.05' for DEP; 'HKS time 3 of 100' (log-spaced times, docs/SPEC.md §2) and
+        'WKS energy 3 of 100' for the spectral descriptors."""
         i = self._scale_index if index is None else index
         if self._kind == "dep":
             return f"δ = {self.scales()[i]:g}"
-        what = "t" if self._kind == "hks" else "e"
-        return f"{KIND_LABELS[self._kind]} {what} #{i}"
+        what = "time" if self._kind == "hks" else "energy"
+        return f"{KIND_LABELS[self._kind]} {what} {i + 1} of {self.n_columns()}"
 
     def set_scale_index(self, index: int) -> None:
         index = int(min(max(index, 0), self.n_columns() - 1))
@@ -309,11 +376,13 @@ class ViewerModel:
             self.events.scale.emit(index)
 
     def set_kind(self, kind: str) -> None:
+        """Show another descriptor kind, at the scale last shown for it (first: its first)."""
         if kind not in KINDS:
             raise ValueError(f"unknown descriptor {kind!r}")
         if kind != self._kind:
+            self._scale_by_kind[self._kind] = self._scale_index
             self._kind = kind
-            self._scale_index = min(self._scale_index, self.n_columns() - 1)
+            self._scale_index = min(self._scale_by_kind.get(kind, 0), self.n_columns() - 1)
             self.events.kind.emit(kind)
 
     # ================================================================ display options
@@ -327,6 +396,31 @@ class ViewerModel:
     def set_shared_range(self, shared: bool) -> None:
         if bool(shared) != self._shared_range:
             self._shared_range = bool(shared)
+            self.events.display.emit()
+
+    @property
+    def colour(self) -> ColourSettings:
+        return self._colour
+
+    def set_colour(self, settings: ColourSettings) -> None:
+        """How the colour range is chosen (:mod:`app.model.colour`)."""
+        if not isinstance(settings, ColourSettings):
+            raise TypeError("set_colour takes a ColourSettings")
+        if settings != self._colour:
+            self._colour = settings
+            self._range_cache.clear()
+            self.events.display.emit()
+
+    @property
+    def map_view(self) -> str:
+        return self._map_view
+
+    def set_map_view(self, what: str) -> None:
+        """What A shows with the map: its source 'pattern' or the per-vertex 'error'."""
+        if what not in ("pattern", "error"):
+            raise ValueError(f"unknown map view {what!r}")
+        if what != self._map_view:
+            self._map_view = what
             self.events.display.emit()
 
     def set_self_dissimilarity(self, on: bool) -> None:
@@ -511,7 +605,7 @@ class ViewerModel:
         descriptor column (the range is left to :meth:`displayed`)."""
         if self.show_map:
             if slot == "A":
-                err = self.map_error()
+                err = self.map_error() if self._map_view == "error" else None
                 if err is not None:
                     return Shown(err, "map error\n(/sqrt area)", "map-error")
                 return Shown(self._map.pattern, "pattern\non A", "scalars")
@@ -531,19 +625,132 @@ class ViewerModel:
         return Shown(vals[:, self._scale_index], title, "scalars")
 
     def displayed(self) -> dict[str, Shown]:
-        """:meth:`shown` for every slot with a mesh, with its colour range: shared by the
-        views of one group when the range is shared."""
+        """:meth:`shown` for every slot with a mesh, with its colour range (:attr:`colour`):
+        shared by the views of one group when the range is shared; over every scale of the
+        descriptor when the range is locked."""
         shown = {slot: self.shown(slot) for slot in SLOTS if self._meshes[slot] is not None}
         out = {}
         for slot, sh in shown.items():
-            group = [s.values for s in shown.values()
-                     if s.group == sh.group and s.values is not None]
-            if self._shared_range and sh.values is not None and len(group) > 1:
-                clim = finite_range(np.concatenate(group))
-            else:
-                clim = finite_range(sh.values)
-            out[slot] = Shown(sh.values, sh.title, sh.group, clim)
+            slots = [s for s, o in shown.items() if o.group == sh.group and o.values is not None]
+            if not (self._shared_range and sh.values is not None and len(slots) > 1):
+                slots = [slot]
+            out[slot] = Shown(sh.values, sh.title, sh.group,
+                              self._range(tuple(slots), shown, sh.group))
         return out
+
+    def _range(self, slots: tuple[str, ...], shown: dict[str, Shown], group: str):
+        settings = self._colour
+        if self.show_map and group == "scalars":   # the checkerboard: its own two values
+            arrays = [shown[s].values for s in slots if shown[s].values is not None]
+            return finite_range(np.concatenate(arrays)) if arrays else None
+        locked = settings.lock and group == "scalars"
+        if locked:
+            arrays = [self.values(s) for s in slots]
+        else:
+            arrays = [shown[s].values for s in slots]
+        arrays = [a for a in arrays if a is not None]
+        if not arrays:
+            return colour_range(None, settings) if settings.mode == "manual" else None
+        if settings.mode == "minmax" and not settings.log and not locked:
+            return finite_range(arrays[0] if len(arrays) == 1 else np.concatenate(arrays))
+        key = (locked, settings, tuple(id(a) for a in arrays), self._kind)
+        if locked and key in self._range_cache:
+            return self._range_cache[key]
+        values = arrays[0] if len(arrays) == 1 else np.concatenate([a.ravel() for a in arrays])
+        r = colour_range(values, settings)
+        if locked:
+            self._range_cache = {key: r}
+        return r
+
+    # ================================================================ landmarks
+    @property
+    def landmarks(self) -> list[tuple[str, int]]:
+        """The landmarks: (slot, vertex) in the order they were added."""
+        return list(self._landmarks)
+
+    def add_landmark(self, slot: str, index: int) -> bool:
+        """Add vertex ``index`` of ``slot`` (IndexError off the mesh); False if already there."""
+        mesh = self._meshes.get(slot)
+        if mesh is None or not (0 <= int(index) < mesh.n_vertices):
+            raise IndexError(f"vertex {index} is not on mesh {slot}")
+        lm = (slot, int(index))
+        if lm in self._landmarks:
+            return False
+        self._landmarks.append(lm)
+        self.events.landmarks.emit()
+        return True
+
+    def remove_landmark(self, k: int) -> None:
+        del self._landmarks[k]
+        self.events.landmarks.emit()
+
+    def clear_landmarks(self) -> None:
+        if self._landmarks:
+            self._landmarks = []
+            self.events.landmarks.emit()
+
+    def set_landmarks(self, landmarks) -> None:
+        """Replace the landmarks (all checked first: IndexError, and nothing changes)."""
+        new = []
+        for slot, i in landmarks:
+            _check_slot(slot)
+            mesh = self._meshes[slot]
+            if mesh is None:
+                raise IndexError(f"landmark {slot}:{i}: mesh {slot} is not loaded")
+            if not (0 <= int(i) < mesh.n_vertices):
+                raise IndexError(f"landmark {slot}:{i}: mesh {slot} has {mesh.n_vertices} "
+                                 f"vertices, indices 0..{mesh.n_vertices - 1}")
+            if (slot, int(i)) not in new:
+                new.append((slot, int(i)))
+        if new != self._landmarks:
+            self._landmarks = new
+            self.events.landmarks.emit()
+
+    def match_of(self, slot: str, index: int) -> dict:
+        """Best match, true match and error of one vertex (as for the pick):
+        ``{'best': (slot, vertex, distance) | None, 'truth': (slot, vertex) | None,
+        'error': float | None}``."""
+        target = other(slot)
+        best = truth = err = None
+        pair = self.normalized()
+        if pair is not None:
+            row = (pair[0] if slot == "A" else pair[1])[index]
+            desc = pair[0] if target == "A" else pair[1]
+            d = np.asarray(dep_core.dissimilarity(row, desc), dtype=np.float64)
+            j = int(np.argmin(d))
+            best = (target, j, float(d[j]))
+        if self._ground_truth is not None:
+            j = int(self._ground_truth[slot][index])
+            truth = (target, j) if j >= 0 else None
+        if best is not None and truth is not None:
+            err = float(dep_core.geodesic_error(self._meshes[target], [best[1]], [truth[1]])[0])
+        return {"best": best, "truth": truth, "error": err}
+
+    def landmark_rows(self) -> list[dict]:
+        """Every landmark with its best match, true match and geodesic error (sqrt-area
+        units, docs/SPEC.md §8) when known."""
+        return [dict(slot=s, vertex=i, **self.match_of(s, i)) for s, i in self._landmarks]
+
+    # ================================================================ the map's error
+    def map_mean_error(self) -> float | None:
+        """Mean geodesic error of the map over A's vertices with a ground truth."""
+        err = self.map_error()
+        if err is None or not np.isfinite(err).any():
+            return None
+        return float(np.nanmean(err))
+
+    def map_error_curve(self, thresholds=None) -> tuple[np.ndarray, np.ndarray] | None:
+        """(thresholds, fraction of A's vertices whose error is at most each) — the cumulative
+        error curve of docs/SPEC.md §8 (thresholds 0 … 0.25 by default)."""
+        err = self.map_error()
+        if err is None:
+            return None
+        e = err[np.isfinite(err)]
+        if e.size == 0:
+            return None
+        t = np.linspace(0.0, 0.25, 101) if thresholds is None else np.asarray(thresholds, float)
+        e = np.sort(e)
+        return t, np.searchsorted(e, t, side="right") / e.size
 
 
 def finite_range(values: np.ndarray | None) -> tuple[float, float] | None:
