@@ -42,6 +42,9 @@ NAN_COLOR = "#9a9a9a"
 BACKFACE_COLOR = "#c8a2c8"
 #: Rendering styles of View ▸ Rendering.
 STYLES = ("surface", "surface with edges", "wireframe")
+MARKER_SCALE = {"pick": 1.0, "best": 1.35, "truth": 0.9}
+LANDMARK_COLOR = "#e6b800"         # landmarks on their own mesh
+LANDMARK_MATCH_COLOR = "#33c6e8"   # their best matches on the other mesh
 MARKER_NAMES = {"pick": "picked vertex", "best": "best match", "truth": "true match"}
 MARKER_KEYS = {"pick": "P", "best": "B", "truth": "T"}
 CLICK_SLOP = 4  # pixels a click may move and still count as a click
@@ -147,6 +150,8 @@ class MeshView(QWidget):
 
     vertexPicked = Signal(int)
     cameraMoved = Signal()
+    #: Local file paths dropped on this view (the window loads the first into this slot).
+    filesDropped = Signal(list)
 
     def __init__(self, slot: str, parent: Optional[QWidget] = None):
         super().__init__(parent)
@@ -201,6 +206,9 @@ class MeshView(QWidget):
         # Qt-level filter, not VTK observers: the camera style grabs VTK's event focus on a
         # press, so VTK observers never see the matching release
         self.plotter.interactor.installEventFilter(self)
+        # a file dropped on the view (the 3D widget or its title) loads into this slot
+        self.setAcceptDrops(True)
+        self.plotter.interactor.setAcceptDrops(True)
 
     # ------------------------------------------------------------------ drawing
     def _make_scalar_bar(self) -> vtkScalarBarActor:
@@ -250,6 +258,9 @@ class MeshView(QWidget):
         self.clear_markers()
         if self.actor is not None:
             self.plotter.remove_actor(self.actor, render=False)
+        for name in ("landmarks", "landmark-matches"):
+            self.plotter.remove_actor(name, render=False)
+        self._landmarks = ([], [])
         self.mesh = mesh
         self._to_mesh, self._tree, self.display_note = None, None, ""
         if mesh.n_faces > DISPLAY_MAX_FACES and self.software_gl is not False:
@@ -299,8 +310,9 @@ class MeshView(QWidget):
         for name in list(self._markers):
             self.plotter.remove_actor(name, render=False)
         self._markers = {}
-        for name, color, scale in (("pick", PICK_COLOR, 1.0), ("best", BEST_COLOR, 1.35),
-                                   ("truth", TRUTH_COLOR, 0.9)):
+        for name, color in (("pick", PICK_COLOR), ("best", BEST_COLOR),
+                            ("truth", TRUTH_COLOR)):
+            scale = MARKER_SCALE[name]
             sphere = pv.Sphere(radius=self._radius * scale, center=(0.0, 0.0, 0.0),
                                theta_resolution=24, phi_resolution=24)
             actor = self.plotter.add_mesh(sphere, color=color, name=name, render=False,
@@ -396,6 +408,33 @@ class MeshView(QWidget):
         self._marker("best", best)
         self._marker("truth", truth)
         self.update_cue()
+
+    def set_landmarks(self, own=(), matched=()) -> None:
+        """Landmarks of this mesh (yellow) and the best matches of the other mesh's landmarks
+        (cyan), as round points."""
+        self._landmarks = ([int(i) for i in own], [int(i) for i in matched])
+        for name in ("landmarks", "landmark-matches"):
+            self.plotter.remove_actor(name, render=False)
+        if self.mesh is None:
+            return
+        for (poly, color, size), name in zip(self.landmark_points(),
+                                             ("landmarks", "landmark-matches")):
+            if poly is None:
+                continue
+            self.plotter.add_points(poly, color=color, point_size=size, name=name,
+                                    render_points_as_spheres=True, pickable=False,
+                                    reset_camera=False, render=False)
+        self.render_soon()
+
+    def landmark_points(self) -> list:
+        """[(PolyData or None, colour, point size)] of the landmarks and their matches."""
+        own, matched = getattr(self, "_landmarks", ([], []))
+        out = []
+        for idx, color in ((own, LANDMARK_COLOR), (matched, LANDMARK_MATCH_COLOR)):
+            poly = pv.PolyData(self.mesh.vertices[idx]) if idx and self.mesh is not None \
+                else None
+            out.append((poly, color, 11))
+        return out
 
     def marker_shown(self, name: str) -> bool:
         """Whether the marker ``name`` ('pick', 'best', 'truth') is on screen."""
@@ -606,8 +645,37 @@ class MeshView(QWidget):
         p = event.position()
         return int(round(p.x() * ratio)), int(round((widget.height() - p.y()) * ratio)) - 1
 
+    @staticmethod
+    def _dropped_paths(event) -> list[str]:
+        md = event.mimeData()
+        if md is None or not md.hasUrls():
+            return []
+        return [u.toLocalFile() for u in md.urls() if u.isLocalFile()]
+
+    def dragEnterEvent(self, event) -> None:  # noqa: N802 - Qt API
+        if self._dropped_paths(event):
+            event.acceptProposedAction()
+
+    def dragMoveEvent(self, event) -> None:  # noqa: N802 - Qt API
+        if self._dropped_paths(event):
+            event.acceptProposedAction()
+
+    def dropEvent(self, event) -> None:  # noqa: N802 - Qt API
+        paths = self._dropped_paths(event)
+        if paths:
+            event.acceptProposedAction()
+            self.filesDropped.emit(paths)
+
     def eventFilter(self, obj, event) -> bool:  # noqa: N802 - Qt API
         et = event.type()
+        if et in (QEvent.DragEnter, QEvent.DragMove):
+            if self._dropped_paths(event):
+                event.acceptProposedAction()
+                return True
+            return False
+        if et == QEvent.Drop:
+            self.dropEvent(event)
+            return event.isAccepted()
         if et == QEvent.MouseButtonPress and event.button() == Qt.LeftButton:
             self._press = self._vtk_xy(event)
         elif et == QEvent.MouseButtonRelease and event.button() == Qt.LeftButton:

@@ -15,7 +15,7 @@ from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg
 from matplotlib.figure import Figure
 from PySide6.QtCore import QSettings
 from PySide6.QtWidgets import (QComboBox, QDialog, QDialogButtonBox, QDoubleSpinBox, QFormLayout,
-                               QLineEdit, QSpinBox, QWidget)
+                               QLabel, QLineEdit, QSpinBox, QWidget)
 
 import dep_core
 
@@ -108,7 +108,34 @@ class ParametersDialog(QDialog):
         buttons.accepted.connect(self.accept)
         buttons.rejected.connect(self.reject)
         buttons.button(QDialogButtonBox.RestoreDefaults).clicked.connect(self._defaults)
+        buttons.button(QDialogButtonBox.RestoreDefaults).setToolTip(
+            f"The paper's parameters: 16 scales, c = {dep_core.DEFAULT_C:g}, Dijkstra geodesics")
+        self.error = QLabel("")
+        self.error.setStyleSheet("color: #b00")
+        self.error.setWordWrap(True)
+        form.addRow(self.error)
         form.addRow(buttons)
+        self.value: Optional[Parameters] = None
+        self.last_error = ""
+        self.mode.setToolTip("Which δ the DEP descriptor is computed at: the paper's 16, "
+                             "k/Q for k = 1..Q, or a list you type")
+        self.q.setToolTip("Q: the number of uniform scales δ = 1/Q, 2/Q, …, 1")
+        self.custom.setToolTip("Scales δ in (0, 1], separated by commas")
+        self.c.setToolTip("Regularisation of the evolution: r = c / ρ (docs/SPEC.md §1)")
+        self.geodesic.setToolTip("How the geodesic distances are computed: Dijkstra on the "
+                                 "edges (default), the heat method, or exact (libigl)")
+
+    def accept(self) -> None:
+        """OK: the values are checked first; a bad one is said here and the dialog stays
+        open with what was typed."""
+        try:
+            self.value = self.parameters()
+        except (dep_core.DepError, ValueError) as err:
+            self.last_error = str(err)
+            self.error.setText(self.last_error)
+            return
+        self.last_error = ""
+        super().accept()
 
     def _mode_changed(self, i: int) -> None:
         self.q.setEnabled(i == 1)
@@ -149,14 +176,45 @@ class DescriptorPlot(FigureCanvasQTAgg):
         super().__init__(self.figure)
         self.setParent(parent)
         self.ax = self.figure.add_subplot(111)
+        self.message = ""
         self.show_curves(None, None, None, None, "")
+
+    def show_message(self, text: str) -> None:
+        """Empty axes with a line of text (a pick on a mesh whose descriptor is not there)."""
+        ax = self.ax
+        ax.clear()
+        self.empty, self.message = True, text
+        ax.set_title("Descriptor of the picked vertex", fontsize=9)
+        ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, fontsize=8,
+                color="0.35", wrap=True)
+        ax.set_xticks([])
+        ax.set_yticks([])
+        self.draw_idle()
+
+    def show_error_curve(self, thresholds, fraction, mean: Optional[float]) -> None:
+        """The map's cumulative geodesic error curve (docs/SPEC.md §8) and its mean."""
+        ax = self.ax
+        ax.clear()
+        self.empty, self.message = False, ""
+        title = "Correspondence A → B: error curve"
+        if mean is not None:
+            title += f" (mean {mean:.3g})"
+        ax.set_title(title, fontsize=9)
+        ax.plot(thresholds, 100.0 * np.asarray(fraction), color="#1f5fbf", lw=1.6)
+        ax.set_xlabel("geodesic error (/sqrt area)", fontsize=8)
+        ax.set_ylabel("% of vertices of A", fontsize=8)
+        ax.set_ylim(0, 101)
+        ax.set_xlim(float(thresholds[0]), float(thresholds[-1]))
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.25)
+        self.draw_idle()
 
     def show_curves(self, x: Optional[Sequence[float]], picked: Optional[np.ndarray],
                     best: Optional[np.ndarray], truth: Optional[np.ndarray], xlabel: str,
                     labels: tuple[str, str, str] = ("picked", "best match", "true match"),
                     current: Optional[float] = None, logx: bool = False) -> None:
         ax = self.ax
-        self.empty = picked is None
+        self.empty, self.message = picked is None, ""
         ax.clear()
         ax.set_title("Descriptor of the picked vertex", fontsize=9)
         ax.tick_params(labelsize=7)

@@ -18,12 +18,13 @@ from PySide6.QtCore import QBuffer, QByteArray, QIODevice, QPoint, Qt, QTimer, S
 from PySide6.QtGui import QAction, QActionGroup, QImage, QKeySequence, QPainter, QPixmap
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QFileDialog, QHBoxLayout, QLabel,
                                QMainWindow, QMessageBox, QProgressBar, QPushButton, QSizePolicy,
-                               QSlider, QSplitter, QVBoxLayout, QWidget)
+                               QSlider, QSplitter, QTabWidget, QVBoxLayout, QWidget)
 
 import dep_core
 
-from . import panels
-from .mesh_view import MeshView
+from . import dialogs, panels
+from .landmarks_panel import LandmarkPanel
+from .mesh_view import STYLES, MeshView
 from .model import (COLORMAPS, KIND_LABELS, KINDS, SLOTS, ViewerModel, correspondence_job,
                     descriptor_job, estimate, format_bytes, format_seconds, other, proxy_size)
 from .script import DEMO_PAIR
@@ -69,6 +70,10 @@ class MainWindow(QMainWindow):
         self.views = {s: MeshView(s) for s in SLOTS}
         self._linked = False
         self._following = False
+        self._gt_source: Optional[dict] = None
+        self._status_error: Optional[str] = None
+        self._dir: Optional[str] = None
+        self.last_message: Optional[tuple[str, str]] = None
         self._demo_pick: Optional[int] = None
         self._plot_pending = False
         self._refresh_timer = QTimer(self, singleShot=True, interval=0)
@@ -83,78 +88,145 @@ class MainWindow(QMainWindow):
         self._build_actions()
         self._connect()
         self.resize(*DEFAULT_SIZE)
+        self._split_default()
         self.refresh()
 
     # ================================================================= layout
     def _build_central(self) -> None:
-        split = QSplitter(Qt.Horizontal)
-        for s in SLOTS:
-            split.addWidget(self.views[s])
-        split.setChildrenCollapsible(False)
+        views = QSplitter(Qt.Horizontal)
+        for sl in SLOTS:
+            views.addWidget(self.views[sl])
+        views.setChildrenCollapsible(False)
+        self.view_split = views
         controls = QWidget()
         rows = QVBoxLayout(controls)
         rows.setContentsMargins(6, 2, 6, 2)
-        row, row2 = QHBoxLayout(), QHBoxLayout()
-        rows.addLayout(row)
-        rows.addLayout(row2)
+        row, row2, row3 = QHBoxLayout(), QHBoxLayout(), QHBoxLayout()
+        for r in (row, row2, row3):
+            rows.addLayout(r)
         self.kind_box = QComboBox()
         for k in KINDS:
             self.kind_box.addItem(KIND_LABELS[k], k)
-        self.kind_box.setToolTip("Descriptor for the score maps and the dissimilarity")
+        self.kind_box.setToolTip("The descriptor the views, the heatmap, the best match and the "
+                                 "exports use (DEP; or the HKS / WKS baselines)")
         self.slider = QSlider(Qt.Horizontal)
         self.slider.setFocusPolicy(Qt.StrongFocus)
         self.slider.setPageStep(1)
         self.slider.setTickPosition(QSlider.TicksBelow)
-        self.slider.setMinimumWidth(420)
-        self.slider.setToolTip("Scale (arrow keys step it)")
+        self.slider.setMinimumWidth(260)
+        self.slider.setToolTip("Which scale the views colour by (DEP: δ; HKS: time; WKS: "
+                               "energy). ← → step it when the slider has the focus")
         self.scale_label = QLabel()
-        self.scale_label.setMinimumWidth(110)
+        self.scale_label.setMinimumWidth(150)
         self.scale_label.setStyleSheet("font-weight: bold")
         self.cmap_box = QComboBox()
         self.cmap_box.addItems(COLORMAPS)
+        self.cmap_box.setToolTip("Colour map of both views")
         self.range_box = QComboBox()
         self.range_box.addItems(["Shared range", "Per-mesh range"])
+        self.range_box.setToolTip("Shared: both views use one colour range, so equal colours "
+                                  "mean equal values; per-mesh: each view its own")
+        self.clip_box = QComboBox()
+        self.clip_box.addItems(["Clip 1–99 %", "Min–max", "Custom…"])
+        self.clip_box.setToolTip("Colour range: a percentile clip keeps a few outliers from "
+                                 "turning the mesh one colour; Custom… sets percentiles or a "
+                                 "manual minimum and maximum")
+        self.log_box = QCheckBox("Log")
+        self.log_box.setToolTip("Log10 colour scale (positive values only)")
+        self.lock_box = QCheckBox("Lock over δ")
+        self.lock_box.setToolTip("Take the colour range over every scale, so the colours do not "
+                                 "change meaning while δ is stepped")
         self.self_box = QCheckBox("Heatmap on picked mesh too")
+        self.self_box.setToolTip("Colour the picked mesh by the distance to the pick as well "
+                                 "(else it keeps its score map)")
         self.clear_btn = QPushButton("Clear pick")
+        self.clear_btn.setToolTip("Forget the picked vertex (Esc)")
         for w in (QLabel("Descriptor"), self.kind_box, QLabel("Scale"), self.slider,
                   self.scale_label):
             row.addWidget(w)
         row.addStretch(1)
-        for w in (QLabel("Colormap"), self.cmap_box, self.range_box, self.self_box,
-                  self.clear_btn):
+        for w in (QLabel("Colours"), self.cmap_box, self.range_box, self.clip_box, self.log_box,
+                  self.lock_box):
             row2.addWidget(w)
         row2.addStretch(1)
+        self.look_btns = {}
+        for w in (self.self_box, self.clear_btn):
+            row3.addWidget(w)
+        row3.addWidget(QLabel("Look at:"))
+        for what, text, tip in (("pick", "Pick", "Turn the picked vertex's view to it (P)"),
+                                ("best", "Best match", "Turn the other view to the best "
+                                                       "match (B)"),
+                                ("truth", "True match", "Turn the other view to the true "
+                                                        "match (T)")):
+            btn = QPushButton(text)
+            btn.setToolTip(tip)
+            btn.clicked.connect(lambda _=False, w=what: self.look_at(w))
+            self.look_btns[what] = btn
+            row3.addWidget(btn)
+        row3.addStretch(1)
+        self.params_note = QLabel("")
+        self.params_note.setStyleSheet("color: #a60")
+        self.params_reset = QPushButton("Reset to defaults")
+        self.params_reset.setToolTip("Back to the paper's parameters (16 scales, c = "
+                                     f"{dep_core.DEFAULT_C:g}, Dijkstra geodesics)")
+        self.params_reset.clicked.connect(self.reset_parameters)
+        prow = QHBoxLayout()
+        prow.addWidget(self.params_note)
+        prow.addWidget(self.params_reset)
+        prow.addStretch(1)
+        rows.addLayout(prow)
         left = QWidget()
         col = QVBoxLayout(left)
         col.setContentsMargins(0, 0, 0, 0)
         col.addWidget(controls)
         self.help = QLabel(
-            "Click a vertex on either mesh: the other mesh shows the distance in descriptor "
-            "space to it.<br><span style='color:#e8112d'>●</span> picked vertex &nbsp; "
-            "<span style='color:#777'>○</span> white ball: best match &nbsp; "
-            "<span style='color:#17a34a'>●</span> true match (File ▸ Load correspondence)"
-            "<br>Drag to rotate, wheel to zoom, R resets the view, ←/→ on the slider step δ, "
-            "Esc clears the pick.")
+            "Click a vertex: the other mesh shows the descriptor distance to it. "
+            "<span style='color:#e8112d'>●</span> pick &nbsp; ○ white: best match &nbsp; "
+            "<span style='color:#17a34a'>●</span> true match &nbsp; "
+            "<span style='color:#e6b800'>●</span> landmark. Help ▸ Keyboard shortcuts.")
         self.help.setTextFormat(Qt.RichText)
         self.help.setWordWrap(True)
         self.help.setStyleSheet("color: #555; padding: 0 8px")
         col.addWidget(self.help)
         col.addStretch(1)
+        self.landmark_panel = LandmarkPanel(self)
         self.plot = panels.DescriptorPlot()
-        self.plot.setMinimumSize(380, 190)
-        self.plot.setSizePolicy(QSizePolicy.Preferred, QSizePolicy.Fixed)
-        self.plot.setFixedHeight(200)
-        bottom = QWidget()
-        brow = QHBoxLayout(bottom)
-        brow.setContentsMargins(0, 0, 0, 0)
-        brow.addWidget(left, 1)
-        brow.addWidget(self.plot, 0)
-        central = QWidget()
-        main = QVBoxLayout(central)
-        main.setContentsMargins(4, 4, 4, 0)
-        main.addWidget(split, 1)
-        main.addWidget(bottom, 0)
-        self.setCentralWidget(central)
+        self.plot.setMinimumSize(300, 120)
+        self.plot.setSizePolicy(QSizePolicy.Preferred, QSizePolicy.Expanding)
+        self.tabs = QTabWidget()
+        self.tabs.addTab(self.plot, "Descriptor plot")
+        self.tabs.addTab(self.landmark_panel, "Landmarks")
+        self.tabs.setToolTip("")
+        bottom = QSplitter(Qt.Horizontal)
+        bottom.addWidget(left)
+        bottom.addWidget(self.tabs)
+        bottom.setStretchFactor(0, 3)
+        bottom.setStretchFactor(1, 2)
+        bottom.setChildrenCollapsible(False)
+        # views over the bottom panel in a splitter: the user sets the split, the views get
+        # what the panel does not need (no fixed height)
+        main = QSplitter(Qt.Vertical)
+        main.addWidget(views)
+        main.addWidget(bottom)
+        main.setStretchFactor(0, 5)
+        main.setStretchFactor(1, 2)
+        main.setChildrenCollapsible(False)
+        self.main_split = main
+        left.setMinimumHeight(120)
+        views.setMinimumHeight(200)
+        self.setCentralWidget(main)
+
+    def _split_default(self) -> None:
+        """Views get about 70 % of the height, the panel below the rest (at least what its
+        controls need)."""
+        h = max(self.main_split.height(), self.height() - 110)
+        panel = max(self.main_split.widget(1).minimumSizeHint().height(), int(0.28 * h))
+        self.main_split.setSizes([max(h - panel, 200), panel])
+
+    def resizeEvent(self, event) -> None:  # noqa: N802 - Qt API
+        super().resizeEvent(event)
+        if not getattr(self, "_user_split", False):
+            self._split_default()
 
     def _build_status(self) -> None:
         sb = self.statusBar()
@@ -186,70 +258,182 @@ class MainWindow(QMainWindow):
 
     def _build_actions(self) -> None:
         a = {}
-        a["open_a"] = self._action("Open A…", lambda: self.ask_open("A"), "Ctrl+O")
-        a["open_b"] = self._action("Open B…", lambda: self.ask_open("B"), "Ctrl+Shift+O")
-        a["gt_identity"] = self._action("Identity (vertex i ↔ vertex i)",
-                                        lambda: self.load_correspondence(kind="identity"))
-        a["gt_vts"] = self._action(".vts pair (1-based, line k ↔ line k)…",
-                                   lambda: self.ask_correspondence("vts"))
-        a["gt_map"] = self._action(".map / map file (0-based, line i = target of i)…",
-                                   lambda: self.ask_correspondence("map"))
-        a["gt_clear"] = self._action("Clear correspondence", self.model.clear_ground_truth)
-        a["exp_a"] = self._action("Descriptors of A (CSV)…", lambda: self.export_descriptors("A"))
-        a["exp_b"] = self._action("Descriptors of B (CSV)…", lambda: self.export_descriptors("B"))
-        a["exp_map"] = self._action("Dissimilarity map (CSV)…", lambda: self.export_dissimilarity())
-        a["exp_nn"] = self._action("Nearest-neighbour matches A→B (CSV)…",
-                                   lambda: self.export_matches())
-        a["shot"] = self._action("Screenshot (PNG)…", lambda: self.save_screenshot(), "Ctrl+S")
-        a["quit"] = self._action("Quit", self.close, "Ctrl+Q")
-        a["link"] = self._action("Link cameras", self.set_linked_cameras, "Ctrl+L", True,
-                                 "Rotate both views together")
-        a["reset"] = self._action("Reset view", self.reset_views, "R")
-        a["params"] = self._action("Parameters…", self.edit_parameters, "Ctrl+P")
-        a["compute"] = self._action("Compute descriptors", self.compute_missing, "F5")
-        a["polyscope"] = self._action("Inspect in Polyscope", self.inspect_in_polyscope, "Ctrl+I",
-                                      tip="Both meshes, every scale, the heatmap and the "
-                                          "matches in a polyscope window")
-        a["clear_pick"] = self._action("Clear pick", lambda: self.model.set_pick(None), "Esc")
-        a["fmap"] = self._action("Compute correspondence", self.compute_correspondence, "F6",
-                                 tip="Dense map A → B by a functional map from the computed "
-                                     "descriptors (dep_core.compute_correspondence)")
-        a["show_map"] = self._action("Show correspondence", self.set_show_map, "M", True,
-                                     "A's pattern carried to B (and the error on A when a "
-                                     "ground truth is loaded)")
-        a["exp_fmap"] = self._action("Correspondence map A→B (CSV)…",
-                                     lambda: self.export_correspondence())
+        act = self._action
+        a["open_a"] = act("Open A…", lambda: self.ask_open("A"), "Ctrl+O",
+                          tip="Open a mesh file into view A (or drop a file on the view)")
+        a["open_b"] = act("Open B…", lambda: self.ask_open("B"), "Ctrl+Shift+O",
+                          tip="Open a mesh file into view B (or drop a file on the view)")
+        a["session_open"] = act("Open session…", lambda: self.open_session(), tip="Restore "
+                                "meshes, parameters, picks, landmarks, colours and cameras "
+                                "from a session file")
+        a["session_save"] = act("Save session…", lambda: self.save_session(), tip="Save "
+                                "what is on screen (meshes, parameters, picks, landmarks, "
+                                "colours, cameras) as a small JSON file")
+        a["gt_identity"] = act("Identity (vertex i ↔ vertex i)",
+                               lambda: self.load_correspondence(kind="identity"),
+                               tip="Both meshes share their vertices (same order)")
+        a["gt_vts"] = act(".vts pair (1-based, line k ↔ line k)…",
+                          lambda: self.ask_correspondence("vts"),
+                          tip="Two .vts files (SHREC/TOSCA style): line k of A's file "
+                              "corresponds to line k of B's")
+        a["gt_map"] = act(".map / map file (0-based, line i = target of i)…",
+                          lambda: self.ask_correspondence("map"),
+                          tip="One file: line i holds the vertex of B matching vertex i of A")
+        a["gt_clear"] = act("Clear correspondence", self.model.clear_ground_truth,
+                            tip="Forget the ground truth")
+        a["exp_a"] = act("Descriptors of A (CSV)…", lambda: self.export_descriptors("A"),
+                         tip="The current descriptor of A in the dep compute CSV format")
+        a["exp_b"] = act("Descriptors of B (CSV)…", lambda: self.export_descriptors("B"),
+                         tip="The current descriptor of B in the dep compute CSV format")
+        a["exp_map"] = act("Dissimilarity map (CSV)…", lambda: self.export_dissimilarity(),
+                           tip="Per vertex of the other mesh: the descriptor distance to the "
+                               "pick")
+        a["exp_nn"] = act("Nearest-neighbour matches A→B (CSV)…", lambda: self.export_matches(),
+                          tip="source,target,distance: each vertex of A's nearest vertex of B "
+                              "in descriptor space")
+        a["exp_fmap"] = act("Correspondence map A→B (CSV)…", lambda: self.export_correspondence(),
+                            tip="source,target,distance of the functional map (see README)")
+        a["fig_a"] = act("View A as PNG…", lambda: self.export_view("A"),
+                         tip="View A at a chosen size, optionally on a transparent background")
+        a["fig_b"] = act("View B as PNG…", lambda: self.export_view("B"),
+                         tip="View B at a chosen size, optionally on a transparent background")
+        a["fig_sweep"] = act("δ sweep animation (GIF/MP4)…", lambda: self.export_sweep(),
+                             tip="Both views side by side, one frame per scale")
+        a["fig_plot"] = act("Plot as PNG/SVG…", lambda: self.export_plot(),
+                            tip="The descriptor plot (or the map's error curve)")
+        a["shot"] = act("Screenshot (PNG)…", lambda: self.save_screenshot(), "Ctrl+S",
+                        tip="The whole window as PNG")
+        a["quit"] = act("Quit", self.close, "Ctrl+Q", tip="Close the viewer")
+        a["link"] = act("Link cameras", self.set_linked_cameras, "Ctrl+L", True,
+                        "Rotate and zoom both views together (each shape stays framed)")
+        a["reset"] = act("Reset view", self.reset_views, "R",
+                         tip="Both shapes whole, seen from the same direction, up axis upward")
+        a["look_pick"] = act("Look at pick", lambda: self.look_at("pick"), "P",
+                             tip="Turn the picked vertex's view so it faces the camera")
+        a["look_best"] = act("Look at best match", lambda: self.look_at("best"), "B",
+                             tip="Turn the other view so the best match faces the camera")
+        a["look_truth"] = act("Look at true match", lambda: self.look_at("truth"), "T",
+                              tip="Turn the other view so the true match faces the camera")
+        a["params"] = act("Parameters…", self.edit_parameters, "Ctrl+P",
+                          tip="Scales, c, geodesics and the matching normalisation")
+        a["params_reset"] = act("Reset parameters to defaults", self.reset_parameters,
+                                tip="The paper's parameters (docs/SPEC.md §1)")
+        a["compute"] = act("Compute descriptors", self.compute_missing, "F5",
+                           tip="Compute the current descriptor where it is missing")
+        a["polyscope"] = act("Inspect in Polyscope", self.inspect_in_polyscope, "Ctrl+I",
+                             tip="Both meshes, every scale, the heatmap and the matches in a "
+                                 "polyscope window")
+        a["clear_pick"] = act("Clear pick", lambda: self.model.set_pick(None), "Esc",
+                              tip="Forget the picked vertex")
+        a["fmap"] = act("Compute correspondence", self.compute_correspondence, "F6",
+                        tip="Dense map A → B by a functional map from the computed "
+                            "descriptors (dep_core.compute_correspondence)")
+        a["show_map"] = act("Show correspondence", self.set_show_map, "M", True,
+                            "A's checkerboard pattern on A and carried to B by the map")
+        a["map_error"] = act("Map error on A", self.set_map_error, "E", True,
+                             "A coloured by each vertex's geodesic error of the map (needs a "
+                             "ground truth) instead of its source pattern")
+        a["pairs"] = act("Matched pairs (lines)…", self.show_matched_pairs,
+                         tip="A and B side by side with lines between a sample of matched "
+                             "vertex pairs")
+        a["colour"] = act("Colour range…", self.ask_colour_range,
+                          tip="Percentile clip, manual minimum and maximum, log scale, lock "
+                              "across δ")
+        a["landmark_add"] = act("Add pick as landmark", self.add_landmark, "L",
+                                tip="Keep the picked vertex in the landmark list")
+        a["goto"] = act("Go to vertex…", self.ask_go_to_vertex, "G",
+                        tip="Pick a vertex by its id")
+        a["landmarks_save"] = act("Save landmarks (CSV)…", lambda: self.save_landmarks(),
+                                  tip="slot,vertex rows")
+        a["landmarks_load"] = act("Load landmarks (CSV)…", lambda: self.load_landmarks(),
+                                  tip="slot,vertex rows")
+        a["landmarks_clear"] = act("Clear landmarks", self.model.clear_landmarks,
+                                   tip="Remove every landmark")
+        a["flat"] = act("Flat shading", lambda on: self.set_rendering(flat=on), checkable=True,
+                        tip="One colour per triangle's lighting (shows the tessellation)")
+        a["backface"] = act("Colour back faces", lambda on: self.set_rendering(backface=on),
+                            checkable=True, tip="The inside of open or cut surfaces in "
+                                                "lilac, so holes read as holes")
+        a["backface"].setChecked(True)
+        a["style_next"] = act("Next rendering style", self.next_style, "W",
+                              tip="Surface → surface with edges → wireframe")
+        a["shortcuts"] = act("Keyboard shortcuts", self.show_shortcuts, "F1",
+                             tip="Every key and mouse action")
+        a["about"] = act("About DEP Viewer", self.show_about,
+                         tip="Version and the paper to cite")
         self.actions_ = a
         mb = self.menuBar()
         f = mb.addMenu("&File")
-        f.addAction(a["open_a"])
-        f.addAction(a["open_b"])
+        for k in ("open_a", "open_b"):
+            f.addAction(a[k])
         self.recent_menus = {s: f.addMenu(f"Recent files → {s}") for s in SLOTS}
+        f.addSeparator()
+        f.addAction(a["session_open"])
+        f.addAction(a["session_save"])
         f.addSeparator()
         gt = f.addMenu("Load correspondence")
         for k in ("gt_identity", "gt_vts", "gt_map"):
             gt.addAction(a[k])
         gt.addSeparator()
         gt.addAction(a["gt_clear"])
+        lm = f.addMenu("Landmarks")
+        for k in ("landmark_add", "goto", "landmarks_save", "landmarks_load", "landmarks_clear"):
+            lm.addAction(a[k])
         ex = f.addMenu("Export")
         for k in ("exp_a", "exp_b", "exp_map", "exp_nn", "exp_fmap"):
             ex.addAction(a[k])
+        fig = f.addMenu("Figures")
+        for k in ("fig_a", "fig_b", "fig_sweep", "fig_plot"):
+            fig.addAction(a[k])
         f.addAction(a["shot"])
         f.addSeparator()
         f.addAction(a["quit"])
         v = mb.addMenu("&View")
-        for k in ("link", "reset", "clear_pick", "show_map"):
+        for k in ("link", "reset", "look_pick", "look_best", "look_truth", "clear_pick"):
             v.addAction(a[k])
+        up = v.addMenu("Up axis")
+        self.up_group = QActionGroup(self)
+        from .model.camera import UP_CHOICES
+
+        for choice in UP_CHOICES:
+            label = "Auto (guess per shape)" if choice == "auto" else \
+                f"{choice[0]}{choice[1].upper()} up"
+            ua = QAction(label, self, checkable=True)
+            ua.setData(choice)
+            ua.setToolTip("The world axis shown upward in both views")
+            ua.triggered.connect(lambda _=False, c=choice: self.set_up_axis(c))
+            self.up_group.addAction(ua)
+            up.addAction(ua)
+        v.addSeparator()
+        for k in ("show_map", "map_error", "pairs"):
+            v.addAction(a[k])
+        v.addSeparator()
+        v.addAction(a["colour"])
         cm = v.addMenu("Colormap")
         self.cmap_group = QActionGroup(self)
         for name in COLORMAPS:
-            act = QAction(name, self, checkable=True)
-            act.triggered.connect(lambda _=False, n=name: self.cmap_box.setCurrentText(n))
-            self.cmap_group.addAction(act)
-            cm.addAction(act)
+            ca = QAction(name, self, checkable=True)
+            ca.triggered.connect(lambda _=False, n=name: self.cmap_box.setCurrentText(n))
+            self.cmap_group.addAction(ca)
+            cm.addAction(ca)
+        rend = v.addMenu("Rendering")
+        self.style_group = QActionGroup(self)
+        for st in STYLES:
+            sa = QAction(st.capitalize(), self, checkable=True)
+            sa.setData(st)
+            sa.triggered.connect(lambda _=False, x=st: self.set_rendering(style=x))
+            self.style_group.addAction(sa)
+            rend.addAction(sa)
+        self.style_group.actions()[0].setChecked(True)
+        rend.addSeparator()
+        for k in ("style_next", "flat", "backface"):
+            rend.addAction(a[k])
         t = mb.addMenu("&Tools")
-        for k in ("params", "compute", "fmap", "polyscope"):
+        for k in ("params", "params_reset", "compute", "fmap", "polyscope"):
             t.addAction(a[k])
+        h = mb.addMenu("&Help")
+        h.addAction(a["shortcuts"])
+        h.addAction(a["about"])
         tb = self.addToolBar("Main")
         tb.setObjectName("main-toolbar")
         tb.setMovable(False)
@@ -262,6 +446,9 @@ class MainWindow(QMainWindow):
         m = self.model
         for slot in SLOTS:
             self.views[slot].vertexPicked.connect(lambda i, sl=slot: self.on_vertex_picked(sl, i))
+            self.views[slot].filesDropped.connect(
+                lambda paths, sl=slot: self.open_mesh(sl, paths[0]))
+        self.main_split.splitterMoved.connect(lambda *_a: setattr(self, "_user_split", True))
         # the model's events (psygnal): the window redraws from the model, never the reverse
         ev = m.events
         ev.mesh.connect(self._on_mesh_changed)
@@ -272,9 +459,14 @@ class MainWindow(QMainWindow):
         ev.pick.connect(self.refresh)
         ev.camera.connect(self.reset_views)
         ev.display.connect(self.refresh)
-        ev.ground_truth.connect(self.refresh)
+        ev.ground_truth.connect(self._on_ground_truth_changed)
         ev.parameters.connect(self._on_parameters_changed)
         ev.correspondence.connect(self.refresh)
+        ev.landmarks.connect(self.refresh)
+        # the colour controls
+        self.clip_box.activated.connect(self._on_clip_box)
+        self.log_box.toggled.connect(lambda on: self._set_colour(log=on))
+        self.lock_box.toggled.connect(lambda on: self._set_colour(lock=on))
         # the controls write into the model
         self.slider.valueChanged.connect(m.set_scale_index)
         self.kind_box.currentIndexChanged.connect(
@@ -307,6 +499,8 @@ class MainWindow(QMainWindow):
         """Tell the user (a dialog) and keep going; the scripted mode reads :attr:`errors`."""
         self.errors.append(message)
         self.errorRaised.emit(message)
+        # the status line keeps it until the user does something else (a pick, a mesh)
+        self._status_error = message
         self.info.setText(f"<span style='color:#b00'>{message}</span>")
         if self.interactive:
             QMessageBox.critical(self, title, message)
@@ -316,6 +510,7 @@ class MainWindow(QMainWindow):
         path, _ = QFileDialog.getOpenFileName(self, f"Open mesh {slot}", self._last_dir(),
                                               MESH_FILTER)
         if path:
+            self._remember_dir(path)
             self.open_mesh(slot, path)
 
     def open_mesh(self, slot: str, path) -> bool:
@@ -357,9 +552,8 @@ class MainWindow(QMainWindow):
         if m.meshes[other_slot] is not None and \
                 not np.allclose(m.view_direction(other_slot), self.views[other_slot]._direction):
             self._frame(other_slot)   # one direction for both views: A's sets it
-        names = [Path(p).name if p else (mm.name if mm else "–")
-                 for p, mm in ((m.paths[s], m.meshes[s]) for s in SLOTS)]
-        self.setWindowTitle(f"DEP Viewer — {names[0]}  ↔  {names[1]}")
+        self._update_title()
+        self._status_error = None
         self.compute_missing()
         self.refresh()
 
@@ -383,6 +577,7 @@ class MainWindow(QMainWindow):
         n = m.meshes["A"].n_vertices
         if m.meshes["B"].n_vertices == n:
             m.set_ground_truth(np.arange(n), np.arange(n), "identity (demo pair)")
+            self._gt_source = {"kind": "identity", "paths": []}
 
     def _apply_demo_pick(self) -> None:
         if self._demo_pick is not None and self.model.normalized() is not None:
@@ -483,6 +678,11 @@ class MainWindow(QMainWindow):
         self.compute_missing()
         self.refresh()
 
+    def _on_ground_truth_changed(self) -> None:
+        if self.model.ground_truth is None:
+            self._gt_source = None
+        self.refresh()
+
     def _on_parameters_changed(self) -> None:
         self._drop_stale_map_job()
         self.schedule_refresh()
@@ -495,6 +695,7 @@ class MainWindow(QMainWindow):
 
     # ================================================================= picking and display
     def on_vertex_picked(self, slot: str, index: int) -> None:
+        self._status_error = None
         self.model.set_pick(slot, index)
 
     def schedule_refresh(self) -> None:
@@ -520,6 +721,8 @@ class MainWindow(QMainWindow):
                 best=best[1] if best and best[0] == slot else None,
                 truth=truth[1] if truth and truth[0] == slot else None)
             view.render() if k == 0 else view.render_soon()
+        self._landmark_markers()
+        self._update_params_note()
         self._update_status(best, truth)
         if not self._plot_pending:
             self._plot_pending = True
@@ -575,21 +778,62 @@ class MainWindow(QMainWindow):
         self.actions_["exp_b"].setEnabled(m.result("B") is not None)
         for k in ("gt_identity", "gt_vts", "gt_map"):
             self.actions_[k].setEnabled(all(m.meshes[x] is not None for x in SLOTS))
+        self.actions_["map_error"].setEnabled(m.show_map)
+        self.actions_["map_error"].setChecked(m.map_view == "error")
+        self.actions_["pairs"].setEnabled(have_map or both)
+        c = m.colour
+        for box, on in ((self.log_box, c.log), (self.lock_box, c.lock)):
+            if box.isChecked() != on:
+                box.blockSignals(True)
+                box.setChecked(on)
+                box.blockSignals(False)
+        clip = 0 if (c.mode == "percentile" and (c.low_pct, c.high_pct) == (1.0, 99.0)) else \
+            1 if c.mode == "minmax" else 2
+        self.clip_box.setCurrentIndex(clip)
+        self.clip_box.setItemText(2, "Custom…" if clip != 2 else
+                                  c.describe().replace("range ", "").split(",")[0] + " …")
+        for act in self.up_group.actions():
+            act.setChecked(act.data() == m.up)
+        best = m.best_match()
+        self.look_btns["pick"].setEnabled(m.pick is not None)
+        self.look_btns["best"].setEnabled(best is not None)
+        self.look_btns["truth"].setEnabled(m.true_match() is not None)
+        self.actions_["landmark_add"].setEnabled(m.pick is not None)
+        for k in ("landmarks_save", "landmarks_clear"):
+            self.actions_[k].setEnabled(bool(m.landmarks))
+        have = [s for s in SLOTS if m.meshes[s] is not None]
+        self.actions_["fig_a"].setEnabled("A" in have)
+        self.actions_["fig_b"].setEnabled("B" in have)
+        self.actions_["fig_sweep"].setEnabled(bool(have) and all(m.values(s) is not None
+                                                                  for s in have))
+        self.actions_["session_save"].setEnabled(bool(have))
 
     def _update_plot(self, best, truth) -> None:
         s = self.model
-        if s.pick is None or s.values(s.pick[0]) is None:
-            if not self.plot.empty:
+        curve = s.map_error_curve() if s.show_map else None
+        if curve is not None:
+            mean = s.map_mean_error()
+            self.plot.show_error_curve(curve[0], curve[1], mean)
+            return
+        if s.pick is None:
+            if not self.plot.empty or self.plot.message:
                 self.plot.show_curves(None, None, None, None, "")
             return
         slot, i = s.pick
-        x = list(s.scales()) if s.kind == "dep" else list(range(s.n_columns()))
-        picked = s.values(slot)[i]
+        vals = s.values(slot)
+        if vals is None or not np.isfinite(vals[i]).any():
+            self.plot.show_message(f"{KIND_LABELS[s.kind]} of {slot} is not computed yet"
+                                   + (" (computing…)" if self.queue.busy else " (F5)"))
+            return
+        x = list(s.scales()) if s.kind == "dep" else list(range(1, s.n_columns() + 1))
+        picked = vals[i]
         bvals = s.values(best[0])[best[1]] if best else None
         tvals = s.values(truth[0])[truth[1]] if truth and s.values(truth[0]) is not None else None
         cur = x[s.scale_index] if s.scale_index < len(x) else None
         self.plot.show_curves(
-            x, picked, bvals, tvals, "δ" if s.kind == "dep" else "dimension",
+            x, picked, bvals, tvals,
+            "δ" if s.kind == "dep" else ("time index (log-spaced)" if s.kind == "hks"
+                                         else "energy index"),
             labels=(f"picked {slot}:{i}", f"best match {best[0]}:{best[1]}" if best else "",
                     f"true match {truth[0]}:{truth[1]}" if truth else ""),
             current=cur, logx=s.kind == "dep")
@@ -598,19 +842,28 @@ class MainWindow(QMainWindow):
     def _update_status(self, best, truth) -> None:
         s = self.model
         if s.pick is None:
-            if s.ground_truth is not None and not self.queue.busy:
-                self.info.setText(f"Ground truth: {s.gt_label}. Click a vertex.")
+            if self._status_error:
+                self.info.setText(f"<span style='color:#b00'>{self._status_error}</span>")
+            elif s.show_map and s.correspondence is not None:
+                self.info.setText(self._map_status())
+            elif not self.queue.busy and any(s.meshes[x] is not None for x in SLOTS):
+                gt = f"Ground truth: {s.gt_label}. " if s.ground_truth is not None else ""
+                self.info.setText(f"{gt}Click a vertex to see its descriptor distances.")
             return
+        self._status_error = None
         slot, i = s.pick
         p = s.meshes[slot].vertices[i]
         vals = s.values(slot)
         parts = [f"<b>{slot}:{i}</b>", f"({p[0]:.4g}, {p[1]:.4g}, {p[2]:.4g})"]
-        if vals is not None and s.scale_index < vals.shape[1]:
+        if vals is not None and s.scale_index < vals.shape[1] and \
+                np.isfinite(vals[i, s.scale_index]):
             at = f"DEP at {s.scale_label()}" if s.kind == "dep" else s.scale_label()
             parts.append(f"{at}: {vals[i, s.scale_index]:.6g}")
             res = s.result(slot)
             if res is not None and res.proxy_size:
                 parts.append(f"(on a proxy of {res.proxy_size} vertices)")
+        else:
+            parts.append(f"{KIND_LABELS[s.kind]} of {slot} not computed yet")
         if best is not None:
             parts.append(f"best match {best[0]}:{best[1]} (distance {best[2]:.4g})")
         if truth is not None:
@@ -619,9 +872,24 @@ class MainWindow(QMainWindow):
             parts.append(f"true match {truth[0]}:{truth[1]}{verdict}")
         elif s.ground_truth is not None:
             parts.append("no ground truth for this vertex")
+        hidden = [f"{sl}: {', '.join(self.views[sl].hidden)} hidden" for sl in SLOTS
+                  if self.views[sl].hidden]
+        parts += hidden
+        if s.show_map:
+            parts.append(self._map_status())
         parts += [f"{sl} {self.views[sl].display_note}" for sl in SLOTS
                   if self.views[sl].display_note]
         self.info.setText("  ·  ".join(parts))
+
+    def _map_status(self) -> str:
+        s = self.model
+        mean = s.map_mean_error()
+        text = f"Correspondence A → B ({s.correspondence.inputs.label})"
+        if mean is not None:
+            text += f": mean geodesic error <b>{mean:.3g}</b> (/sqrt area)"
+        elif s.ground_truth is None:
+            text += ": load a ground truth for its error"
+        return text
 
     # ================================================================= views and cameras
     def _frame(self, slot: str, render: bool = True) -> None:
@@ -724,6 +992,7 @@ class MainWindow(QMainWindow):
                                                 "VTS (*.vts);;All files (*)")
             if not pa:
                 return
+            self._remember_dir(pa)
             pb, _ = QFileDialog.getOpenFileName(self, "Correspondence of B (.vts)",
                                                 str(Path(pa).parent),
                                                 "VTS (*.vts);;All files (*)")
@@ -733,6 +1002,7 @@ class MainWindow(QMainWindow):
             pa, _ = QFileDialog.getOpenFileName(self, "Map A → B (0-based, line i = target of "
                                                 "vertex i)", d, "All files (*)")
             if pa:
+                self._remember_dir(pa)
                 self.load_correspondence(pa, None, "map")
 
     def load_correspondence(self, path_a: Optional[str] = None, path_b: Optional[str] = None,
@@ -748,6 +1018,8 @@ class MainWindow(QMainWindow):
             if path_a:
                 label += ": " + " + ".join(Path(p).name for p in (path_a, path_b) if p)
             s.set_ground_truth(src, tgt, f"{label} ({len(src):,} points)")
+            self._gt_source = {"kind": kind or "map",
+                               "paths": [str(Path(p).resolve()) for p in (path_a, path_b) if p]}
         except dep_core.DepError as err:
             self.error("Cannot load correspondence", str(err))
             return False
@@ -757,6 +1029,8 @@ class MainWindow(QMainWindow):
     # ================================================================= exports
     def _ask_save(self, title: str, name: str, filt: str = "CSV (*.csv)") -> Optional[str]:
         path, _ = QFileDialog.getSaveFileName(self, title, str(Path(self._last_dir()) / name), filt)
+        if path:
+            self._remember_dir(path)
         return path or None
 
     def _stem(self, slot: str) -> str:
@@ -934,14 +1208,9 @@ class MainWindow(QMainWindow):
     # ================================================================= parameters, polyscope
     def edit_parameters(self) -> None:
         dlg = panels.ParametersDialog(self.model.params, self)
-        if not dlg.exec():
+        if not dlg.exec():   # a bad value keeps the dialog open (panels.ParametersDialog)
             return
-        try:
-            params = dlg.parameters()
-        except (dep_core.DepError, ValueError) as err:
-            self.error("Bad parameters", str(err))
-            return
-        self.apply_parameters(params)
+        self.apply_parameters(dlg.value)
 
     def apply_parameters(self, params) -> None:
         if params == self.model.params:
@@ -979,10 +1248,24 @@ class MainWindow(QMainWindow):
 
     # ================================================================= recent files, drops
     def _last_dir(self) -> str:
+        """The folder of the last file chosen in a dialog (this session, else the saved one),
+        else the folder of a loaded mesh, else home."""
+        if self._dir and Path(self._dir).is_dir():
+            return self._dir
+        if self.use_settings:
+            saved = str(panels.settings().value("last_dir", "") or "")
+            if saved and Path(saved).is_dir():
+                return saved
         for slot in SLOTS:
             if self.model.paths[slot]:
                 return str(Path(self.model.paths[slot]).parent)
         return str(Path.home())
+
+    def _remember_dir(self, path: str) -> None:
+        folder = str(Path(path).resolve().parent)
+        self._dir = folder
+        if self.use_settings:
+            panels.settings().setValue("last_dir", folder)
 
     def _recent(self) -> list[str]:
         if not self.use_settings:
@@ -1024,6 +1307,388 @@ class MainWindow(QMainWindow):
             slot = "B" if b.geometry().contains(b.parentWidget().mapFrom(self, pos)) else "A"
             self.open_mesh(slot, paths[0])
         event.acceptProposedAction()
+
+    # ================================================================= colour
+    def _set_colour(self, **changes) -> bool:
+        try:
+            self.model.set_colour(self.model.colour.with_(**changes))
+        except ValueError as err:
+            self.error("Colour range", str(err))
+            self._sync_controls()
+            return False
+        return True
+
+    def _on_clip_box(self, index: int) -> None:
+        if index == 0:
+            self._set_colour(mode="percentile", low_pct=1.0, high_pct=99.0)
+        elif index == 1:
+            self._set_colour(mode="minmax")
+        else:
+            self.ask_colour_range()
+
+    def ask_colour_range(self) -> None:
+        dlg = dialogs.ColourDialog(self.model.colour, self)
+        if dlg.exec():
+            self.model.set_colour(dlg.value)
+        self._sync_controls()
+
+    # ================================================================= rendering
+    def set_rendering(self, style: Optional[str] = None, flat: Optional[bool] = None,
+                      backface: Optional[bool] = None) -> None:
+        """Surface / surface with edges / wireframe, flat shading, coloured back faces."""
+        for v in self.views.values():
+            v.set_style(style, flat, backface)
+        view = self.views["A"]
+        for act in self.style_group.actions():
+            act.setChecked(act.data() == view.style)
+        self.actions_["flat"].setChecked(view.flat)
+        self.actions_["backface"].setChecked(view.backface)
+
+    def next_style(self) -> None:
+        i = STYLES.index(self.views["A"].style)
+        self.set_rendering(style=STYLES[(i + 1) % len(STYLES)])
+
+    # ================================================================= help
+    def show_shortcuts(self) -> None:
+        self._message("Keyboard shortcuts", dialogs.shortcuts_html())
+
+    def show_about(self) -> None:
+        self._message("About DEP Viewer", dialogs.about_text())
+
+    def _message(self, title: str, html: str) -> None:
+        self.last_message = (title, html)
+        if self.interactive:
+            box = QMessageBox(self)
+            box.setWindowTitle(title)
+            box.setTextFormat(Qt.RichText)
+            box.setText(html)
+            box.exec()
+
+    # ================================================================= parameters note
+    def reset_parameters(self) -> None:
+        """Back to the library defaults (and recompute what they change)."""
+        from .model import Parameters
+
+        self.apply_parameters(Parameters())
+        self.info.setText("Parameters reset to the defaults.")
+
+    def _update_params_note(self) -> None:
+        diff = self.model.params.differences()
+        self.params_note.setText("Non-default parameters: " + "; ".join(diff) if diff else "")
+        self.params_note.setVisible(bool(diff))
+        self.params_reset.setVisible(bool(diff))
+        self.actions_["params_reset"].setEnabled(bool(diff))
+        self._update_title()
+
+    def _update_title(self) -> None:
+        m = self.model
+        names = [Path(p).name if p else (mm.name if mm else "–")
+                 for p, mm in ((m.paths[s], m.meshes[s]) for s in SLOTS)]
+        title = "DEP Viewer"
+        if any(m.meshes[s] is not None for s in SLOTS):
+            title += f" — {names[0]}  ↔  {names[1]}"
+        if m.params.differences():
+            title += "  [non-default parameters]"
+        self.setWindowTitle(title)
+
+    # ================================================================= map display
+    def set_map_error(self, on: bool) -> None:
+        m = self.model
+        if on and m.ground_truth is None:
+            self.info.setText("The map's error needs a ground truth (File ▸ Load "
+                              "correspondence).")
+        m.set_map_view("error" if on else "pattern")
+        self._sync_controls()
+
+    def show_matched_pairs(self, n_lines: int = 60) -> Optional[object]:
+        """A and B side by side in a window, lines between a sample of matched pairs (the
+        correspondence when there is one, else the nearest-neighbour matches)."""
+        from .pairs_view import PairsWindow
+
+        m = self.model
+        if m.correspondence is not None:
+            target, label = m.correspondence.target, "correspondence (functional map)"
+        else:
+            nn = m.matches()
+            if nn is None:
+                self.error("Matched pairs", "Compute the descriptors of both meshes (or the "
+                                            "correspondence) first.")
+                return None
+            target, label = nn[1], f"nearest neighbours in {KIND_LABELS[m.kind]}"
+        err = m.map_error() if m.correspondence is not None else None
+        self._pairs = PairsWindow(m.meshes["A"], m.meshes["B"], target, label,
+                                  n_lines=n_lines, error=err, parent=self,
+                                  up=self.views["A"]._up, direction=self.views["A"]._direction)
+        self._pairs.show()
+        return self._pairs
+
+    # ================================================================= landmarks
+    def add_landmark(self) -> bool:
+        m = self.model
+        if m.pick is None:
+            self.info.setText("Pick a vertex first (click it, or G to go to a vertex id).")
+            return False
+        if m.add_landmark(*m.pick):
+            self.info.setText(f"Landmark {len(m.landmarks)}: {m.pick[0]}:{m.pick[1]}.")
+            self.tabs.setCurrentWidget(self.landmark_panel)
+        return True
+
+    def ask_go_to_vertex(self) -> None:
+        m = self.model
+        sizes = {s: (m.meshes[s].n_vertices if m.meshes[s] is not None else 0) for s in SLOTS}
+        if not any(sizes.values()):
+            self.error("Go to vertex", "Open a mesh first.")
+            return
+        dlg = dialogs.GoToVertexDialog(sizes, m.pick[0] if m.pick else "A", self)
+        if dlg.exec():
+            self.go_to_vertex(*dlg.value, landmark=dlg.landmark.isChecked())
+
+    def go_to_vertex(self, slot: str, index: int, landmark: bool = False) -> bool:
+        """Pick vertex ``index`` of ``slot`` and turn its view to it."""
+        try:
+            self.model.set_pick(slot, index)
+        except IndexError as err:
+            self.error("Go to vertex", str(err))
+            return False
+        if landmark:
+            self.model.add_landmark(slot, index)
+        self.look_at("pick")
+        return True
+
+    def save_landmarks(self, path: Optional[str] = None) -> bool:
+        from .model.files import landmarks_csv
+
+        m = self.model
+        if not m.landmarks:
+            self.error("Save landmarks", "There are no landmarks (L adds the pick).")
+            return False
+        path = path or self._ask_save("Save landmarks", "landmarks.csv")
+        if not path:
+            return False
+        text = landmarks_csv(m.landmarks)
+        return self._export("the landmarks", lambda: (dep_core.atomic_write(
+            path, lambda fh: fh.write(text.encode())), [path])[1])
+
+    def load_landmarks(self, path: Optional[str] = None) -> bool:
+        """Read slot,vertex CSV; a bad file is a dialog and the landmarks stay as they were."""
+        from .model.files import FileFormatError, read_landmarks
+
+        m = self.model
+        if path is None:
+            path, _ = QFileDialog.getOpenFileName(self, "Load landmarks", self._last_dir(),
+                                                  "CSV (*.csv);;All files (*)")
+            if not path:
+                return False
+            self._remember_dir(path)
+        sizes = {s: (m.meshes[s].n_vertices if m.meshes[s] is not None else None)
+                 for s in SLOTS}
+        try:
+            lms = read_landmarks(path, sizes)
+        except FileFormatError as err:
+            self.error("Cannot load landmarks", str(err))
+            return False
+        m.set_landmarks(lms)
+        self.tabs.setCurrentWidget(self.landmark_panel)
+        self.info.setText(f"Loaded {len(lms)} landmark(s) from {Path(path).name}.")
+        return True
+
+    def _landmark_markers(self) -> None:
+        m = self.model
+        rows = m.landmark_rows() if m.landmarks else []
+        for slot in SLOTS:
+            own = [r["vertex"] for r in rows if r["slot"] == slot]
+            matched = [r["best"][1] for r in rows if r["best"] and r["best"][0] == slot]
+            if m.meshes[slot] is not None:
+                self.views[slot].set_landmarks(own, matched)
+        self.landmark_panel.refresh()
+
+    # ================================================================= figures
+    def export_view(self, slot: str, path: Optional[str] = None,
+                    size: Optional[tuple[int, int]] = None,
+                    transparent: Optional[bool] = None) -> bool:
+        """One view as PNG at ``size`` (asked when not given), optionally transparent."""
+        from . import figures
+
+        view = self.views[slot]
+        if view.surface is None:
+            self.error("Export failed", f"View {slot} shows no mesh.")
+            return False
+        if size is None:
+            w = view.plotter.interactor
+            dlg = dialogs.FigureDialog(f"View {slot} as PNG", (2 * w.width(), 2 * w.height()),
+                                       parent=self)
+            if not dlg.exec():
+                return False
+            size, transparent = dlg.value["size"], dlg.value["transparent"]
+        path = path or self._ask_save(f"Save view {slot}", f"{self._stem(slot)}_view.png",
+                                      "PNG (*.png)")
+        if not path:
+            return False
+
+        def write():
+            figures.write_png(path, figures.render_view(view, size, bool(transparent)))
+            return [path]
+
+        return self._export(f"view {slot}", write)
+
+    def export_sweep(self, path: Optional[str] = None, size: Optional[tuple[int, int]] = None,
+                     fps: Optional[int] = None) -> bool:
+        """Both views side by side, one frame per scale (GIF or MP4 by the extension)."""
+        from . import figures
+
+        m = self.model
+        shown = [s for s in SLOTS if m.meshes[s] is not None]
+        if not shown or any(m.values(s) is None for s in shown):
+            self.error("Export failed", "Compute the descriptors first: the animation steps "
+                                        "through their scales.")
+            return False
+        if size is None:
+            w = self.views["A"].plotter.interactor
+            dlg = dialogs.FigureDialog("δ sweep animation", (w.width(), w.height()),
+                                       animation=True, parent=self)
+            if not dlg.exec():
+                return False
+            size, fps = dlg.value["size"], dlg.value["fps"]
+        path = path or self._ask_save("Save δ sweep", "dep_sweep.gif",
+                                      "GIF (*.gif);;MP4 (*.mp4)")
+        if not path:
+            return False
+        keep = m.scale_index
+        frames = []
+
+        def write():
+            try:
+                for k in range(m.n_columns()):
+                    m.set_scale_index(k)
+                    self._apply_scalars()
+                    frames.append(figures.side_by_side(
+                        [figures.render_view(self.views[s], size) for s in shown]))
+            finally:
+                m.set_scale_index(keep)
+            figures.write_animation(path, frames, fps or 4)
+            return [path]
+
+        return self._export("the animation", write)
+
+    def export_plot(self, path: Optional[str] = None) -> bool:
+        from . import figures
+
+        path = path or self._ask_save("Save plot", "dep_plot.png", "PNG (*.png);;SVG (*.svg)")
+        if not path:
+            return False
+
+        def write():
+            figures.save_plot(self.plot.figure, path)
+            return [path]
+
+        return self._export("the plot", write)
+
+    # ================================================================= sessions
+    def session_state(self):
+        """What is on screen as a :class:`~app.model.files.Session`."""
+        from .model.files import Session
+
+        m = self.model
+        v = self.views["A"]
+        return Session(
+            meshes={s: m.paths[s] for s in SLOTS if m.paths[s]},
+            ground_truth=self._gt_source, parameters=m.params, descriptor=m.kind,
+            scale_index=m.scale_index, pick=m.pick, landmarks=m.landmarks,
+            colormap=m.colormap, shared_range=m.shared_range,
+            self_dissimilarity=m.self_dissimilarity, up=m.up, colour=m.colour,
+            style=v.style, flat=v.flat, backface=v.backface, show_map=m.show_map,
+            map_view=m.map_view,
+            cameras={s: self.views[s].current_camera() for s in SLOTS
+                     if m.meshes[s] is not None})
+
+    def save_session(self, path: Optional[str] = None) -> bool:
+        from .model.files import session_json
+
+        m = self.model
+        unsaved = [s for s in SLOTS if m.meshes[s] is not None and not m.paths[s]]
+        if unsaved:
+            self.error("Save session", f"Mesh {', '.join(unsaved)} has no file: a session "
+                                       "refers to mesh files.")
+            return False
+        path = path or self._ask_save("Save session", "session.dep.json",
+                                      "DEP Viewer session (*.json)")
+        if not path:
+            return False
+        text = session_json(self.session_state(), where=path)
+        return self._export("the session", lambda: (dep_core.atomic_write(
+            path, lambda fh: fh.write(text.encode())), [path])[1])
+
+    def open_session(self, path: Optional[str] = None, wait: bool = True) -> bool:
+        """Restore a session: every entry is checked and every mesh read before anything on
+        screen changes; a bad file is one dialog and the window stays as it was."""
+        from .model.files import FileFormatError, read_session
+
+        if path is None:
+            path, _ = QFileDialog.getOpenFileName(self, "Open session", self._last_dir(),
+                                                  "DEP Viewer session (*.json);;All files (*)")
+            if not path:
+                return False
+            self._remember_dir(path)
+        try:
+            sess = read_session(path)
+            meshes = {}
+            for slot, mp in sess.meshes.items():
+                try:
+                    meshes[slot] = dep_core.load_mesh(mp)
+                except (dep_core.DepError, OSError, ValueError) as err:
+                    raise FileFormatError(f"{path}: mesh {slot}: {err}") from None
+            for slot, i in ([sess.pick] if sess.pick else []) + list(sess.landmarks):
+                if slot not in meshes or i >= meshes[slot].n_vertices:
+                    n = meshes[slot].n_vertices if slot in meshes else 0
+                    raise FileFormatError(f"{path}: vertex {slot}:{i} is not on mesh {slot} "
+                                          f"({n} vertices)")
+        except FileFormatError as err:
+            self.error("Cannot open session", str(err))
+            return False
+        return self.apply_session(sess, meshes, wait=wait, source=path)
+
+    def apply_session(self, sess, meshes: dict, wait: bool = True, source: str = "") -> bool:
+        m = self.model
+        self.queue.cancel(report=False)
+        m.set_up(sess.up)
+        m.set_parameters(sess.parameters)
+        m.set_kind(sess.descriptor)
+        for slot in SLOTS:
+            if slot in meshes:
+                self.set_mesh(slot, meshes[slot], sess.meshes[slot])
+        if sess.ground_truth and all(m.meshes[s] is not None for s in SLOTS):
+            g = sess.ground_truth
+            paths = list(g.get("paths", [])) + [None, None]
+            self.load_correspondence(paths[0], paths[1], g["kind"])
+        m.set_colormap(sess.colormap)
+        m.set_shared_range(sess.shared_range)
+        m.set_self_dissimilarity(sess.self_dissimilarity)
+        m.set_colour(sess.colour)
+        m.set_map_view(sess.map_view)
+        self.set_rendering(sess.style, sess.flat, sess.backface)
+        if wait:
+            self.wait_idle()
+        m.set_scale_index(sess.scale_index)
+        m.set_landmarks([lm for lm in sess.landmarks if m.meshes[lm[0]] is not None])
+        if sess.pick:
+            m.set_pick(*sess.pick)
+        for slot, c in sess.cameras.items():
+            if m.meshes[slot] is not None:
+                self.views[slot].apply_camera(c)
+        self.refresh()
+        if source:
+            self.info.setText(f"Session {Path(source).name} restored.")
+        return True
+
+    def wait_idle(self) -> None:
+        """Run the event loop until the descriptor jobs are done (sessions, scripted mode)."""
+        from PySide6.QtCore import QEventLoop
+
+        if self.queue.busy:
+            loop = QEventLoop()
+            self.queue.idle.connect(loop.quit)
+            loop.exec()
+            self.queue.idle.disconnect(loop.quit)
 
     # ================================================================= closing
     def closeEvent(self, event) -> None:  # noqa: N802 - Qt API
