@@ -50,6 +50,8 @@ def render_view(view, size: tuple[int, int], transparent: bool = False) -> np.nd
                                specular=0.4, reset_camera=False)
                 m.SetVisibility(True)
         for poly, color, size_px in view.landmark_points():
+            if poly is None:
+                continue
             p.add_points(poly, color=color, point_size=size_px * max(h / 600, 1.0),
                          render_points_as_spheres=True, reset_camera=False)
         if view.bar.GetVisibility():

@@ -1,7 +1,8 @@
 """The command line of the viewer and its scripted mode (docs/SPEC.md §7).
 
 ``python main.py A B [--scale δ] [--pick A:i | B:i] [--descriptor dep|hks|wks]
-[--screenshot PNG] [--export-csv DIR] [--map] [--exit]``
+[--screenshot PNG] [--export-csv DIR] [--map] [--up AXIS] [--landmarks CSV]
+[--session JSON] [--exit]``
 
 Everything that can be checked without a window (the arguments, the scale, the meshes, the pick)
 is checked before Qt starts, so bad input exits 2 with exactly one line on stderr. The actions
@@ -62,6 +63,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--export-csv", metavar="DIR", help="write DIR/A_<stem>.csv and "
                    "DIR/B_<stem>.csv in the dep_core CSV format")
     p.add_argument("--map", action="store_true", help="functional-map correspondence")
+    p.add_argument("--up", choices=("auto", "+x", "-x", "+y", "-y", "+z", "-z"), default=None,
+                   help="the world axis shown upward in both views (default auto: guessed)")
+    p.add_argument("--landmarks", metavar="CSV", help="landmarks to show (slot,vertex rows)")
+    p.add_argument("--session", metavar="JSON", help="restore a saved session (its meshes, "
+                   "parameters, picks, landmarks, colours and cameras) instead of A and B")
     p.add_argument("--exit", action="store_true", help="exit after the actions")
     return p
 
@@ -78,7 +84,7 @@ def is_scripted(args: argparse.Namespace) -> bool:
     """True when any scripted action is asked for (then QSettings are ignored)."""
     return any(getattr(args, k) not in (None, False)
                for k in ("scale", "pick", "descriptor", "screenshot", "export_csv", "exit",
-                         "map"))
+                         "map", "up", "landmarks", "session"))
 
 
 def nearest_scale(value: float, scales: Sequence[float]) -> int:
@@ -129,20 +135,40 @@ class Plan:
     export_dir: Optional[str] = None
     exit: bool = False
     map: bool = False
+    up: Optional[str] = None
+    landmarks: list = field(default_factory=list)
+    session: object = None        # app.model.files.Session
 
 
 def prepare(args: argparse.Namespace, demo: Sequence[Path]) -> Plan:
-    """Check everything that needs no window: scale, meshes, pick. Raises ScriptError."""
+    """Check everything that needs no window: scale, meshes, pick, landmarks, session.
+    Raises ScriptError."""
+    from app.model.files import FileFormatError, read_landmarks, read_session
+
+    session = None
+    if args.session is not None:
+        if args.meshes:
+            raise ScriptError("--session names its own meshes: give no mesh with it")
+        try:
+            session = read_session(args.session)
+        except FileFormatError as err:
+            raise ScriptError(str(err)) from None
+        if set(session.meshes) != {"A", "B"}:
+            raise ScriptError(f"--session {args.session}: the session has no mesh "
+                              f"{', '.join(sorted({'A', 'B'} - set(session.meshes)))}")
+        args.meshes = [session.meshes["A"], session.meshes["B"]]
     paths = list(args.meshes) or [str(p) for p in demo]
     if len(paths) != 2:
         raise ScriptError("the scripted mode needs two meshes, A and B (or none for the demo)")
-    plan = Plan(kind=args.descriptor or "dep", screenshot=args.screenshot,
-                export_dir=args.export_csv, exit=bool(args.exit), map=bool(args.map))
+    plan = Plan(kind=args.descriptor or (session.descriptor if session else "dep"),
+                screenshot=args.screenshot, export_dir=args.export_csv, exit=bool(args.exit),
+                map=bool(args.map), up=args.up, session=session)
     if args.scale is not None:
         if plan.kind != "dep":
             raise ScriptError(f"--scale selects a DEP scale δ; it cannot be used with "
                               f"--descriptor {plan.kind}")
-        plan.scale_index = nearest_scale(args.scale, dep_core.PAPER_SCALES)
+        plan.scale_index = nearest_scale(args.scale, session.parameters.dep_scales()
+                                         if session else dep_core.PAPER_SCALES)
     if args.pick is not None:
         plan.pick = parse_pick(args.pick)
     for slot, path in zip(("A", "B"), paths):
@@ -159,6 +185,17 @@ def prepare(args: argparse.Namespace, demo: Sequence[Path]) -> Plan:
         if i >= n:
             raise ScriptError(f"--pick {slot}:{i}: mesh {slot} ({plan.meshes[slot][1]}) has "
                               f"{n} vertices, indices 0..{n - 1}")
+    sizes = {slot: plan.meshes[slot][0].n_vertices for slot in plan.meshes}
+    if args.landmarks is not None:
+        try:
+            plan.landmarks = read_landmarks(args.landmarks, sizes)
+        except FileFormatError as err:
+            raise ScriptError(f"--landmarks {err}") from None
+    if session is not None:
+        for slot, i in ([session.pick] if session.pick else []) + list(session.landmarks):
+            if i >= sizes[slot]:
+                raise ScriptError(f"--session {args.session}: vertex {slot}:{i} is not on mesh "
+                                  f"{slot} ({sizes[slot]} vertices)")
     if plan.screenshot:
         folder = Path(plan.screenshot).resolve().parent
         if not folder.is_dir():
@@ -170,10 +207,16 @@ def run(window, plan: Plan, app) -> None:
     """Carry out a checked plan on a shown window. Raises ScriptError on failure."""
     from PySide6.QtCore import QEventLoop
 
+    if plan.session is not None:   # the session's state, then the options on top of it
+        window.apply_session(plan.session, {s: plan.meshes[s][0] for s in ("A", "B")},
+                             wait=False)
+    if plan.up is not None:
+        window.model.set_up(plan.up)
     window.model.set_kind(plan.kind)
     for slot in ("A", "B"):
         mesh, path = plan.meshes[slot]
-        window.set_mesh(slot, mesh, path)
+        if window.model.meshes[slot] is not mesh:
+            window.set_mesh(slot, mesh, path)
     demo = [Path(plan.meshes[s][1]).resolve() for s in ("A", "B")] == \
         [p.resolve() for p in DEMO_PAIR]
     if demo:  # what a user sees on the demo pair: its identity ground truth is loaded
@@ -190,8 +233,21 @@ def run(window, plan: Plan, app) -> None:
                           "was not computed")
     if plan.scale_index is not None:
         window.model.set_scale_index(plan.scale_index)
+    if plan.session is not None:
+        s = plan.session
+        window.model.set_scale_index(s.scale_index if plan.scale_index is None
+                                     else plan.scale_index)
+        window.model.set_landmarks(s.landmarks)
+        if s.pick and plan.pick is None:
+            window.model.set_pick(*s.pick)
+        for slot, c in s.cameras.items():
+            window.views[slot].apply_camera(c)
+    if plan.landmarks:
+        window.model.set_landmarks(plan.landmarks)
     if plan.pick is not None:
         window.model.set_pick(*plan.pick)
+        window.refresh()
+        window.turn_to_pick()   # the pick and its best match visible (docs/SPEC.md §7)
     if plan.map:  # the dense map A -> B, shown as A's pattern carried to B (app.model.maps)
         n_err = len(window.errors)
         window.compute_correspondence(wait=True)

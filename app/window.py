@@ -1358,11 +1358,7 @@ class MainWindow(QMainWindow):
     def _message(self, title: str, html: str) -> None:
         self.last_message = (title, html)
         if self.interactive:
-            box = QMessageBox(self)
-            box.setWindowTitle(title)
-            box.setTextFormat(Qt.RichText)
-            box.setText(html)
-            box.exec()
+            QMessageBox.information(self, title, html)   # rich text: detected by Qt
 
     # ================================================================= parameters note
     def reset_parameters(self) -> None:

@@ -28,6 +28,17 @@ one run, on the real ``MainWindow`` (``app.window``) under Xvfb:
    the new heatmap (pick, dissimilarity, recolour, markers, render). The heatmap shown is checked
    against ``ViewerModel.dissimilarity_map``. Baseline: a plain re-render of the same view.
 
+4. *δ steps* (issue 11): ``--steps`` single Right-arrow presses on the focused slider (``QTest``
+   key clicks, 0.3 s apart), each timed from the press to the end of the *later* of both views'
+   completed frames showing the new scale (checked against the model's column). Target
+   ≤ 50 ms median at ~12.5K vertices under Xvfb software GL.
+5. *Burst* (issue 11): 15 Right-arrow presses posted at once (as a held key's auto-repeat piles
+   them up); from the last press to the moment both views show the last scale and the GUI is
+   idle. Only the latest δ is drawn (the frames drawn are counted). Target ≤ 300 ms.
+
+``--large`` makes the ~12.5K-vertex bench mesh with bench/make_large.py's torus (instead of
+FAUST); the click target of issue 11 is ≤ 50 ms median there.
+
 The medians over runs are printed with the machine and written as JSON with ``--json``.
 A warm-up process compiles the numba kernels first (cached on disk, paid once per install).
 """
@@ -52,6 +63,10 @@ ROOT = Path(__file__).resolve().parents[1]
 TICK_MS = 10
 GAP_GOAL = 0.250  # s, issue 3
 CLICK_GOAL = 0.100  # s, issue 6 (median, on a 163,842-vertex mesh)
+STEP_GOAL = 0.050  # s, issue 11 (median δ step, ~12.5K vertices)
+CLICK_GOAL_11 = 0.050  # s, issue 11 (median click -> heatmap, ~12.5K vertices)
+BURST_GOAL = 0.300  # s, issue 11 (15 presses settled after the last)
+BURST = 15
 LOAD_GOAL = 10.0  # s, issue 6 (163,842 vertices)
 
 
@@ -325,6 +340,69 @@ class Child:
             "baseline_render_median_s": statistics.median(base),
             "max_heatmap_error": max(errs)}
 
+    def _shows_column(self, q: int) -> bool:
+        s = self.win.model
+        return all(np.array_equal(self.win.views[sl].displayed_values(),
+                                  s.values(sl)[:, q], equal_nan=True) for sl in "AB")
+
+    def phase_steps(self) -> None:
+        from PySide6.QtCore import Qt
+        from PySide6.QtTest import QTest
+
+        win, s = self.win, self.win.model
+        s.set_pick(None)
+        s.set_scale_index(0)
+        win.slider.setFocus()
+        self.spin(0.3)
+        lat = []
+        for k in range(self.args.steps):
+            if s.scale_index >= s.n_columns() - 1:
+                s.set_scale_index(0)
+                self.spin(0.3)
+            want = s.scale_index + 1
+            t0 = time.perf_counter()
+            QTest.keyClick(win.slider, Qt.Key_Right)
+            self.spin_until(lambda: self.first_frame_after("A", t0) is not None and
+                            self.first_frame_after("B", t0) is not None, 10,
+                            f"the frames of step {k}")
+            if s.scale_index != want or not self._shows_column(want):
+                raise SystemExit(f"bench_viewer: step {k} shows the wrong scale")
+            lat.append(max(self.first_frame_after("A", t0), self.first_frame_after("B", t0)) - t0)
+            self.spin(0.3)
+        self.out["steps"] = {"n": len(lat), "latency_s": lat, "median_s": statistics.median(lat),
+                             "max_s": max(lat)}
+
+    def phase_burst(self) -> None:
+        from PySide6.QtCore import QCoreApplication, QEvent, Qt
+        from PySide6.QtGui import QKeyEvent
+
+        win, s = self.win, self.win.model
+        settle, drawn = [], []
+        for _run in range(self.args.bursts):
+            s.set_scale_index(0)
+            win.slider.setFocus()
+            self.spin(0.5)
+            t_first = time.perf_counter()
+            n0 = len(self.frames["A"]) + len(self.frames["B"])
+            for _k in range(BURST):
+                for et in (QEvent.KeyPress, QEvent.KeyRelease):
+                    QCoreApplication.postEvent(win.slider,
+                                               QKeyEvent(et, Qt.Key_Right, Qt.NoModifier))
+            t_last = time.perf_counter()
+            want = min(BURST, s.n_columns() - 1)
+            self.spin_until(lambda: s.scale_index == want and self._shows_column(want) and
+                            self.first_frame_after("A", t_last) is not None and
+                            self.first_frame_after("B", t_last) is not None, 30,
+                            "the end of the burst")
+            t_done = max(self.frames["A"][-1][0], self.frames["B"][-1][0], time.perf_counter()
+                         if False else 0.0)
+            self.drain()
+            settle.append(max(t_done, time.perf_counter()) - t_last)
+            drawn.append(len(self.frames["A"]) + len(self.frames["B"]) - n0)
+            _ = t_first
+        self.out["burst"] = {"presses": BURST, "settled_s": settle,
+                             "median_s": statistics.median(settle), "frames_drawn": drawn}
+
     def run(self) -> dict:
         self.setup()
         self.phase_load()
@@ -334,6 +412,8 @@ class Child:
             for kind in ("hks", "wks"):
                 self.phase_gaps(kind)
         self.phase_clicks()
+        self.phase_steps()
+        self.phase_burst()
         self.win.close()
         self.win.queue.wait(5.0)
         return self.out
@@ -492,6 +572,11 @@ def summarize(runs: list[dict], mach: dict, args) -> dict:
                       "baseline_render_median_s": med(runs, "clicks",
                                                       "baseline_render_median_s"),
                       "max_heatmap_error": max(r["clicks"]["max_heatmap_error"] for r in runs)}
+    summ["steps"] = {"median_s": med(runs, "steps", "median_s"),
+                     "max_all_s": [r["steps"]["max_s"] for r in runs]}
+    summ["burst"] = {"median_s": statistics.median(
+        [x for r in runs for x in r["burst"]["settled_s"]]),
+        "frames_drawn": [r["burst"]["frames_drawn"] for r in runs]}
     summ["raw_runs"] = runs
     return summ
 
@@ -533,6 +618,16 @@ def print_summary(s: dict) -> None:
           f"163,842 vertices")
     print(f"    until the GUI is idle again (picked view redrawn, descriptor plot): "
           f"median {ms(c['settled_median_s'])}")
+    print(f"  issue 11 targets (~12.5K vertices): click -> heatmap median "
+          f"{ms(c['median_s'])} ({'ok' if c['median_s'] <= CLICK_GOAL_11 else 'OVER'}, "
+          f"<= {ms(CLICK_GOAL_11)})")
+    st, bu = s["steps"], s["burst"]
+    print(f"    δ step (key -> both views drawn): median {ms(st['median_s'])} "
+          f"({'ok' if st['median_s'] <= STEP_GOAL else 'OVER'}, <= {ms(STEP_GOAL)}); "
+          f"max per run: " + ", ".join(ms(x) for x in st["max_all_s"]))
+    print(f"    burst of {BURST} presses settled after the last: median {ms(bu['median_s'])} "
+          f"({'ok' if bu['median_s'] <= BURST_GOAL else 'OVER'}, <= {ms(BURST_GOAL)}); "
+          f"frames drawn per burst (both views): {bu['frames_drawn']}")
 
 
 def main() -> None:
@@ -549,10 +644,21 @@ def main() -> None:
     ap.add_argument("--profile", action="store_true",
                     help="sample the GUI thread's stack (perturbs the figures a little) and "
                          "put the stacks seen during the largest gaps in the JSON")
+    ap.add_argument("--steps", type=int, default=20, help="single δ steps timed per run")
+    ap.add_argument("--bursts", type=int, default=3, help="bursts of 15 presses per run")
+    ap.add_argument("--large", action="store_true",
+                    help="the ~12.5K-vertex generated torus (bench/make_large.py --torus)")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--child-out", default=None, help=argparse.SUPPRESS)
     add_data_argument(ap)
     args = ap.parse_args()
+    if args.large and not args.mesh:
+        from make_large import bumpy_torus, write_ply
+
+        out = Path(tempfile.gettempdir()) / "dep_bench_torus_12500.ply"
+        if not out.is_file():
+            write_ply(out, *bumpy_torus())
+        args.mesh = str(out)
     args.mesh = str(Path(args.mesh or data_dir(args.data) / FAUST_MESH).resolve())
     args.mesh_b = str(Path(args.mesh_b).resolve()) if args.mesh_b else args.mesh
     if args.child:
@@ -575,7 +681,8 @@ def main() -> None:
             out = work / f"run-{r}.json"
             cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "--child-out",
                    str(out), "--mesh", args.mesh, "--mesh-b", args.mesh_b,
-                   "--clicks", str(args.clicks)] + (["--no-gaps"] if args.no_gaps else []) \
+                   "--clicks", str(args.clicks), "--steps", str(args.steps),
+                   "--bursts", str(args.bursts)] + (["--no-gaps"] if args.no_gaps else []) \
                 + (["--profile"] if args.profile else [])
             proc = subprocess.run(cmd, env=env, cwd=ROOT, check=False)
             if proc.returncode != 0 or not out.exists():

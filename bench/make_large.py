@@ -1,6 +1,7 @@
 """Generate the large benchmark mesh: a bumpy icosphere (issue 6), never committed as a file.
 
     python bench/make_large.py OUT.ply [--level 7] [--bumps 0.08]
+    python bench/make_large.py OUT.ply --torus [125x100]    # 12,500 vertices (issue 11)
 
 Level 7 has 10 * 4**7 + 2 = 163,842 vertices and 327,680 triangles: a stand-in for a
 scan (paper Section 7.3). The bumps (a sum of a few low-frequency spherical waves, fixed seed)
@@ -37,6 +38,35 @@ def bumpy_icosphere(level: int = 7, bumps: float = 0.08, seed: int = 0
     return V * (1.0 + bumps * w)[:, None], F
 
 
+def bumpy_torus(nu: int = 125, nv: int = 100, bumps: float = 0.06, seed: int = 0
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """A closed torus (R = 1, r = 0.35) of ``nu * nv`` vertices with low-frequency bumps: the
+    ~12.5K-vertex mesh of the viewer's responsiveness targets (issue 11).
+
+    Examples
+    --------
+    >>> V, F = bumpy_torus(20, 10)
+    >>> len(V), len(F)
+    (200, 400)
+    """
+    rng = np.random.default_rng(seed)
+    u = np.linspace(0, 2 * np.pi, nu, endpoint=False)
+    v = np.linspace(0, 2 * np.pi, nv, endpoint=False)
+    U, W = np.meshgrid(u, v, indexing="ij")
+    a, b = rng.uniform(0, 2 * np.pi, size=2)
+    r = 0.35 * (1 + bumps * (np.sin(3 * U + a) * np.cos(2 * W + b) + 0.5 * np.sin(5 * U)))
+    V = np.stack([(1 + r * np.cos(W)) * np.cos(U), (1 + r * np.cos(W)) * np.sin(U),
+                  r * np.sin(W)], axis=-1).reshape(-1, 3)
+    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
+    p00 = i * nv + j
+    p10 = ((i + 1) % nu) * nv + j
+    p01 = i * nv + (j + 1) % nv
+    p11 = ((i + 1) % nu) * nv + (j + 1) % nv
+    F = np.concatenate([np.stack([p00, p10, p11], -1).reshape(-1, 3),
+                        np.stack([p00, p11, p01], -1).reshape(-1, 3)])
+    return V, F.astype(np.int64)
+
+
 def write_ply(path: Path, V: np.ndarray, F: np.ndarray) -> None:
     """Binary little-endian PLY: float64 x, y, z; uchar-count int32 vertex_indices."""
     header = ("ply\nformat binary_little_endian 1.0\n"
@@ -57,8 +87,14 @@ def main(argv=None) -> int:
     ap.add_argument("out", type=Path)
     ap.add_argument("--level", type=int, default=7)
     ap.add_argument("--bumps", type=float, default=0.08)
+    ap.add_argument("--torus", nargs="?", const="125x100", default=None, metavar="NUxNV",
+                    help="a bumpy torus of NU x NV vertices instead (default 125x100)")
     args = ap.parse_args(argv)
-    V, F = bumpy_icosphere(args.level, args.bumps)
+    if args.torus:
+        nu, nv = (int(t) for t in args.torus.lower().split("x"))
+        V, F = bumpy_torus(nu, nv)
+    else:
+        V, F = bumpy_icosphere(args.level, args.bumps)
     write_ply(args.out, V, F)
     print(f"{args.out}: {len(V)} vertices, {len(F)} triangles")
     return 0

@@ -1,0 +1,74 @@
+"""The views' camera rules without Qt (app.model.camera): the up-axis guess on generated humans
+and quadrupeds, framing every vertex, occlusion and turning to show hidden points."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import meshgen
+from app.model import camera as cam
+
+
+def rotate_to(V, up_axis: str):
+    """The y-up shape turned so that its up is ``up_axis`` (a proper rotation)."""
+    if up_axis == "+y":
+        return V
+    if up_axis == "+z":   # y -> z, z -> -y
+        return V @ np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float)
+    if up_axis == "+x":   # y -> x, x -> -y
+        return V @ np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]], float)
+    raise ValueError(up_axis)
+
+
+def test_standing_humans_and_quadrupeds_are_upright():
+    V, F = meshgen.human()
+    assert cam.guess_up(V, F) == "+y"               # tallest axis
+    for axis in ("+z", "+x"):                        # SCAPE-style x-up, scans z-up
+        assert cam.guess_up(rotate_to(V, axis), F) == axis
+    Q, G = meshgen.quadruped()
+    ext = np.ptp(Q, axis=0)
+    assert ext[1] > ext[2] > ext[0]                  # longest along the body, not up
+    assert cam.guess_up(Q, G) == "+z"                # the longest-axis rule got this wrong
+    # the same animal in a y-up file (body along z): still upright
+    Qy = Q @ np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float)   # z -> y
+    assert cam.guess_up(Qy, G) == "+y"
+
+
+def test_a_flat_shape_is_seen_from_above():
+    V, F = meshgen.grid(8, 6)
+    assert cam.guess_up(V, F) == "+z"
+
+
+def test_both_views_look_from_one_direction():
+    V, _ = meshgen.human()
+    assert cam.view_direction(V, "+y").tolist() == [0.0, 0.0, 1.0]    # the front
+    Q, _ = meshgen.quadruped()
+    assert cam.view_direction(Q, "+z").tolist() == [-1.0, 0.0, 0.0]   # the side
+
+
+@pytest.mark.parametrize("aspect", [0.6, 1.0, 1.8])
+def test_frame_shows_every_vertex(aspect):
+    V, _ = meshgen.human()
+    V = V.copy()
+    V[V[:, 1] > 1.7, 1] += 0.4                       # a raised hand / a tall head
+    for up in ("+y", "+z", "-x"):
+        U = rotate_to(V, "+y")
+        d = cam.view_direction(U, up)
+        c = cam.frame(U, d, cam.axis_vector(up), aspect)
+        ndc = cam.project(U, c, aspect)
+        assert np.abs(ndc).max() <= 1.0              # nothing cropped
+        assert np.abs(ndc).max() > 0.85              # and not lost in the middle
+
+
+def test_occlusion_and_turning():
+    V, F = meshgen.box(size=(1, 1, 1), n=4)
+    front = int(np.argmin(np.linalg.norm(V - [0, 0, 0.5], axis=1)))    # +z face's centre
+    back = int(np.argmin(np.linalg.norm(V - [0, 0, -0.5], axis=1)))    # -z face's centre
+    c = cam.frame(V, [0, 0, 1], [0, 1, 0])
+    hidden = cam.occluded(V, F, c.position, V[[front, back]], tolerance=1e-6)
+    assert hidden.tolist() == [False, True]
+    turned = cam.turn_to_show(V, F, V[[back]], [0, 1, 0], prefer=[0, 0, 1], tolerance=1e-6)
+    assert not cam.occluded(V, F, turned.position, V[[back]], tolerance=1e-6).any()
+    assert float(turned.direction @ [0, 0, 1]) < 0.5   # it had to turn
+    with pytest.raises(ValueError):
+        cam.axis_vector("up")
