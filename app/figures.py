@@ -32,7 +32,11 @@ def render_view(view, size: tuple[int, int], transparent: bool = False) -> np.nd
     w, h = int(size[0]), int(size[1])
     p = pv.Plotter(off_screen=True, window_size=(w, h))
     try:
-        p.set_background(BACKGROUND[0], top=BACKGROUND[1])
+        if transparent:   # a plain background is what pyvista keys out
+            p.set_background("white")
+            p.ren_win.SetAlphaBitPlanes(1)
+        else:
+            p.set_background(BACKGROUND[0], top=BACKGROUND[1])
         surf = view.surface.copy(deep=True)
         mapper_range = view.actor.mapper.scalar_range
         actor = p.add_mesh(surf, scalars="values", cmap=view._shown_key[0] if view._shown_key
