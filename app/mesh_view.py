@@ -380,8 +380,6 @@ class MeshView(QWidget):
             self.bar.SetLabelFormat(tick_format(lo, hi, log))
         self.bar.SetTitle(title)
         self.bar.SetVisibility(values is not None)
-        if not same:
-            self.surface.Modified()
         self._shown_key = key
 
     def displayed_values(self) -> Optional[np.ndarray]:
