@@ -944,8 +944,9 @@ class MainWindow(QMainWindow):
                 marks.append(best[1])
             if truth and truth[0] == slot:
                 marks.append(truth[1])
-            if marks:
-                self.views[slot].turn_to_show(marks)
+            if marks:   # the current direction first: a view that shows them stays put
+                v = self.views[slot]
+                v.turn_to_show(marks, prefer=v.current_camera().direction)
 
     def set_linked_cameras(self, on: bool) -> None:
         """Rotate and zoom both views together, each keeping its own shape framed: the other
