@@ -72,6 +72,7 @@ class MainWindow(QMainWindow):
         self._following = False
         self._gt_source: Optional[dict] = None
         self._status_error: Optional[str] = None
+        self._showing_pick = False
         self._dir: Optional[str] = None
         self.last_message: Optional[tuple[str, str]] = None
         self._demo_pick: Optional[int] = None
@@ -846,11 +847,15 @@ class MainWindow(QMainWindow):
                 self.info.setText(f"<span style='color:#b00'>{self._status_error}</span>")
             elif s.show_map and s.correspondence is not None:
                 self.info.setText(self._map_status())
-            elif not self.queue.busy and any(s.meshes[x] is not None for x in SLOTS):
+            elif self._showing_pick or not self.info.text():
+                # the line described a pick that is gone: say what to do instead (other
+                # messages, e.g. a job's report, stay)
                 gt = f"Ground truth: {s.gt_label}. " if s.ground_truth is not None else ""
                 self.info.setText(f"{gt}Click a vertex to see its descriptor distances.")
+            self._showing_pick = False
             return
         self._status_error = None
+        self._showing_pick = True
         slot, i = s.pick
         p = s.meshes[slot].vertices[i]
         vals = s.values(slot)
