@@ -6,11 +6,18 @@ stays open with what was typed — nothing is lost.
 """
 from __future__ import annotations
 
-from typing import Optional
-
-from PySide6.QtCore import Qt
-from PySide6.QtWidgets import (QCheckBox, QComboBox, QDialog, QDialogButtonBox, QDoubleSpinBox,
-                               QFormLayout, QLabel, QLineEdit, QSpinBox, QWidget)
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QDialog,
+    QDialogButtonBox,
+    QDoubleSpinBox,
+    QFormLayout,
+    QLabel,
+    QLineEdit,
+    QSpinBox,
+    QWidget,
+)
 
 import dep_core
 
@@ -56,7 +63,7 @@ def shortcuts_html() -> str:
 class ValidatingDialog(QDialog):
     """A dialog whose OK runs :meth:`validate`; a ValueError/DepError keeps it open."""
 
-    def __init__(self, title: str, parent: Optional[QWidget] = None):
+    def __init__(self, title: str, parent: QWidget | None = None):
         super().__init__(parent)
         self.setWindowTitle(title)
         self.form = QFormLayout(self)
@@ -93,7 +100,7 @@ class ColourDialog(ValidatingDialog):
     LABELS = {"percentile": "Percentile clip", "minmax": "Minimum – maximum",
               "manual": "Manual"}
 
-    def __init__(self, settings: ColourSettings, parent: Optional[QWidget] = None):
+    def __init__(self, settings: ColourSettings, parent: QWidget | None = None):
         super().__init__("Colour range", parent)
         self.mode = QComboBox()
         for k, v in self.LABELS.items():
@@ -135,7 +142,7 @@ class ColourDialog(ValidatingDialog):
         self.vmax.setEnabled(m == "manual")
 
     @staticmethod
-    def _number(edit: QLineEdit, what: str) -> Optional[float]:
+    def _number(edit: QLineEdit, what: str) -> float | None:
         text = edit.text().strip()
         if not text:
             return None
@@ -155,7 +162,7 @@ class ColourDialog(ValidatingDialog):
 class GoToVertexDialog(ValidatingDialog):
     """Pick a vertex by its id: slot and 0-based index, checked against the mesh."""
 
-    def __init__(self, sizes: dict, slot: str = "A", parent: Optional[QWidget] = None):
+    def __init__(self, sizes: dict, slot: str = "A", parent: QWidget | None = None):
         super().__init__("Go to vertex", parent)
         self.sizes = sizes
         self.slot = QComboBox()
@@ -191,7 +198,7 @@ class FigureDialog(ValidatingDialog):
     """Size (and background) of an exported view image or animation."""
 
     def __init__(self, title: str, size: tuple[int, int], animation: bool = False,
-                 parent: Optional[QWidget] = None):
+                 parent: QWidget | None = None):
         super().__init__(title, parent)
         self.width = QSpinBox(minimum=16, maximum=8192, value=int(size[0]))
         self.height = QSpinBox(minimum=16, maximum=8192, value=int(size[1]))
@@ -215,5 +222,12 @@ class FigureDialog(ValidatingDialog):
                 "fps": self.fps.value()}
 
 
-__all__ = ["ColourDialog", "FigureDialog", "GoToVertexDialog", "SHORTCUTS", "ValidatingDialog",
-           "about_text", "shortcuts_html"]
+__all__ = [
+    "SHORTCUTS",
+    "ColourDialog",
+    "FigureDialog",
+    "GoToVertexDialog",
+    "ValidatingDialog",
+    "about_text",
+    "shortcuts_html",
+]

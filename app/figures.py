@@ -14,8 +14,8 @@ an existing file as it was.
 from __future__ import annotations
 
 import io
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 import pyvista as pv

@@ -8,8 +8,6 @@ coloured by A's checkerboard pattern — or, with a ground truth, by the match's
 """
 from __future__ import annotations
 
-from typing import Optional
-
 import numpy as np
 import pyvista as pv
 from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
@@ -54,7 +52,7 @@ class PairsWindow(QWidget):
     """A top-level window: both meshes in one scene, lines between matched pairs."""
 
     def __init__(self, mesh_a, mesh_b, target, label: str, n_lines: int = 60,
-                 error: Optional[np.ndarray] = None, parent=None, up=None, direction=None):
+                 error: np.ndarray | None = None, parent=None, up=None, direction=None):
         super().__init__(parent)
         from PySide6.QtCore import Qt
 
@@ -76,7 +74,7 @@ class PairsWindow(QWidget):
         self.lines = pair_lines(va, vb, target, self.sample, offset)
         self.plotter = QtInteractor(self, auto_update=False)
         self.plotter.set_background(BACKGROUND[0], top=BACKGROUND[1])
-        faces = lambda f: np.hstack([np.full((len(f), 1), 3), f]).ravel()  # noqa: E731
+        faces = lambda f: np.hstack([np.full((len(f), 1), 3), f]).ravel()
         self.plotter.add_mesh(pv.PolyData(va, faces(mesh_a.faces)), color="#c9ced6",
                               specular=0.1, reset_camera=False)
         self.plotter.add_mesh(pv.PolyData(vb + offset, faces(mesh_b.faces)), color="#c9ced6",
@@ -107,7 +105,7 @@ class PairsWindow(QWidget):
         lay.addWidget(self.plotter.interactor, 1)
         self.plotter.render()
 
-    def closeEvent(self, event) -> None:  # noqa: N802 - Qt API
+    def closeEvent(self, event) -> None:
         try:
             self.plotter.close()
         except Exception:

@@ -10,14 +10,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import meshgen
 import numpy as np
 import pytest
-from PySide6.QtCore import QEvent, QMimeData, QPoint, QPointF, Qt, QTimer, QUrl
+from PySide6.QtCore import QEvent, QMimeData, QPointF, Qt, QUrl
 from PySide6.QtGui import QDropEvent, QKeyEvent
 from PySide6.QtWidgets import QApplication
 
 import dep_core
-import meshgen
 from app.model import ColourSettings, Parameters
 
 pytestmark = pytest.mark.gui

@@ -2,10 +2,10 @@
 and quadrupeds, framing every vertex, occlusion and turning to show hidden points."""
 from __future__ import annotations
 
+import meshgen
 import numpy as np
 import pytest
 
-import meshgen
 from app.model import camera as cam
 
 

@@ -348,6 +348,22 @@ def turn_to_show(vertices: np.ndarray, faces: np.ndarray, points, up, prefer,
     return best
 
 
-__all__ = ["AXIS_PREFERENCE", "Camera", "UP_CHOICES", "VIEW_ANGLE", "axis_name", "axis_vector",
-           "candidate_directions", "frame", "guess_up", "occluded", "project", "resolve_up",
-           "rest_margins", "turn_to_show", "vertex_areas", "vertex_normals", "view_direction"]
+__all__ = [
+    "AXIS_PREFERENCE",
+    "UP_CHOICES",
+    "VIEW_ANGLE",
+    "Camera",
+    "axis_name",
+    "axis_vector",
+    "candidate_directions",
+    "frame",
+    "guess_up",
+    "occluded",
+    "project",
+    "resolve_up",
+    "rest_margins",
+    "turn_to_show",
+    "vertex_areas",
+    "vertex_normals",
+    "view_direction",
+]

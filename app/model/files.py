@@ -314,6 +314,15 @@ def read_session(path) -> Session:
     return parse_session(text, str(path), where=path)
 
 
-__all__ = ["FileFormatError", "SESSION_FORMAT", "SESSION_VERSION", "Session", "landmarks_csv",
-           "parse_landmarks", "parse_session", "read_landmarks", "read_session",
-           "session_json"]
+__all__ = [
+    "SESSION_FORMAT",
+    "SESSION_VERSION",
+    "FileFormatError",
+    "Session",
+    "landmarks_csv",
+    "parse_landmarks",
+    "parse_session",
+    "read_landmarks",
+    "read_session",
+    "session_json",
+]
