@@ -147,3 +147,78 @@ def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: Optional
     finally:
         numba.set_num_threads(old_threads)
     return out, float(row_max.max()) if n else 0.0
+
+
+
+@njit(cache=True, nogil=True)
+def _sssp_until(indptr, indices, weights, src, dist, h, want, n_want):
+    """_sssp, stopped once the ``n_want`` vertices with ``want`` set are settled (their
+    distances are then final and equal to a full run's: the same pops in the same order)."""
+    dist[:] = np.inf
+    dist[src] = 0.0
+    size = _push(h, 0, 0.0, src)
+    while size > 0 and n_want > 0:
+        d = h[0]
+        u = int(h[1])
+        size = _pop(h, size)
+        if d > dist[u]:
+            continue
+        if want[u]:
+            want[u] = False
+            n_want -= 1
+            if n_want == 0:
+                break
+        for k in range(indptr[u], indptr[u + 1]):
+            v = indices[k]
+            nd = d + weights[k]
+            if nd < dist[v]:
+                dist[v] = nd
+                size = _push(h, size, nd, v)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _pairs(indptr, indices, weights, sources, starts, targets, out, n_parts):
+    """out[k] = distance from sources[s] to targets[k], k in starts[s]:starts[s + 1]."""
+    n = indptr.shape[0] - 1
+    m = sources.shape[0]
+    cap = indices.shape[0] + 1
+    for p in prange(n_parts):
+        lo = (m * p) // n_parts
+        hi = (m * (p + 1)) // n_parts
+        dist = np.empty(n, dtype=np.float64)
+        h = np.empty(2 * cap, dtype=np.float64)
+        want = np.zeros(n, dtype=np.bool_)
+        for s in range(lo, hi):
+            n_want = 0
+            for k in range(starts[s], starts[s + 1]):
+                t = targets[k]
+                if not want[t]:
+                    want[t] = True
+                    n_want += 1
+            _sssp_until(indptr, indices, weights, sources[s], dist, h, want, n_want)
+            for k in range(starts[s], starts[s + 1]):
+                out[k] = dist[targets[k]]
+                want[targets[k]] = False  # unreachable targets stay set: clear them
+
+
+def dijkstra_pairs(graph: sp.csr_matrix, rows: np.ndarray, cols: np.ndarray,
+                   jobs: Optional[int] = None) -> np.ndarray:
+    """Entries ``(rows[k], cols[k])`` of :func:`all_pairs_dijkstra`'s matrix in float64 (its
+    float32 matrix is exactly them rounded to nearest), each source's run stopped as soon as
+    its targets are settled."""
+    g = sp.csr_matrix(graph)
+    rows = np.asarray(rows, dtype=np.int64)
+    cols = np.asarray(cols, dtype=np.int64)
+    out = np.empty(len(rows), dtype=np.float64)
+    if len(rows) == 0:
+        return out
+    order = np.argsort(rows, kind="stable")
+    sources, first = np.unique(rows[order], return_index=True)
+    starts = np.append(first, len(rows)).astype(np.int64)
+    jobs = default_jobs() if jobs is None else max(1, int(jobs))
+    res = np.empty(len(rows), dtype=np.float64)
+    _pairs(g.indptr.astype(np.int64), g.indices.astype(np.int64), g.data.astype(np.float64),
+           sources, starts, np.ascontiguousarray(cols[order]), res,
+           min(jobs, len(sources)))
+    out[order] = res
+    return out

@@ -120,6 +120,27 @@ def geodesic_distances(mesh: Mesh, method: str = "dijkstra", *, float64: bool = 
     return g, float(diam)
 
 
+def exact_distances(mesh: Mesh, method: str = "dijkstra", jobs: Optional[int] = None):
+    """``(rows, cols) -> float64 array``: those entries of ``geodesic_distances(mesh, method)``
+    before their rounding to float32 (for :func:`dep_core.dep.dep_descriptor`'s
+    ``exact_distances``), or None where they cannot be recomputed on their own (heat, exact).
+
+    Examples
+    --------
+    >>> import numpy as np, dep_core
+    >>> m = dep_core.mesh_from_arrays([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
+    >>> d = exact_distances(m)(np.array([1, 2]), np.array([2, 0]))
+    >>> bool((d.astype(np.float32) == geodesic_distances(m)[[1, 2], [2, 0]]).all())
+    True
+    """
+    if method != "dijkstra":
+        return None
+    from ._dijkstra import dijkstra_pairs
+
+    graph = mesh.edge_graph
+    return lambda rows, cols: dijkstra_pairs(graph, rows, cols, jobs)
+
+
 def _symmetrise_inplace(g: np.ndarray) -> None:
     n = g.shape[0]
     step = 512

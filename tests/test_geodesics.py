@@ -8,8 +8,8 @@ from scipy.sparse.csgraph import dijkstra
 from meshgen import bumpy_sphere, icosphere, square_grid, two_components
 
 from dep_core.errors import Cancelled, MemoryBudgetError, ParameterError
-from dep_core.geodesics import (check_budget, estimate_bytes, geodesic_distances,
-                                memory_budget, parse_size)
+from dep_core.geodesics import (check_budget, estimate_bytes, exact_distances,
+                                geodesic_distances, memory_budget, parse_size)
 from dep_core.mesh import mesh_from_arrays
 
 
@@ -52,6 +52,19 @@ def test_jobs_do_not_change_the_result(sphere):
     one = geodesic_distances(sphere, float64=True, jobs=1)
     two = geodesic_distances(sphere, float64=True, jobs=2)
     np.testing.assert_array_equal(one, two)
+
+
+def test_exact_distances_are_the_float64_originals_of_the_float32_ones():
+    mesh = mesh_from_arrays(*two_components(2))  # inf across components too
+    g64, g32 = geodesic_distances(mesh, float64=True), geodesic_distances(mesh)
+    rng = np.random.default_rng(0)
+    i, j = rng.integers(0, mesh.n_vertices, (2, 500))
+    i[:3], j[:3] = 7, [7, 300, 7]  # the source itself, another component, a repeat
+    got = exact_distances(mesh, jobs=2)(i, j)
+    assert got.dtype == np.float64 and np.array_equal(got, g64[i, j])
+    assert np.array_equal(got.astype(np.float32), g32[i, j])  # rounded to nearest
+    assert exact_distances(mesh)(np.zeros(0, int), np.zeros(0, int)).shape == (0,)
+    assert exact_distances(mesh, "heat") is None and exact_distances(mesh, "exact") is None
 
 
 def test_components_are_infinitely_far():
