@@ -25,6 +25,22 @@ def finite_max(a):
     return best.max() if n else 0.0
 
 
+@njit(cache=True, nogil=True, parallel=True)
+def finite_row_max(a):
+    """Largest finite entry of each row of a 2-D array (0 if none)."""
+    n = a.shape[0]
+    best = np.zeros(n, dtype=np.float64)
+    for i in prange(n):
+        m = 0.0
+        row = a[i]
+        for j in range(row.shape[0]):
+            x = row[j]
+            if x > m and x < np.inf:
+                m = x
+        best[i] = m
+    return best
+
+
 # --- dense masked product, scale-major layout -----------------------------------------------
 #
 # Y[q, i] = sum_j [G[i, j] <= thr[q]] * (1 - G[i, j] / diam) * X[q, j]
@@ -118,18 +134,31 @@ def _bucket(x, thr):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def count_buckets(g, thr_scales):
-    """counts[i, q] = number of j with thr[q-1] < G[i, j] <= thr[q] (thr ascending)."""
+def count_buckets(g, thr_scales, ties, other_thr32, per_step, step):
+    """counts[i, q] = number of j with thr[q-1] < G[i, j] <= thr[q] (thr ascending).
+
+    If ``ties`` has n entries, also ties[i] = the number of entries of row i equal to one of
+    ``thr_scales`` (float32 values here) or of the sorted float32 ``other_thr32`` (see
+    :func:`_row_ties` for ``per_step``, ``step``): the tie search rides on this pass."""
     n = g.shape[0]
     nq = thr_scales.shape[0]
     top = thr_scales[nq - 1]
+    find = ties.shape[0] == n
     counts = np.zeros((n, nq), dtype=np.int64)
     for i in prange(n):
         row = g[i]
+        t = 0
         for j in range(n):
             x = row[j]
             if x <= top:
-                counts[i, _bucket(x, thr_scales)] += 1
+                b = _bucket(x, thr_scales)
+                counts[i, b] += 1
+                if find and x == thr_scales[b]:
+                    t += 1
+        if find:
+            if other_thr32.shape[0] > 0:
+                t += _row_ties(row, other_thr32, per_step, step)
+            ties[i] = t
     return counts
 
 
@@ -166,6 +195,107 @@ def prefix_product(indptr, ends, cols, weights, x, y):
             for k in range(lo, ends[q, i]):
                 s += weights[k] * xq[cols[k]]
             y[q, i] = s
+
+
+# --- float32 distances at exactly a threshold ------------------------------------------------
+#
+# The float32 path tests G32 <= T32 with T32 = the float32 nearest to the float64 threshold T.
+# Rounding is monotone, so this keeps every pair with G64 <= T and drops every pair with
+# G32 > T32; it can only be wrong for a pair with G32 == T32 exactly (G64 in T32's rounding
+# interval, on either side of T). Those "tie" entries are few (FAUST, DEP100: 190 of 47 M) but
+# a wrong one can move a whole column (through rho), so dep.py settles them from float64
+# values. Finding them rides on count_buckets' pass over G (or takes one of its own), kept
+# about as cheap as reading G: the sparse scales' ties come with the bucket search; a few
+# other thresholds are compared with directly (the row is in L1 by then); many, when they lie
+# on a grid k * diam / L, are filtered with a branch-free float32 test (an entry within
+# 2.5e-7, relative, of a grid point; 8 lanes wide), then the few candidate rows checked.
+
+#: up to this many distinct thresholds (or if they lie on no grid), compare every entry with
+#: each of them; above, with a grid, the grid filter
+DIRECT_TIES = 6
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _is_threshold(x, thr32):
+    """True iff the float32 ``x`` equals one of the sorted float32 thresholds."""
+    k = _bucket(x, thr32)
+    return k < thr32.shape[0] and thr32[k] == x
+
+
+@njit(cache=True, nogil=True, boundscheck=False, fastmath={"reassoc", "contract"})
+def _row_ties(row, thr32, per_step, step):
+    """The number of entries of ``row`` equal to one of the sorted float32 thresholds.
+
+    With more than DIRECT_TIES thresholds and ``step`` > 0, each threshold must be the float32
+    of a float64 within 1e-12 (relative) of a multiple k * step of a grid (k <= 2000;
+    ``per_step`` = 1 / step): entries farther than 2.5e-7 from the grid are not searched."""
+    nt = thr32.shape[0]
+    m = row.shape[0]
+    one = np.float32(1.0)
+    zero = np.float32(0.0)
+    # float32 counts (exact below 2^24; reassociable, so the loops vectorise 8 lanes wide,
+    # where numba's integer sums widen to int64); contraction only sharpens the filter
+    c = zero
+    if nt <= DIRECT_TIES or step <= 0.0:
+        for q in range(nt):
+            t = thr32[q]
+            for j in range(m):
+                c += one if row[j] == t else zero
+        return int(c)
+    lo = thr32[0]
+    hi = thr32[nt - 1]
+    ps = np.float32(per_step)
+    st = np.float32(step)
+    half = np.float32(0.5)
+    tol = np.float32(2.5e-7)  # > 3 * 2^-24: T32's distance to the grid plus float32 rounding
+    for j in range(m):  # the grid filter, branch-free (vectorised)
+        x = row[j]
+        d = abs(x - np.floor(x * ps + half) * st)
+        c += one if (d <= x * tol) & (x >= lo) & (x <= hi) else zero
+    if c == zero:
+        return 0
+    k = 0  # a few rows: the exact test of the candidates
+    for j in range(m):
+        x = row[j]
+        if (x >= lo and x <= hi and abs(x - np.floor(x * ps + half) * st) <= x * tol
+                and _is_threshold(x, thr32)):
+            k += 1
+    return k
+
+
+@njit(cache=True, nogil=True, parallel=True, boundscheck=False)
+def threshold_tie_counts(g, thr32, per_step, step):
+    """Per row, the number of entries equal to one of the sorted float32 thresholds
+    (:func:`_row_ties`); for when no :func:`count_buckets` pass is made."""
+    n = g.shape[0]
+    counts = np.zeros(n, dtype=np.int64)
+    for i in prange(n):
+        counts[i] = _row_ties(g[i], thr32, per_step, step)
+    return counts
+
+
+@njit(cache=True, nogil=True, parallel=True, boundscheck=False, fastmath={"contract"})
+def threshold_ties(g, rows, offsets, thr32, per_step, step, cols):
+    """The columns j of the entries of ``rows`` equal to a threshold, row a's at
+    ``cols[offsets[a]:offsets[a + 1]]`` (offsets from the tie counts). ``per_step``, ``step``:
+    a grid of all the thresholds as in :func:`_row_ties` (``step`` = 0: none)."""
+    lo = thr32[0]
+    hi = thr32[thr32.shape[0] - 1]
+    ps = np.float32(per_step)
+    st = np.float32(step)
+    half = np.float32(0.5)
+    tol = np.float32(2.5e-7)
+    for a in prange(rows.shape[0]):
+        row = g[rows[a]]
+        k = offsets[a]
+        for j in range(row.shape[0]):
+            x = row[j]
+            if x >= lo and x <= hi:
+                if step > 0.0 and abs(x - np.floor(x * ps + half) * st) > x * tol:
+                    continue
+                if _is_threshold(x, thr32):
+                    cols[k] = j
+                    k += 1
 
 
 @njit(cache=True, nogil=True, parallel=True)

@@ -160,10 +160,31 @@ SPARSE_FRACTION = 0.12
 MAX_STEPS = 300
 
 
+class _Exclusions:
+    """Pairs (i, j) that a group's float32 ball test keeps at scale k but that lie outside the
+    float64 ball (see :class:`_TieSearch`): their terms are taken back out of each product.
+    ``weight`` is the relation value the product kernel used for the pair."""
+
+    def __init__(self, k, i, j, weight, width):
+        self.k, self.i, self.j, self.weight = k, i, j, weight
+        self.width = width
+
+    def apply(self, y, x, active):
+        """y[a] -= weight * x[a, j] at row i, for the pairs of the active scales (y, x in the
+        order of ``active``)."""
+        pos = np.full(self.width, -1, dtype=np.int64)
+        pos[active] = np.arange(len(active))
+        a = pos[self.k]
+        sel = a >= 0
+        a = a[sel]
+        np.subtract.at(y, (a, self.i[sel]),
+                       self.weight[sel] * x[a, self.j[sel]].astype(np.float64))
+
+
 class _DenseProduct:
     """x (W, N) -> D_δ x for a group of dense scales, one pass over G."""
 
-    def __init__(self, g, inv_diam, thr_abs, float64):
+    def __init__(self, g, inv_diam, thr_abs, float64, exclude=None):
         from . import _kernels
 
         self.g = g
@@ -173,23 +194,33 @@ class _DenseProduct:
         self.thr = np.asarray(thr_abs, dtype=self.dtype)
         self._f = _kernels.masked_product
         self.width = len(self.thr)
+        self.exclude = None
+        if exclude is not None and len(exclude[0]):
+            k, i, j = exclude  # the kernel's weight: 1 − G·(1/diam) in the matrix's dtype
+            wgt = (self.dtype(1) - g[i, j] * self.inv_diam[0]).astype(np.float64)
+            self.exclude = _Exclusions(k, i, j, wgt, self.width)
 
     def __call__(self, x, active):
         thr = np.ascontiguousarray(self.thr[active])
         xx = np.ascontiguousarray(x, dtype=self.dtype)
         y = np.empty((len(thr), self.g.shape[0]), dtype=np.float64)
         self._f(self.g, self.inv_diam, thr, xx, y)
+        if self.exclude is not None:
+            self.exclude.apply(y, xx, active)
         return y
 
 
 class _SparseProduct:
     """x (W, N) -> D_δ x for the small scales, on a copy of the near pairs grouped by shell."""
 
-    def __init__(self, g, inv_diam, thr_abs):
+    def __init__(self, g, inv_diam, thr_abs, tie_search=None):
         from . import _kernels
 
         thr_abs = np.ascontiguousarray(thr_abs, dtype=np.float64)  # ascending
-        counts = _kernels.count_buckets(g, thr_abs)  # (N, Q): pairs per scale shell
+        # (N, Q): pairs per scale shell; on the way, the tie counts of _tie_search's rows
+        ties, other, per_step, step = tie_search or (np.zeros(0, dtype=np.int64),
+                                                     np.zeros(0, dtype=np.float32), 0.0, 0.0)
+        counts = _kernels.count_buckets(g, thr_abs, ties, other, per_step, step)
         n = g.shape[0]
         row_len = counts.sum(axis=1)
         self.indptr = np.zeros(n + 1, dtype=np.int64)
@@ -203,11 +234,23 @@ class _SparseProduct:
                               self.weights)
         self._f = _kernels.prefix_product
         self.width = len(thr_abs)
+        self.exclude = None
+        self._g, self._inv_diam = g, inv_diam
+
+    def exclude_pairs(self, exclude):
+        """Take the pairs (k, i, j) back out of scale k's products."""
+        k, i, j = exclude
+        if len(k):
+            wgt = 1.0 - self._g[i, j].astype(np.float64) * self._inv_diam  # fill_buckets'
+            self.exclude = _Exclusions(k, i, j, wgt, self.width)
 
     def __call__(self, x, active):
         ends = np.ascontiguousarray(self.ends[active])
         y = np.empty((len(active), len(self.indptr) - 1), dtype=np.float64)
-        self._f(self.indptr, ends, self.cols, self.weights, np.ascontiguousarray(x), y)
+        xx = np.ascontiguousarray(x)
+        self._f(self.indptr, ends, self.cols, self.weights, xx, y)
+        if self.exclude is not None:
+            self.exclude.apply(y, xx, active)
         return y
 
 
@@ -246,6 +289,104 @@ class _LanczosState:
             self.basis[j + 1] = z / bnorm
         self.m = j + 1
         return bnorm
+
+
+#: scales on a grid k / L with L up to this use the fast tie filter (see _kernels)
+_GRID_MAX = 2000
+#: float64 distances are asked for this many rows' ties at a time (cancel is checked between)
+_EXACT_ROWS = 512
+
+
+def _grid_step(scales) -> int:
+    """The smallest L <= _GRID_MAX with every δ = k / L (to 1e-12), or 0 if there is none."""
+    s = np.asarray(scales, dtype=np.float64)
+    lv = np.arange(1, _GRID_MAX + 1, dtype=np.float64)[:, None]
+    k = np.rint(s[None, :] * lv)
+    ok = np.all((k >= 1) & (np.abs(s[None, :] * lv - k) <= 1e-12 * k), axis=1)
+    return int(np.argmax(ok)) + 1 if ok.any() else 0
+
+
+class _TieSearch:
+    """Where the float32 ball test G32 <= T32 may be wrong, and the pairs it keeps wrongly.
+
+    T32 is the float32 nearest to the float64 threshold T. Rounding is monotone, so the test
+    is exact except for an entry with G32 == T32, whose float64 distance may lie on either side
+    of T (a rare pair; but at a small scale, where the leading eigenvector is concentrated, one
+    such pair can move ρ and with it the whole column by more than 1e-6). Those entries are
+    counted per row in one pass over G (count_buckets' if there are sparse scales, else one of
+    their own), listed, and settled by their float64 values ``exact_distances(i, j)``; a value
+    that does not round to the float32 entry is not its original and is ignored.
+    """
+
+    def __init__(self, g, uniq, thr_abs, diam, sparse):
+        self.g, self.uniq, self.thr_abs, self.diam = g, uniq, thr_abs, diam
+        self.thr32 = thr_abs.astype(np.float32)
+        self.counts = np.zeros(g.shape[0], dtype=np.int64)
+        dense = ~sparse
+        self.other = np.unique(self.thr32[dense])  # the sparse ones come with the buckets
+        big = _grid_step(uniq[dense]) if dense.any() else 0
+        self.per_step, self.step = (big / diam, diam / big) if big else (0.0, 0.0)
+
+    def bucket_args(self):
+        """count_buckets' arguments to fill ``counts`` on its pass."""
+        return self.counts, self.other, self.per_step, self.step
+
+    def count_alone(self):
+        from . import _kernels
+
+        self.counts[:] = _kernels.threshold_tie_counts(self.g, self.other, self.per_step,
+                                                       self.step)
+
+    def exclusions(self, exact_distances, rep):
+        """(q, i, j): the pairs kept at scale q (an index into uniq) that lie outside it."""
+        from . import _kernels
+
+        g, counts, thr32 = self.g, self.counts, self.thr32
+        empty = (np.zeros(0, dtype=np.int64),) * 3
+        rows = np.flatnonzero(counts)
+        if rows.size == 0:
+            return empty
+        offsets = np.zeros(rows.size + 1, dtype=np.int64)
+        np.cumsum(counts[rows], out=offsets[1:])
+        cols = np.empty(int(offsets[-1]), dtype=np.int64)
+        big = _grid_step(self.uniq)
+        per_step, step = (big / self.diam, self.diam / big) if big else (0.0, 0.0)
+        _kernels.threshold_ties(g, rows, offsets, np.unique(thr32), per_step, step, cols)
+        ii = np.repeat(rows, counts[rows])
+        x = g[ii, cols]
+        exact = np.empty(len(ii), dtype=np.float64)
+        for a in range(0, rows.size, _EXACT_ROWS):  # chunks: responsive to cancel
+            rep.check()
+            k0, k1 = offsets[a], offsets[min(a + _EXACT_ROWS, rows.size)]
+            exact[k0:k1] = exact_distances(ii[k0:k1], cols[k0:k1])
+        own = exact.astype(np.float32) == x
+        lo = np.searchsorted(thr32, x, side="left")  # the scales whose T32 is x: lo..hi-1
+        hi = np.searchsorted(thr32, x, side="right")
+        out = [], [], []
+        for q in range(len(self.uniq)):  # usually one scale per entry
+            sel = own & (lo <= q) & (q < hi) & (exact > self.thr_abs[q])
+            for part, v in zip(out, (np.full(int(sel.sum()), q), ii[sel], cols[sel])):
+                part.append(v)
+        return tuple(np.concatenate(p).astype(np.int64) for p in out)
+
+
+def _exact_diameter(g, exact_distances):
+    """The float64 diameter from float32 distances and their float64 values: the largest
+    finite float64 distance is among the entries at the float32 maximum (rounding is
+    monotone)."""
+    from . import _kernels
+
+    row_max = _kernels.finite_row_max(g)
+    top = float(row_max.max()) if row_max.size else 0.0
+    if not top > 0.0:
+        raise ParameterError("the distance matrix has no positive finite entry (diameter 0)")
+    rows = np.flatnonzero(row_max == top)
+    a, j = np.nonzero(g[rows] == np.float32(top))
+    i = rows[a]
+    exact = np.asarray(exact_distances(i, j), dtype=np.float64)
+    if not (exact.astype(np.float32) == np.float32(top)).all():
+        return top
+    return float(exact.max())
 
 
 def _lanczos_group(product, sqrt_w, b, c, r_fixed, tol_rho, tol_solve, rep, on_done,
@@ -314,7 +455,9 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
                    c: float = DEFAULT_C, f0=None, *, diameter: Optional[float] = None,
                    float64: Optional[bool] = None, jobs: Optional[int] = None,
                    progress=None, cancel=None,
-                   on_column: Optional[Callable[[int, np.ndarray], None]] = None) -> np.ndarray:
+                   on_column: Optional[Callable[[int, np.ndarray], None]] = None,
+                   exact_distances: Optional[Callable[[np.ndarray, np.ndarray],
+                                                      np.ndarray]] = None) -> np.ndarray:
     """The DEP descriptor of every vertex at every scale (Algorithm 1), fast.
 
     Parameters
@@ -342,6 +485,14 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
         ``progress(fraction, stage)``; ``cancel()`` True raises :class:`Cancelled`.
     on_column : callable, optional
         ``on_column(q, values)`` as soon as column q is final.
+    exact_distances : callable, optional
+        For float32 ``distances`` rounded from float64 ones: ``exact_distances(i, j)``
+        returns the float64 entries (i[k], j[k]) (:func:`dep_core.geodesics.exact_distances`
+        recomputes them for Dijkstra). The float32 path then asks for the few entries whose
+        float32 value is a ball threshold's, so that its balls are exactly the float64 ones,
+        and (without ``diameter``) for those at the float32 maximum, for the float64
+        diameter. Float64 ``distances`` in the float32 mode are their own. Without it a pair
+        within a float32 rounding of δ·diam may fall on the wrong side of the ball.
 
     Returns
     -------
@@ -364,6 +515,11 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
     c = validate_c(c)
     if float64 is None:
         float64 = g.dtype == np.float64
+    if diameter is None and g.dtype == np.float64:
+        diameter = finite_diameter(g)  # before any rounding to float32
+    if not float64 and g.dtype == np.float64 and exact_distances is None:
+        g_in = g
+        exact_distances = lambda i, j: g_in[i, j]  # noqa: E731 (its own float64 original)
     if float64 and g.dtype != np.float64:
         g = g.astype(np.float64)
     if not float64 and g.dtype != np.float32:
@@ -371,12 +527,21 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
     g = np.ascontiguousarray(g)
     n = g.shape[0]
     rep = Reporter(progress, cancel)
-    diam = float(diameter) if diameter is not None else finite_diameter(g)
+    if float64:
+        exact_distances = None  # float64 balls are exact already
+    if diameter is not None:
+        diam = float(diameter)
+    elif exact_distances is not None:
+        diam = _exact_diameter(g, exact_distances)
+    else:
+        diam = finite_diameter(g)
     inv_diam = 1.0 / diam
     uniq = np.unique(np.asarray(scales))
     # thresholds on raw distances; the tiny relative slack keeps a pair at exactly δ·diam
-    # (inclusive) in, whatever the rounding of G / diam
+    # (inclusive) in, whatever the rounding of G / diam. The float32 path tests G32 <= T32,
+    # T32 = the float32 nearest to T, in the dense and the sparse part alike.
     thr_abs = ball_threshold(uniq, diam, g.dtype)
+    thr_use = thr_abs if float64 else thr_abs.astype(np.float32).astype(np.float64)
     columns_of = {float(s): [q for q, t in enumerate(scales) if t == s] for s in uniq}
     out = np.empty((n, len(scales)))
     tol_rho, tol_solve = (1e-13, 1e-13) if float64 else (1e-7, 1e-9)
@@ -393,14 +558,31 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
     try:
         frac = _kernels.sample_fractions(g, rows, thr_abs)
         sparse = frac <= SPARSE_FRACTION
+        search = (_TieSearch(g, uniq, thr_abs, diam, sparse)
+                  if exact_distances is not None else None)
         groups = []
         if sparse.any():
             idx = np.flatnonzero(sparse)
-            groups.append((idx, _SparseProduct(g, inv_diam, thr_abs[idx]),
+            groups.append((idx, _SparseProduct(g, inv_diam, thr_use[idx],
+                                               search and search.bucket_args()),
                            float(frac[idx].sum())))
+        elif search is not None:
+            search.count_alone()
+        ties = search.exclusions(exact_distances, rep) if search is not None else None
+
+        def excluded(idx):  # the tie pairs of the scales idx, scale numbered within idx
+            local = np.full(len(uniq), -1, dtype=np.int64)
+            local[idx] = np.arange(len(idx))
+            k = local[ties[0]]
+            sel = k >= 0
+            return k[sel], ties[1][sel], ties[2][sel]
+
+        if ties is not None and sparse.any():
+            groups[0][1].exclude_pairs(excluded(groups[0][0]))
         if (~sparse).any():
             idx = np.flatnonzero(~sparse)
-            groups.append((idx, _DenseProduct(g, inv_diam, thr_abs[idx], float64),
+            groups.append((idx, _DenseProduct(g, inv_diam, thr_use[idx], float64,
+                                              None if ties is None else excluded(idx)),
                            float(len(idx))))
         total = sum(cost for _, _, cost in groups)
         start = 0.0

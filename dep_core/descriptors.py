@@ -327,7 +327,7 @@ def _cached_geodesics(mesh, spec, cache, jobs, rep, timings):
 
 
 def _distance_descriptor(mesh, spec, distances, diameter, jobs, rep, on_column, timings):
-    from .geodesics import geodesic_distances
+    from .geodesics import exact_distances, geodesic_distances
 
     if distances is None:
         t0 = time.perf_counter()
@@ -338,9 +338,13 @@ def _distance_descriptor(mesh, spec, distances, diameter, jobs, rep, on_column, 
     t0 = time.perf_counter()
     sub = rep.sub(0.6, 1.0)
     if spec.kind == "dep":
+        # the distances are spec.geodesic's for this mesh (the cache key says so): their
+        # float64 values settle the pairs at exactly a ball threshold in float32
+        exact = None if spec.float64 else exact_distances(mesh, spec.geodesic, jobs)
         values = _dep.dep_descriptor(distances, mesh.areas, spec.scales, spec.c,
                                      diameter=diameter, float64=spec.float64, jobs=jobs,
-                                     progress=sub, on_column=on_column)
+                                     progress=sub, on_column=on_column,
+                                     exact_distances=exact)
     else:
         fn = {"onestep": _dep.one_step, "agd": _dep.agd, "d": _dep.raw_d}[spec.kind]
         values = fn(distances, mesh.areas, spec.scales, progress=sub, diameter=diameter)

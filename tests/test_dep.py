@@ -30,6 +30,16 @@ def jittered_grid():
     return mesh_from_arrays(V, F, "grid")
 
 
+def graded_strip(seed):
+    # irregular: a 40 x 30 vertex strip whose cells shrink toward one end (x^2.5: triangle
+    # areas over four orders of magnitude), bent and jittered
+    V, F = grid(39, 29, 3.0, 1.0)
+    V[:, 0] = 3.0 * (V[:, 0] / 3.0) ** 2.5
+    V[:, 2] = 0.4 * np.sin(2 * V[:, 0]) * V[:, 1]
+    V = V + 0.003 * np.random.default_rng(seed).standard_normal(V.shape)
+    return mesh_from_arrays(V, F, f"strip{seed}")
+
+
 MESHES = {
     "bumpy": lambda: bumpy_sphere(3),
     "torus": lambda: mesh_from_arrays(*torus(24, 10), "torus"),
@@ -57,6 +67,28 @@ def test_default_float32_matches_dense_reference(case):
     assert np.isfinite(fast).all()
     assert np.quantile(err, 0.999) <= 1e-6
     assert err.max() < 1e-4  # a rare pair at exactly δ may flip in float32, nothing worse
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [3, 11])
+def test_float32_default_holds_the_contract_on_irregular_meshes(seed):
+    # Each strip has a pair whose float32 distance rounds onto a ball threshold of DEP16
+    # (seed 3: from above, at δ = 0.15; seed 11: from below, at δ = 0.08, and more). Judged
+    # on float32 distances alone, the pair falls on the wrong side of the ball, and at these
+    # small scales (leading eigenvector concentrated) it moves ρ and so the whole column:
+    # 0.1% of the entries were off by more than 2.9e-6 (seed 3) and 1.6e-5 (seed 11). The
+    # default path settles such pairs by their float64 distances: only rounding is left.
+    mesh = graded_strip(seed)
+    g64 = geodesic_distances(mesh, float64=True)
+    ref = D.dep_reference(g64, mesh.areas)
+    fast = dep_core.compute_descriptor(mesh).values
+    err = rel_err(fast, ref)
+    assert np.quantile(err, 0.999) <= 1e-6
+    assert err.max() <= 2e-7  # no pair on the wrong side of a ball
+    # the same from the float32 matrix and its float64 values (the diameter found from them)
+    direct = D.dep_descriptor(g64.astype(np.float32), mesh.areas,
+                              exact_distances=lambda i, j: g64[i, j])
+    np.testing.assert_allclose(direct, fast, rtol=1e-12)
 
 
 def test_float64_mode_reaches_1e8(case):
