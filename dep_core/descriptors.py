@@ -243,12 +243,23 @@ def estimate_seconds(n_vertices: int, spec: DescriptorSpec = DescriptorSpec()) -
     return geo + 0.2e-7 * n * n * max(1.0, len(spec.scales) / 16.0)
 
 
+#: The numerics version of the float32 DEP values, in their cache key only: bump it when a
+#: change alters those values within a package version, so the cache never serves the old
+#: ones (other kinds, and DEP in float64, keep their keys and entries). Absent (= 1): before
+#: the float32 balls followed the float64 distances at exactly δ·diam. 2: they do.
+DEP_FLOAT32_NUMERICS = 2
+
+
 def cache_key(mesh: Mesh, spec: DescriptorSpec, mode: str = "exact") -> dict:
-    """The cache key: mesh content, parameters, mode (``'exact'`` or ``'proxy-K'``), version."""
+    """The cache key: mesh content, parameters, mode (``'exact'`` or ``'proxy-K'``), version
+    (and, for float32 DEP, :data:`DEP_FLOAT32_NUMERICS`)."""
     from . import __version__
 
-    return {"mesh": mesh.content_hash(), "spec": spec.to_dict(), "mode": mode,
-            "version": __version__}
+    key = {"mesh": mesh.content_hash(), "spec": spec.to_dict(), "mode": mode,
+           "version": __version__}
+    if spec.kind == "dep" and not spec.float64:
+        key["numerics"] = DEP_FLOAT32_NUMERICS
+    return key
 
 
 def _resolve_proxy(mesh: Mesh, spec: DescriptorSpec, proxy) -> tuple[Optional[int], object]:

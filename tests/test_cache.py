@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import dijkstra
 
+from dep_core import descriptors
 from dep_core.cache import CacheWarning, DescriptorCache, default_cache, key_digest
 from dep_core.descriptors import DescriptorSpec, cache_key, compute_descriptor
 from dep_core.errors import ParameterError
@@ -76,6 +77,19 @@ def test_key_is_canonical():
     a = {"mesh": "h", "spec": {"c": 0.1, "scales": [0.5, 1.0]}}
     b = {"spec": {"scales": (0.5, 1.0), "c": 0.1}, "mesh": "h"}
     assert key_digest(a) == key_digest(b)
+
+
+def test_numerics_version_is_in_the_float32_dep_key_only():
+    # a change of the float32 DEP values misses their old entries, and only theirs
+    mesh = octahedron()
+    assert cache_key(mesh, DescriptorSpec())["numerics"] == descriptors.DEP_FLOAT32_NUMERICS
+    for spec in (DescriptorSpec(float64=True), DescriptorSpec(kind="onestep"),
+                 DescriptorSpec(kind="hks")):
+        assert "numerics" not in cache_key(mesh, spec)
+    cache = default_cache()
+    old = {k: v for k, v in cache_key(mesh, DescriptorSpec()).items() if k != "numerics"}
+    cache.put(old, values(6, 16))
+    assert compute_descriptor(mesh, cache=cache).from_cache is False
 
 
 @pytest.mark.parametrize("change", [
