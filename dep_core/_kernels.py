@@ -111,6 +111,84 @@ def masked_product(g, inv_diam, thr, x, y):
                     y[q, i] = s
 
 
+#: columns per float32 partial sum in masked_product_blocked
+SUM_BLOCK = 512
+
+
+@njit(cache=True, nogil=True, parallel=True, boundscheck=False, fastmath=_FAST)
+def masked_product_blocked(g, inv_diam, thr, x, y):
+    """:func:`masked_product` for float32 ``g``, ``inv_diam``, ``thr`` and ``x``, with the sum
+    over j split in blocks of SUM_BLOCK columns: float32 products and partial sums within a
+    block (vectorised as before), float64 across blocks.
+
+    A float32 sum over a whole row carried n/8 terms per lane; this caps it at 64 (FAUST, DEP16
+    and DEP100: the largest error against the float64 reference fell from 5e-8 to 1e-8) at
+    the cost of one horizontal add per block, within the run-to-run noise. (Float64 lanes
+    throughout reach 6e-9 but took 25-85% longer on DEP100.)
+    """
+    n = g.shape[0]
+    width = x.shape[0]
+    idf = inv_diam[0]
+    one = idf - idf + 1
+    zero = idf - idf
+    nb = n // SUM_BLOCK
+    for b in prange((n + 3) // 4):
+        i0 = 4 * b
+        if i0 + 4 <= n:
+            r0 = g[i0]
+            r1 = g[i0 + 1]
+            r2 = g[i0 + 2]
+            r3 = g[i0 + 3]
+            w0 = np.empty(n, dtype=x.dtype)
+            w1 = np.empty(n, dtype=x.dtype)
+            w2 = np.empty(n, dtype=x.dtype)
+            w3 = np.empty(n, dtype=x.dtype)
+            for j in range(n):
+                w0[j] = one - r0[j] * idf
+                w1[j] = one - r1[j] * idf
+                w2[j] = one - r2[j] * idf
+                w3[j] = one - r3[j] * idf
+            for q in range(width):
+                t = thr[q]
+                xq = x[q]
+                s0 = 0.0
+                s1 = 0.0
+                s2 = 0.0
+                s3 = 0.0
+                for blk in range(nb + 1):
+                    j0 = blk * SUM_BLOCK
+                    m = SUM_BLOCK if blk < nb else n - j0  # a constant trip count but the last
+                    p0 = zero
+                    p1 = zero
+                    p2 = zero
+                    p3 = zero
+                    for jj in range(m):
+                        j = j0 + jj
+                        xj = xq[j]
+                        p0 += (w0[j] if r0[j] <= t else zero) * xj
+                        p1 += (w1[j] if r1[j] <= t else zero) * xj
+                        p2 += (w2[j] if r2[j] <= t else zero) * xj
+                        p3 += (w3[j] if r3[j] <= t else zero) * xj
+                    s0 += np.float64(p0)
+                    s1 += np.float64(p1)
+                    s2 += np.float64(p2)
+                    s3 += np.float64(p3)
+                y[q, i0] = s0
+                y[q, i0 + 1] = s1
+                y[q, i0 + 2] = s2
+                y[q, i0 + 3] = s3
+        else:  # the last n % 4 rows: float64 sums of float32 products
+            for i in range(i0, n):
+                row = g[i]
+                for q in range(width):
+                    t = thr[q]
+                    xq = x[q]
+                    s = 0.0
+                    for j in range(n):
+                        s += np.float64(((one - row[j] * idf) if row[j] <= t else zero) * xq[j])
+                    y[q, i] = s
+
+
 # --- sparse part for the small scales -------------------------------------------------------
 #
 # For the scales whose balls hold a small fraction of the pairs, keep only the pairs within the

@@ -184,7 +184,7 @@ class _Exclusions:
 class _DenseProduct:
     """x (W, N) -> D_δ x for a group of dense scales, one pass over G."""
 
-    def __init__(self, g, inv_diam, thr_abs, float64, exclude=None):
+    def __init__(self, g, inv_diam, thr_abs, float64, exclude=None, blocked=False):
         from . import _kernels
 
         self.g = g
@@ -192,7 +192,10 @@ class _DenseProduct:
         assert g.dtype == self.dtype
         self.inv_diam = np.array([inv_diam], dtype=self.dtype)
         self.thr = np.asarray(thr_abs, dtype=self.dtype)
-        self._f = _kernels.masked_product
+        # float32 DEP: float64 sums across blocks of columns (the score operator keeps the
+        # plain float32 sums)
+        self._f = (_kernels.masked_product_blocked if blocked and not float64
+                   else _kernels.masked_product)
         self.width = len(self.thr)
         self.exclude = None
         if exclude is not None and len(exclude[0]):
@@ -582,7 +585,8 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
         if (~sparse).any():
             idx = np.flatnonzero(~sparse)
             groups.append((idx, _DenseProduct(g, inv_diam, thr_use[idx], float64,
-                                              None if ties is None else excluded(idx)),
+                                              None if ties is None else excluded(idx),
+                                              blocked=True),
                            float(len(idx))))
         total = sum(cost for _, _, cost in groups)
         start = 0.0

@@ -246,7 +246,8 @@ def estimate_seconds(n_vertices: int, spec: DescriptorSpec = DescriptorSpec()) -
 #: The numerics version of the float32 DEP values, in their cache key only: bump it when a
 #: change alters those values within a package version, so the cache never serves the old
 #: ones (other kinds, and DEP in float64, keep their keys and entries). Absent (= 1): before
-#: the float32 balls followed the float64 distances at exactly δ·diam. 2: they do.
+#: issue 10 item 7. 2: the float32 balls are exactly the float64 ones (pairs at a threshold
+#: settled by their float64 distances), and the dense products sum in float64 across blocks.
 DEP_FLOAT32_NUMERICS = 2
 
 
