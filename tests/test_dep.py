@@ -31,8 +31,8 @@ def jittered_grid():
 
 
 def graded_strip(seed):
-    # irregular: a 40 x 30 vertex strip whose cells shrink toward one end (x^2.5: triangle
-    # areas over four orders of magnitude), bent and jittered
+    # irregular: a 40 x 30 vertex strip whose cells shrink toward one end (x^2.5: vertex
+    # areas over ~300x), bent and jittered
     V, F = grid(39, 29, 3.0, 1.0)
     V[:, 0] = 3.0 * (V[:, 0] / 3.0) ** 2.5
     V[:, 2] = 0.4 * np.sin(2 * V[:, 0]) * V[:, 1]
