@@ -126,7 +126,9 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
     mesh : Mesh
     spec : DescriptorSpec
     distances : (N, N) array, optional
-        Precomputed raw geodesic distances (skips the geodesic stage).
+        Precomputed raw geodesic distances (skips the geodesic stage), those of
+        ``spec.geodesic`` (float32 DEP recomputes in float64, by Dijkstra, the few entries that
+        equal a ball threshold in float32, and uses those that round to the given ones).
     diameter : float, optional
         Their largest finite entry in float64, as ``geodesic_distances(...,
         return_diameter=True)`` gives it (else taken from ``distances`` in their precision).

@@ -84,11 +84,14 @@ def test_float32_default_holds_the_contract_on_irregular_meshes(seed):
     fast = dep_core.compute_descriptor(mesh).values
     err = rel_err(fast, ref)
     assert np.quantile(err, 0.999) <= 1e-6
-    assert err.max() <= 2e-7  # no pair on the wrong side of a ball
+    assert err.max() <= 1e-7  # no pair on the wrong side of a ball (those were off by > 1e-5)
     # the same from the float32 matrix and its float64 values (the diameter found from them)
     direct = D.dep_descriptor(g64.astype(np.float32), mesh.areas,
                               exact_distances=lambda i, j: g64[i, j])
     np.testing.assert_allclose(direct, fast, rtol=1e-12)
+    # float64 distances in the float32 mode are their own float64 values
+    own = D.dep_descriptor(g64, mesh.areas, float64=False)
+    np.testing.assert_allclose(own, fast, rtol=1e-12)
 
 
 def test_float64_mode_reaches_1e8(case):
