@@ -126,7 +126,9 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
     mesh : Mesh
     spec : DescriptorSpec
     distances : (N, N) array, optional
-        Precomputed raw geodesic distances (skips the geodesic stage).
+        Precomputed raw geodesic distances (skips the geodesic stage), those of
+        ``spec.geodesic`` (float32 DEP recomputes in float64, by Dijkstra, the few entries that
+        equal a ball threshold in float32, and uses those that round to the given ones).
     diameter : float, optional
         Their largest finite entry in float64, as ``geodesic_distances(...,
         return_diameter=True)`` gives it (else taken from ``distances`` in their precision).
@@ -285,12 +287,24 @@ def estimate_path(n_vertices: int, spec=None, *, exact: bool = False,
             "bytes": int(need)}
 
 
+#: The numerics version of the float32 DEP values, in their cache key only: bump it when a
+#: change alters those values within a package version, so the cache never serves the old
+#: ones (other kinds, and DEP in float64, keep their keys and entries). Absent (= 1): before
+#: issue 10 item 7. 2: the float32 balls are exactly the float64 ones (pairs at a threshold
+#: settled by their float64 distances), and the dense products sum in float64 across blocks.
+DEP_FLOAT32_NUMERICS = 2
+
+
 def cache_key(mesh: Mesh, spec: DescriptorSpec, mode: str = "exact") -> dict:
-    """The cache key: mesh content, parameters, mode (``'exact'`` or ``'proxy-K'``), version."""
+    """The cache key: mesh content, parameters, mode (``'exact'`` or ``'proxy-K'``), version
+    (and, for float32 DEP, :data:`DEP_FLOAT32_NUMERICS`)."""
     from .._version import __version__
 
-    return {"mesh": mesh.content_hash(), "spec": spec.to_dict(), "mode": mode,
-            "version": __version__}
+    key = {"mesh": mesh.content_hash(), "spec": spec.to_dict(), "mode": mode,
+           "version": __version__}
+    if spec.kind == "dep" and not spec.float64:
+        key["numerics"] = DEP_FLOAT32_NUMERICS
+    return key
 
 
 def _resolve_proxy(mesh: Mesh, spec: DescriptorSpec, proxy) -> tuple[Optional[int], object]:
@@ -369,7 +383,7 @@ def _cached_geodesics(mesh, spec, cache, jobs, rep, timings):
 
 
 def _distance_descriptor(mesh, spec, distances, diameter, jobs, rep, on_column, timings):
-    from .geodesics import geodesic_distances
+    from .geodesics import exact_distances, geodesic_distances
 
     if distances is None:
         t0 = time.perf_counter()
@@ -380,9 +394,13 @@ def _distance_descriptor(mesh, spec, distances, diameter, jobs, rep, on_column, 
     t0 = time.perf_counter()
     sub = rep.sub(0.6, 1.0)
     if spec.kind == "dep":
+        # the distances are spec.geodesic's for this mesh (the cache key says so): their
+        # float64 values settle the pairs at exactly a ball threshold in float32
+        exact = None if spec.float64 else exact_distances(mesh, spec.geodesic, jobs)
         values = _dep.dep_descriptor(distances, mesh.areas, spec.scales, spec.c,
                                      diameter=diameter, float64=spec.float64, jobs=jobs,
-                                     progress=sub, on_column=on_column)
+                                     progress=sub, on_column=on_column,
+                                     exact_distances=exact)
     else:
         fn = {"onestep": _dep.one_step, "agd": _dep.agd, "d": _dep.raw_d}[spec.kind]
         values = fn(distances, mesh.areas, spec.scales, progress=sub, diameter=diameter)
