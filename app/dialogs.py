@@ -6,6 +6,8 @@ stays open with what was typed — nothing is lost.
 """
 from __future__ import annotations
 
+from typing import ClassVar
+
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
@@ -97,8 +99,8 @@ class ValidatingDialog(QDialog):
 class ColourDialog(ValidatingDialog):
     """The colour range: percentile clip, min–max or manual; log scale; lock across δ."""
 
-    LABELS = {"percentile": "Percentile clip", "minmax": "Minimum – maximum",
-              "manual": "Manual"}
+    LABELS: ClassVar[dict[str, str]] = {"percentile": "Percentile clip",
+                                        "minmax": "Minimum – maximum", "manual": "Manual"}
 
     def __init__(self, settings: ColourSettings, parent: QWidget | None = None):
         super().__init__("Colour range", parent)

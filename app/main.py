@@ -7,7 +7,7 @@ from __future__ import annotations
 import importlib.util
 import os
 import sys
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 #: What the window needs: the "gui" extra of pyproject.toml.
 GUI_MODULES = ("PySide6", "pyvista", "pyvistaqt", "matplotlib", "superqt", "psygnal")
@@ -33,7 +33,7 @@ def missing_gui() -> list[str]:
     return missing
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Start the viewer; returns the exit status (0, or 2 for bad input in the scripted mode).
 
     Examples

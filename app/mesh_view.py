@@ -17,8 +17,6 @@ and :meth:`MeshView.displayed_values` are the full mesh's values.
 """
 from __future__ import annotations
 
-from typing import Optional
-
 import numpy as np
 import pyvista as pv
 from PySide6.QtCore import QEvent, Qt, QTimer, Signal
@@ -26,8 +24,8 @@ from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
 from vtkmodules.vtkCommonDataModel import vtkStaticCellLocator
 from vtkmodules.vtkFiltersCore import vtkQuadricClustering
-from vtkmodules.vtkRenderingCore import vtkCellPicker
 from vtkmodules.vtkRenderingAnnotation import vtkScalarBarActor
+from vtkmodules.vtkRenderingCore import vtkCellPicker
 
 from .model import camera as cam
 from .model.colour import tick_format
@@ -153,27 +151,27 @@ class MeshView(QWidget):
     #: Local file paths dropped on this view (the window loads the first into this slot).
     filesDropped = Signal(list)
 
-    def __init__(self, slot: str, parent: Optional[QWidget] = None):
+    def __init__(self, slot: str, parent: QWidget | None = None):
         super().__init__(parent)
         self.slot = slot
         self.mesh = None
-        self.surface: Optional[pv.PolyData] = None
+        self.surface: pv.PolyData | None = None
         self.actor = None
-        self._press: Optional[tuple[int, int]] = None
+        self._press: tuple[int, int] | None = None
         self._radius = 0.01
         self._gl_checked = False
-        self.software_gl: Optional[bool] = None  # known after the first frame
-        self._values: Optional[np.ndarray] = None  # the full mesh's values (display may differ)
-        self._shown_key: Optional[tuple] = None
-        self._to_mesh: Optional[np.ndarray] = None  # display vertex -> nearest mesh vertex
+        self.software_gl: bool | None = None  # known after the first frame
+        self._values: np.ndarray | None = None  # the full mesh's values (display may differ)
+        self._shown_key: tuple | None = None
+        self._to_mesh: np.ndarray | None = None  # display vertex -> nearest mesh vertex
         self._tree = None  # mesh vertices (cKDTree), picking on a display mesh
         self._markers: dict[str, object] = {}
         self.display_note = ""  # "" or what the display mesh is, for the status line
         self.style, self.flat, self.backface = "surface", False, True
         self._log = False
-        self._marker_at: dict[str, Optional[int]] = {"pick": None, "best": None, "truth": None}
+        self._marker_at: dict[str, int | None] = {"pick": None, "best": None, "truth": None}
         self._hidden: list[str] = []
-        self._cue_key: Optional[tuple] = None
+        self._cue_key: tuple | None = None
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.setSpacing(2)
@@ -188,7 +186,7 @@ class MeshView(QWidget):
         self.cue = self._make_cue()
         self.picker = vtkCellPicker()
         self.picker.SetTolerance(0.0005)
-        self.locator: Optional[vtkStaticCellLocator] = None
+        self.locator: vtkStaticCellLocator | None = None
         # render_soon(): one deferred frame, dropped if any frame is drawn before it runs
         # (VTK's own render on a button release, a direct render())
         self._render_timer = QTimer(self, singleShot=True, interval=0)
@@ -334,7 +332,7 @@ class MeshView(QWidget):
         self.bar.SetVisibility(False)
         self.render()
 
-    def set_scalars(self, values: Optional[np.ndarray], clim: Optional[tuple[float, float]],
+    def set_scalars(self, values: np.ndarray | None, clim: tuple[float, float] | None,
                     cmap: str, title: str, log: bool = False) -> None:
         """Colour the surface by ``values`` (NaN = grey) on the range ``clim`` (a log10 colour
         scale with ``log``; the range is then positive). The colour bar shows only when some
@@ -382,13 +380,13 @@ class MeshView(QWidget):
         self.bar.SetVisibility(values is not None)
         self._shown_key = key
 
-    def displayed_values(self) -> Optional[np.ndarray]:
+    def displayed_values(self) -> np.ndarray | None:
         """The scalars on the surface now (for tests and exports)."""
         if self.surface is None or self._values is None:
             return None
         return np.array(self._values)
 
-    def _marker(self, name: str, index: Optional[int]) -> None:
+    def _marker(self, name: str, index: int | None) -> None:
         self._marker_at[name] = None if index is None else int(index)
         actor = self._markers.get(name)
         if actor is None:
@@ -399,8 +397,8 @@ class MeshView(QWidget):
         actor.SetPosition(*(float(c) for c in self.mesh.vertices[int(index)]))
         actor.SetVisibility(True)
 
-    def set_markers(self, pick: Optional[int] = None, best: Optional[int] = None,
-                    truth: Optional[int] = None) -> None:
+    def set_markers(self, pick: int | None = None, best: int | None = None,
+                    truth: int | None = None) -> None:
         """Picked vertex (red), best match (white ball), true match (green); None hides one."""
         self._marker("pick", pick)
         self._marker("best", best)
@@ -465,7 +463,7 @@ class MeshView(QWidget):
         rw = self.plotter.render_window
         try:
             caps = (rw.ReportCapabilities() or "").lower()
-        except Exception:  # no context yet (not shown): try again at the next frame
+        except Exception:  # noqa: BLE001 (no context yet, not shown: try again at the next frame)
             return
         if "renderer string" not in caps:
             return
@@ -534,7 +532,7 @@ class MeshView(QWidget):
         idx = [int(i) for i in indices if i is not None]
         if not idx:
             return
-        V, F = self.mesh.vertices, self.mesh.faces
+        V, _F = self.mesh.vertices, self.mesh.faces
         if prefer is None:
             n = self._normals()[idx[0]]
             prefer = n if np.linalg.norm(n) > 0 else self.current_camera().direction
@@ -595,8 +593,8 @@ class MeshView(QWidget):
             self.render_soon()
 
     # ------------------------------------------------------------------ rendering style
-    def set_style(self, style: Optional[str] = None, flat: Optional[bool] = None,
-                  backface: Optional[bool] = None) -> None:
+    def set_style(self, style: str | None = None, flat: bool | None = None,
+                  backface: bool | None = None) -> None:
         """Surface / surface with edges / wireframe, flat or smooth shading, coloured back
         faces."""
         if style is not None:
@@ -641,7 +639,7 @@ class MeshView(QWidget):
         widget = self.plotter.interactor
         ratio = widget.devicePixelRatioF()
         p = event.position()
-        return int(round(p.x() * ratio)), int(round((widget.height() - p.y()) * ratio)) - 1
+        return round(p.x() * ratio), round((widget.height() - p.y()) * ratio) - 1
 
     @staticmethod
     def _dropped_paths(event) -> list[str]:
@@ -686,7 +684,7 @@ class MeshView(QWidget):
                         self.vertexPicked.emit(index)
         return False  # never swallow: the camera still gets every event
 
-    def pick_at(self, x: float, y: float) -> Optional[int]:
+    def pick_at(self, x: float, y: float) -> int | None:
         """The vertex under display position (x, y) (VTK pixels, origin bottom-left), or None."""
         if self.actor is None:
             return None

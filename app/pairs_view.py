@@ -74,7 +74,8 @@ class PairsWindow(QWidget):
         self.lines = pair_lines(va, vb, target, self.sample, offset)
         self.plotter = QtInteractor(self, auto_update=False)
         self.plotter.set_background(BACKGROUND[0], top=BACKGROUND[1])
-        faces = lambda f: np.hstack([np.full((len(f), 1), 3), f]).ravel()
+        def faces(f):
+            return np.hstack([np.full((len(f), 1), 3), f]).ravel()
         self.plotter.add_mesh(pv.PolyData(va, faces(mesh_a.faces)), color="#c9ced6",
                               specular=0.1, reset_camera=False)
         self.plotter.add_mesh(pv.PolyData(vb + offset, faces(mesh_b.faces)), color="#c9ced6",
@@ -108,6 +109,6 @@ class PairsWindow(QWidget):
     def closeEvent(self, event) -> None:
         try:
             self.plotter.close()
-        except Exception:
+        except Exception:  # noqa: BLE001 (a window already gone at exit)
             pass
         super().closeEvent(event)

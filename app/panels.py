@@ -8,14 +8,23 @@ at a temporary one: ``QSettings(org, app)`` ignores ``QSettings.setDefaultFormat
 from __future__ import annotations
 
 import os
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from matplotlib.backends.backend_qtagg import FigureCanvasQTAgg
 from matplotlib.figure import Figure
 from PySide6.QtCore import QSettings
-from PySide6.QtWidgets import (QComboBox, QDialog, QDialogButtonBox, QDoubleSpinBox, QFormLayout,
-                               QLabel, QLineEdit, QSpinBox, QWidget)
+from PySide6.QtWidgets import (
+    QComboBox,
+    QDialog,
+    QDialogButtonBox,
+    QDoubleSpinBox,
+    QFormLayout,
+    QLabel,
+    QLineEdit,
+    QSpinBox,
+    QWidget,
+)
 
 import dep_core
 
@@ -70,7 +79,7 @@ class ParametersDialog(QDialog):
 
     MODES = ("Paper's 16 scales (DEP16)", "Uniform δ = k/Q", "Custom list")
 
-    def __init__(self, params: Parameters, parent: Optional[QWidget] = None):
+    def __init__(self, params: Parameters, parent: QWidget | None = None):
         super().__init__(parent)
         self.setWindowTitle("DEP parameters")
         form = QFormLayout(self)
@@ -115,7 +124,7 @@ class ParametersDialog(QDialog):
         self.error.setWordWrap(True)
         form.addRow(self.error)
         form.addRow(buttons)
-        self.value: Optional[Parameters] = None
+        self.value: Parameters | None = None
         self.last_error = ""
         self.mode.setToolTip("Which δ the DEP descriptor is computed at: the paper's 16, "
                              "k/Q for k = 1..Q, or a list you type")
@@ -171,7 +180,7 @@ class ParametersDialog(QDialog):
 class DescriptorPlot(FigureCanvasQTAgg):
     """The picked vertex's descriptor across scales beside its best (and true) match's."""
 
-    def __init__(self, parent: Optional[QWidget] = None):
+    def __init__(self, parent: QWidget | None = None):
         self.figure = Figure(figsize=(4.2, 2.3), dpi=90, tight_layout=True)
         super().__init__(self.figure)
         self.setParent(parent)
@@ -191,7 +200,7 @@ class DescriptorPlot(FigureCanvasQTAgg):
         ax.set_yticks([])
         self.draw_idle()
 
-    def show_error_curve(self, thresholds, fraction, mean: Optional[float]) -> None:
+    def show_error_curve(self, thresholds, fraction, mean: float | None) -> None:
         """The map's cumulative geodesic error curve (docs/SPEC.md §8) and its mean."""
         ax = self.ax
         ax.clear()
@@ -209,10 +218,10 @@ class DescriptorPlot(FigureCanvasQTAgg):
         ax.grid(alpha=0.25)
         self.draw_idle()
 
-    def show_curves(self, x: Optional[Sequence[float]], picked: Optional[np.ndarray],
-                    best: Optional[np.ndarray], truth: Optional[np.ndarray], xlabel: str,
+    def show_curves(self, x: Sequence[float] | None, picked: np.ndarray | None,
+                    best: np.ndarray | None, truth: np.ndarray | None, xlabel: str,
                     labels: tuple[str, str, str] = ("picked", "best match", "true match"),
-                    current: Optional[float] = None, logx: bool = False) -> None:
+                    current: float | None = None, logx: bool = False) -> None:
         ax = self.ax
         self.empty, self.message = picked is None, ""
         ax.clear()

@@ -15,15 +15,21 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 import numpy as np
 
 from dep_core import DepError
 
-from .polyscope_view import (EXIT_NO_BACKEND, default_column, read_payload, side_by_side_offset,
-                             transferred_colors, xyz_colors)
+from .polyscope_view import (
+    EXIT_NO_BACKEND,
+    default_column,
+    read_payload,
+    side_by_side_offset,
+    transferred_colors,
+    xyz_colors,
+)
 
 BACKENDS = ("auto", "openGL3_glfw", "openGL3_egl", "openGL_mock")
 SCREENSHOT_SIZE = (1280, 720)
@@ -44,7 +50,7 @@ def _fail(message: str, code: int) -> None:
     raise SystemExit(code)
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Run the inspector; returns the exit code (see the module docstring).
 
     Examples
@@ -92,7 +98,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     return 0
 
 
-def _choose_backend(backend: Optional[str], screenshot: bool) -> str:
+def _choose_backend(backend: str | None, screenshot: bool) -> str:
     if backend:
         return backend
     no_display = sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
@@ -109,13 +115,13 @@ def _start_polyscope(backend: str, headless: bool):
         ps.set_window_size(*SCREENSHOT_SIZE)
     try:
         ps.init(backend)
-    except Exception as exc:  # polyscope raises RuntimeError (no display, no EGL device...)
+    except Exception as exc:  # noqa: BLE001 (polyscope raises RuntimeError: no display, no EGL device, ...)
         _fail(f"polyscope: cannot start the {backend} backend ({exc})", EXIT_NO_BACKEND)
     ps.set_ground_plane_mode("shadow_only")
     return ps
 
 
-def register_scene(ps, p: dict, show: Optional[str] = None) -> np.ndarray:
+def register_scene(ps, p: dict, show: str | None = None) -> np.ndarray:
     """Register both meshes and all their quantities with an initialised polyscope module.
 
     ``show`` picks the quantity enabled at start: a column name (on both meshes; default the

@@ -27,8 +27,9 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Optional, Sequence, Union
+from typing import Any
 
 import numpy as np
 
@@ -44,7 +45,7 @@ EXIT_NO_BACKEND = 3
 #: Gap between A and B, in multiples of A's bounding-box width.
 SIDE_BY_SIDE_FACTOR = 1.2
 
-Dissimilarity = Union[np.ndarray, tuple]
+Dissimilarity = np.ndarray | tuple
 
 
 # ---------------------------------------------------------------------------------------------
@@ -102,7 +103,7 @@ def transferred_colors(vertices_b: np.ndarray, matches: np.ndarray) -> np.ndarra
     return xyz_colors(vertices_b)[np.asarray(matches, dtype=np.int64)]
 
 
-def default_column(columns: Sequence[str]) -> Optional[int]:
+def default_column(columns: Sequence[str]) -> int | None:
     """Index of the column shown first: the first DEP scale, else the first column, else None.
 
     Examples
@@ -120,7 +121,7 @@ def default_column(columns: Sequence[str]) -> Optional[int]:
 # The payload
 # ---------------------------------------------------------------------------------------------
 
-def build_payload(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Optional[Dissimilarity] = None,
+def build_payload(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Dissimilarity | None = None,
                   matches=None, *, pick_side: str = "A") -> dict[str, np.ndarray]:
     """Validate the inspector's inputs and pack them as plain arrays (see the module docstring).
 
@@ -234,7 +235,7 @@ def check_payload(p: dict[str, np.ndarray], source: str) -> None:
             raise bad(f"matches point outside B's vertices 0..{n['b'] - 1}")
 
 
-def write_payload(path: Union[str, Path], payload: dict[str, np.ndarray]) -> Path:
+def write_payload(path: str | Path, payload: dict[str, np.ndarray]) -> Path:
     """Write a payload built by :func:`build_payload` to ``path`` (an uncompressed ``.npz``).
 
     Examples
@@ -253,7 +254,7 @@ def write_payload(path: Union[str, Path], payload: dict[str, np.ndarray]) -> Pat
     return path
 
 
-def read_payload(path: Union[str, Path]) -> dict[str, np.ndarray]:
+def read_payload(path: str | Path) -> dict[str, np.ndarray]:
     """Load and check a payload; never unpickles.
 
     Raises
@@ -284,10 +285,10 @@ def read_payload(path: Union[str, Path]) -> dict[str, np.ndarray]:
 # The process
 # ---------------------------------------------------------------------------------------------
 
-def launch_inspector(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Optional[Dissimilarity] = None,
-                     matches=None, *, screenshot: Optional[Union[str, Path]] = None,
-                     backend: Optional[str] = None, pick_side: str = "A",
-                     show: Optional[str] = None) -> subprocess.Popen:
+def launch_inspector(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Dissimilarity | None = None,
+                     matches=None, *, screenshot: str | Path | None = None,
+                     backend: str | None = None, pick_side: str = "A",
+                     show: str | None = None) -> subprocess.Popen:
     """Open both meshes and their quantities in a polyscope window in a separate process.
 
     Returns at once: the child runs detached from the GUI (its own session, stdin closed,
@@ -362,7 +363,7 @@ def launch_inspector(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Opt
     return proc
 
 
-def sweep_stale_dirs(root: Optional[Union[str, Path]] = None, min_age_s: float = 60.0) -> list[Path]:
+def sweep_stale_dirs(root: str | Path | None = None, min_age_s: float = 60.0) -> list[Path]:
     """Remove inspector temp dirs whose child is gone (left by a crash or a failed run).
 
     A dir without a pid file is only removed once older than ``min_age_s`` (a launch may be

@@ -29,9 +29,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional, Sequence
 
 import dep_core
 
@@ -86,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """Parse the viewer's arguments; raises :class:`ScriptError` with a one-line message."""
     args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
     if len(args.meshes) > 2:
@@ -143,13 +143,13 @@ class Plan:
 
     meshes: dict = field(default_factory=dict)     # slot -> (Mesh, path)
     kind: str = "dep"
-    scale_index: Optional[int] = None
-    pick: Optional[tuple[str, int]] = None
-    screenshot: Optional[str] = None
-    export_dir: Optional[str] = None
+    scale_index: int | None = None
+    pick: tuple[str, int] | None = None
+    screenshot: str | None = None
+    export_dir: str | None = None
     exit: bool = False
     map: bool = False
-    up: Optional[str] = None
+    up: str | None = None
     landmarks: list = field(default_factory=list)
     session: object = None        # app.model.files.Session
 
@@ -271,9 +271,8 @@ def run(window, plan: Plan, app) -> None:
     window.refresh()
     for _ in range(3):
         app.processEvents()
-    if plan.screenshot:
-        if not window.save_screenshot(plan.screenshot):
-            raise ScriptError(window.errors[-1])
+    if plan.screenshot and not window.save_screenshot(plan.screenshot):
+        raise ScriptError(window.errors[-1])
     if plan.export_dir:
         out = Path(plan.export_dir)
         try:
@@ -305,5 +304,16 @@ def fail(message: str) -> int:
     return 2
 
 
-__all__ = ["ScriptError", "Plan", "build_parser", "parse_args", "is_scripted", "nearest_scale",
-           "parse_pick", "prepare", "run", "fail", "DEMO_PAIR"]
+__all__ = [
+    "DEMO_PAIR",
+    "Plan",
+    "ScriptError",
+    "build_parser",
+    "fail",
+    "is_scripted",
+    "nearest_scale",
+    "parse_args",
+    "parse_pick",
+    "prepare",
+    "run",
+]

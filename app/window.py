@@ -11,22 +11,47 @@ User-facing failures become dialogs (or, in the scripted mode, entries of
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 from PySide6.QtCore import QBuffer, QByteArray, QIODevice, QPoint, Qt, QTimer, Signal
 from PySide6.QtGui import QAction, QActionGroup, QImage, QKeySequence, QPainter, QPixmap
-from PySide6.QtWidgets import (QCheckBox, QComboBox, QFileDialog, QHBoxLayout, QLabel,
-                               QMainWindow, QMessageBox, QProgressBar, QPushButton, QSizePolicy,
-                               QSlider, QSplitter, QTabWidget, QVBoxLayout, QWidget)
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QFileDialog,
+    QHBoxLayout,
+    QLabel,
+    QMainWindow,
+    QMessageBox,
+    QProgressBar,
+    QPushButton,
+    QSizePolicy,
+    QSlider,
+    QSplitter,
+    QTabWidget,
+    QVBoxLayout,
+    QWidget,
+)
 
 import dep_core
 
 from . import dialogs, panels
 from .landmarks_panel import LandmarkPanel
 from .mesh_view import STYLES, MeshView
-from .model import (COLORMAPS, KIND_LABELS, KINDS, SLOTS, ViewerModel, correspondence_job,
-                    descriptor_job, estimate, format_bytes, format_seconds, other, proxy_size)
+from .model import (
+    COLORMAPS,
+    KIND_LABELS,
+    KINDS,
+    SLOTS,
+    ViewerModel,
+    correspondence_job,
+    descriptor_job,
+    estimate,
+    format_bytes,
+    format_seconds,
+    other,
+    proxy_size,
+)
 from .script import DEMO_PAIR
 from .worker import JobQueue
 
@@ -55,7 +80,7 @@ class MainWindow(QMainWindow):
     errorRaised = Signal(str)
 
     def __init__(self, *, use_settings: bool = True, interactive: bool = True,
-                 cache="default", jobs: Optional[int] = None):
+                 cache="default", jobs: int | None = None):
         super().__init__()
         self.use_settings = use_settings
         self.interactive = interactive
@@ -64,7 +89,7 @@ class MainWindow(QMainWindow):
         if cache == "default":
             try:
                 cache = dep_core.default_cache()
-            except Exception:  # an unusable cache folder must not stop the viewer
+            except Exception:  # noqa: BLE001 (an unusable cache folder must not stop the viewer)
                 cache = None
         self.cache, self.jobs = cache, jobs
         self.queue = JobQueue(self)       # descriptors, one at a time
@@ -72,12 +97,12 @@ class MainWindow(QMainWindow):
         self.views = {s: MeshView(s) for s in SLOTS}
         self._linked = False
         self._following = False
-        self._gt_source: Optional[dict] = None
-        self._status_error: Optional[str] = None
+        self._gt_source: dict | None = None
+        self._status_error: str | None = None
         self._showing_pick = False
-        self._dir: Optional[str] = None
-        self.last_message: Optional[tuple[str, str]] = None
-        self._demo_pick: Optional[int] = None
+        self._dir: str | None = None
+        self.last_message: tuple[str, str] | None = None
+        self._demo_pick: int | None = None
         self._plot_pending = False
         self._refresh_timer = QTimer(self, singleShot=True, interval=0)
         self._refresh_timer.timeout.connect(self.refresh)
@@ -157,10 +182,10 @@ class MainWindow(QMainWindow):
             row3.addWidget(w)
         row3.addWidget(QLabel("Look at:"))
         for what, text, tip in (("pick", "Pick", "Turn the picked vertex's view to it (P)"),
-                                ("best", "Best match", "Turn the other view to the best "
-                                                       "match (B)"),
-                                ("truth", "True match", "Turn the other view to the true "
-                                                        "match (T)")):
+                                ("best", "Best match", ("Turn the other view to the best "
+                                                       "match (B)")),
+                                ("truth", "True match", ("Turn the other view to the true "
+                                                        "match (T)"))):
             btn = QPushButton(text)
             btn.setToolTip(tip)
             btn.clicked.connect(lambda _=False, w=what: self.look_at(w))
@@ -531,7 +556,7 @@ class MainWindow(QMainWindow):
         self._add_recent(path)
         return True
 
-    def set_mesh(self, slot: str, mesh, path: Optional[str] = None) -> None:
+    def set_mesh(self, slot: str, mesh, path: str | None = None) -> None:
         """Show ``mesh`` in ``slot`` and compute its descriptor (a running job for it stops)."""
         self.model.set_mesh(slot, mesh, path)  # -> _on_mesh_changed
 
@@ -604,8 +629,8 @@ class MainWindow(QMainWindow):
         n = [m.meshes[s].n_vertices for s in todo]
         secs = sum(estimate(k, kind)[0] for k in n)
         mem = max((estimate(k, kind)[1] or 0) for k in n)
-        msg = f"Computing {KIND_LABELS[kind]} for {' and '.join(todo)}: estimated " \
-              f"~{format_seconds(secs)}"
+        msg = (f"Computing {KIND_LABELS[kind]} for {' and '.join(todo)}: estimated "
+               f"~{format_seconds(secs)}")
         proxies = [(s, proxy_size(k, kind)) for s, k in zip(todo, n)]
         if any(p for _s, p in proxies):
             msg += " on a proxy of about " + ", ".join(
@@ -650,9 +675,9 @@ class MainWindow(QMainWindow):
         self._apply_demo_pick()
         src = "from the cache" if result.from_cache else \
             f"in {format_seconds(sum(result.timings.values()))}"
-        via = "" if not result.proxy_size else \
-            f", computed on a proxy of {result.proxy_size} vertices and interpolated to all " \
-            f"{self.model.meshes[slot].n_vertices}"
+        via = "" if not result.proxy_size else (
+            f", computed on a proxy of {result.proxy_size} vertices and interpolated to all "
+            f"{self.model.meshes[slot].n_vertices}")
         self.info.setText(f"{KIND_LABELS.get(kind, kind)} of {slot} ready {src}{via}.")
 
     def _on_job_failed(self, job, message: str) -> None:
@@ -1013,8 +1038,8 @@ class MainWindow(QMainWindow):
                 self._remember_dir(pa)
                 self.load_correspondence(pa, None, "map")
 
-    def load_correspondence(self, path_a: Optional[str] = None, path_b: Optional[str] = None,
-                            kind: Optional[str] = None) -> bool:
+    def load_correspondence(self, path_a: str | None = None, path_b: str | None = None,
+                            kind: str | None = None) -> bool:
         s = self.model
         if s.meshes["A"] is None or s.meshes["B"] is None:
             self.error("Cannot load correspondence", "Load both meshes first.")
@@ -1035,7 +1060,7 @@ class MainWindow(QMainWindow):
         return True
 
     # ================================================================= exports
-    def _ask_save(self, title: str, name: str, filt: str = "CSV (*.csv)") -> Optional[str]:
+    def _ask_save(self, title: str, name: str, filt: str = "CSV (*.csv)") -> str | None:
         path, _ = QFileDialog.getSaveFileName(self, title, str(Path(self._last_dir()) / name), filt)
         if path:
             self._remember_dir(path)
@@ -1054,7 +1079,7 @@ class MainWindow(QMainWindow):
         self.info.setText(f"Wrote {written[0] if written else what}.")
         return True
 
-    def export_descriptors(self, slot: str, path: Optional[str] = None) -> bool:
+    def export_descriptors(self, slot: str, path: str | None = None) -> bool:
         """Write the current descriptor of ``slot`` as CSV in the ``dep compute`` format."""
         res = self.model.result(slot)
         if res is None:
@@ -1067,7 +1092,7 @@ class MainWindow(QMainWindow):
         return self._export(f"the descriptors of {slot}", lambda: dep_core.export_descriptors(
             path, self.model.meshes[slot], res))
 
-    def export_dissimilarity(self, path: Optional[str] = None) -> bool:
+    def export_dissimilarity(self, path: str | None = None) -> bool:
         s = self.model
         if s.pick is None:
             self.error("Export failed", "Pick a vertex first: the map is the distance to it.")
@@ -1087,7 +1112,7 @@ class MainWindow(QMainWindow):
         return self._export("the dissimilarity map", lambda: dep_core.export_scalar_map(
             path, s.meshes[target], d, "dissimilarity", extra=extra))
 
-    def export_matches(self, path: Optional[str] = None) -> bool:
+    def export_matches(self, path: str | None = None) -> bool:
         s = self.model
         m = s.matches()
         if m is None:
@@ -1160,7 +1185,7 @@ class MainWindow(QMainWindow):
         self.model.set_show_map(on)
         self._sync_controls()  # the action's check mark, when the model said no
 
-    def export_correspondence(self, path: Optional[str] = None) -> bool:
+    def export_correspondence(self, path: str | None = None) -> bool:
         """Write the map A → B as ``source,target,distance`` CSV (the ``dep match`` format)."""
         c = self.model.correspondence
         if c is None:
@@ -1192,7 +1217,7 @@ class MainWindow(QMainWindow):
         painter.end()
         return pix.toImage()
 
-    def save_screenshot(self, path: Optional[str] = None) -> bool:
+    def save_screenshot(self, path: str | None = None) -> bool:
         path = path or self._ask_save("Save screenshot", "dep_viewer.png", "PNG (*.png)")
         if not path:
             return False
@@ -1249,7 +1274,7 @@ class MainWindow(QMainWindow):
                 dissimilarity=dis, matches=None if m is None else m[1], pick_side=side)
         except ImportError as err:
             self.error("Polyscope", f"The polyscope inspector is not available: {err}")
-        except Exception as err:  # the inspector is optional: never take the viewer down
+        except Exception as err:  # noqa: BLE001 (the inspector is optional: never take the viewer down)
             self.error("Polyscope", f"Cannot start the polyscope inspector: {err}")
         else:
             self.info.setText("Polyscope inspector started in its own window.")
@@ -1341,8 +1366,8 @@ class MainWindow(QMainWindow):
         self._sync_controls()
 
     # ================================================================= rendering
-    def set_rendering(self, style: Optional[str] = None, flat: Optional[bool] = None,
-                      backface: Optional[bool] = None) -> None:
+    def set_rendering(self, style: str | None = None, flat: bool | None = None,
+                      backface: bool | None = None) -> None:
         """Surface / surface with edges / wireframe, flat shading, coloured back faces."""
         for v in self.views.values():
             v.set_style(style, flat, backface)
@@ -1404,7 +1429,7 @@ class MainWindow(QMainWindow):
         m.set_map_view("error" if on else "pattern")
         self._sync_controls()
 
-    def show_matched_pairs(self, n_lines: int = 60) -> Optional[object]:
+    def show_matched_pairs(self, n_lines: int = 60) -> object | None:
         """A and B side by side in a window, lines between a sample of matched pairs (the
         correspondence when there is one, else the nearest-neighbour matches)."""
         from .pairs_view import PairsWindow
@@ -1459,7 +1484,7 @@ class MainWindow(QMainWindow):
         self.look_at("pick")
         return True
 
-    def save_landmarks(self, path: Optional[str] = None) -> bool:
+    def save_landmarks(self, path: str | None = None) -> bool:
         from .model.files import landmarks_csv
 
         m = self.model
@@ -1473,7 +1498,7 @@ class MainWindow(QMainWindow):
         return self._export("the landmarks", lambda: (dep_core.atomic_write(
             path, lambda fh: fh.write(text.encode())), [path])[1])
 
-    def load_landmarks(self, path: Optional[str] = None) -> bool:
+    def load_landmarks(self, path: str | None = None) -> bool:
         """Read slot,vertex CSV; a bad file is a dialog and the landmarks stay as they were."""
         from .model.files import FileFormatError, read_landmarks
 
@@ -1507,9 +1532,9 @@ class MainWindow(QMainWindow):
         self.landmark_panel.refresh()
 
     # ================================================================= figures
-    def export_view(self, slot: str, path: Optional[str] = None,
-                    size: Optional[tuple[int, int]] = None,
-                    transparent: Optional[bool] = None) -> bool:
+    def export_view(self, slot: str, path: str | None = None,
+                    size: tuple[int, int] | None = None,
+                    transparent: bool | None = None) -> bool:
         """One view as PNG at ``size`` (asked when not given), optionally transparent."""
         from . import figures
 
@@ -1535,8 +1560,8 @@ class MainWindow(QMainWindow):
 
         return self._export(f"view {slot}", write)
 
-    def export_sweep(self, path: Optional[str] = None, size: Optional[tuple[int, int]] = None,
-                     fps: Optional[int] = None) -> bool:
+    def export_sweep(self, path: str | None = None, size: tuple[int, int] | None = None,
+                     fps: int | None = None) -> bool:
         """Both views side by side, one frame per scale (GIF or MP4 by the extension)."""
         from . import figures
 
@@ -1574,7 +1599,7 @@ class MainWindow(QMainWindow):
 
         return self._export("the animation", write)
 
-    def export_plot(self, path: Optional[str] = None) -> bool:
+    def export_plot(self, path: str | None = None) -> bool:
         from . import figures
 
         path = path or self._ask_save("Save plot", "dep_plot.png", "PNG (*.png);;SVG (*.svg)")
@@ -1605,7 +1630,7 @@ class MainWindow(QMainWindow):
             cameras={s: self.views[s].current_camera() for s in SLOTS
                      if m.meshes[s] is not None})
 
-    def save_session(self, path: Optional[str] = None) -> bool:
+    def save_session(self, path: str | None = None) -> bool:
         from .model.files import session_json
 
         m = self.model
@@ -1622,7 +1647,7 @@ class MainWindow(QMainWindow):
         return self._export("the session", lambda: (dep_core.atomic_write(
             path, lambda fh: fh.write(text.encode())), [path])[1])
 
-    def open_session(self, path: Optional[str] = None, wait: bool = True) -> bool:
+    def open_session(self, path: str | None = None, wait: bool = True) -> bool:
         """Restore a session: every entry is checked and every mesh read before anything on
         screen changes; a bad file is one dialog and the window stays as it was."""
         from .model.files import FileFormatError, read_session
@@ -1705,7 +1730,7 @@ class MainWindow(QMainWindow):
         for v in self.views.values():
             try:
                 v.plotter.close()
-            except Exception:
+            except Exception:  # noqa: BLE001 (a render window already gone at exit)
                 pass
         super().closeEvent(event)
 

@@ -230,10 +230,7 @@ class JobQueue(QObject):
 
 def _wait(jobs: list[Job], timeout: float) -> bool:
     deadline = time.monotonic() + timeout
-    for job in jobs:
-        if not job.done.wait(max(0.0, deadline - time.monotonic())):
-            return False
-    return True
+    return all(job.done.wait(max(0.0, deadline - time.monotonic())) for job in jobs)
 
 
 def stop_all(timeout: float = 1.0) -> bool:

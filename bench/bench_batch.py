@@ -116,7 +116,6 @@ def cluster_start_stop(workers: int) -> float:
 
 
 def tiny_meshes(folder: Path, n: int) -> None:
-    import numpy as np
 
     import dep_core
     from dep_core.core.mesh import icosphere

@@ -229,8 +229,8 @@ class Child:
             (q.column, lambda j, i, v: events.append(
                 (time.perf_counter(), f"{j.slot} {j.kind}: column {i} arrived"))),
             (q.finished, lambda j, r: events.append(
-                (time.perf_counter(), f"{j.slot} {j.kind}: result arrived"
-                                      f"{' (from cache)' if r.from_cache else ''}"))),
+                (time.perf_counter(), (f"{j.slot} {j.kind}: result arrived"
+                                      f"{' (from cache)' if r.from_cache else ''}")))),
         ]
         for sig, fn in conns:
             sig.connect(fn)
@@ -267,10 +267,10 @@ class Child:
         out: list[tuple[int, int, int]] = []
         for i in rng.permutation(view.mesh.n_vertices):
             x, y = view.world_to_display(view.mesh.vertices[i])
-            qx, qy = int(round(x / ratio)), int(round(h - y / ratio))
+            qx, qy = round(x / ratio), round(h - y / ratio)
             if not (10 <= qx < w - 10 and 10 <= qy < h - 10):
                 continue
-            vx, vy = int(round(qx * ratio)), int(round((h - qy) * ratio)) - 1  # as MeshView
+            vx, vy = round(qx * ratio), round((h - qy) * ratio) - 1  # as MeshView
             j = view.pick_at(vx, vy)
             if j is None or np.linalg.norm(view.mesh.vertices[j] - view.mesh.vertices[i]) > \
                     3 * view._radius:  # a hidden vertex: the hit is elsewhere
@@ -362,7 +362,7 @@ class Child:
             want = s.scale_index + 1
             t0 = time.perf_counter()
             QTest.keyClick(win.slider, Qt.Key_Right)
-            self.spin_until(lambda: self.first_frame_after("A", t0) is not None and
+            self.spin_until(lambda t0=t0: self.first_frame_after("A", t0) is not None and
                             self.first_frame_after("B", t0) is not None, 10,
                             f"the frames of step {k}")
             if s.scale_index != want or not self._shows_column(want):
@@ -390,9 +390,10 @@ class Child:
                                                QKeyEvent(et, Qt.Key_Right, Qt.NoModifier))
             t_last = time.perf_counter()
             want = min(BURST, s.n_columns() - 1)
-            self.spin_until(lambda: s.scale_index == want and self._shows_column(want) and
-                            self.first_frame_after("A", t_last) is not None and
-                            self.first_frame_after("B", t_last) is not None, 30,
+            self.spin_until(lambda want=want, t_last=t_last: (
+                                s.scale_index == want and self._shows_column(want) and
+                                self.first_frame_after("A", t_last) is not None and
+                                self.first_frame_after("B", t_last) is not None), 30,
                             "the end of the burst")
             t_done = max(self.frames["A"][-1][0], self.frames["B"][-1][0], time.perf_counter()
                          if False else 0.0)

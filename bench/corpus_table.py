@@ -127,7 +127,7 @@ def collect(mirror: Path, work: Path, max_bytes: int) -> list[dict]:
         listing = []
         for line in _git(gd, "ls-tree", "-r", "-l", "HEAD").splitlines():
             meta, path = line.split("\t", 1)
-            _mode, kind, sha, size = meta.split()
+            _mode, _kind, sha, size = meta.split()
             listing.append((path, sha, size))
         by_dir: dict[str, list] = {}
         for path, sha, size in listing:
@@ -207,21 +207,21 @@ def markdown(rows: list[dict], args) -> str:
         "# Real-world mesh files (issue 13)",
         "",
         "What `load_mesh` makes of the mesh files in the public test folders of mesh libraries,",
-        "against trimesh, meshio, pyvista (VTK) and libigl. Made by `python "
+        ("against trimesh, meshio, pyvista (VTK) and libigl. Made by `python "
         "bench/corpus_table.py "
-        "--markdown docs/real_world_corpus.md`",
-        "(the module's docstring says how files are chosen and how counts are taken); files up "
-        f"to {args.max_bytes // 1_000_000} MB.",
-        "Counts are *vertices / triangles* (after triangulation; for STL the distinct corners), "
-        "with the distinct positions of the vertices in use where they matter.",
+        "--markdown docs/real_world_corpus.md`"),
+        ("(the module's docstring says how files are chosen and how counts are taken); files up "
+        f"to {args.max_bytes // 1_000_000} MB."),
+        ("Counts are *vertices / triangles* (after triangulation; for STL the distinct corners), "
+        "with the distinct positions of the vertices in use where they matter."),
         "",
-        f"**{len(rows)} files tried: {counts['equal']} read with the counts of a reference "
+        (f"**{len(rows)} files tried: {counts['equal']} read with the counts of a reference "
         f"({counts['equal geometry']} more with its triangles and vertex positions, where the "
         "references split vertices at texture seams), "
         f"{counts['refused']} refused with a reason although a reference read a surface, "
         f"{counts['mismatch']} mismatches; {counts['not a surface']} that no reference read "
         f"as a surface were refused too, {counts['read, others did not']} read that no "
-        "reference read.**",
+        "reference read.**"),
         "",
         "| source | verdict | count |",
         "|---|---|---|",

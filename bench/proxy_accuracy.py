@@ -120,9 +120,9 @@ def main(argv=None) -> int:
 
     os.environ.setdefault("DEP_MEMORY_BUDGET", "8G")
     import igl
+    from make_large import bumpy_icosphere
 
     import dep_core
-    from make_large import bumpy_icosphere
 
     result: dict = {}
     if not args.skip_sphere:

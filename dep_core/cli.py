@@ -11,8 +11,8 @@ import json
 import os
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 PROG = "dep"
 OUTPUT_FORMATS = (".csv", ".npz", ".ply")
@@ -33,7 +33,7 @@ def _scales_arg(text: str) -> tuple[float, ...]:
         out = tuple(float(t) for t in text.split(",") if t.strip())
     except ValueError:
         raise argparse.ArgumentTypeError(f"cannot read scales from {text!r} "
-                                         "(expected e.g. 0.01,0.05,1)")
+                                         "(expected e.g. 0.01,0.05,1)") from None
     if not out:
         raise argparse.ArgumentTypeError("no scales given")
     return out
@@ -53,7 +53,7 @@ def _positive_int(text: str) -> int:
     try:
         v = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
     if v < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
     return v
@@ -184,7 +184,7 @@ def _note(msg: str) -> None:
     print(f"{PROG}: {msg}", file=sys.stderr, flush=True)
 
 
-def _spec_from_args(args, kind: Optional[str] = None):
+def _spec_from_args(args, kind: str | None = None):
     from .core.dep import PAPER_SCALES, uniform_scales
     from .core.descriptors import DescriptorSpec
 
@@ -237,7 +237,7 @@ class _Progress:
         self.bar.close()
 
 
-def _announce(mesh, spec, n: Optional[int] = None) -> None:
+def _announce(mesh, spec, n: int | None = None) -> None:
     from .core.descriptors import estimate_seconds
     from .core.geodesics import estimate_bytes, format_size
 
@@ -288,7 +288,7 @@ def _proxy_note(mesh, spec, size: int, forced: bool) -> None:
           f"of {size} vertices, interpolated to every vertex (--exact forces the exact path)")
 
 
-def _set_threads(jobs: Optional[int]) -> None:
+def _set_threads(jobs: int | None) -> None:
     """Cap BLAS threads (numba's come from --jobs) so the two pools do not oversubscribe."""
     if jobs:
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -426,7 +426,7 @@ def cmd_match(args) -> int:
     from .io.export import export_matches
 
     da, kind_a = _descriptor_of(args.a, spec, args, "A")
-    db, kind_b = _descriptor_of(args.b, spec, args, "B")
+    db, _kind_b = _descriptor_of(args.b, spec, args, "B")
     if da.shape[1] != db.shape[1]:
         raise DepError(f"{args.b}: its descriptor has {db.shape[1]} dimensions but "
                        f"{args.a}'s has {da.shape[1]}")
@@ -528,7 +528,7 @@ def cmd_cache(args) -> int:
     return 0
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     try:

@@ -58,6 +58,8 @@ run)
     fi
     ;;
 test)
+    # the lint rules of pyproject.toml first: a finding fails the run like a failing test
+    "$VENV/bin/ruff" check . || { say "ruff check . found problems (see above)"; exit 1; }
     status=0
     $XVFB "$SCREEN" "$VENV/bin/python" -m pytest -q "$@" || status=$?
     if [ "$status" -eq 5 ]; then

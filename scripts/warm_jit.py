@@ -9,7 +9,6 @@ from __future__ import annotations
 import sys
 
 
-
 def main() -> int:
     import dep_core
 

@@ -5,10 +5,9 @@ order, so the ground truth is the identity), written as OFF files when a test ne
 """
 from __future__ import annotations
 
+import meshgen
 import numpy as np
 import pytest
-
-import meshgen
 from meshgen import icosphere  # noqa: F401 (re-exported to the app tests)
 
 

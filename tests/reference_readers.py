@@ -276,7 +276,7 @@ def _serve(reader: str) -> None:
         path = Path(line.rstrip("\n"))
         try:
             value = fn(path)
-        except Exception as err:  # noqa: BLE001
+        except Exception as err:  # noqa: BLE001 (any failure of a reference is just recorded)
             value = "error: " + (" ".join(str(err).split()) or type(err).__name__)[:120]
         answers.write("@@" + json.dumps(value) + "\n")
         answers.flush()

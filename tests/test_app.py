@@ -8,8 +8,6 @@ import time
 
 import numpy as np
 import pytest
-
-
 from PySide6.QtCore import QPoint, Qt, QTimer  # noqa: E402
 
 import dep_core  # noqa: E402
@@ -38,7 +36,7 @@ def click_vertex(qtbot, view, index):
     x, y = view.world_to_display(view.mesh.vertices[index])
     widget = view.plotter.interactor
     ratio = widget.devicePixelRatioF()
-    pos = QPoint(int(round(x / ratio)), int(round(widget.height() - y / ratio)))
+    pos = QPoint(round(x / ratio), round(widget.height() - y / ratio))
     qtbot.mouseClick(widget, Qt.LeftButton, pos=pos)
 
 
@@ -150,7 +148,7 @@ def test_csv_exports_equal_dep_core(qtbot, viewer, sphere_files, tmp_path, dialo
     nn = tmp_path / "nn.csv"
     assert viewer.export_matches(str(nn))
     m = np.loadtxt(nn, delimiter=",", skiprows=1)
-    idx, dist = dep_core.nearest_neighbours(s.result("A").values, s.result("B").values)
+    idx, _dist = dep_core.nearest_neighbours(s.result("A").values, s.result("B").values)
     np.testing.assert_array_equal(m[:, 1].astype(int), idx)
     assert not dialogs
     # a failed export says so and leaves nothing behind
@@ -369,6 +367,7 @@ def test_the_suite_never_touches_the_users_settings_or_cache(qtbot, private_user
     """A window that reads and writes settings and the default cache, as a user's does: every
     write lands in the test's temporary files, the user's files are as they were."""
     import conftest
+
     from app import panels
     from app.model import Parameters
     from app.window import MainWindow

@@ -13,8 +13,6 @@ import os
 
 import numpy as np
 import pytest
-
-
 from PySide6.QtCore import Qt  # noqa: E402
 
 import dep_core  # noqa: E402

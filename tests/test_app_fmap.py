@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-
 import dep_core
 
 pytestmark = pytest.mark.gui

@@ -53,7 +53,7 @@ def _same_output(a: Path, b: Path) -> None:
     """The same file as ``dep compute`` writes: header and coordinates exactly, values to
     1e-9 (docs/SPEC.md §1: a worker's BLAS may sum in another order on fewer threads)."""
     if a.suffix == ".csv":
-        ha, hb = (open(p).readline() for p in (a, b))
+        ha, hb = (p.read_text().split("\n", 1)[0] for p in (a, b))
         assert ha == hb
         x, y = (np.loadtxt(p, delimiter=",", skiprows=1) for p in (a, b))
         np.testing.assert_array_equal(x[:, :4], y[:, :4])
@@ -282,7 +282,7 @@ def test_ctrl_c_keeps_finished_outputs_and_stops_the_cluster(tmp_path, quiet_cac
     done = [r for r in rows if r["status"] == "ok"]
     assert done and len(done) < 10
     for r in done:                                   # each finished output is complete
-        assert sum(1 for _ in open(r["output"])) == 643
+        assert len(Path(r["output"]).read_text().splitlines()) == 643
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
     _wait_for(lambda: not [c for c in children if c.is_running() and
                            c.status() != psutil.STATUS_ZOMBIE], 30, "the workers to stop")

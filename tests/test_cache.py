@@ -9,10 +9,10 @@ import pytest
 from scipy.sparse.csgraph import dijkstra
 
 from dep_core.core import descriptors
-from dep_core.io.cache import CacheWarning, DescriptorCache, default_cache, key_digest
 from dep_core.core.descriptors import DescriptorSpec, cache_key, compute_descriptor
 from dep_core.core.errors import ParameterError
 from dep_core.core.mesh import mesh_from_arrays
+from dep_core.io.cache import CacheWarning, DescriptorCache, default_cache, key_digest
 
 
 @pytest.fixture(autouse=True)

@@ -11,7 +11,6 @@ import time
 
 import numpy as np
 import pytest
-
 from meshgen import icosphere, write_off, write_ply
 
 import dep_core
@@ -43,7 +42,7 @@ def read_csv(path):
 
 
 def test_compute_csv_equals_the_library(sphere_file, tmp_path, cache_env):
-    path, V, F = sphere_file
+    path, V, _F = sphere_file
     out = tmp_path / "out.csv"
     r = run("compute", path, "-o", out, env=cache_env)
     assert r.returncode == 0, r.stderr
@@ -71,7 +70,7 @@ def test_compute_options(sphere_file, tmp_path, cache_env, opts, prefix, width):
     out = tmp_path / "o.csv"
     r = run("compute", sphere_file[0], "-o", out, *opts, env=cache_env)
     assert r.returncode == 0, r.stderr
-    header, values = read_csv(out)
+    header, _values = read_csv(out)
     assert header[4] == prefix and len(header) == 4 + width
 
 

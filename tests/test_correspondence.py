@@ -1,13 +1,17 @@
 """Ground-truth readers (identity, .vts, .map) and the geodesic error of docs/SPEC.md §8."""
 import numpy as np
 import pytest
+from meshgen import square_grid
 from scipy.sparse.csgraph import dijkstra
 
-from dep_core.correspondence.ground_truth import (correspondence_lookup, geodesic_error, guess_kind,
-                                     load_correspondence)
 from dep_core.core.errors import DepError, ParameterError
 from dep_core.core.mesh import mesh_from_arrays
-from meshgen import square_grid
+from dep_core.correspondence.ground_truth import (
+    correspondence_lookup,
+    geodesic_error,
+    guess_kind,
+    load_correspondence,
+)
 
 
 def grid_mesh(n=6, h=1.0):
@@ -41,11 +45,11 @@ def test_vts_errors_name_the_file(tmp_path):
     zero = write(tmp_path / "zero.vts", [0, 1, 2])
     junk = tmp_path / "junk.vts"
     junk.write_text("1\nx\n3\n")
-    with pytest.raises(DepError, match="short.vts"):
+    with pytest.raises(DepError, match=r"short\.vts"):
         load_correspondence(a, short, "vts")
-    with pytest.raises(DepError, match="zero.vts.*below 1"):
+    with pytest.raises(DepError, match=r"zero\.vts.*below 1"):
         load_correspondence(a, zero, "vts")
-    with pytest.raises(DepError, match="junk.vts"):
+    with pytest.raises(DepError, match=r"junk\.vts"):
         load_correspondence(a, str(junk), "vts")
     with pytest.raises(DepError, match="out of range"):
         load_correspondence(a, a, "vts", n_a=3, n_b=2)

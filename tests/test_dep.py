@@ -3,9 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
-
 from meshgen import grid, icosphere, torus, two_components, two_tetrahedra
+from scipy.optimize import brentq
 
 import dep_core
 from dep_core.core import dep as D

@@ -118,7 +118,7 @@ def test_vts_map_and_symmetric_readers(tmp_path):
     (tmp_path / "m.map").write_text("3\n-1\n0\n")
     gm = datasets.pair_ground_truth(datasets.Pair("x", "a", "b", ("map", str(tmp_path / "m.map"))), 3, 4)
     assert gm.src.tolist() == [0, 2] and gm.tgt.tolist() == [3, 0] and gm.sym is None
-    with pytest.raises(DepError, match="m.map"):
+    with pytest.raises(DepError, match=r"m\.map"):
         datasets.pair_ground_truth(datasets.Pair("x", "a", "b", ("map", str(tmp_path / "m.map"))), 4, 4)
 
 
@@ -208,7 +208,7 @@ def test_bcicp_keeps_present_pairs(tmp_path):
     ds = datasets.bcicp(tmp_path, "tosca")
     assert [(p.source, p.target) for p in ds.pairs] == [("cat0", "cat1"), ("dog0", "cat0")]
     assert ds.pairs[0].gt[3].endswith("cat1.sym.vts") and ds.pairs[1].gt[3] is None
-    with pytest.raises(DepError, match="test_pairs.txt"):
+    with pytest.raises(DepError, match=r"test_pairs\.txt"):
         (tmp_path / "test_pairs.txt").write_text("cat0 cat1 cat2\n")
         datasets.bcicp(tmp_path, "tosca")
 

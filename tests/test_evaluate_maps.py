@@ -77,7 +77,7 @@ def test_every_variant_is_scored_on_every_row(results):
         assert list(results["table"][row]) == names
         for s in results["table"][row].values():
             c = np.asarray(s["curve_plain"])
-            assert np.all(np.diff(c) >= 0) and 0 <= c[0] and c[-1] <= 1
+            assert np.all(np.diff(c) >= 0) and c[0] >= 0 and c[-1] <= 1
             assert s["points"] == (300 if row == "tosca" else 642)
     # most variants find the isometry on this easy pair: proof that errors are read right
     good = [n for n, s in results["table"]["catlion"].items() if s["mean_error_plain"] < 0.01]

@@ -64,7 +64,7 @@ def test_csv_header_and_values_exact(tmp_path):
     # %.17g round-trips float64 bit for bit
     assert np.array_equal(table[:, :3], mesh.vertices)
     assert np.array_equal(table[:, 3:], res.values)
-    assert rows[0][4] == "%.17g" % res.values[0, 0]
+    assert rows[0][4] == f"{res.values[0, 0]:.17g}"
     assert out.read_bytes().endswith(b"\n") and b"\r" not in out.read_bytes()
     assert no_temporaries(tmp_path)
 
@@ -316,7 +316,7 @@ def test_json_failure_removes_data_file(tmp_path):
     """The data file and its JSON are one unit: if the JSON cannot be written, neither stays."""
     mesh = octahedron()
     (tmp_path / "a.json").mkdir()  # the JSON's name is taken by a folder
-    with pytest.raises(ExportError, match="a.json"):
+    with pytest.raises(ExportError, match=r"a\.json"):
         export_descriptors(tmp_path / "a.csv", mesh, result(mesh))
     assert sorted(os.listdir(tmp_path)) == ["a.json"]
 
@@ -328,7 +328,7 @@ def test_read_descriptor_file_errors(tmp_path):
         read_descriptor_file(tmp_path / "missing.npz")
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"PK\x03\x04 this is not a zip")
-    with pytest.raises(MeshError, match="bad.npz"):
+    with pytest.raises(MeshError, match=r"bad\.npz"):
         read_descriptor_file(bad)
     other = tmp_path / "other.npz"
     np.savez(other, something=np.zeros(3))
@@ -339,7 +339,7 @@ def test_read_descriptor_file_errors(tmp_path):
     with pytest.raises(MeshError, match="vertex,x,y,z"):
         read_descriptor_file(csvf)
     csvf.write_text("vertex,x,y,z,dep_1\n0,0,0,0,abc\n")
-    with pytest.raises(MeshError, match="x.csv"):
+    with pytest.raises(MeshError, match=r"x\.csv"):
         read_descriptor_file(csvf)
 
 
@@ -364,7 +364,7 @@ def test_rename_failure_of_json_removes_committed_data(tmp_path, monkeypatch):
         return real_replace(src, dst)
 
     monkeypatch.setattr(atomic.os, "replace", flaky_replace)
-    with pytest.raises(ExportError, match="a.json: cannot write: no space left"):
+    with pytest.raises(ExportError, match=r"a\.json: cannot write: no space left"):
         export_descriptors(tmp_path / "a.csv", mesh, result(mesh))
     assert os.listdir(tmp_path) == []
 

@@ -237,9 +237,9 @@ def test_progress_is_monotone_and_cancel_stops(shape):
     from dep_core.core.errors import Cancelled
 
     _, _, mesh, desc = shape
-    mesh_b, desc_b, truth = _copy(shape, seed=5, rotate=True)
+    mesh_b, desc_b, _truth = _copy(shape, seed=5, rotate=True)
     seen = []
-    tgt, _ = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, O(operator="lbo", k=(10, 15), k_final=30),
+    _tgt, _ = fmaps.fmap_match(mesh, mesh_b, desc, desc_b, O(operator="lbo", k=(10, 15), k_final=30),
                               progress=lambda f, s: seen.append((f, s)))
     fractions = [f for f, _ in seen]
     assert fractions == sorted(fractions) and fractions[-1] == 1.0

@@ -3,9 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.sparse.csgraph import dijkstra
-
 from meshgen import bumpy_sphere, icosphere, square_grid, two_components
+from scipy.sparse.csgraph import dijkstra
 
 from dep_core.core.errors import Cancelled, MemoryBudgetError, ParameterError
 from dep_core.core.geodesics import (

@@ -97,8 +97,8 @@ def test_wheel_is_a_complete_install(tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     py = venv / "bin" / "python"
-    purelib = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()"
-                              "['purelib'])"], capture_output=True, text=True,
+    purelib = subprocess.run([str(py), "-c", ("import sysconfig; print(sysconfig.get_paths()"
+                              "['purelib'])")], capture_output=True, text=True,
                              check=True).stdout.strip()
     Path(purelib, "project-dependencies.pth").write_text(str(_dependency_farm(tmp_path / "deps")))
     r = subprocess.run([str(py), "-m", "pip", "install", "--no-index", "-q",
@@ -110,8 +110,8 @@ def test_wheel_is_a_complete_install(tmp_path):
     run_dir.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
     env["DEP_CACHE_DIR"] = str(tmp_path / "cache")
-    where = subprocess.run([str(py), "-c", "import dep_core, app.script as s; "
-                            "print(dep_core.__file__); print(s.DEMO_PAIR[0])"], cwd=run_dir,
+    where = subprocess.run([str(py), "-c", ("import dep_core, app.script as s; "
+                            "print(dep_core.__file__); print(s.DEMO_PAIR[0])")], cwd=run_dir,
                            env=env, capture_output=True, text=True, check=True).stdout.split()
     assert all(w.startswith(str(venv)) for w in where), where  # not the source tree
     demo = Path(where[1])

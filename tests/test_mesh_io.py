@@ -750,8 +750,8 @@ def test_broken_utf16_refused(tmp_path):
     ("g.ply", _ascii_ply(FACE.format(n=1), "4 0 1 2 x\n").decode(), ["on line 16"]),
     ("h.ply", _ascii_ply(FACE.format(n=2), "3 0 1 2\nfour 0 1 2\n").decode(),
      ["on line 17", "b'four'"]),
-    ("i.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
-              "vertex 0 q 0\nendloop\nendfacet\nendsolid x\n", ["STL vertex on line 6"]),
+    ("i.stl", ("solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+              "vertex 0 q 0\nendloop\nendfacet\nendsolid x\n"), ["STL vertex on line 6"]),
 ])
 def test_error_messages_name_the_line(tmp_path, name, text, words):
     p = tmp_path / name
@@ -964,13 +964,13 @@ def test_gmsh_post_processing_sections_skipped(tmp_path):
 @pytest.mark.parametrize("name, content", [
     ("huge.vtk", b"# vtk DataFile Version 3.0\nx\nBINARY\nDATASET POLYDATA\n"
                  b"POINTS 10000000000 float\n" + b"\0" * 64),
-    ("huge2.vtk", b"# vtk DataFile Version 3.0\nx\nASCII\nDATASET UNSTRUCTURED_GRID\n"
-                  b"POINTS 3 float\n0 0 0 1 0 0 0 1 0\nCELLS 1 4000000000\n3 0 1 2\n"),
+    ("huge2.vtk", (b"# vtk DataFile Version 3.0\nx\nASCII\nDATASET UNSTRUCTURED_GRID\n"
+                  b"POINTS 3 float\n0 0 0 1 0 0 0 1 0\nCELLS 1 4000000000\n3 0 1 2\n")),
     ("huge3.vtk", b"# vtk DataFile Version 3.0\nx\nBINARY\nDATASET POLYDATA\nPOINTS 3 float\n"
                   + b"\0" * 36 + b"\nPOINT_DATA 3\nNORMALS n float\n" + b"\0" * 36
                   + b"\nPOINT_DATA 900000000\nSCALARS s float 4\nLOOKUP_TABLE default\n"),
-    ("grid.vtk", b"# vtk DataFile Version 3.0\nx\nASCII\nDATASET STRUCTURED_POINTS\n"
-                 b"DIMENSIONS 100000 100000 1\nORIGIN 0 0 0\nSPACING 1 1 1\n"),
+    ("grid.vtk", (b"# vtk DataFile Version 3.0\nx\nASCII\nDATASET STRUCTURED_POINTS\n"
+                 b"DIMENSIONS 100000 100000 1\nORIGIN 0 0 0\nSPACING 1 1 1\n")),
     ("huge.msh", b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n10000000000\n1 0 0 0\n"),
     ("huge4.msh", b"$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 9000000000 1 9000000000\n"),
 ])
@@ -1178,9 +1178,9 @@ EDITS = st.lists(st.tuples(st.sampled_from(["flip", "insert", "delete", "cut"]),
            b'<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="1.0">',
            b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n", b"$MeshFormat\n4.1 1 8\n",
            b"# vtk DataFile Version 3.0\nx\nASCII\nDATASET UNSTRUCTURED_GRID\n",
-           b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+           (b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
            b"property float z\nelement tristrips 1\nproperty list int int vertex_indices\n"
-           b"end_header\n0 0 0\n1 0 0\n0 1 0\n"]))
+           b"end_header\n0 0 0\n1 0 0\n0 1 0\n")]))
 def test_fuzz_random_bytes(tmp_path, data, name, prefix):
     _check_one(tmp_path, name, prefix + data)
 

@@ -14,7 +14,6 @@ import pytest
 from meshgen import icosphere
 
 import dep_core
-from app.model.colour import ColourSettings
 from app.model import (
     COLORMAPS,
     MapInputs,
@@ -30,6 +29,7 @@ from app.model import (
     proxy_size,
     pull_back,
 )
+from app.model.colour import ColourSettings
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Small functional maps: the tests compare, they do not measure accuracy.
@@ -423,7 +423,7 @@ def test_the_correspondence_and_what_the_views_derive_from_it(pair):
     assert rec.take()[-1] == ("display", ())
     assert m.shown("A").group == "map-error" and m.shown("A").values is err
     assert m.map_mean_error() == pytest.approx(float(np.nanmean(err)))
-    t, frac = m.map_error_curve([0.0, 0.05, 1e9])
+    _t, frac = m.map_error_curve([0.0, 0.05, 1e9])
     assert frac[-1] == 1.0 and frac[1] == np.mean(err[have] <= 0.05)
     m.set_ground_truth(np.arange(n), np.arange(n), "identity")    # a new truth, a new error
     assert not np.isnan(m.map_error()).any()

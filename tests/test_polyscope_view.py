@@ -11,14 +11,13 @@ import sys
 import time
 from pathlib import Path
 
+import meshgen
 import numpy as np
 import pytest
 
+from app import polyscope_view as pv
 from dep_core.core.errors import ParameterError
 from dep_core.core.mesh import mesh_from_arrays
-
-import meshgen
-from app import polyscope_view as pv
 
 ROOT = Path(__file__).resolve().parent.parent
 CHILD_TIMEOUT = 60
@@ -112,7 +111,7 @@ def test_bad_inputs_raise_before_any_process(scene, change, words):
     s = {**scene, **change}
     with pytest.raises(ParameterError, match=words.replace("(", r"\(").replace(")", r"\)")):
         pv.launch_inspector(s["a"], s["b"], s["desc_a"], s["desc_b"], s["columns"],
-                            s.get("dissimilarity", None), s["matches"])
+                            s.get("dissimilarity"), s["matches"])
 
 
 def test_side_by_side_offset_separates_the_meshes(scene):

@@ -9,14 +9,13 @@ import sys
 
 import numpy as np
 import pytest
-
 from meshgen import icosphere, two_components, write_off
 
 import dep_core
-from dep_core.io.cache import DescriptorCache
 from dep_core.core.descriptors import cache_key
 from dep_core.core.mesh import mesh_from_arrays
 from dep_core.core.proxy import DEFAULT_PROXY_SIZE, build_proxy, carry, choose_proxy
+from dep_core.io.cache import DescriptorCache
 
 #: Proxy DEP vs exact DEP on the 2562-vertex bumpy sphere with K = 1000 (see
 #: docs/hostile_input.md): per-scale median and maximum relative error, and for the large scales.

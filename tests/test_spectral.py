@@ -11,11 +11,11 @@ import warnings
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from meshgen import icosphere
 from scipy.spatial.distance import cdist
 
 import dep_core
 from dep_core.core import spectral
-from meshgen import icosphere
 from dep_core.core.errors import MeshError, ParameterError
 
 # ---------------------------------------------------------------------------------------------
@@ -144,7 +144,8 @@ def test_unit_sphere_spectrum_has_multiplicities_1_3_5_7():
     # in eigenpairs must catch it.
     evals, _ = spectral.eigenpairs(mesh, k=16)
     # unit-area sphere: radius² = 1 / (4π), so λ_l = l(l+1) / radius² = 4π l(l+1), 2l+1 times
-    expected = np.concatenate([np.full(2 * l + 1, 4 * np.pi * l * (l + 1)) for l in range(4)])
+    expected = np.concatenate([np.full(2 * ell + 1, 4 * np.pi * ell * (ell + 1))
+                               for ell in range(4)])
     assert abs(evals[0]) < 1e-8
     np.testing.assert_allclose(evals[1:], expected[1:], rtol=0.02)
     groups = [evals[1:4], evals[4:9], evals[9:16]]
@@ -194,7 +195,7 @@ def test_bad_parameters_and_tiny_meshes():
         spectral.eigenpairs(tet, k=1)
     with pytest.raises(ParameterError):
         spectral.eigenpairs(tet, k=3, solver="magic")
-    with pytest.warns(UserWarning, match="tet.off"):
+    with pytest.warns(UserWarning, match=r"tet\.off"):
         evals, evecs = spectral.eigenpairs(tet, k=100)
     assert evals.shape == (3,) and evecs.shape == (4, 3)
     with warnings.catch_warnings():
@@ -202,7 +203,7 @@ def test_bad_parameters_and_tiny_meshes():
         assert spectral.hks(tet, n=7, k=100).shape == (4, 7)
     flat = dep_core.mesh_from_arrays([[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 2]],
                                      name="flat.off")
-    with pytest.raises(MeshError, match="flat.off"):
+    with pytest.raises(MeshError, match=r"flat\.off"):
         spectral.laplacian(flat)
     tri = dep_core.mesh_from_arrays(np.eye(3), [[0, 1, 2]])
     with pytest.raises(ParameterError, match="two distinct"):  # one nonzero eigenvalue only

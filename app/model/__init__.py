@@ -12,6 +12,8 @@
 
 Only ``dep_core``'s public names are used (tests/test_architecture.py).
 """
+from . import camera
+from .colour import ColourSettings, colour_range, tick_format
 from .jobs import (
                    Job,
                    correspondence_job,
@@ -22,8 +24,6 @@ from .jobs import (
                    format_seconds,
                    proxy_size,
 )
-from . import camera
-from .colour import ColourSettings, colour_range, tick_format
 from .maps import CELLS, MapInputs, MapResult, pattern, pull_back
 from .params import (
                    COLORMAPS,
@@ -39,15 +39,12 @@ from .viewer import Shown, ViewerEvents, ViewerModel, finite_range
 
 __all__ = [
                    "CELLS",
-                   "ColourSettings",
-                   "camera",
-                   "colour_range",
-                   "tick_format",
                    "COLORMAPS",
                    "KINDS",
                    "KIND_LABELS",
                    "NORMALIZATIONS",
                    "SLOTS",
+                   "ColourSettings",
                    "Job",
                    "MapInputs",
                    "MapResult",
@@ -55,6 +52,8 @@ __all__ = [
                    "Shown",
                    "ViewerEvents",
                    "ViewerModel",
+                   "camera",
+                   "colour_range",
                    "correspondence_job",
                    "descriptor_job",
                    "estimate",
@@ -67,4 +66,5 @@ __all__ = [
                    "pattern",
                    "proxy_size",
                    "pull_back",
+                   "tick_format",
 ]

@@ -199,7 +199,7 @@ def view_direction(vertices: np.ndarray, up: str) -> np.ndarray:
     ext = np.ptp(V, axis=0)
     u = "xyz".index(up[1])
     rest = [a for a in range(3) if a != u]
-    depth = min(rest, key=lambda a: (ext[a] >= 0.98 * ext[[b for b in rest if b != a][0]],
+    depth = min(rest, key=lambda a: (ext[a] >= 0.98 * ext[next(b for b in rest if b != a)],
                                      ext[a]))
     d = np.zeros(3)
     # y-up shapes are looked at from +depth, z- and x-up ones from -depth (FAUST and the demo

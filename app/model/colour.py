@@ -161,7 +161,7 @@ def tick_format(lo: float, hi: float, log: bool = False) -> str:
     if big >= 1e5 or big < 1e-3:
         return "%.2e"
     step = (hi - lo) / 4.0 if hi > lo else big
-    decimals = max(0, 1 - int(math.floor(math.log10(step)))) if step > 0 else 3
+    decimals = max(0, 1 - math.floor(math.log10(step))) if step > 0 else 3
     return f"%.{min(decimals, 6)}f"
 
 

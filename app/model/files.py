@@ -34,6 +34,8 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import dep_core
+
 from .camera import UP_CHOICES, Camera
 from .colour import ColourSettings
 from .params import COLORMAPS, KINDS, NORMALIZATIONS, SLOTS, Parameters
@@ -254,7 +256,7 @@ def parse_session(text: str, source: str = "session", where=None) -> Session:
         s.parameters.spec("dep")
     except FileFormatError:
         raise
-    except Exception as err:   # ParameterError and friends
+    except (dep_core.DepError, TypeError, ValueError) as err:   # ParameterError and friends
         raise FileFormatError(f"{source}: bad parameters: {err}") from None
     s.descriptor = d.get("descriptor", "dep")
     _need(s.descriptor in KINDS, source, f"'descriptor' must be one of {', '.join(KINDS)}")

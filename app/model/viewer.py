@@ -98,8 +98,8 @@ class ViewerModel:
 
     def __init__(self, params: Parameters | None = None):
         self.events = ViewerEvents()
-        self._meshes: dict[str, dep_core.Mesh | None] = {s: None for s in SLOTS}
-        self._paths: dict[str, str | None] = {s: None for s in SLOTS}
+        self._meshes: dict[str, dep_core.Mesh | None] = dict.fromkeys(SLOTS)
+        self._paths: dict[str, str | None] = dict.fromkeys(SLOTS)
         self._results: dict[tuple[str, str], dep_core.DescriptorResult] = {}
         self._partial: dict[tuple[str, str], np.ndarray] = {}
         self._params = params or Parameters()

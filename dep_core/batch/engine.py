@@ -13,7 +13,6 @@ import contextlib
 import logging
 import os
 from dataclasses import dataclass
-from typing import Optional
 
 from ..core.errors import DepError, ParameterError
 from ..core.geodesics import format_size, memory_budget
@@ -42,8 +41,8 @@ def total_memory() -> int:
     return int(MEMORY_LIMIT)
 
 
-def local_layout(workers: Optional[int] = None, cores: Optional[int] = None,
-                 memory: Optional[int] = None, budget: Optional[int] = None) -> LocalLayout:
+def local_layout(workers: int | None = None, cores: int | None = None,
+                 memory: int | None = None, budget: int | None = None) -> LocalLayout:
     """How many worker processes a local cluster gets, their threads and memory limit.
 
     Examples
@@ -78,13 +77,13 @@ class Engine:
     ``dashboard`` is the dashboard's address when there is one.
     """
 
-    def __init__(self, *, workers: Optional[int] = None, scheduler: Optional[str] = None,
+    def __init__(self, *, workers: int | None = None, scheduler: str | None = None,
                  retries: int = 2):
         if workers is not None and scheduler is not None:
             raise ParameterError("--workers and --scheduler exclude each other")
         self.retries = int(retries)
         self.scheduler = scheduler
-        self.layout: Optional[LocalLayout] = None
+        self.layout: LocalLayout | None = None
         self.cluster = None
         self.client = None
         self._workers = workers
@@ -150,12 +149,12 @@ class Engine:
 
     # ------------------------------------------------------------------ facts
     @property
-    def dashboard(self) -> Optional[str]:
+    def dashboard(self) -> str | None:
         link = getattr(self.client, "dashboard_link", None) if self.client else None
         return link if link and _has_bokeh() else None
 
     @property
-    def threads_per_task(self) -> Optional[int]:
+    def threads_per_task(self) -> int | None:
         """The numba/BLAS threads a task gets on a local cluster (None: the worker decides)."""
         return self.layout.threads if self.layout else None
 

@@ -16,7 +16,6 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
 
 from .._version import __version__
 from ..core.descriptors import DescriptorSpec
@@ -41,12 +40,12 @@ class BatchOptions:
     specs: tuple[DescriptorSpec, ...]
     fmt: str = "csv"
     exact: bool = False
-    proxy: Optional[int] = None
-    jobs: Optional[int] = None
+    proxy: int | None = None
+    jobs: int | None = None
     use_cache: bool = True
     cache_geodesics: bool = False
-    workers: Optional[int] = None
-    scheduler: Optional[str] = None
+    workers: int | None = None
+    scheduler: str | None = None
     retries: int = 2
 
     def output(self, path: Path, kind: str) -> Path:
@@ -228,7 +227,7 @@ def _collect(job: _Job, future, options: BatchOptions) -> None:
     """Write the finished task's outputs (atomically) and fill its rows."""
     try:
         outcome: MeshOutcome = future.result()
-    except Exception as err:  # the engine gave up on it (e.g. its worker died every time)
+    except Exception as err:  # noqa: BLE001 (the engine gave up on it, e.g. its worker died every time)
         reason = f"{job.path}: {type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
         for row in job.rows.values():
             row.status, row.message = "failed", reason.rstrip(": ")[:300]

@@ -14,7 +14,6 @@ import sys
 import time
 import traceback
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
@@ -33,8 +32,8 @@ class MeshTask:
     data: bytes                        # the file's content (workers cannot see the path)
     specs: tuple[DescriptorSpec, ...]
     exact: bool = False
-    proxy: Optional[int] = None
-    jobs: Optional[int] = None         # threads per task; None: the worker's share of its cores
+    proxy: int | None = None
+    jobs: int | None = None         # threads per task; None: the worker's share of its cores
     use_cache: bool = True
     cache_geodesics: bool = False
 
@@ -44,13 +43,13 @@ class MeshOutcome:
     """A task's result: the mesh's arrays and a result per kind, or ``error``."""
 
     name: str
-    vertices: Optional[np.ndarray] = None
-    faces: Optional[np.ndarray] = None
+    vertices: np.ndarray | None = None
+    faces: np.ndarray | None = None
     warnings: list[str] = field(default_factory=list)
     source_info: dict = field(default_factory=dict)
     results: dict[str, DescriptorResult] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)   # per kind, the shared work in
-    error: Optional[str] = None                                # the first kind that used it
+    error: str | None = None                                # the first kind that used it
     worker: str = ""
 
 
@@ -77,7 +76,7 @@ def run_mesh_task(task: MeshTask) -> MeshOutcome:
         outcome.error = str(err)
     except MemoryError:
         outcome.error = f"{task.name}: out of memory"
-    except Exception as err:  # a bug: its row fails with the reason, the trace goes to the log
+    except Exception as err:  # noqa: BLE001 (a bug: its row fails with the reason, the trace goes to the log)
         traceback.print_exc(file=sys.stderr)
         outcome.error = f"{task.name}: {type(err).__name__}: {err}"
     if outcome.error is not None:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import time
-from typing import Optional
 
 import numba
 import numpy as np
@@ -17,7 +16,6 @@ import scipy.sparse as sp
 from numba import njit, prange
 
 from .progress import Reporter
-
 
 # The heap: 4-ary, with each entry's distance and vertex side by side in one float64 array
 # (entry i at [2i], [2i + 1]; vertex ids are exact in float64 below 2**53). Against a binary
@@ -112,9 +110,9 @@ def default_jobs() -> int:
                else (os.cpu_count() or 1))
 
 
-def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: Optional[int] = None,
-                       report: Optional[Reporter] = None, chunk_seconds: float = 0.25,
-                       sources: Optional[np.ndarray] = None) -> tuple[np.ndarray, float]:
+def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: int | None = None,
+                       report: Reporter | None = None, chunk_seconds: float = 0.25,
+                       sources: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """All-pairs shortest path lengths of a symmetric non-negative CSR graph, and the largest
     finite one (the diameter, found on the way so no second pass over the matrix is needed).
 
@@ -207,7 +205,7 @@ def _pairs(indptr, indices, weights, sources, starts, targets, out, n_parts):
 
 
 def dijkstra_pairs(graph: sp.csr_matrix, rows: np.ndarray, cols: np.ndarray,
-                   jobs: Optional[int] = None) -> np.ndarray:
+                   jobs: int | None = None) -> np.ndarray:
     """Entries ``(rows[k], cols[k])`` of :func:`all_pairs_dijkstra`'s matrix in float64 (its
     float32 matrix is exactly them rounded to nearest), each source's run stopped as soon as
     its targets are settled."""

@@ -14,7 +14,7 @@ dense solve per scale, used by the tests), the fast solver used everywhere else
 """
 from __future__ import annotations
 
-from typing import Callable, Optional, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import scipy.sparse.linalg as spla
@@ -455,12 +455,11 @@ def _lanczos_group(product, sqrt_w, b, c, r_fixed, tol_rho, tol_solve, rep, on_d
 
 
 def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
-                   c: float = DEFAULT_C, f0=None, *, diameter: Optional[float] = None,
-                   float64: Optional[bool] = None, jobs: Optional[int] = None,
+                   c: float = DEFAULT_C, f0=None, *, diameter: float | None = None,
+                   float64: bool | None = None, jobs: int | None = None,
                    progress=None, cancel=None,
-                   on_column: Optional[Callable[[int, np.ndarray], None]] = None,
-                   exact_distances: Optional[Callable[[np.ndarray, np.ndarray],
-                                                      np.ndarray]] = None) -> np.ndarray:
+                   on_column: Callable[[int, np.ndarray], None] | None = None,
+                   exact_distances: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> np.ndarray:
     """The DEP descriptor of every vertex at every scale (Algorithm 1), fast.
 
     Parameters

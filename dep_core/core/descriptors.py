@@ -7,8 +7,9 @@ the cache key and the provenance written next to exported files.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import TYPE_CHECKING, Callable, Optional, Union
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -103,22 +104,22 @@ class DescriptorResult:
     spec: DescriptorSpec
     timings: dict[str, float] = field(default_factory=dict)
     from_cache: bool = False
-    proxy_size: Optional[int] = None
+    proxy_size: int | None = None
 
 
 ColumnCallback = Callable[[int, np.ndarray], None]
 
 
 def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
-                       distances: Optional[np.ndarray] = None,
-                       diameter: Optional[float] = None,
-                       jobs: Optional[int] = None,
+                       distances: np.ndarray | None = None,
+                       diameter: float | None = None,
+                       jobs: int | None = None,
                        cache=None,
                        cache_geodesics: bool = False,
-                       progress: Optional[ProgressCallback] = None,
-                       cancel: Optional[CancelCheck] = None,
-                       on_column: Optional[ColumnCallback] = None,
-                       proxy: Union[int, str, "Proxy", None] = None) -> DescriptorResult:
+                       progress: ProgressCallback | None = None,
+                       cancel: CancelCheck | None = None,
+                       on_column: ColumnCallback | None = None,
+                       proxy: int | str | Proxy | None = None) -> DescriptorResult:
     """Compute a descriptor for every vertex of ``mesh``.
 
     Parameters
@@ -253,7 +254,7 @@ PROXY_BYTES_PER_VERTEX = 1024
 
 
 def estimate_path(n_vertices: int, spec=None, *, exact: bool = False,
-                  proxy: Optional[int] = None, budget: Optional[int] = None) -> dict:
+                  proxy: int | None = None, budget: int | None = None) -> dict:
     """Which path ``dep compute`` takes on a mesh of N vertices, and its rough time and memory.
 
     Returns ``{"path": "exact" | "proxy", "proxy_size": K or None, "seconds": s, "bytes": b}``
@@ -307,7 +308,7 @@ def cache_key(mesh: Mesh, spec: DescriptorSpec, mode: str = "exact") -> dict:
     return key
 
 
-def _resolve_proxy(mesh: Mesh, spec: DescriptorSpec, proxy) -> tuple[Optional[int], object]:
+def _resolve_proxy(mesh: Mesh, spec: DescriptorSpec, proxy) -> tuple[int | None, object]:
     """(K or None for exact, a prebuilt Proxy or None) from the ``proxy`` argument."""
     from .proxy import Proxy, choose_proxy
 

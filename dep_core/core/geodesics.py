@@ -11,7 +11,6 @@ sources, so progress is reported and a cancel request is honoured within a fract
 from __future__ import annotations
 
 import os
-from typing import Optional
 
 import numpy as np
 
@@ -32,7 +31,8 @@ def parse_size(text: str) -> int:
             return int(float(t[:-1]) * mult[t[-1]])
         return int(float(t))
     except ValueError:
-        raise ParameterError(f"cannot read a memory size from {text!r} (use e.g. 8G or 512M)")
+        raise ParameterError(f"cannot read a memory size from {text!r} (use e.g. 8G or 512M)"
+                             ) from None
 
 
 def memory_budget() -> int:
@@ -47,7 +47,7 @@ def estimate_bytes(n_vertices: int, float64: bool = False) -> int:
     return int(n_vertices) ** 2 * item * 3 // 2
 
 
-def check_budget(n_vertices: int, float64: bool = False, budget: Optional[int] = None) -> None:
+def check_budget(n_vertices: int, float64: bool = False, budget: int | None = None) -> None:
     """Raise :class:`MemoryBudgetError` if the exact N x N path does not fit the budget."""
     budget = memory_budget() if budget is None else budget
     need = estimate_bytes(n_vertices, float64)
@@ -67,9 +67,9 @@ def format_size(n: int) -> str:
 
 
 def geodesic_distances(mesh: Mesh, method: str = "dijkstra", *, float64: bool = False,
-                       jobs: Optional[int] = None, progress: Optional[ProgressCallback] = None,
-                       cancel: Optional[CancelCheck] = None,
-                       budget: Optional[int] = None, return_diameter: bool = False):
+                       jobs: int | None = None, progress: ProgressCallback | None = None,
+                       cancel: CancelCheck | None = None,
+                       budget: int | None = None, return_diameter: bool = False):
     """All-pairs geodesic distances.
 
     Parameters
@@ -120,7 +120,7 @@ def geodesic_distances(mesh: Mesh, method: str = "dijkstra", *, float64: bool = 
     return g, float(diam)
 
 
-def geodesic_rows(mesh: Mesh, sources, *, jobs: Optional[int] = None) -> np.ndarray:
+def geodesic_rows(mesh: Mesh, sources, *, jobs: int | None = None) -> np.ndarray:
     """Dijkstra distances from ``sources`` to every vertex, ``(len(sources), N)`` float32.
 
     Exactly the rows of ``geodesic_distances(mesh)`` (the same search, the same rounding),
@@ -143,7 +143,7 @@ def geodesic_rows(mesh: Mesh, sources, *, jobs: Optional[int] = None) -> np.ndar
     return rows
 
 
-def exact_distances(mesh: Mesh, method: str = "dijkstra", jobs: Optional[int] = None):
+def exact_distances(mesh: Mesh, method: str = "dijkstra", jobs: int | None = None):
     """``(rows, cols) -> float64 array``: those entries of ``geodesic_distances(mesh, method)``
     before their rounding to float32 (for :func:`dep_core.core.dep.dep_descriptor`'s
     ``exact_distances``), or None where they cannot be recomputed on their own (heat, exact).

@@ -6,7 +6,7 @@ parent's range so nested stages report one monotone fraction.
 """
 from __future__ import annotations
 
-from typing import Callable, Optional
+from collections.abc import Callable
 
 from .errors import Cancelled
 
@@ -19,8 +19,8 @@ class Reporter:
 
     def __init__(
         self,
-        progress: Optional[ProgressCallback] = None,
-        cancel: Optional[CancelCheck] = None,
+        progress: ProgressCallback | None = None,
+        cancel: CancelCheck | None = None,
         start: float = 0.0,
         stop: float = 1.0,
     ):
@@ -40,7 +40,7 @@ class Reporter:
         if self._cancel is not None and self._cancel():
             raise Cancelled()
 
-    def sub(self, start: float, stop: float) -> "Reporter":
+    def sub(self, start: float, stop: float) -> Reporter:
         """A reporter for the part ``[start, stop]`` (fractions of this reporter's range)."""
         span = self.stop - self.start
         return Reporter(self._progress, self._cancel,

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
@@ -79,8 +78,8 @@ class Proxy:
 
 
 def choose_proxy(n_vertices: int, *, distance_based: bool = True, float64: bool = False,
-                 exact: bool = False, proxy: Optional[int] = None,
-                 budget: Optional[int] = None) -> Optional[int]:
+                 exact: bool = False, proxy: int | None = None,
+                 budget: int | None = None) -> int | None:
     """The proxy size to use, or ``None`` for the exact path (docs/SPEC.md §5).
 
     ``proxy`` (``--proxy K``) forces a proxy of K vertices (``None`` if K >= N: the proxy would be
@@ -99,7 +98,7 @@ def choose_proxy(n_vertices: int, *, distance_based: bool = True, float64: bool 
     >>> choose_proxy(5000, proxy=1000)
     1000
     """
-    from .geodesics import check_budget, estimate_bytes, memory_budget, format_size
+    from .geodesics import check_budget, estimate_bytes, format_size, memory_budget
 
     if exact and proxy:
         raise ParameterError("--exact and --proxy K exclude each other")
@@ -124,8 +123,8 @@ def choose_proxy(n_vertices: int, *, distance_based: bool = True, float64: bool 
 
 
 def build_proxy(mesh: Mesh, k: int = DEFAULT_PROXY_SIZE, *,
-                progress: Optional[ProgressCallback] = None,
-                cancel: Optional[CancelCheck] = None) -> Proxy:
+                progress: ProgressCallback | None = None,
+                cancel: CancelCheck | None = None) -> Proxy:
     """A well-spread proxy of about ``k`` vertices of ``mesh`` with its interpolation weights.
 
     Parameters
@@ -306,8 +305,8 @@ def _drop_unreferenced(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.nda
 
 # ----------------------------------------------------------------------------- interpolation
 
-def transfer_weights(mesh: Mesh, proxy: Mesh, proxy_labels: Optional[np.ndarray] = None,
-                     rep: Optional[Reporter] = None
+def transfer_weights(mesh: Mesh, proxy: Mesh, proxy_labels: np.ndarray | None = None,
+                     rep: Reporter | None = None
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(corners, weights, closest points) carrying ``proxy`` values to ``mesh``'s vertices.
 

@@ -52,8 +52,8 @@ import numpy as np
 import scipy.optimize as sopt
 
 from ..core.errors import ParameterError
-from ..core.mesh import Mesh
 from ..core.matching import nearest_neighbours, normalize_descriptors
+from ..core.mesh import Mesh
 from ..core.progress import Reporter
 from .options import DEFAULT_OPERATOR, OPERATORS, ORIENTATIONS, CorrespondenceOptions
 

@@ -33,7 +33,7 @@ def _read_indices(path: str) -> np.ndarray:
     if not os.path.isfile(path):
         raise DepError(f"{path}: no such file")
     try:
-        with open(path, "r", encoding="ascii", errors="strict") as fh:
+        with open(path, encoding="ascii", errors="strict") as fh:
             text = fh.read()
     except (OSError, UnicodeDecodeError) as err:
         raise DepError(f"{path}: cannot read the correspondence file ({err})") from None

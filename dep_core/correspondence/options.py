@@ -7,7 +7,6 @@ functional-map pipeline, validated once, hashable, written into provenance as a 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Optional, Union
 
 from ..core.errors import ParameterError
 
@@ -64,7 +63,7 @@ class CorrespondenceOptions:
     dep_core.core.errors.ParameterError: unknown operator 'xyz'; choose one of ('auto', 'none', 'lbo', 'dep', 'dis', 'lbo+dep', 'lbo+dis')
     """
 
-    k: Union[int, tuple[int, ...]] = (30, 40, 50)
+    k: int | tuple[int, ...] = (30, 40, 50)
     k_final: int = 110
     zoomout_step: int = 5
     zoomout: bool = True
@@ -79,12 +78,12 @@ class CorrespondenceOptions:
     delta: float = 1.0
     c: float = 0.1
     max_descriptors: int = 64
-    n_keep: Optional[int] = None
+    n_keep: int | None = None
     geodesic: str = "dijkstra"
     float64: bool = False
-    jobs: Optional[int] = None
+    jobs: int | None = None
     exact: bool = False
-    proxy: Optional[int] = None
+    proxy: int | None = None
 
     def __post_init__(self):
         ks = (self.k,) if isinstance(self.k, (int, float)) else tuple(self.k)

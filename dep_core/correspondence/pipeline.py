@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
-from typing import Optional
 
 import numpy as np
 
@@ -23,6 +22,9 @@ from ..core.progress import CancelCheck, ProgressCallback, Reporter
 from ..core.proxy import choose_proxy
 from . import fmaps
 from .options import DEFAULT_OPERATOR, CorrespondenceOptions
+
+#: The defaults (a frozen dataclass: one shared instance is safe).
+_DEFAULT_OPTIONS = CorrespondenceOptions()
 
 #: Descriptors ``dep match --method fmap`` computes when none is named: WKS100 and DEP16 side
 #: by side (the combination measured in docs/results/fmaps).
@@ -76,7 +78,7 @@ class Correspondence:
         return err
 
 
-def fits_exact_path(mesh: Mesh, options: CorrespondenceOptions = CorrespondenceOptions()) -> bool:
+def fits_exact_path(mesh: Mesh, options: CorrespondenceOptions = _DEFAULT_OPTIONS) -> bool:
     """Whether ``mesh``'s N x N geodesics fit the exact path under ``options`` (no proxy).
 
     Examples
@@ -94,7 +96,7 @@ def fits_exact_path(mesh: Mesh, options: CorrespondenceOptions = CorrespondenceO
 
 
 def choose_operator(mesh_a: Mesh, mesh_b: Mesh,
-                    options: CorrespondenceOptions = CorrespondenceOptions()) -> str:
+                    options: CorrespondenceOptions = _DEFAULT_OPTIONS) -> str:
     """The commutativity operator :func:`compute_correspondence` will use (the policy)."""
     if options.operator != "auto":
         return options.operator
@@ -104,10 +106,10 @@ def choose_operator(mesh_a: Mesh, mesh_b: Mesh,
 
 
 def compute_correspondence(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
-                           options: CorrespondenceOptions = CorrespondenceOptions(), *,
-                           distances: Optional[tuple[np.ndarray, np.ndarray]] = None,
-                           progress: Optional[ProgressCallback] = None,
-                           cancel: Optional[CancelCheck] = None) -> Correspondence:
+                           options: CorrespondenceOptions = _DEFAULT_OPTIONS, *,
+                           distances: tuple[np.ndarray, np.ndarray] | None = None,
+                           progress: ProgressCallback | None = None,
+                           cancel: CancelCheck | None = None) -> Correspondence:
     """A dense map A → B by a functional map from descriptors (the whole pipeline).
 
     Parameters

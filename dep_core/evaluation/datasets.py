@@ -322,7 +322,7 @@ def process_order(ds: Dataset) -> list[str]:
     """Shapes in an order where every pair's source comes before its target (Kahn), so each
     target's geodesics serve its descriptors and its pairs' errors; cycles are broken by name."""
     names = sorted(ds.shapes)
-    indeg = {n: 0 for n in names}
+    indeg = dict.fromkeys(names, 0)
     succ = defaultdict(set)
     for p in ds.pairs:
         if p.target not in succ[p.source] and p.source != p.target:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import time
 from collections import defaultdict
 from collections.abc import Sequence
-from typing import Optional
 
 from .datasets import Dataset, pair_ground_truth, process_order
 from .timing import Timer
@@ -21,8 +20,8 @@ from .timing import Timer
 class EngineRun:
     """Submit the evaluation's tasks to a :class:`dep_core.batch.engine.Engine`."""
 
-    def __init__(self, engine, cache_max: Optional[str], use_cache: bool,
-                 jobs: Optional[int] = None):
+    def __init__(self, engine, cache_max: str | None, use_cache: bool,
+                 jobs: int | None = None):
         self.engine = engine
         self.client = engine.client
         self.cache = (use_cache, cache_max)

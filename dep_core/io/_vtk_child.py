@@ -83,7 +83,7 @@ def read(src: str, fmt: str):
     reader.SetFileName(src)
     reader.Update()
     out = reader.GetOutput()
-    if errors or out is None or out.GetNumberOfPoints() == 0 and out.GetNumberOfCells() == 0:
+    if errors or out is None or (out.GetNumberOfPoints() == 0 and out.GetNumberOfCells() == 0):
         raise RuntimeError(next((_vtk_text(e) for e in errors if e), "") or "no data")
     if hasattr(out, "GetPolys"):
         blocks = _poly_blocks(out)

@@ -14,11 +14,11 @@ import os
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import IO, Any, Union
+from typing import IO, Any
 
 from ..core.errors import DepError
 
-PathLike = Union[str, os.PathLike]
+PathLike = str | os.PathLike
 
 
 class ExportError(DepError):

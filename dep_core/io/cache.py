@@ -218,7 +218,7 @@ class DescriptorCache:
             warnings.warn(f"descriptor cache {path}: cannot read ({err.strerror or err}); "
                           "recomputing", CacheWarning, stacklevel=2)
             return None
-        except Exception as err:  # truncated, garbage, not .npy, ...: recompute
+        except Exception as err:  # noqa: BLE001 (truncated, garbage, not .npy, ...: recompute)
             self._discard(path, str(err))
             return None
         if not isinstance(arr, np.ndarray) or arr.dtype.hasobject:

@@ -497,7 +497,7 @@ def _read_npz(path: Path) -> tuple[np.ndarray, list[str], dict]:
                     meta[k] = np.asarray(z[k], dtype=np.float64 if k == "vertices" else np.int64)
     except MeshError:
         raise
-    except Exception as err:  # OSError, BadZipFile, zlib or JSON errors of a damaged file
+    except Exception as err:  # noqa: BLE001 (OSError, BadZipFile, zlib or JSON errors of a damaged file)
         raise MeshError(src, f"unreadable descriptor file: {err}") from None
     if values.ndim != 2 or len(columns) != values.shape[1]:
         raise MeshError(src, f"values of shape {values.shape} do not match {len(columns)} columns")

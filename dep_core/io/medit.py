@@ -24,12 +24,12 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
 
     failure = None
     # libigl reads a file and picks the reader from its extension: give it one that is right
-    with file_with(data, src if ext == ".mesh" else "", ".mesh") as target:
-        with quiet_native() as log:
-            try:
-                v, _tets, f = igl.readMESH(target)
-            except Exception as err:  # noqa: BLE001 (libigl: RuntimeError, ValueError, ...)
-                failure = err
+    with file_with(data, src if ext == ".mesh" else "", ".mesh") as target, \
+            quiet_native() as log:
+        try:
+            v, _tets, f = igl.readMESH(target)
+        except Exception as err:  # noqa: BLE001 (libigl: RuntimeError, ValueError, ...)
+            failure = err
     if failure is not None:
         said = first_line(log)
         raise MeshError(src, "unparsable Medit file" + (f" (libigl: {said})" if said else ""))
