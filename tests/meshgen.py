@@ -342,3 +342,17 @@ def write_stl(path, V, F, binary: bool = True, header: bytes = b"meshgen binary 
         lines.append("endsolid meshgen")
         Path(path).write_text("\n".join(lines) + "\n")
     return Path(path)
+
+
+def write_cat_lion(root, level: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A ``cat_lion_pyFM`` data folder under ``root`` in the evaluation's layout: the lion is a
+    bumpy sphere, the cat its moved copy, ``lion2cat`` the true map (0-based). Returns the
+    lion's ``(V, F)`` and the map."""
+    va, fa = bumpy_sphere(level)
+    vb, fb, a_to_b = moved_copy(va, fa)
+    cl = Path(root) / "cat_lion_pyFM"
+    cl.mkdir(parents=True, exist_ok=True)
+    write_off(cl / "lion-00.off", va, fa)
+    write_off(cl / "cat-00.off", vb, fb)
+    (cl / "lion2cat").write_text("\n".join(str(int(i)) for i in a_to_b) + "\n")
+    return va, fa, a_to_b

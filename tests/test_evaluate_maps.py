@@ -9,8 +9,7 @@ import json
 
 import numpy as np
 import pytest
-from meshgen import bumpy_sphere as bumpy
-from meshgen import moved_copy, write_off
+from meshgen import moved_copy, write_cat_lion, write_off
 
 from dep_core.core.errors import ParameterError
 from dep_core.evaluation import command, datasets, maps, protocol
@@ -21,13 +20,8 @@ def data(tmp_path_factory):
     """A data folder with cat_lion_pyFM (lion -> cat = the moved copy) and a BCICP-style
     TOSCA folder with one pair, whose symmetric ground truth is a wrong map."""
     root = tmp_path_factory.mktemp("data")
-    va, fa = bumpy(3)
-    vb, fb, a_to_b = moved_copy(va, fa)
-    cl = root / "cat_lion_pyFM"
-    cl.mkdir()
-    write_off(cl / "lion-00.off", va, fa)
-    write_off(cl / "cat-00.off", vb, fb)
-    (cl / "lion2cat").write_text("\n".join(str(int(i)) for i in a_to_b) + "\n")
+    va, fa, a_to_b = write_cat_lion(root, 3)
+    vb, fb, _ = moved_copy(va, fa)             # the same copy as the cat's
     to = root / "TOSCA_Isometric_5k_BCICP"
     (to / "vtx_5k" / "corres").mkdir(parents=True)
     write_off(to / "vtx_5k" / "cat0.off", va, fa)

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 import pytest
-from meshgen import bumpy_sphere, moved_copy, write_off
+from meshgen import write_cat_lion, write_off
 
 from dep_core.evaluation import command
 
@@ -22,13 +22,7 @@ def data(tmp_path_factory):
     """cat_lion_pyFM (lion -> cat a moved copy) and a TOSCA-style folder of three deformed
     copies with .vts ground truth on 300 points and a (wrong) symmetric one."""
     root = tmp_path_factory.mktemp("data")
-    va, fa = bumpy_sphere(2)
-    vb, fb, a_to_b = moved_copy(va, fa)
-    cl = root / "cat_lion_pyFM"
-    cl.mkdir()
-    write_off(cl / "lion-00.off", va, fa)
-    write_off(cl / "cat-00.off", vb, fb)
-    (cl / "lion2cat").write_text("\n".join(str(int(i)) for i in a_to_b) + "\n")
+    va, fa, _ = write_cat_lion(root, 2)
     to = root / "TOSCA_Isometric_5k_BCICP"
     corres = to / "vtx_5k" / "corres"
     corres.mkdir(parents=True)

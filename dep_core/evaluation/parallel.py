@@ -84,31 +84,53 @@ def run_descriptor_evaluation(evaluation, run: EngineRun) -> None:
         t0 = time.perf_counter()
         evaluation.log(f"{ds.title}: {len(ds.shapes)} shapes, {len(ds.pairs)} pairs "
                        f"on {run.engine.describe()}")
-        meshes = _load_meshes(ds, evaluation.timer)
         names = evaluation._names(ds)
-        desc = {n: run.submit(descriptors_task, m, names, run.cache, run.jobs,
-                              key=f"eval-desc-{ds.key}-{n}") for n, m in meshes.items()}
-        by_target = defaultdict(list)
-        for p in ds.pairs:
-            by_target[p.target].append(p)
-        scored = {}
-        for target, pairs in by_target.items():
-            work = [(evaluation.entries(ds, p), meshes[p.source], desc[p.source],
-                     pair_ground_truth(p, meshes[p.source].n_vertices,
-                                       meshes[target].n_vertices)) for p in pairs]
-            scored[target] = run.submit(descriptor_target_task, meshes[target], desc[target],
-                                        work, run.jobs, key=f"eval-pairs-{ds.key}-{target}")
-        results = {}
-        for target, fut in scored.items():
-            for p, scores in zip(by_target[target], fut.result()):
-                results[p] = scores
+
+        def shape(mesh, names=names):
+            return descriptors_task, mesh, names, run.cache, run.jobs
+
+        def target(mesh_b, desc_b, pairs, ds=ds):
+            work = [(evaluation.entries(ds, p), mesh_a, desc_a, gt)
+                    for p, mesh_a, desc_a, gt in pairs]
+            return descriptor_target_task, mesh_b, desc_b, work, run.jobs
+
+        results = _on_engine(ds, run, evaluation.timer, shape, target)
+        by_target = _by_target(ds)
         for name in process_order(ds):          # the sequential run's order of recording
             for p in by_target.get(name, []):
                 evaluation.record(ds, p, evaluation.entries(ds, p), results[p])
-        for fut in list(desc.values()) + list(scored.values()):
-            fut.release()
         evaluation.timer.add(f"dataset {ds.key}", time.perf_counter() - t0)
         evaluation.log(f"  {ds.title}: done ({time.perf_counter() - t0:.0f} s)")
+
+
+def _by_target(ds: Dataset) -> dict:
+    out = defaultdict(list)
+    for p in ds.pairs:
+        out[p.target].append(p)
+    return out
+
+
+def _on_engine(ds: Dataset, run: EngineRun, timer: Timer, shape, target) -> dict:
+    """One dataset's tasks: ``shape(mesh)`` gives a shape task's function and arguments,
+    ``target(mesh_b, shape_b, pairs)`` a target task's, where ``pairs`` holds (pair, source
+    mesh, source shape result, ground truth) and the task returns one result per pair.
+    Returns the results by pair; the futures are released."""
+    meshes = _load_meshes(ds, timer)
+    shapes = {n: run.submit(*shape(m), key=f"eval-shape-{ds.key}-{n}")
+              for n, m in meshes.items()}
+    futures = {}
+    for name, pairs in _by_target(ds).items():
+        work = [(p, meshes[p.source], shapes[p.source],
+                 pair_ground_truth(p, meshes[p.source].n_vertices, meshes[name].n_vertices))
+                for p in pairs]
+        futures[name] = (pairs, run.submit(*target(meshes[name], shapes[name], work),
+                                           key=f"eval-target-{ds.key}-{name}"))
+    results = {}
+    for pairs, fut in futures.values():
+        results.update(zip(pairs, fut.result()))
+    for fut in list(shapes.values()) + [f for _, f in futures.values()]:
+        fut.release()
+    return results
 
 
 # ------------------------------------------------------------------------------ maps
@@ -128,32 +150,17 @@ def map_target_task(b, work: list, variants: Sequence, jobs) -> list:
 
     g_b = geodesic_distances(b.mesh, jobs=jobs)
     return [map_pair(variants, a, b, truth_pair(pair, a, b, g_b, gt))
-            for pair, a, gt in work]
+            for pair, _mesh_a, a, gt in work]
 
 
 def run_map_evaluation(evaluation, run: EngineRun) -> None:
     """Fill ``evaluation`` (a :class:`~dep_core.evaluation.maps.MapEvaluation`) as its
     ``run()`` would, with the work on the engine."""
+    variants = evaluation.variants
     for ds in evaluation.datasets:
-        meshes = _load_meshes(ds, evaluation.timer)
-        shapes = {n: run.submit(shape_task, m, evaluation.variants, run.cache, run.jobs,
-                                key=f"eval-shape-{ds.key}-{n}") for n, m in meshes.items()}
-        by_target = defaultdict(list)
-        for p in ds.pairs:
-            by_target[p.target].append(p)
-        scored = {}
-        for target, pairs in by_target.items():
-            work = [(p, shapes[p.source], pair_ground_truth(p, meshes[p.source].n_vertices,
-                                                            meshes[target].n_vertices))
-                    for p in pairs]
-            scored[target] = run.submit(map_target_task, shapes[target], work,
-                                        evaluation.variants, run.jobs,
-                                        key=f"eval-maps-{ds.key}-{target}")
-        results = {}
-        for target, fut in scored.items():
-            for p, scores in zip(by_target[target], fut.result()):
-                results[p] = scores
+        results = _on_engine(
+            ds, run, evaluation.timer,
+            shape=lambda mesh: (shape_task, mesh, variants, run.cache, run.jobs),
+            target=lambda _mesh_b, b, pairs: (map_target_task, b, pairs, variants, run.jobs))
         for p in evaluation.order(ds):
             evaluation.record(p, results[p])
-        for fut in list(shapes.values()) + list(scored.values()):
-            fut.release()
