@@ -200,7 +200,8 @@ def _nearest_by_products(a: np.ndarray, b: np.ndarray, block: int) -> np.ndarray
     """Exact nearest row of ``b`` for every row of ``a`` by float32 products, float64 checks."""
     centre = b.mean(axis=0)
     a0, b0 = a - centre, b - centre
-    a32, b32 = a0.astype(np.float32), b0.astype(np.float32)
+    a32 = (-2.0 * a0).astype(np.float32)    # the product then gives -2 a.b: one pass fewer
+    b32 = b0.astype(np.float32)
     bn = np.einsum("ij,ij->i", b32, b32)
     an = np.einsum("ij,ij->i", a0, a0)
     bmax = float(np.sqrt(np.einsum("ij,ij->i", b0, b0).max()))
@@ -210,19 +211,20 @@ def _nearest_by_products(a: np.ndarray, b: np.ndarray, block: int) -> np.ndarray
     for start in range(0, a.shape[0], max(1, block)):
         rows = slice(start, start + block)
         d = a32[rows] @ b32.T
-        d *= -2.0
         d += bn[None, :]
         best = d.argmin(axis=1)
-        dmin = d[np.arange(d.shape[0]), best]
+        r = np.arange(d.shape[0])
+        dmin = d[r, best]
         # |computed - exact| of ||b||^2 - 2 a.b: rounding errors of a dot product grow like
         # sqrt(dim) eps (|a||b| + |b|^2) in practice (measured on FAUST HKS/DEP100: 10x and 5x
         # below this tolerance); any column that close to the best could be the true nearest
         tol = 8.0 * np.sqrt(dim) * eps * (np.sqrt(an[rows]) * bmax + bmax * bmax) + 1e-30
-        near = d <= (dmin + tol)[:, None]
+        d[r, best] = np.inf                 # the runner-up decides whether a row is clear
+        amb = np.flatnonzero(d.min(axis=1) <= dmin + tol)
         out[rows] = best
-        amb = np.flatnonzero(near.sum(axis=1) > 1)
         if amb.size:
-            rr, cc = np.nonzero(near[amb])
+            d[amb, best[amb]] = dmin[amb]
+            rr, cc = np.nonzero(d[amb] <= (dmin[amb] + tol[amb])[:, None])
             diff = b0[cc] - a0[start + amb[rr]]
             dd = np.einsum("ij,ij->i", diff, diff)
             order = np.lexsort((cc, dd, rr))          # by row, then distance, then index
