@@ -10,11 +10,20 @@ User-facing failures become dialogs (or, in the scripted mode, entries of
 """
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
 from PySide6.QtCore import QBuffer, QByteArray, QIODevice, QPoint, Qt, QTimer, Signal
-from PySide6.QtGui import QAction, QActionGroup, QImage, QKeySequence, QPainter, QPixmap
+from PySide6.QtGui import (
+    QAction,
+    QActionGroup,
+    QFontMetrics,
+    QImage,
+    QKeySequence,
+    QPainter,
+    QPixmap,
+)
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
@@ -61,6 +70,9 @@ MESH_FILTER = ("Meshes (" + " ".join(f"*{e}" for exts in dep_core.SUPPORTED_FORM
 MAX_RECENT = 8
 #: The window's default size (the scripted screenshot's size, docs/SPEC.md §7: >= 1200 x 700).
 DEFAULT_SIZE = (1400, 820)
+#: A δ step within this time of the previous one is part of a burst (a held key, presses
+#: queued behind a frame): its frames wait for the event loop, so only the latest δ is drawn.
+STEP_BURST_S = 0.08
 
 
 class MainWindow(QMainWindow):
@@ -104,6 +116,7 @@ class MainWindow(QMainWindow):
         self.last_message: tuple[str, str] | None = None
         self._demo_pick: int | None = None
         self._plot_pending = False
+        self._last_step = -1.0   # perf_counter() of the last δ step (bursts coalesce)
         self._refresh_timer = QTimer(self, singleShot=True, interval=0)
         self._refresh_timer.timeout.connect(self.refresh)
         # the plot after a burst of δ steps settles (matplotlib redraws take tens of ms)
@@ -145,8 +158,14 @@ class MainWindow(QMainWindow):
         self.slider.setToolTip("Which scale the views colour by (DEP: δ; HKS: time; WKS: "
                                "energy). ← → step it when the slider has the focus")
         self.scale_label = QLabel()
-        self.scale_label.setMinimumWidth(150)
         self.scale_label.setStyleSheet("font-weight: bold")
+        # a fixed size for the longest text: a label that may change size asks for a new
+        # layout at every step, which repaints the panel and composes the window once more
+        bold = self.scale_label.font()
+        bold.setBold(True)
+        self.scale_label.setFixedSize(
+            max(150, QFontMetrics(bold).horizontalAdvance("WKS energy 100 of 100") + 12),
+            self.scale_label.sizeHint().height())
         self.cmap_box = QComboBox()
         self.cmap_box.addItems(COLORMAPS)
         self.cmap_box.setToolTip("Colour map of both views")
@@ -763,13 +782,23 @@ class MainWindow(QMainWindow):
                                          log=m.colour.log)
 
     def _on_scale_changed(self, _index: int) -> None:
-        """A δ step: the colours change now, the frames once the event loop is free (a burst
-        of steps draws only the latest), the plot's marker line a little later."""
+        """A δ step: the colours and both frames now, the plot's marker line a little later.
+
+        A single step draws both views before Qt repaints the slider, so the window is
+        composed once with everything new: with a software OpenGL each composition of the
+        window costs 10-15 ms, and drawing after the slider's repaint cost a second one. A
+        step of a burst (within ``STEP_BURST_S`` of the previous) only sets the colours; its
+        frames wait for the event loop, so a burst draws only the latest δ.
+        """
+        now = time.perf_counter()
+        burst = now - self._last_step < STEP_BURST_S
+        self._last_step = now
         self._sync_controls()
         self._apply_scalars()
         for slot in SLOTS:
             if self.model.meshes[slot] is not None:
-                self.views[slot].render_soon()
+                view = self.views[slot]
+                view.render_soon() if burst else view.render()
         self._update_status(self.model.best_match(), self.model.true_match())
         self._plot_timer.start()
 

@@ -142,7 +142,11 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--tiny", type=int, default=120)
     ap.add_argument("--evaluate", choices=("quick", "all"))
+    ap.add_argument("--evaluate-only", action="store_true",
+                    help="skip the batch measurements: only the --evaluate comparison")
     args = ap.parse_args()
+    if args.evaluate_only and not args.evaluate:
+        ap.error("--evaluate-only needs --evaluate quick|all")
     folder = Path(args.data) / "FAUST_orig_6890"
     files = sorted(folder.glob("tr_reg_*.off"))
     if len(files) != 30:
@@ -152,6 +156,9 @@ def main() -> None:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     try:
+        if args.evaluate_only:
+            evaluate(args, env, work)
+            return
         env["DEP_CACHE_DIR"] = str(work / "warm")
         run(dep("compute", str(files[0]), "-o", str(work / "warm.csv")), env)   # JIT warm-up
         loops, batches = [], []
@@ -212,9 +219,28 @@ def evaluate(args, env: dict, work: Path) -> None:
                        "--workers", "2"), env)
     seq = json.loads((work / "eval-seq" / "results.json").read_text())
     par = json.loads((work / "eval-par" / "results.json").read_text())
-    same = seq.get("tables", seq) == par.get("tables", par)
+    same = _stable(seq) == _stable(par)
+    tables = [_tables_of(work / d / "results.md") for d in ("eval-seq", "eval-par")]
     print(f"dep evaluate {flag}: sequential {t_seq:.0f} s, --workers 2 {t_par:.0f} s "
-          f"({t_par / t_seq:.2f} x); tables identical: {same}")
+          f"({t_par / t_seq:.2f} x); results.json identical but for timings: {same}; "
+          f"results.md tables identical: {tables[0] == tables[1]}")
+
+
+def _stable(obj):
+    """A results.json without what a run may differ in: when, how and how long."""
+    if isinstance(obj, dict):
+        return {k: _stable(v) for k, v in obj.items()
+                if k not in ("timings", "command", "created") and not k.endswith("seconds")}
+    if isinstance(obj, list):
+        return [_stable(v) for v in obj]
+    return obj
+
+
+def _tables_of(md: Path) -> str:
+    """results.md's tables of results: from the comparison with the paper up to the geodesic
+    experiment (its last column is seconds) or the time per stage."""
+    text = md.read_text().split("## Our AUC", 1)[1]
+    return text.split("## Geodesic method")[0].split("## Time per stage")[0]
 
 
 if __name__ == "__main__":

@@ -31,7 +31,9 @@ one run, on the real ``MainWindow`` (``app.window``) under Xvfb:
 4. *δ steps* (issue 11): ``--steps`` single Right-arrow presses on the focused slider (``QTest``
    key clicks, 0.3 s apart), each timed from the press to the end of the *later* of both views'
    completed frames showing the new scale (checked against the model's column). Target
-   ≤ 50 ms median at ~12.5K vertices under Xvfb software GL.
+   ≤ 50 ms median at ~12.5K vertices under Xvfb software GL. Also timed: until the window is
+   on screen (Qt has composed the whole window with both new frames and swapped: the
+   ``frameSwapped`` of the views' QOpenGLWidgets).
 5. *Burst* (issue 11): 15 Right-arrow presses posted at once (as a held key's auto-repeat piles
    them up); from the last press to the moment both views show the last scale and the GUI is
    idle. Only the latest δ is drawn (the frames drawn are counted). Target ≤ 300 ms.
@@ -99,6 +101,7 @@ class Child:
         self.qapp = QApplication.instance() or QApplication(["bench_viewer"])
         self.out: dict = {}
         self.frames: dict[str, list[tuple[float, object]]] = {"A": [], "B": []}
+        self.swaps: list[float] = []
         self.sampler = StackSampler().start() if args.profile else None
 
     # ------------------------------------------------------------------ event-loop helpers
@@ -147,6 +150,13 @@ class Child:
                 self.frames[slot].append((time.perf_counter(), view.mesh))
 
             rw.AddObserver("EndEvent", on_end)
+        # the window on screen: Qt composes the whole window (both views' frames and the
+        # widgets) and swaps; every QOpenGLWidget of the window reports that swap
+        self.win.views["A"].plotter.interactor.frameSwapped.connect(
+            lambda: self.swaps.append(time.perf_counter()))
+
+    def first_swap_after(self, t0: float) -> float | None:
+        return next((t for t in self.swaps if t >= t0), None)
 
     def first_frame_after(self, slot: str, t0: float, mesh=None) -> float | None:
         for t, m in self.frames[slot]:
@@ -354,7 +364,7 @@ class Child:
         s.set_scale_index(0)
         win.slider.setFocus()
         self.spin(0.3)
-        lat = []
+        lat, shown = [], []
         for k in range(self.args.steps):
             if s.scale_index >= s.n_columns() - 1:
                 s.set_scale_index(0)
@@ -367,10 +377,15 @@ class Child:
                             f"the frames of step {k}")
             if s.scale_index != want or not self._shows_column(want):
                 raise SystemExit(f"bench_viewer: step {k} shows the wrong scale")
-            lat.append(max(self.first_frame_after("A", t0), self.first_frame_after("B", t0)) - t0)
+            drawn = max(self.first_frame_after("A", t0), self.first_frame_after("B", t0))
+            lat.append(drawn - t0)
+            self.spin_until(lambda drawn=drawn: self.first_swap_after(drawn) is not None, 10,
+                            f"the window on screen after step {k}")
+            shown.append(self.first_swap_after(drawn) - t0)
             self.spin(0.3)
         self.out["steps"] = {"n": len(lat), "latency_s": lat, "median_s": statistics.median(lat),
-                             "max_s": max(lat)}
+                             "max_s": max(lat), "on_screen_s": shown,
+                             "on_screen_median_s": statistics.median(shown)}
 
     def phase_burst(self) -> None:
         from PySide6.QtCore import QCoreApplication, QEvent, Qt
@@ -574,7 +589,8 @@ def summarize(runs: list[dict], mach: dict, args) -> dict:
                                                       "baseline_render_median_s"),
                       "max_heatmap_error": max(r["clicks"]["max_heatmap_error"] for r in runs)}
     summ["steps"] = {"median_s": med(runs, "steps", "median_s"),
-                     "max_all_s": [r["steps"]["max_s"] for r in runs]}
+                     "max_all_s": [r["steps"]["max_s"] for r in runs],
+                     "on_screen_median_s": med(runs, "steps", "on_screen_median_s")}
     summ["burst"] = {"median_s": statistics.median(
         [x for r in runs for x in r["burst"]["settled_s"]]),
         "frames_drawn": [r["burst"]["frames_drawn"] for r in runs]}
@@ -626,6 +642,8 @@ def print_summary(s: dict) -> None:
     print(f"    δ step (key -> both views drawn): median {ms(st['median_s'])} "
           f"({'ok' if st['median_s'] <= STEP_GOAL else 'OVER'}, <= {ms(STEP_GOAL)}); "
           f"max per run: " + ", ".join(ms(x) for x in st["max_all_s"]))
+    print(f"      until the window is on screen (composed and swapped): median "
+          f"{ms(st['on_screen_median_s'])}")
     print(f"    burst of {BURST} presses settled after the last: median {ms(bu['median_s'])} "
           f"({'ok' if bu['median_s'] <= BURST_GOAL else 'OVER'}, <= {ms(BURST_GOAL)}); "
           f"frames drawn per burst (both views): {bu['frames_drawn']}")

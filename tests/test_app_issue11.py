@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from PySide6.QtCore import QEvent, QMimeData, QPointF, Qt, QUrl
 from PySide6.QtGui import QDropEvent, QKeyEvent
+from PySide6.QtTest import QTest
 from PySide6.QtWidgets import QApplication
 
 import dep_core
@@ -458,6 +459,31 @@ def test_delta_steps_coalesce(qtbot, viewer, sphere_files):
         np.testing.assert_array_equal(viewer.views[s].displayed_values(),
                                       m.result(s).values[:, 15])
     assert frames.count("A") <= 3 and frames.count("B") <= 3, frames
+
+
+def test_a_single_delta_step_draws_both_views_at_once(qtbot, viewer, sphere_files):
+    """One press (no step just before): both frames are drawn inside the key's handler, before
+    Qt repaints the slider, so the window is composed once per step; the scale label keeps its
+    size (a label that grows asks for a new layout, which repaints the panel once more)."""
+    load_pair(qtbot, viewer, sphere_files)
+    m = viewer.model
+    frames = []
+    for s in "AB":
+        viewer.views[s].plotter.render_window.AddObserver(
+            "EndEvent", lambda *_a, s=s: frames.append(s))
+    viewer.slider.setFocus()
+    qtbot.wait(200)                                   # longer ago than a burst's steps
+    size = viewer.scale_label.size()
+    frames.clear()
+    QTest.keyClick(viewer.slider, Qt.Key_Right)       # delivered and handled synchronously
+    assert m.scale_index == 1
+    assert sorted(frames) == ["A", "B"], frames
+    for s in "AB":
+        np.testing.assert_array_equal(viewer.views[s].displayed_values(),
+                                      m.result(s).values[:, 1])
+    m.set_kind("hks")
+    qtbot.wait(50)
+    assert viewer.scale_label.size() == size
 
 
 # ------------------------------------------------------------------------------------ scripted
