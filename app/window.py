@@ -164,7 +164,8 @@ class MainWindow(QMainWindow):
         bold = self.scale_label.font()
         bold.setBold(True)
         self.scale_label.setFixedSize(
-            max(150, QFontMetrics(bold).horizontalAdvance("WKS energy 100 of 100") + 12),
+            max(150, QFontMetrics(bold).horizontalAdvance(
+                "HKS t = 0.00923 / 0.00931 (100 of 100)") + 12),
             self.scale_label.sizeHint().height())
         self.cmap_box = QComboBox()
         self.cmap_box.addItems(COLORMAPS)
@@ -918,7 +919,8 @@ class MainWindow(QMainWindow):
         parts = [f"<b>{slot}:{i}</b>", f"({p[0]:.4g}, {p[1]:.4g}, {p[2]:.4g})"]
         if vals is not None and s.scale_index < vals.shape[1] and \
                 np.isfinite(vals[i, s.scale_index]):
-            at = f"DEP at {s.scale_label()}" if s.kind == "dep" else s.scale_label()
+            at = f"DEP at {s.scale_label()}" if s.kind == "dep" else \
+                s.scale_label(slot=slot)
             parts.append(f"{at}: {vals[i, s.scale_index]:.6g}")
             res = s.result(slot)
             if res is not None and res.proxy_size:

@@ -204,10 +204,15 @@ def test_kind_and_scale(pair):
     assert rec.take() == [("kind", ("hks",))] and m.kind == "hks"
     assert m.columns() == m.result("A").columns and m.n_columns() == 100
     m.set_scale_index(42)
-    assert m.scale_label() == "HKS time 43 of 100" and m.scale_label(3) == "HKS time 4 of 100"
+    ta, tb = (m.result(s).scales for s in "AB")   # the times of each mesh's spectrum
+    assert m.scale_value("A") == ta[42] and m.scale_value("B", 3) == tb[3]
+    assert m.scale_label(slot="A") == f"HKS t = {ta[42]:.3g} (43 of 100)"
+    assert m.scale_label() == f"HKS t = {ta[42]:.3g} / {tb[42]:.3g} (43 of 100)"
+    assert m.shown("B").title == f"HKS\nt = {tb[42]:.3g}"
     m.set_kind("wks")                            # each kind keeps its own scale (first: 0)
     assert m.scale_index == 0
     assert m.scale_label() == "WKS energy 1 of 100" and m.missing() == ["A", "B"]
+    assert m.scale_value("A") is None            # not computed: no energy to name
     m.set_kind("dep")                            # DEP's own index comes back
     assert m.scale_index == 0
     m.set_scale_index(15)

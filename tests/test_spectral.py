@@ -332,3 +332,27 @@ def test_descriptor_distances_against_cdist():
     np.testing.assert_array_equal(spectral.descriptor_distances(desc, exact=True), ref)
     with pytest.raises(ParameterError):
         spectral.descriptor_distances(np.full((3, 2), np.nan))
+
+
+def test_descriptor_results_carry_the_scale_of_each_column(bumpy, tmp_path):
+    """HKS: the times of the mesh's spectrum, WKS: its energies, DEP: δ; a cache hit gives the
+    same, an entry stored without them gives None (and the values as before)."""
+    evals, _ = spectral.eigenpairs(bumpy, 30)
+    cache = dep_core.DescriptorCache(tmp_path)
+    for kind, want in (("hks", spectral.hks_times(evals, 12)),
+                       ("wks", spectral.wks_energies(evals, 12)[0])):
+        spec = dep_core.DescriptorSpec(kind=kind, dim=12, eigs=30)
+        res = dep_core.compute_descriptor(bumpy, spec, cache=cache)
+        np.testing.assert_array_equal(res.scales, want)
+        fn = spectral.hks if kind == "hks" else spectral.wks
+        np.testing.assert_array_equal(res.values, fn(bumpy, n=12, k=30))
+        hit = dep_core.compute_descriptor(bumpy, spec, cache=cache)
+        assert hit.from_cache
+        np.testing.assert_array_equal(hit.scales, want)
+        for f in tmp_path.glob("scales-*.npy"):
+            f.unlink()
+        old = dep_core.compute_descriptor(bumpy, spec, cache=cache)
+        assert old.from_cache and old.scales is None
+        np.testing.assert_array_equal(old.values, res.values)
+    dep = dep_core.compute_descriptor(bumpy, dep_core.DescriptorSpec(scales=(0.05, 0.5)))
+    np.testing.assert_array_equal(dep.scales, [0.05, 0.5])

@@ -360,14 +360,33 @@ class ViewerModel:
     def n_columns(self) -> int:
         return len(self.columns())
 
-    def scale_label(self, index: int | None = None) -> str:
-        """'δ = 0.05' for DEP; 'HKS time 3 of 100' (log-spaced times, docs/SPEC.md §2) and
-        'WKS energy 3 of 100' for the spectral descriptors."""
+    def scale_value(self, slot: str, index: int | None = None) -> float | None:
+        """The scale of column ``index`` of ``slot``'s result: δ for DEP, the time t for HKS,
+        the energy e (in log λ) for WKS — both depend on the mesh's spectrum (docs/SPEC.md §2);
+        None when not known (no result yet, or a cache entry stored without its scales)."""
+        i = self._scale_index if index is None else index
+        if self._kind == "dep":
+            return float(self.scales()[i])
+        res = self.result(slot)
+        scales = None if res is None else res.scales
+        return float(scales[i]) if scales is not None and 0 <= i < len(scales) else None
+
+    def scale_label(self, index: int | None = None, slot: str | None = None) -> str:
+        """'δ = 0.05' for DEP; 'HKS t = 0.0123 (3 of 100)' and 'WKS e = 4.56 (3 of 100)' for
+        the spectral descriptors, with the time or energy of ``slot``'s mesh (default: of
+        each mesh computed, 'A / B' when they differ); 'HKS time 3 of 100' while unknown."""
         i = self._scale_index if index is None else index
         if self._kind == "dep":
             return f"δ = {self.scales()[i]:g}"
-        what = "time" if self._kind == "hks" else "energy"
-        return f"{KIND_LABELS[self._kind]} {what} {i + 1} of {self.n_columns()}"
+        slots = SLOTS if slot is None else (slot,)
+        values = [v for v in (self.scale_value(s, i) for s in slots) if v is not None]
+        values = list(dict.fromkeys(f"{v:.3g}" for v in values))     # equal ones once
+        kind = KIND_LABELS[self._kind]
+        if not values:
+            what = "time" if self._kind == "hks" else "energy"
+            return f"{kind} {what} {i + 1} of {self.n_columns()}"
+        symbol = "t" if self._kind == "hks" else "e"
+        return f"{kind} {symbol} = {' / '.join(values)} ({i + 1} of {self.n_columns()})"
 
     def set_scale_index(self, index: int) -> None:
         index = int(min(max(index, 0), self.n_columns() - 1))
@@ -621,7 +640,11 @@ class ViewerModel:
         if self._kind == "dep":
             title = f"DEP\nscale {self.scales()[self._scale_index]:g}"  # VTK fonts lack δ
         else:
-            title = f"{KIND_LABELS[self._kind]}\n{self.scale_label().split(' ', 1)[1]}"
+            value = self.scale_value(slot)             # the bar is narrow: no "(3 of 100)"
+            symbol = "t" if self._kind == "hks" else "e"
+            title = f"{KIND_LABELS[self._kind]}\n" + (
+                f"{symbol} = {value:.3g}" if value is not None
+                else self.scale_label(slot=slot).split(" ", 1)[1])
         return Shown(vals[:, self._scale_index], title, "scalars")
 
     def displayed(self) -> dict[str, Shown]:

@@ -97,7 +97,13 @@ class DescriptorSpec:
 
 @dataclass
 class DescriptorResult:
-    """Values ``(N, D)`` float64 with their column names and how they were made."""
+    """Values ``(N, D)`` float64 with their column names and how they were made.
+
+    ``scales`` is the scale of each column, ``(D,)``: δ for the DEP family (``spec.scales``),
+    the time ``t_j`` for HKS and the energy ``e_j`` (in log λ) for WKS (docs/SPEC.md §2, on
+    the mesh scaled to unit area); ``None`` when it is not known (a spectral descriptor served
+    by a cache entry written before the scales were stored).
+    """
 
     values: np.ndarray
     columns: list[str]
@@ -105,6 +111,7 @@ class DescriptorResult:
     timings: dict[str, float] = field(default_factory=dict)
     from_cache: bool = False
     proxy_size: int | None = None
+    scales: np.ndarray | None = None
 
 
 ColumnCallback = Callable[[int, np.ndarray], None]
@@ -181,7 +188,8 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
             if on_column is not None:
                 for q in range(hit.shape[1]):
                     on_column(q, hit[:, q])
-            return DescriptorResult(hit, spec.column_names(), spec, {}, from_cache=True)
+            return DescriptorResult(hit, spec.column_names(), spec, {}, from_cache=True,
+                                    scales=_cached_scales(spec, cache, key))
     timings: dict[str, float] = {}
     if spec.needs_geodesics:
         if distances is None and cache is not None and cache_geodesics:
@@ -189,13 +197,19 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
                                                     timings)
         values = _distance_descriptor(mesh, spec, distances, diameter, jobs, rep, on_column,
                                       timings)
+        scales = _known_scales(spec)
     else:
         t0 = time.perf_counter()
         from . import spectral
 
         rep(0.0, f"{spec.kind.upper()} eigenpairs")
-        fn = spectral.hks if spec.kind == "hks" else spectral.wks
-        values = fn(mesh, n=spec.dim, k=spec.eigs)
+        evals, evecs = spectral.eigenpairs(mesh, spec.eigs)
+        if spec.kind == "hks":
+            values = spectral.hks(mesh, n=spec.dim, k=spec.eigs, evals=evals, evecs=evecs)
+            scales = spectral.hks_times(evals, spec.dim)
+        else:
+            values = spectral.wks(mesh, n=spec.dim, k=spec.eigs, evals=evals, evecs=evecs)
+            scales = spectral.wks_energies(evals, spec.dim)[0]
         rep.check()
         timings["spectral"] = time.perf_counter() - t0
         if on_column is not None:
@@ -204,7 +218,27 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
     rep(1.0, "done")
     if cache is not None:
         cache.put(key, values)
-    return DescriptorResult(values, spec.column_names(), spec, timings)
+        _store_scales(spec, cache, key, scales)
+    return DescriptorResult(values, spec.column_names(), spec, timings, scales=scales)
+
+
+def _known_scales(spec: DescriptorSpec) -> np.ndarray | None:
+    """The DEP family's column scales (its δ); the spectral kinds' depend on the spectrum."""
+    return None if spec.kind in SPECTRAL_KINDS else np.asarray(spec.scales, dtype=np.float64)
+
+
+def _store_scales(spec: DescriptorSpec, cache, key, scales: np.ndarray | None) -> None:
+    """A spectral descriptor's times or energies, beside its values in the cache."""
+    if spec.kind in SPECTRAL_KINDS and scales is not None:
+        cache.put_array("scales", key, np.asarray(scales, dtype=np.float64))
+
+
+def _cached_scales(spec: DescriptorSpec, cache, key) -> np.ndarray | None:
+    """The column scales of a cache hit (None: an entry stored without them)."""
+    if spec.kind not in SPECTRAL_KINDS:
+        return _known_scales(spec)
+    scales = cache.get_array("scales", key)
+    return scales if scales is not None and scales.shape == (spec.dim,) else None
 
 
 def warm_up(float64: bool = False, spectral: bool = True) -> float:
@@ -345,7 +379,8 @@ def _proxy_descriptor(mesh, spec, k, built, jobs, cache, rep, cancel, on_column)
                 for q in range(hit.shape[1]):
                     on_column(q, hit[:, q])
             return DescriptorResult(hit, columns, spec, {}, from_cache=True,
-                                    proxy_size=int(size[0]))
+                                    proxy_size=int(size[0]),
+                                    scales=_cached_scales(spec, cache, key))
     timings: dict[str, float] = {}
     px = built if built is not None else build_proxy(mesh, k, progress=rep.sub(0.0, 0.1))
     timings["proxy"] = px.seconds
@@ -360,7 +395,9 @@ def _proxy_descriptor(mesh, spec, k, built, jobs, cache, rep, cancel, on_column)
     if cache is not None:
         cache.put(key, values)
         cache.put_array("proxy_size", key, np.array([px.size], dtype=np.int64))
-    return DescriptorResult(values, columns, spec, timings, proxy_size=px.size)
+        _store_scales(spec, cache, key, sub.scales)
+    return DescriptorResult(values, columns, spec, timings, proxy_size=px.size,
+                            scales=sub.scales)
 
 
 def _cached_geodesics(mesh, spec, cache, jobs, rep, timings):
