@@ -157,6 +157,7 @@ class MeshView(QWidget):
         self.mesh = None
         self.surface: pv.PolyData | None = None
         self.actor = None
+        self.back_actor = None   # the inside of an open surface (see _apply_style)
         self._press: tuple[int, int] | None = None
         self._radius = 0.01
         self._gl_checked = False
@@ -256,6 +257,7 @@ class MeshView(QWidget):
         self.clear_markers()
         if self.actor is not None:
             self.plotter.remove_actor(self.actor, render=False)
+        self._set_back_actor(False)
         for name in ("landmarks", "landmark-matches"):
             self.plotter.remove_actor(name, render=False)
         self._landmarks = ([], [])
@@ -273,8 +275,8 @@ class MeshView(QWidget):
             poly, scalars="values", cmap="viridis", nan_color=NAN_COLOR, show_scalar_bar=False,
             name="surface", render=False, specular=0.15, reset_camera=False, clim=(0.0, 1.0))
         self._closed = closed_outward(mesh.faces, mesh.vertices)
-        self._apply_style()
         self.surface = poly
+        self._apply_style()
         self.bar.SetLookupTable(self.actor.mapper.lookup_table)
         self.locator = vtkStaticCellLocator()  # built once: a pick is then a tree query
         self.locator.SetDataSet(poly)
@@ -323,6 +325,7 @@ class MeshView(QWidget):
         self.clear_markers()
         if self.actor is not None:
             self.plotter.remove_actor(self.actor, render=False)
+        self._set_back_actor(False)
         for name in list(self._markers):
             self.plotter.remove_actor(name, render=False)
         self._markers = {}
@@ -619,19 +622,32 @@ class MeshView(QWidget):
         prop.SetLineWidth(1.0)
         prop.SetInterpolationToFlat() if self.flat else prop.SetInterpolationToPhong()
         closed = getattr(self, "_closed", False)
-        if self.backface and not closed:
-            from vtkmodules.vtkRenderingCore import vtkProperty
+        solid = self.style != "wireframe"
+        # VTK colours both sides by the scalars (a back-face property changes only the
+        # lighting), so the inside of an open surface is its own actor: the same surface, one
+        # colour, its front faces culled, while the coloured one culls its back faces
+        self._set_back_actor(self.backface and not closed and solid)
+        # a closed, outward surface never shows a back face: culling halves the raster work
+        prop.SetBackfaceCulling(solid and (closed or self.back_actor is not None))
 
-            back = vtkProperty()
-            back.DeepCopy(prop)
-            back.SetColor(*pv.Color(BACKFACE_COLOR).float_rgb)
-            back.SetAmbient(0.25)
-            self.actor.SetBackfaceProperty(back)
-            prop.SetBackfaceCulling(False)
-        else:
-            self.actor.SetBackfaceProperty(None)
-            # a closed, outward surface never shows a back face: culling halves the raster work
-            prop.SetBackfaceCulling(bool(closed) and self.style != "wireframe")
+    def _set_back_actor(self, on: bool) -> None:
+        """The back faces of an open surface in BACKFACE_COLOR (``on``), or none."""
+        if not on:
+            if self.back_actor is not None:
+                self.plotter.remove_actor(self.back_actor, render=False)
+                self.back_actor = None
+            return
+        if self.back_actor is None:
+            self.back_actor = self.plotter.add_mesh(
+                self.surface, color=BACKFACE_COLOR, name="backfaces",
+                pickable=False, render=False, reset_camera=False, ambient=0.25)
+            self.back_actor.mapper.ScalarVisibilityOff()
+        front = self.actor.GetProperty()
+        back = self.back_actor.GetProperty()
+        back.SetFrontfaceCulling(True)
+        back.SetEdgeVisibility(front.GetEdgeVisibility())
+        back.SetEdgeColor(front.GetEdgeColor())
+        back.SetInterpolation(front.GetInterpolation())
 
     # ------------------------------------------------------------------ picking
     def _vtk_xy(self, event) -> tuple[int, int]:

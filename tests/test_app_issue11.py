@@ -486,6 +486,49 @@ def test_a_single_delta_step_draws_both_views_at_once(qtbot, viewer, sphere_file
     assert viewer.scale_label.size() == size
 
 
+def _centre_rgb(view) -> tuple[int, int, int]:
+    view.render()
+    img = view.plotter.interactor.grabFramebuffer()
+    c = img.pixelColor(img.width() // 2, img.height() // 2)
+    return c.red(), c.green(), c.blue()
+
+
+def test_the_inside_of_an_open_surface_shows_the_back_face_colour(qtbot, viewer, tmp_path):
+    """The back half of a sphere seen from the front: its inside (back faces) is lilac, not
+    the descriptor's colours, as long as the option is on; a closed mesh has no back actor."""
+    v, f = meshgen.icosphere(3)
+    bowl = f[v[f].mean(axis=1)[:, 2] < 0.05]
+    path = meshgen.write_off(tmp_path / "bowl.off", v, bowl)
+    load_pair(qtbot, viewer, (path, path))
+    view = viewer.views["A"]
+    m = viewer.model
+    assert m.result("A") is not None                 # coloured by DEP: the outside is viridis
+    cam = view.plotter.camera
+    cam.SetFocalPoint(0.0, 0.0, 0.0)
+    cam.SetPosition(0.0, 0.0, 6.0)
+    cam.SetViewUp(0.0, 1.0, 0.0)
+    view.plotter.renderer.ResetCameraClippingRange()
+    back = view.back_actor
+    assert back is not None and back.GetProperty().GetFrontfaceCulling()
+    assert not back.mapper.GetScalarVisibility()
+    assert view.actor.GetProperty().GetBackfaceCulling()
+    r, g, b = _centre_rgb(view)
+    assert abs(r - b) < 0.15 * max(r, b) and g < r - 15, (r, g, b)   # lilac, lit
+    viewer.set_rendering(backface=False)
+    assert view.back_actor is None and not view.actor.GetProperty().GetBackfaceCulling()
+    r2, g2, b2 = _centre_rgb(view)
+    assert abs(r2 - r) + abs(g2 - g) + abs(b2 - b) > 60, (r2, g2, b2)  # the scalars' colours
+    viewer.set_rendering(backface=True)
+    viewer.set_rendering(style="wireframe")           # every edge drawn: no inside actor
+    assert view.back_actor is None
+    viewer.set_rendering(style="surface")
+    assert view.back_actor is not None
+    vs, fs = meshgen.icosphere(2)                     # closed and outward: none, culled
+    assert viewer.open_mesh("B", meshgen.write_off(tmp_path / "ball.off", vs, fs))
+    assert viewer.views["B"].back_actor is None
+    assert viewer.views["B"].actor.GetProperty().GetBackfaceCulling()
+
+
 # ------------------------------------------------------------------------------------ scripted
 def run_viewer(*args, tmp_path, timeout=240):
     env = dict(os.environ, DEP_CACHE_DIR=str(tmp_path / "cache"))
