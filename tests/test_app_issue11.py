@@ -438,15 +438,20 @@ def test_the_views_get_the_height_at_900_by_600(qtbot, viewer):
     assert viewer.views["A"].plotter.interactor.height() >= 300
 
 
-def test_delta_steps_coalesce(qtbot, viewer, sphere_files):
-    """15 arrow presses queued at once: the model follows each, the views draw the last."""
+def _pair_with_frame_log(qtbot, viewer, sphere_files):
+    """The pair loaded, the slider focused, and a list that each view's frame appends to."""
     load_pair(qtbot, viewer, sphere_files)
-    m = viewer.model
     frames = []
     for s in "AB":
         viewer.views[s].plotter.render_window.AddObserver(
             "EndEvent", lambda *_a, s=s: frames.append(s))
     viewer.slider.setFocus()
+    return viewer.model, frames
+
+
+def test_delta_steps_coalesce(qtbot, viewer, sphere_files):
+    """15 arrow presses queued at once: the model follows each, the views draw the last."""
+    m, frames = _pair_with_frame_log(qtbot, viewer, sphere_files)
     QApplication.processEvents()
     frames.clear()
     for _ in range(15):
@@ -465,13 +470,7 @@ def test_a_single_delta_step_draws_both_views_at_once(qtbot, viewer, sphere_file
     """One press (no step just before): both frames are drawn inside the key's handler, before
     Qt repaints the slider, so the window is composed once per step; the scale label keeps its
     size (a label that grows asks for a new layout, which repaints the panel once more)."""
-    load_pair(qtbot, viewer, sphere_files)
-    m = viewer.model
-    frames = []
-    for s in "AB":
-        viewer.views[s].plotter.render_window.AddObserver(
-            "EndEvent", lambda *_a, s=s: frames.append(s))
-    viewer.slider.setFocus()
+    m, frames = _pair_with_frame_log(qtbot, viewer, sphere_files)
     qtbot.wait(200)                                   # longer ago than a burst's steps
     size = viewer.scale_label.size()
     frames.clear()
