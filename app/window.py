@@ -532,7 +532,7 @@ class MainWindow(QMainWindow):
         q.finished.connect(self._on_job_finished)
         q.failed.connect(self._on_job_failed)
         q.cancelled.connect(self._on_job_cancelled)
-        q.idle.connect(lambda: self._show_progress(False))
+        q.idle.connect(self._on_descriptors_idle)
         mq = self.map_queue
         mq.started.connect(self._on_map_started)
         mq.progress.connect(self._on_map_progress)
@@ -1206,6 +1206,13 @@ class MainWindow(QMainWindow):
         self.info.setText(f"Correspondence A → B from {job.inputs.label} in "
                           f"{correspondence.seconds:.1f} s (functional map, operator "
                           f"{c.operator.upper()}). View ▸ Show correspondence toggles it.")
+
+    def _on_descriptors_idle(self) -> None:
+        """The status bar's bar and Cancel go to a correspondence still running, else away."""
+        if self.map_queue.busy:
+            self._on_map_started(None)
+        else:
+            self._show_progress(False)
 
     def _on_map_idle(self) -> None:
         if not self.queue.busy:

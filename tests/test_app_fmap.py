@@ -153,6 +153,22 @@ def test_correspondence_progress_and_cancel(qtbot, viewer, sphere_files, dialogs
     assert shown == sorted(shown) and max(shown) >= 900
 
 
+def test_the_bar_goes_to_a_running_correspondence_when_descriptors_finish(
+        qtbot, viewer, sphere_files, dialogs):
+    """Descriptor jobs (e.g. HKS computed while a DEP map runs) ending before the map: the
+    status bar's progress and Cancel stay, now the correspondence's."""
+    _load(qtbot, viewer, sphere_files)
+    viewer.compute_correspondence()
+    assert viewer.map_queue.busy
+    viewer._show_progress(True)                 # as a descriptor job that had the bar
+    viewer.progress.setFormat("A · HKS %p%")
+    viewer.queue.idle.emit()                    # ... and has just finished
+    assert viewer.progress.isVisibleTo(viewer) and viewer.cancel_btn.isVisibleTo(viewer)
+    assert viewer.progress.format() == "correspondence %p%"
+    qtbot.waitUntil(lambda: not viewer.map_queue.busy, timeout=WAIT)
+    assert not viewer.progress.isVisibleTo(viewer) and not dialogs
+
+
 def test_close_during_the_correspondence_stops_it(qtbot, viewer, sphere_files, dialogs):
     import time
 
