@@ -10,7 +10,7 @@ from __future__ import annotations
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (
     QAbstractItemView,
-    QHBoxLayout,
+    QGridLayout,
     QHeaderView,
     QPushButton,
     QTableWidget,
@@ -38,20 +38,21 @@ class LandmarkPanel(QWidget):
         self.table.setToolTip("Select a row to pick that landmark; error = geodesic distance "
                               "from the best match to the true match, over sqrt(area)")
         self.table.itemSelectionChanged.connect(self._selected)
-        buttons = QHBoxLayout()
+        # two rows of three: the panel shares the window's width with the controls
+        buttons = QGridLayout()
         self.buttons = {}
-        for key, text, tip in (
+        for k, (key, text, tip) in enumerate((
                 ("add", "Add pick", "Add the picked vertex to the landmarks (L)"),
                 ("goto", "Go to id…", "Pick a vertex by its id, optionally as a landmark (G)"),
                 ("remove", "Remove", "Remove the selected landmark"),
                 ("clear", "Clear", "Remove every landmark"),
                 ("save", "Save…", "Write the landmarks as CSV (slot,vertex rows)"),
-                ("load", "Load…", "Read landmarks from a slot,vertex CSV")):
+                ("load", "Load…", "Read landmarks from a slot,vertex CSV"))):
             b = QPushButton(text)
             b.setToolTip(tip)
-            buttons.addWidget(b)
+            buttons.addWidget(b, k // 3, k % 3)
             self.buttons[key] = b
-        buttons.addStretch(1)
+        buttons.setColumnStretch(3, 1)
         w = window
         self.buttons["add"].clicked.connect(w.add_landmark)
         self.buttons["goto"].clicked.connect(w.ask_go_to_vertex)

@@ -142,8 +142,9 @@ class MainWindow(QMainWindow):
         controls = QWidget()
         rows = QVBoxLayout(controls)
         rows.setContentsMargins(6, 2, 6, 2)
-        row, row2, row3 = QHBoxLayout(), QHBoxLayout(), QHBoxLayout()
-        for r in (row, row2, row3):
+        # four short rows rather than three long ones: the window fits 900 px
+        row, row2, row3, row4 = QHBoxLayout(), QHBoxLayout(), QHBoxLayout(), QHBoxLayout()
+        for r in (row, row2, row3, row4):
             rows.addLayout(r)
         self.kind_box = QComboBox()
         for k in KINDS:
@@ -154,7 +155,7 @@ class MainWindow(QMainWindow):
         self.slider.setFocusPolicy(Qt.StrongFocus)
         self.slider.setPageStep(1)
         self.slider.setTickPosition(QSlider.TicksBelow)
-        self.slider.setMinimumWidth(260)
+        self.slider.setMinimumWidth(120)
         self.slider.setToolTip("Which scale the views colour by (DEP: δ; HKS: time; WKS: "
                                "energy). ← → step it when the slider has the focus")
         self.scale_label = QLabel()
@@ -165,7 +166,7 @@ class MainWindow(QMainWindow):
         bold.setBold(True)
         self.scale_label.setFixedSize(
             max(150, QFontMetrics(bold).horizontalAdvance(
-                "HKS t = 0.00923 / 0.00931 (100 of 100)") + 12),
+                "HKS t = 0.00923 / 0.00931 (100/100)") + 12),
             self.scale_label.sizeHint().height())
         self.cmap_box = QComboBox()
         self.cmap_box.addItems(COLORMAPS)
@@ -189,10 +190,10 @@ class MainWindow(QMainWindow):
                                  "(else it keeps its score map)")
         self.clear_btn = QPushButton("Clear pick")
         self.clear_btn.setToolTip("Forget the picked vertex (Esc)")
-        for w in (QLabel("Descriptor"), self.kind_box, QLabel("Scale"), self.slider,
-                  self.scale_label):
+        for w in (QLabel("Descriptor"), self.kind_box, QLabel("Scale")):
             row.addWidget(w)
-        row.addStretch(1)
+        row.addWidget(self.slider, 1)      # the slider takes the row's room: 100 HKS steps
+        row.addWidget(self.scale_label)
         for w in (QLabel("Colours"), self.cmap_box, self.range_box, self.clip_box, self.log_box,
                   self.lock_box):
             row2.addWidget(w)
@@ -200,7 +201,8 @@ class MainWindow(QMainWindow):
         self.look_btns = {}
         for w in (self.self_box, self.clear_btn):
             row3.addWidget(w)
-        row3.addWidget(QLabel("Look at:"))
+        row3.addStretch(1)
+        row4.addWidget(QLabel("Look at:"))
         for what, text, tip in (("pick", "Pick", "Turn the picked vertex's view to it (P)"),
                                 ("best", "Best match", ("Turn the other view to the best "
                                                        "match (B)")),
@@ -210,10 +212,11 @@ class MainWindow(QMainWindow):
             btn.setToolTip(tip)
             btn.clicked.connect(lambda _=False, w=what: self.look_at(w))
             self.look_btns[what] = btn
-            row3.addWidget(btn)
-        row3.addStretch(1)
+            row4.addWidget(btn)
+        row4.addStretch(1)
         self.params_note = QLabel("")
         self.params_note.setStyleSheet("color: #a60")
+        self.params_note.setWordWrap(True)     # a long list must not widen the window
         self.params_reset = QPushButton("Reset to defaults")
         self.params_reset.setToolTip("Back to the paper's parameters (16 scales, c = "
                                      f"{dep_core.DEFAULT_C:g}, Dijkstra geodesics)")
@@ -234,12 +237,14 @@ class MainWindow(QMainWindow):
             "<span style='color:#e6b800'>●</span> landmark. Help ▸ Keyboard shortcuts.")
         self.help.setTextFormat(Qt.RichText)
         self.help.setWordWrap(True)
+        # wraps to what the column has: its one-line width must not size the column
+        self.help.setSizePolicy(QSizePolicy.Ignored, QSizePolicy.Preferred)
         self.help.setStyleSheet("color: #555; padding: 0 8px")
         col.addWidget(self.help)
         col.addStretch(1)
         self.landmark_panel = LandmarkPanel(self)
         self.plot = panels.DescriptorPlot()
-        self.plot.setMinimumSize(300, 120)
+        self.plot.setMinimumSize(240, 120)
         self.plot.setSizePolicy(QSizePolicy.Preferred, QSizePolicy.Expanding)
         self.tabs = QTabWidget()
         self.tabs.addTab(self.plot, "Descriptor plot")
@@ -248,8 +253,8 @@ class MainWindow(QMainWindow):
         bottom = QSplitter(Qt.Horizontal)
         bottom.addWidget(left)
         bottom.addWidget(self.tabs)
-        bottom.setStretchFactor(0, 3)
-        bottom.setStretchFactor(1, 2)
+        bottom.setStretchFactor(0, 1)
+        bottom.setStretchFactor(1, 1)
         bottom.setChildrenCollapsible(False)
         # views over the bottom panel in a splitter: the user sets the split, the views get
         # what the panel does not need (no fixed height)

@@ -435,6 +435,7 @@ def test_the_views_get_the_height_at_900_by_600(qtbot, viewer):
     viewer.resize(900, 600)
     qtbot.waitUntil(lambda: viewer.height() <= 620, timeout=3000)
     QApplication.processEvents()
+    assert viewer.width() <= 910               # the controls fit: nothing forces it wider
     assert viewer.views["A"].plotter.interactor.height() >= 300
 
 

@@ -206,8 +206,8 @@ def test_kind_and_scale(pair):
     m.set_scale_index(42)
     ta, tb = (m.result(s).scales for s in "AB")   # the times of each mesh's spectrum
     assert m.scale_value("A") == ta[42] and m.scale_value("B", 3) == tb[3]
-    assert m.scale_label(slot="A") == f"HKS t = {ta[42]:.3g} (43 of 100)"
-    assert m.scale_label() == f"HKS t = {ta[42]:.3g} / {tb[42]:.3g} (43 of 100)"
+    assert m.scale_label(slot="A") == f"HKS t = {ta[42]:.3g} (43/100)"
+    assert m.scale_label() == f"HKS t = {ta[42]:.3g} / {tb[42]:.3g} (43/100)"
     assert m.shown("B").title == f"HKS\nt = {tb[42]:.3g}"
     m.set_kind("wks")                            # each kind keeps its own scale (first: 0)
     assert m.scale_index == 0

@@ -372,7 +372,7 @@ class ViewerModel:
         return float(scales[i]) if scales is not None and 0 <= i < len(scales) else None
 
     def scale_label(self, index: int | None = None, slot: str | None = None) -> str:
-        """'δ = 0.05' for DEP; 'HKS t = 0.0123 (3 of 100)' and 'WKS e = 4.56 (3 of 100)' for
+        """'δ = 0.05' for DEP; 'HKS t = 0.0123 (3/100)' and 'WKS e = 4.56 (3/100)' for
         the spectral descriptors, with the time or energy of ``slot``'s mesh (default: of
         each mesh computed, 'A / B' when they differ); 'HKS time 3 of 100' while unknown."""
         i = self._scale_index if index is None else index
@@ -386,7 +386,7 @@ class ViewerModel:
             what = "time" if self._kind == "hks" else "energy"
             return f"{kind} {what} {i + 1} of {self.n_columns()}"
         symbol = "t" if self._kind == "hks" else "e"
-        return f"{kind} {symbol} = {' / '.join(values)} ({i + 1} of {self.n_columns()})"
+        return f"{kind} {symbol} = {' / '.join(values)} ({i + 1}/{self.n_columns()})"
 
     def set_scale_index(self, index: int) -> None:
         index = int(min(max(index, 0), self.n_columns() - 1))
@@ -640,7 +640,7 @@ class ViewerModel:
         if self._kind == "dep":
             title = f"DEP\nscale {self.scales()[self._scale_index]:g}"  # VTK fonts lack δ
         else:
-            value = self.scale_value(slot)             # the bar is narrow: no "(3 of 100)"
+            value = self.scale_value(slot)             # the bar is narrow: no "(3/100)"
             symbol = "t" if self._kind == "hks" else "e"
             title = f"{KIND_LABELS[self._kind]}\n" + (
                 f"{symbol} = {value:.3g}" if value is not None
