@@ -35,6 +35,7 @@ PICK_COLOR = "#e8112d"
 BEST_COLOR = "white"
 TRUTH_COLOR = "#1fd65f"
 BACKGROUND = ("#1d2330", "#3a4458")  # bottom, top gradient: the white ball stays visible
+SOFTWARE_GL_BACKGROUND = "#2b3140"     # their middle, plain: a software GL draws it per frame
 NAN_COLOR = "#9a9a9a"
 #: Back faces (the inside of an open or cut surface) in this colour, so holes read as holes.
 BACKFACE_COLOR = "#c8a2c8"
@@ -457,11 +458,12 @@ class MeshView(QWidget):
         self._render_timer.start()
 
     def _fit_to_gl(self) -> None:
-        """Multisampling off on a software OpenGL (Mesa llvmpipe: Xvfb, VMs, remote desktops).
+        """A cheaper frame on a software OpenGL (Mesa llvmpipe: Xvfb, VMs, remote desktops).
 
         There 4x MSAA makes every frame ~3.5x slower (a 6890-vertex view: 74 -> 19 ms), and
-        frames are drawn on the GUI thread. Checked after the first frame (the GL context
-        exists then); a hardware GL keeps pyvista's default.
+        frames are drawn on the GUI thread: no multisampling, one headlight, a plain
+        background. Checked after the first frame (the GL context exists then); a hardware GL
+        keeps pyvista's defaults.
         """
         rw = self.plotter.render_window
         try:
@@ -475,6 +477,11 @@ class MeshView(QWidget):
                                                    "software rasterizer"))
         if self.software_gl:
             rw.SetMultiSamples(0)
+            # one headlight instead of pyvista's five-light kit and a plain background: each
+            # saves ~2 ms of a 12,500-vertex frame (the colours read closer to the colour map)
+            self.plotter.remove_all_lights()
+            self.plotter.add_light(pv.Light(light_type="headlight"))
+            self.plotter.set_background(SOFTWARE_GL_BACKGROUND)
 
     # ------------------------------------------------------------------ camera
     def aspect(self) -> float:
