@@ -73,6 +73,8 @@ DEFAULT_SIZE = (1400, 820)
 #: A δ step within this time of the previous one is part of a burst (a held key, presses
 #: queued behind a frame): its frames wait for the event loop, so only the latest δ is drawn.
 STEP_BURST_S = 0.08
+#: What the slider steps, per descriptor kind (the lock box names it).
+SCALE_SYMBOLS = {"dep": "δ", "hks": "t", "wks": "e"}
 
 
 class MainWindow(QMainWindow):
@@ -823,6 +825,7 @@ class MainWindow(QMainWindow):
         self.slider.setTickInterval(1 if n <= 32 else 10)
         self.slider.blockSignals(False)
         self.scale_label.setText(m.scale_label())
+        self.lock_box.setText(f"Lock over {SCALE_SYMBOLS[m.kind]}")  # the same text: a no-op
         if self.cmap_box.currentText() != m.colormap:
             self.cmap_box.setCurrentText(m.colormap)
         for act in self.cmap_group.actions():

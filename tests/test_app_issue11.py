@@ -481,9 +481,11 @@ def test_a_single_delta_step_draws_both_views_at_once(qtbot, viewer, sphere_file
     for s in "AB":
         np.testing.assert_array_equal(viewer.views[s].displayed_values(),
                                       m.result(s).values[:, 1])
+    assert viewer.lock_box.text() == "Lock over δ"
     m.set_kind("hks")
     qtbot.wait(50)
     assert viewer.scale_label.size() == size
+    assert viewer.lock_box.text() == "Lock over t"     # what the slider steps now
 
 
 def _centre_rgb(view) -> tuple[int, int, int]:
