@@ -154,9 +154,10 @@ def test_public_names_come_from_their_layers():
 
 
 def test_importing_the_library_and_the_cli_loads_no_gui():
+    """Nor numpy: `dep --help` and a usage error answer before any numerics are loaded."""
     code = ("import sys, dep_core, dep_core.cli; dep_core.cli.build_parser(); "
-            "bad = [m for m in ('PySide6', 'pyvista', 'vtk', 'matplotlib', 'numba', 'igl') "
-            "if m in sys.modules]; print(','.join(bad))")
+            "bad = [m for m in ('PySide6', 'pyvista', 'vtk', 'matplotlib', 'numba', 'igl', "
+            "'numpy', 'scipy') if m in sys.modules]; print(','.join(bad))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=ROOT, check=True).stdout.strip()
     assert out == ""

@@ -18,11 +18,13 @@ from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..core.errors import DepError, ParameterError
 from .protocol import MAP_DATASETS, QUICK_FAUST, SWEEP_FAUST
+
+if TYPE_CHECKING:     # the command line imports this module to parse: numpy when it runs
+    import numpy as np
 
 DATASETS = ("faust", "faust5k", "tosca", "catlion", "shrec16")
 #: Dataset key -> its folder under the data folder.
@@ -306,6 +308,8 @@ def pair_ground_truth(pair: Pair, n_a: int, n_b: int) -> GroundTruth:
 
 
 def _vts_ground_truth(pair: Pair, n_a: int, n_b: int) -> GroundTruth:
+    import numpy as np
+
     from ..correspondence.ground_truth import load_correspondence, load_symmetric
 
     _, fa, fb, fsym = pair.gt

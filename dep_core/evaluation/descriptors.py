@@ -32,7 +32,7 @@ from .datasets import (
     pair_ground_truth,
     process_order,
 )
-from .metrics import Stats, auc_wins, finite_mean, sample_auc
+from .metrics import TAUS, Stats, auc_wins, finite_mean, sample_auc
 from .protocol import (
     ABLATIONS,
     BASE_RAW,
@@ -46,7 +46,6 @@ from .protocol import (
     NEGATIVE_SEED,
     RAW,
     SOURCE_SEED,
-    TAUS,
     Variant,
     sweep_variants,
 )

@@ -34,8 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .datasets import Dataset, GroundTruth, Pair, pair_ground_truth, process_order
-from .metrics import MapStats, finite_mean, weighted_rows
-from .protocol import BASIS_SIZE, MAP_ROWS, MAP_VARIANTS, OPERATOR_SIZE, PAPER_MIX, TAUS, MapVariant
+from .metrics import TAUS, MapStats, finite_mean, weighted_rows
+from .protocol import BASIS_SIZE, MAP_ROWS, MAP_VARIANTS, OPERATOR_SIZE, PAPER_MIX, MapVariant
 from .shapes import shape_descriptors
 from .timing import Log, Timer, quiet
 

@@ -8,7 +8,7 @@ curves, and their accumulation over the pairs of a result row.
   over all (source, y) of all pairs, **ties counted as 1/2**. The ROC curve drawn is the
   per-source ROC averaged vertically (its area is exactly this AUC).
 * **Geodesic error curves** (§8.6) — the share of errors <= τ on the grid
-  :data:`~dep_core.evaluation.protocol.TAUS`; ``inf`` never counts.
+  :data:`TAUS`; ``inf`` never counts.
 """
 from __future__ import annotations
 
@@ -22,8 +22,11 @@ from .protocol import (
     N_SOURCES,
     NEGATIVE_SEED,
     SOURCE_SEED,
-    TAUS,
+    TAUS_GRID,
 )
+
+#: τ grid of the cumulative geodesic-error curves (docs/SPEC.md §8.6).
+TAUS = np.linspace(*TAUS_GRID)
 
 # ---------------------------------------------------------------------------------------------
 # the AUC

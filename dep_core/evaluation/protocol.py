@@ -8,10 +8,12 @@ and the variants of the functional-map evaluation (§8.9). Nothing here computes
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..correspondence.options import CorrespondenceOptions
+
+if TYPE_CHECKING:     # the command line reads these constants to parse: no numpy then
+    import numpy as np
 
 # ---------------------------------------------------------------------------------------------
 # the AUC sample and the curves (docs/SPEC.md §8.5, §8.6)
@@ -21,8 +23,9 @@ N_SOURCES = 1000
 N_NEGATIVES = 200
 SOURCE_SEED = 0
 NEGATIVE_SEED = 1
-#: τ grid of the cumulative geodesic-error curves.
-TAUS = np.linspace(0.0, 0.25, 101)
+#: τ grid of the cumulative geodesic-error curves: from, to, points
+#: (:data:`dep_core.evaluation.metrics.TAUS` is the array).
+TAUS_GRID = (0.0, 0.25, 101)
 #: Negatives per source kept for the pooled-threshold ROC diagnostic (first of the 200).
 GLOBAL_NEGATIVES = 10
 
@@ -160,6 +163,7 @@ class MapVariant:
 
     Examples
     --------
+    >>> import numpy as np
     >>> raw = {"hks": np.tile(np.arange(100.0), (2, 1)), "wks": np.ones((2, 3))}
     >>> MapVariant("v", "fig9", ("hks", "wks"), None).descriptors(raw).shape
     (2, 103)
@@ -172,6 +176,8 @@ class MapVariant:
     options: CorrespondenceOptions = CorrespondenceOptions()  # noqa: RUF009 (frozen)
 
     def descriptors(self, raw: dict) -> np.ndarray:
+        import numpy as np
+
         cols = None if self.columns is None else np.asarray(self.columns)
         return np.hstack([raw[b] if cols is None else raw[b][:, cols] for b in self.blocks])
 

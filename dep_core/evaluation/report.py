@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from .datasets import TITLES
-from .metrics import roc_curve
-from .protocol import GLOBAL_NEGATIVES, MAIN_NAMES, TAUS
+from .metrics import TAUS, roc_curve
+from .protocol import GLOBAL_NEGATIVES, MAIN_NAMES
 
 #: The paper's Table 2 (AUC of ROC curves), the columns we can compare.
 PAPER_TABLE2 = {
