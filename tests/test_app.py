@@ -9,23 +9,11 @@ import time
 import numpy as np
 import pytest
 from PySide6.QtCore import QPoint, Qt, QTimer  # noqa: E402
+from viewer_helpers import WAIT, load_pair, wait_idle
 
 import dep_core  # noqa: E402
 
 pytestmark = pytest.mark.gui
-
-WAIT = 60_000  # ms: generous, the machine is shared
-
-
-def wait_idle(qtbot, win, timeout=WAIT):
-    qtbot.waitUntil(lambda: not win.queue.busy, timeout=timeout)
-
-
-def load_pair(qtbot, win, files):
-    assert win.open_mesh("A", files[0])
-    assert win.open_mesh("B", files[1])
-    wait_idle(qtbot, win)
-
 
 def reference(mesh, kind="dep"):
     return dep_core.compute_descriptor(mesh, dep_core.DescriptorSpec(kind=kind)).values

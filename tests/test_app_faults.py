@@ -14,17 +14,11 @@ import os
 import numpy as np
 import pytest
 from PySide6.QtCore import Qt  # noqa: E402
+from viewer_helpers import WAIT, wait_idle
 
 import dep_core  # noqa: E402
 
 pytestmark = pytest.mark.gui
-
-WAIT = 60_000  # ms
-
-
-def wait_idle(qtbot, win, timeout=WAIT):
-    qtbot.waitUntil(lambda: not win.queue.busy, timeout=timeout)
-
 
 def slow(win, q=300):
     from app.model import Parameters

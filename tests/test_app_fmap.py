@@ -13,19 +13,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from viewer_helpers import WAIT, load_pair
 
 import dep_core
 
 pytestmark = pytest.mark.gui
 
-WAIT = 60_000
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def _load(qtbot, win, files):
-    assert win.open_mesh("A", files[0])
-    assert win.open_mesh("B", files[1])
-    qtbot.waitUntil(lambda: not win.queue.busy, timeout=WAIT)
 
 
 def _map(qtbot, win):
@@ -40,7 +34,7 @@ def test_correspondence_equals_fmap_match_and_is_shown(qtbot, viewer, sphere_fil
     from dep_core.correspondence import fmaps
 
     assert not viewer.actions_["fmap"].isEnabled()  # nothing loaded yet
-    _load(qtbot, viewer, sphere_files)
+    load_pair(qtbot, viewer, sphere_files)
     _map(qtbot, viewer)
     assert not dialogs
     s = viewer.model
@@ -72,7 +66,7 @@ def test_correspondence_equals_fmap_match_and_is_shown(qtbot, viewer, sphere_fil
 def test_map_error_with_ground_truth_and_export(qtbot, viewer, sphere_files, tmp_path, dialogs):
     from dep_core.correspondence.ground_truth import geodesic_error
 
-    _load(qtbot, viewer, sphere_files)
+    load_pair(qtbot, viewer, sphere_files)
     _map(qtbot, viewer)
     assert viewer.load_correspondence(kind="identity")
     tgt = viewer.model.correspondence.target
@@ -134,7 +128,7 @@ def test_correspondence_falls_back_to_the_laplacian_when_a_mesh_needs_a_proxy(
 def test_correspondence_progress_and_cancel(qtbot, viewer, sphere_files, dialogs):
     """Cancel stops the job at its next step (no map, no dialog); the status bar's progress
     follows a job that runs to the end."""
-    _load(qtbot, viewer, sphere_files)
+    load_pair(qtbot, viewer, sphere_files)
     viewer.compute_correspondence()
     job = viewer.map_queue.current
     assert job is not None and job.kind == "correspondence"
@@ -157,7 +151,7 @@ def test_the_bar_goes_to_a_running_correspondence_when_descriptors_finish(
         qtbot, viewer, sphere_files, dialogs):
     """Descriptor jobs (e.g. HKS computed while a DEP map runs) ending before the map: the
     status bar's progress and Cancel stay, now the correspondence's."""
-    _load(qtbot, viewer, sphere_files)
+    load_pair(qtbot, viewer, sphere_files)
     viewer.compute_correspondence()
     assert viewer.map_queue.busy
     viewer._show_progress(True)                 # as a descriptor job that had the bar
@@ -172,7 +166,7 @@ def test_the_bar_goes_to_a_running_correspondence_when_descriptors_finish(
 def test_close_during_the_correspondence_stops_it(qtbot, viewer, sphere_files, dialogs):
     import time
 
-    _load(qtbot, viewer, sphere_files)
+    load_pair(qtbot, viewer, sphere_files)
     viewer.compute_correspondence()
     job = viewer.map_queue.current
     t0 = time.perf_counter()

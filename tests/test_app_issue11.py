@@ -17,13 +17,13 @@ from PySide6.QtCore import QEvent, QMimeData, QPointF, Qt, QUrl
 from PySide6.QtGui import QDropEvent, QKeyEvent
 from PySide6.QtTest import QTest
 from PySide6.QtWidgets import QApplication
+from viewer_helpers import load_pair, wait_idle
 
 import dep_core
 from app.model import ColourSettings, Parameters
 
 pytestmark = pytest.mark.gui
 
-WAIT = 60_000
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -32,16 +32,6 @@ def activate(qtbot, win):
     win.activateWindow()
     qtbot.waitUntil(lambda: QApplication.activeWindow() is win, timeout=5000)
     win.slider.setFocus()
-
-
-def wait_idle(qtbot, win, timeout=WAIT):
-    qtbot.waitUntil(lambda: not win.queue.busy, timeout=timeout)
-
-
-def load_pair(qtbot, win, files):
-    assert win.open_mesh("A", files[0])
-    assert win.open_mesh("B", files[1])
-    wait_idle(qtbot, win)
 
 
 def drop(widget, paths, pos=None):
