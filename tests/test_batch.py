@@ -42,10 +42,11 @@ def _meshes(folder: Path, n: int, level: int = 2) -> list[Path]:
     return out
 
 
-def _reference(path: Path, kind: str, fmt: str, tmp: Path) -> Path:
+def _reference(path: Path, kind: str, fmt: str, tmp: Path, *options: str) -> Path:
+    """What ``dep compute PATH --descriptor KIND [OPTIONS]`` writes, without the cache."""
     out = tmp / f"ref_{path.stem}.{kind}.{fmt}"
     assert dep_main(["compute", str(path), "-o", str(out), "--descriptor", kind,
-                     "--no-cache"]) == 0
+                     *options, "--no-cache"]) == 0
     return out
 
 
@@ -169,10 +170,7 @@ def test_npz_format_and_a_proxy(tmp_path, quiet_cache, capsys, monkeypatch):
                      "--workers", "1", "--proxy", "200"]) == 0
     for f in files:
         got = out / f"{f.stem}.dep.npz"
-        ref = tmp_path / "ref.npz"
-        assert dep_main(["compute", str(f), "-o", str(ref), "--proxy", "200",
-                         "--no-cache"]) == 0
-        _same_output(got, ref)
+        _same_output(got, _reference(f, "dep", "npz", tmp_path, "--proxy", "200"))
         assert json.loads(got.with_suffix(".json").read_text())["proxy_size"] is not None
     rows = read_manifest(out / "manifest.csv")
     assert all("computed on a proxy of" in r["message"] for r in rows)
@@ -247,10 +245,7 @@ def test_tcp_cluster_survives_a_killed_worker(tmp_path, quiet_cache):
         workers = set()
         for f in files:
             got = out / f"{f.stem}.dep.csv"
-            ref = tmp_path / "ref.csv"
-            assert dep_main(["compute", str(f), "-o", str(ref), "--num-scales", "100",
-                             "--no-cache"]) == 0
-            _same_output(got, ref)
+            _same_output(got, _reference(f, "dep", "csv", tmp_path, "--num-scales", "100"))
             workers.add(json.loads(got.with_suffix(".json").read_text())["extra"]["worker"])
         assert len(list(out.glob("*.dep.csv"))) == 8            # none doubled
         assert not [p for p in out.iterdir() if p.name.startswith(".")]
