@@ -51,6 +51,7 @@ from .model import (
     COLORMAPS,
     KIND_LABELS,
     KINDS,
+    SCALE_SYMBOLS,
     SLOTS,
     ViewerModel,
     correspondence_job,
@@ -73,8 +74,6 @@ DEFAULT_SIZE = (1400, 820)
 #: A δ step within this time of the previous one is part of a burst (a held key, presses
 #: queued behind a frame): its frames wait for the event loop, so only the latest δ is drawn.
 STEP_BURST_S = 0.08
-#: What the slider steps, per descriptor kind (the lock box names it).
-SCALE_SYMBOLS = {"dep": "δ", "hks": "t", "wks": "e"}
 
 
 class MainWindow(QMainWindow):

@@ -12,6 +12,8 @@ import dep_core
 SLOTS = ("A", "B")
 KINDS = ("dep", "hks", "wks")
 KIND_LABELS = {"dep": "DEP", "hks": "HKS", "wks": "WKS"}
+#: What the scale slider steps, per kind: DEP's δ, HKS's time t, WKS's energy e.
+SCALE_SYMBOLS = {"dep": "δ", "hks": "t", "wks": "e"}
 COLORMAPS = ("viridis", "inferno", "plasma", "coolwarm", "jet", "turbo", "hot_r", "bone")
 NORMALIZATIONS = ("default", "none", "zscore", "minmax")
 
@@ -116,6 +118,7 @@ __all__ = [
     "KINDS",
     "KIND_LABELS",
     "NORMALIZATIONS",
+    "SCALE_SYMBOLS",
     "SLOTS",
     "Parameters",
     "normalization_for",

@@ -35,7 +35,16 @@ from .camera import UP_CHOICES, guess_up
 from .camera import view_direction as _view_direction
 from .colour import ColourSettings, colour_range
 from .maps import MapInputs, MapResult
-from .params import COLORMAPS, KIND_LABELS, KINDS, SLOTS, Parameters, normalization_for, other
+from .params import (
+    COLORMAPS,
+    KIND_LABELS,
+    KINDS,
+    SCALE_SYMBOLS,
+    SLOTS,
+    Parameters,
+    normalization_for,
+    other,
+)
 
 
 class ViewerEvents(SignalGroup):
@@ -385,8 +394,8 @@ class ViewerModel:
         if not values:
             what = "time" if self._kind == "hks" else "energy"
             return f"{kind} {what} {i + 1} of {self.n_columns()}"
-        symbol = "t" if self._kind == "hks" else "e"
-        return f"{kind} {symbol} = {' / '.join(values)} ({i + 1}/{self.n_columns()})"
+        return (f"{kind} {SCALE_SYMBOLS[self._kind]} = {' / '.join(values)} "
+                f"({i + 1}/{self.n_columns()})")
 
     def set_scale_index(self, index: int) -> None:
         index = int(min(max(index, 0), self.n_columns() - 1))
@@ -641,9 +650,8 @@ class ViewerModel:
             title = f"DEP\nscale {self.scales()[self._scale_index]:g}"  # VTK fonts lack δ
         else:
             value = self.scale_value(slot)             # the bar is narrow: no "(3/100)"
-            symbol = "t" if self._kind == "hks" else "e"
             title = f"{KIND_LABELS[self._kind]}\n" + (
-                f"{symbol} = {value:.3g}" if value is not None
+                f"{SCALE_SYMBOLS[self._kind]} = {value:.3g}" if value is not None
                 else self.scale_label(slot=slot).split(" ", 1)[1])
         return Shown(vals[:, self._scale_index], title, "scalars")
 
