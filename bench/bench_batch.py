@@ -219,21 +219,13 @@ def evaluate(args, env: dict, work: Path) -> None:
                        "--workers", "2"), env)
     seq = json.loads((work / "eval-seq" / "results.json").read_text())
     par = json.loads((work / "eval-par" / "results.json").read_text())
-    same = _stable(seq) == _stable(par)
+    from dep_core.evaluation.report import without_run_details
+
+    same = without_run_details(seq) == without_run_details(par)
     tables = [_tables_of(work / d / "results.md") for d in ("eval-seq", "eval-par")]
     print(f"dep evaluate {flag}: sequential {t_seq:.0f} s, --workers 2 {t_par:.0f} s "
           f"({t_par / t_seq:.2f} x); results.json identical but for timings: {same}; "
           f"results.md tables identical: {tables[0] == tables[1]}")
-
-
-def _stable(obj):
-    """A results.json without what a run may differ in: when, how and how long."""
-    if isinstance(obj, dict):
-        return {k: _stable(v) for k, v in obj.items()
-                if k not in ("timings", "command", "created") and not k.endswith("seconds")}
-    if isinstance(obj, list):
-        return [_stable(v) for v in obj]
-    return obj
 
 
 def _tables_of(md: Path) -> str:

@@ -10,11 +10,10 @@ import pytest
 from meshgen import write_cat_lion, write_off
 
 from dep_core.evaluation import command
+from dep_core.evaluation.report import without_run_details
 
 pytestmark = pytest.mark.slow
 
-#: What a run's results may differ in: when and how long.
-VOLATILE = ("timings", "wall_seconds", "command", "created", "seconds", "seconds_median")
 
 
 @pytest.fixture(scope="module")
@@ -46,24 +45,13 @@ def _run(data, out, *extra):
     assert command.run(args) == 0
 
 
-def _stable(obj, key=""):
-    """The results without their timings (a map row's per-pair entries end with seconds)."""
-    if isinstance(obj, dict):
-        return {k: _stable(v, k) for k, v in obj.items() if k not in VOLATILE}
-    if isinstance(obj, list):
-        if key == "per_pair":
-            return [_stable(v[:-1]) for v in obj]
-        return [_stable(v) for v in obj]
-    return obj
-
-
 def test_descriptor_tables_identical_on_two_workers(data, tmp_path):
     _run(data, tmp_path / "seq", "--quick")
     _run(data, tmp_path / "par", "--quick", "--workers", "2")
     seq = json.loads((tmp_path / "seq" / "results.json").read_text())
     par = json.loads((tmp_path / "par" / "results.json").read_text())
     assert set(seq["table"]) == {"tosca", "catlion"} and seq["pairs"]
-    assert _stable(par) == _stable(seq)
+    assert without_run_details(par) == without_run_details(seq)
     tables = []
     for d in ("seq", "par"):
         md = (tmp_path / d / "results.md").read_text()
@@ -77,4 +65,4 @@ def test_map_tables_identical_on_two_workers(data, tmp_path):
     seq = json.loads((tmp_path / "seq" / "fmaps" / "maps.json").read_text())
     par = json.loads((tmp_path / "par" / "fmaps" / "maps.json").read_text())
     assert set(seq["table"]) == {"tosca", "catlion"}
-    assert _stable(par) == _stable(seq)
+    assert without_run_details(par) == without_run_details(seq)

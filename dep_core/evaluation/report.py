@@ -225,6 +225,32 @@ def plot_curves(res: dict, out_dir: Path) -> list[str]:
     return files
 
 
+#: What two runs of one evaluation may differ in: how long each part took and how it was run.
+RUN_DETAILS = ("timings", "command", "wall_seconds", "seconds", "seconds_median",
+               "descriptor_seconds")
+
+
+def without_run_details(results, key: str = ""):
+    """``results`` (a loaded results.json or maps.json) without :data:`RUN_DETAILS`; a map
+    row's per-pair entries lose their last item, their seconds. Two runs of the same
+    evaluation, sequential or on the engine, give equal ones.
+
+    Examples
+    --------
+    >>> without_run_details({"auc": 0.9, "timings": {"DEP": 3.0},
+    ...                      "per_pair": [["a->b", 0.1, 0.2, 3.5]]})
+    {'auc': 0.9, 'per_pair': [['a->b', 0.1, 0.2]]}
+    """
+    if isinstance(results, dict):
+        return {k: without_run_details(v, k) for k, v in results.items()
+                if k not in RUN_DETAILS}
+    if isinstance(results, list):
+        if key == "per_pair":
+            return [without_run_details(v[:-1]) for v in results]
+        return [without_run_details(v) for v in results]
+    return results
+
+
 def _json_default(o):
     return o.tolist() if isinstance(o, np.ndarray) else str(o)
 
