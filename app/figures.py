@@ -22,7 +22,7 @@ import pyvista as pv
 
 import dep_core
 
-from .mesh_view import BACKFACE_COLOR, BACKGROUND, MARKER_SCALE, NAN_COLOR
+from .mesh_view import BACKGROUND, MARKER_SCALE, NAN_COLOR, add_back_faces
 
 
 def render_view(view, size: tuple[int, int], transparent: bool = False) -> np.ndarray:
@@ -45,9 +45,7 @@ def render_view(view, size: tuple[int, int], transparent: bool = False) -> np.nd
                            reset_camera=False)
         actor.GetProperty().DeepCopy(view.actor.GetProperty())
         if view.back_actor is not None:            # the inside of an open surface
-            back = p.add_mesh(surf, color=BACKFACE_COLOR, pickable=False, reset_camera=False)
-            back.mapper.ScalarVisibilityOff()
-            back.GetProperty().DeepCopy(view.back_actor.GetProperty())
+            add_back_faces(p, surf).GetProperty().DeepCopy(view.back_actor.GetProperty())
         for name, marker in view._markers.items():
             if marker.GetVisibility():
                 m = p.add_mesh(pv.Sphere(radius=view._radius * MARKER_SCALE[name],

@@ -112,6 +112,16 @@ def display_proxy(vertices: np.ndarray, faces: np.ndarray, n_faces: int = DISPLA
     return np.asarray(out.points, dtype=np.float64), tri.astype(np.int64)
 
 
+def add_back_faces(plotter, surface, **kwargs):
+    """``surface``'s back faces as their own actor of ``plotter``: BACKFACE_COLOR, no scalars,
+    front faces culled (VTK colours both sides of one actor by its scalars)."""
+    actor = plotter.add_mesh(surface, color=BACKFACE_COLOR, pickable=False,
+                             reset_camera=False, ambient=0.25, **kwargs)
+    actor.mapper.ScalarVisibilityOff()
+    actor.GetProperty().SetFrontfaceCulling(True)
+    return actor
+
+
 def closed_outward(faces: np.ndarray, vertices: np.ndarray) -> bool:
     """Whether a triangle mesh is closed, consistently oriented and faces outward.
 
@@ -645,13 +655,10 @@ class MeshView(QWidget):
                 self.back_actor = None
             return
         if self.back_actor is None:
-            self.back_actor = self.plotter.add_mesh(
-                self.surface, color=BACKFACE_COLOR, name="backfaces",
-                pickable=False, render=False, reset_camera=False, ambient=0.25)
-            self.back_actor.mapper.ScalarVisibilityOff()
+            self.back_actor = add_back_faces(self.plotter, self.surface, name="backfaces",
+                                             render=False)
         front = self.actor.GetProperty()
         back = self.back_actor.GetProperty()
-        back.SetFrontfaceCulling(True)
         back.SetEdgeVisibility(front.GetEdgeVisibility())
         back.SetEdgeColor(front.GetEdgeColor())
         back.SetInterpolation(front.GetInterpolation())
