@@ -356,3 +356,20 @@ def test_descriptor_results_carry_the_scale_of_each_column(bumpy, tmp_path):
         np.testing.assert_array_equal(old.values, res.values)
     dep = dep_core.compute_descriptor(bumpy, dep_core.DescriptorSpec(scales=(0.05, 0.5)))
     np.testing.assert_array_equal(dep.scales, [0.05, 0.5])
+
+
+def test_hks_wks_are_the_same_bits_on_one_or_two_blas_threads(bumpy):
+    """A dep batch or dep evaluate worker runs one BLAS thread, the CLI and the viewer all the
+    cores: their HKS/WKS must be the same bits (the evaluation's tables on two workers equal the
+    sequential run's). OpenBLAS splits a product's sums by thread count, so a product outside the
+    one-thread limit broke this (seen at a few hundred vertices)."""
+    from threadpoolctl import threadpool_limits
+
+    mesh = bumpy
+    evals, evecs = spectral.eigenpairs(mesh, k=100)
+    for fn in (spectral.hks, spectral.wks):
+        with threadpool_limits(limits=1, user_api="blas"):
+            one = fn(mesh, n=100, evals=evals, evecs=evecs)
+        with threadpool_limits(limits=2, user_api="blas"):
+            two = fn(mesh, n=100, evals=evals, evecs=evecs)
+        assert np.array_equal(one, two), fn.__name__

@@ -375,9 +375,15 @@ def _normalised_signature(log_weights: np.ndarray, evecs: np.ndarray) -> np.ndar
     Subtracting each row's largest log-weight first changes no ratio but keeps the weights
     from underflowing to 0/0 for extreme times or energies.
     """
+    from threadpoolctl import threadpool_limits
+
     w = np.exp(log_weights - log_weights.max(axis=1, keepdims=True))
     w /= w.sum(axis=1, keepdims=True)
-    return np.square(evecs) @ w.T
+    # One BLAS thread, as for the eigenpairs: OpenBLAS splits a product's sums differently on
+    # two threads than on one (seen on an AMD EPYC), and a dep batch or dep evaluate worker
+    # runs one thread, so its HKS/WKS would differ in the last bits from the CLI's
+    with threadpool_limits(limits=1, user_api="blas"):
+        return np.square(evecs) @ w.T
 
 
 def hks(mesh: Mesh, n: int = 100, k: int = 100, normalize_area: bool = True,
