@@ -27,6 +27,7 @@ PAPER_SCALES: tuple[float, ...] = (
     2 / 25, 9 / 100, 1 / 10, 3 / 20, 7 / 20, 11 / 20, 8 / 10, 1.0,
 )
 
+#: The regularisation c of r = c / ρ(D Ω) (paper Section 5; docs/SPEC.md §1.6).
 DEFAULT_C = 0.1
 
 
@@ -779,7 +780,7 @@ def dep_from_relation(relation, areas, c: float = DEFAULT_C, f0=None) -> np.ndar
     ``relation`` is a dense (N, N) array (no thresholding, no normalisation: it is used as
     given), or a callable ``relation(i, j) -> values`` evaluated on broadcast index arrays
     (``i`` of shape (B, 1), ``j`` of shape (1, N)), e.g. ``lambda i, j: np.exp(-d[i, j])``.
-    ρ is the spectral radius (largest |λ|), found from the symmetric form when D is symmetric.
+    ρ is the spectral radius (largest ``|λ|``), found from the symmetric form when D is symmetric.
 
     Examples
     --------

@@ -10,7 +10,9 @@ from collections.abc import Callable
 
 from .errors import Cancelled
 
+#: ``progress(fraction, stage)``: a fraction in [0, 1] of the call's work and a stage name.
 ProgressCallback = Callable[[float, str], None]
+#: ``cancel()``: returns True to stop the computation (it raises :class:`dep_core.Cancelled`).
 CancelCheck = Callable[[], bool]
 
 
