@@ -108,9 +108,9 @@ def _page(group: Group) -> str:
 
 
 def _index(groups: list[Group]) -> str:
-    out = ["API reference", "=============", "",
-           f"Every public name of ``{PACKAGE}`` (the table ``{PACKAGE}/__init__.pyi``), by group. "
-           f"Import them from the package itself: ``from {PACKAGE} import load_mesh``.", "",
+    intro = (f"Every public name of ``{PACKAGE}`` (the table ``{PACKAGE}/__init__.pyi``), by "
+             f"group. Import them from the package itself: ``from {PACKAGE} import load_mesh``.")
+    out = ["API reference", "=============", "", intro, "",
            ".. toctree::", "   :maxdepth: 1", ""]
     out += [f"   {g.slug}" for g in groups]
     return "\n".join(out) + "\n"

@@ -56,9 +56,8 @@ def broken_links(outdir: Path) -> list[tuple[str, str]]:
             if target.is_dir():
                 target = target / "index.html"
             fragment = unquote(parts.fragment)
-            if not target.is_file():
-                broken.append((str(path.relative_to(outdir.resolve())), link))
-            elif fragment and target in pages and fragment not in pages[target].ids:
+            missing_anchor = bool(fragment) and target in pages and fragment not in pages[target].ids
+            if not target.is_file() or missing_anchor:
                 broken.append((str(path.relative_to(outdir.resolve())), link))
     return broken
 
