@@ -1,12 +1,15 @@
 # Wrappers for people who have make; each target sets up what is missing first.
-# Without make (a bare Debian): sh scripts/dev.sh run|test|bench|setup
-.PHONY: run test bench setup demo clean
+# Without make (a bare Debian): sh scripts/dev.sh run|test|docs|bench|setup
+.PHONY: run test docs bench setup demo clean
 
 run:
 	sh scripts/dev.sh run $(ARGS)
 
 test:
 	sh scripts/dev.sh test $(ARGS)
+
+docs:
+	sh scripts/dev.sh docs $(ARGS)
 
 bench:
 	sh scripts/dev.sh bench $(ARGS)
@@ -19,4 +22,4 @@ demo: setup
 	.venv/bin/python resources/make_demo.py --render resources/demo.png
 
 clean:
-	rm -rf out .pytest_cache build *.egg-info
+	rm -rf out .pytest_cache build *.egg-info docs/api docs/auto_examples docs/sg_execution_times.rst

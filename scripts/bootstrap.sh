@@ -7,7 +7,7 @@
 #    python3 + venv + pip when the python3 on PATH cannot make a virtual environment.
 #    Only what is missing is installed (checked with dpkg -s), so a second run needs no network.
 #    Needs root or sudo when something is missing; never asks questions (DEBIAN_FRONTEND).
-# 2. .venv with `pip install -e ".[gui,test]"`, skipped when pyproject.toml has not changed
+# 2. .venv with `pip install -e ".[gui,test,docs]"`, skipped when pyproject.toml has not changed
 #    since the last successful install.
 # 3. Compiles numba's kernels once into its on-disk cache (scripts/warm_jit.py).
 #
@@ -77,12 +77,12 @@ fi
 STAMP="$VENV/.dep-viewer-installed"
 want=$(cat pyproject.toml "$VENV/pyvenv.cfg" | cksum)
 if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ] &&
-    "$VENV/bin/python" -c 'import dep_core, PySide6, pyvista, pytest' >/dev/null 2>&1; then
+    "$VENV/bin/python" -c 'import dep_core, PySide6, pyvista, pytest, sphinx_gallery' >/dev/null 2>&1; then
     say "python packages: up to date"
 else
-    say "pip install -e \".[gui,test]\" (a few minutes the first time)"
+    say "pip install -e \".[gui,test,docs]\" (a few minutes the first time)"
     "$VENV/bin/python" -m pip install -q --disable-pip-version-check --upgrade pip
-    "$VENV/bin/python" -m pip install -q --disable-pip-version-check -e ".[gui,test]"
+    "$VENV/bin/python" -m pip install -q --disable-pip-version-check -e ".[gui,test,docs]"
     echo "$want" >"$STAMP"
     rm -f "$VENV/.jit-warm"
 fi

@@ -6,7 +6,11 @@
 #                                   without a display: its scripted mode under Xvfb, writing
 #                                   out/demo.png and out/demo/*.csv;
 #                                   before the viewer exists: dep compute on resources/demo_a.ply
-#   sh scripts/dev.sh test [ARGS]   the test suite under Xvfb (ARGS go to pytest)
+#   sh scripts/dev.sh test [ARGS]   the test suite under Xvfb (ARGS go to pytest); a full run
+#                                   (no ARGS) then builds the documentation site as `docs` does
+#   sh scripts/dev.sh docs [ARGS]   the documentation site into build/docs/html (warnings are
+#                                   errors; checks local links and the API reference; ARGS go
+#                                   to sphinx-build, e.g. -E to re-read every page)
 #   sh scripts/dev.sh bench [ARGS]  the benchmarks in bench/
 #   sh scripts/dev.sh setup         only the set-up
 set -eu
@@ -24,18 +28,37 @@ cmd=${1:-run}
 [ $# -gt 0 ] && shift
 
 case $cmd in
-run | test | bench | setup) ;;
+run | test | docs | bench | setup) ;;
 -h | --help | help)
-    sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'
+    sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'
     exit 0
     ;;
 *)
-    say "unknown command '$cmd': use run, test, bench or setup"
+    say "unknown command '$cmd': use run, test, docs, bench or setup"
     exit 2
     ;;
 esac
 
 sh scripts/bootstrap.sh
+
+# The documentation site (docs/conf.py): Sphinx with -W, so a warning, a broken local link
+# (docs/_ext/local_links.py) or a public name missing from the API reference fails it. The
+# gallery runs examples/ to make its figures; HOME and the XDG folders point at a temporary
+# folder meanwhile, so the build neither reads nor writes the user's configuration and caches.
+build_docs() {
+    say "building the documentation site into build/docs/html"
+    docs_home=$(mktemp -d)
+    docs_status=0
+    HOME=$docs_home XDG_CONFIG_HOME=$docs_home/config XDG_CACHE_HOME=$docs_home/cache \
+        MPLBACKEND=Agg "$VENV/bin/python" -m sphinx -b html -W --keep-going -q \
+        docs build/docs/html -d build/docs/doctrees "$@" || docs_status=$?
+    rm -rf "$docs_home"
+    if [ "$docs_status" -ne 0 ]; then
+        say "the documentation site did not build cleanly (see above)"
+        return "$docs_status"
+    fi
+    say "wrote build/docs/html/index.html"
+}
 
 case $cmd in
 setup) ;;
@@ -65,7 +88,13 @@ test)
     if [ "$status" -eq 5 ]; then
         say "pytest collected no tests: that is a failure"
     fi
+    if [ "$status" -eq 0 ] && [ $# -eq 0 ]; then
+        build_docs || status=$?
+    fi
     exit "$status"
+    ;;
+docs)
+    build_docs "$@"
     ;;
 bench)
     found=0

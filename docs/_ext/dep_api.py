@@ -132,14 +132,17 @@ def generate(app: Sphinx) -> None:
         _write_if_changed(out / f"{group.slug}.rst", _page(group))
 
 
+def missing_names(documented: set[str], public: list[str]) -> list[str]:
+    """The public names without an entry among ``documented`` (full names, ``dep_core.X``)."""
+    return sorted(name for name in public if f"{PACKAGE}.{name}" not in documented)
+
+
 def check_complete(app: Sphinx, env) -> None:
     documented = set(env.get_domain("py").objects)
-    public = importlib.import_module(PACKAGE).__all__
-    for name in sorted(public):
-        if f"{PACKAGE}.{name}" not in documented:
-            LOG.warning("public name %s.%s is missing from the API reference "
-                        "(add it to %s/__init__.pyi under a group comment)",
-                        PACKAGE, name, PACKAGE, type="dep_api", subtype="missing")
+    for name in missing_names(documented, importlib.import_module(PACKAGE).__all__):
+        LOG.warning("public name %s.%s is missing from the API reference "
+                    "(add it to %s/__init__.pyi under a group comment)",
+                    PACKAGE, name, PACKAGE, type="dep_api", subtype="missing")
 
 
 def setup(app: Sphinx) -> dict:
