@@ -2,7 +2,7 @@
 ``dep batch`` on a folder
 =========================
 
-``dep batch`` computes descriptors for every mesh of a folder on a Dask cluster (docs/BATCH.md):
+``dep batch`` computes descriptors for every mesh of a folder on a Dask cluster (:doc:`/BATCH`):
 one task per mesh, outputs written as they finish, and a ``manifest.csv`` with one row per
 mesh and descriptor. Here: the demo pair copied into a folder, DEP16 and WKS, on a local
 cluster of one worker; then a second run, which finds everything up to date and starts no
