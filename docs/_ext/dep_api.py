@@ -127,9 +127,11 @@ def generate(app: Sphinx) -> None:
     groups = parse_stub(stub.read_text(encoding="utf-8"))
     out = Path(app.srcdir) / "api"
     out.mkdir(exist_ok=True)
-    _write_if_changed(out / "index.rst", _index(groups))
-    for group in groups:
-        _write_if_changed(out / f"{group.slug}.rst", _page(group))
+    pages = {"index.rst": _index(groups)} | {f"{g.slug}.rst": _page(g) for g in groups}
+    for stale in {p.name for p in out.glob("*.rst")} - set(pages):
+        (out / stale).unlink()          # a group renamed or gone: its old page would be orphan
+    for name, text in pages.items():
+        _write_if_changed(out / name, text)
 
 
 def missing_names(documented: set[str], public: list[str]) -> list[str]:
