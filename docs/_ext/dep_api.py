@@ -111,6 +111,7 @@ def _index(groups: list[Group]) -> str:
     intro = (f"Every public name of ``{PACKAGE}`` (the table ``{PACKAGE}/__init__.pyi``), by "
              f"group. Import them from the package itself: ``from {PACKAGE} import load_mesh``.")
     out = ["API reference", "=============", "", intro, "",
+           f".. automodule:: {PACKAGE}", "   :no-members:", "",
            ".. toctree::", "   :maxdepth: 1", ""]
     out += [f"   {g.slug}" for g in groups]
     return "\n".join(out) + "\n"
