@@ -7,8 +7,10 @@ lines for the first shape, dashed for the second. A descriptor that matches well
 same curve for a point on both shapes, and different curves for different points. Here four
 vertices of the demo pair (the left hand's tip, the head's top, the right foot and the chest),
 with the one-step relation (the ablation "1-step", :func:`dep_core.one_step`) beside DEP on
-the same 16 scales. Under 1-step the hand's and the foot's curves nearly coincide; DEP tells
-them apart over the middle scales, and each point's solid and dashed curves stay together.
+the same 16 scales. Under 1-step all four curves nearly meet at the small scales, and the
+head's and the foot's run together over the middle ones; under DEP they stay apart at most
+scales, while each point's solid (A) and dashed (B) curves stay together: what a descriptor
+that matches needs.
 """
 import matplotlib.pyplot as plt
 import numpy as np
@@ -48,7 +50,7 @@ draw(ax, mesh_a, np.zeros(mesh_a.n_vertices), "the four vertices on A", cmap="Gr
 for color, vertex in zip(colors, points.values()):
     mark(ax, mesh_a, vertex, color=color)
 
-fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharex=True)
+fig, axes = plt.subplots(1, 2, figsize=(10, 4.6), sharex=True)
 for ax, kind, title in zip(axes, ("onestep", "dep"), ("1-step16", "DEP16")):
     for color, (name, vertex) in zip(colors, points.items()):
         ax.plot(res_a[kind].values[vertex], "-", color=color, label=f"{name} (A)")
@@ -57,5 +59,6 @@ for ax, kind, title in zip(axes, ("onestep", "dep"), ("1-step16", "DEP16")):
     ax.set_xlabel("scale index (δ from 1/100 to 1)")
 axes[0].set_yscale("log")       # the one-step relation grows by orders of magnitude with δ
 axes[0].set_ylabel("descriptor value")
-axes[1].legend(fontsize=7, ncol=2)
-fig.tight_layout()
+handles, labels = axes[0].get_legend_handles_labels()
+fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8)
+fig.tight_layout(rect=(0, 0.14, 1, 1))
