@@ -5,7 +5,6 @@ the API reference generated from ``dep_core/__init__.pyi`` (``_ext/dep_api.py``)
 reference generated from the real parser (sphinx-argparse) and a gallery made by running
 ``examples/`` (sphinx-gallery).
 """
-import os
 import sys
 from pathlib import Path
 
@@ -68,7 +67,6 @@ sphinx_gallery_conf = {
     "matplotlib_animations": False,
     "abort_on_example_error": True,
     "show_memory": False,
-    "plot_gallery": os.environ.get("DEP_DOCS_GALLERY", "1") != "0",
 }
 
 # --- HTML
