@@ -36,3 +36,5 @@ fig.subplots_adjust(left=0, right=1, bottom=0, top=0.95, wspace=0, hspace=0.08)
 for q, delta in enumerate(spec.scales):
     r = np.corrcoef(dep_a[:, q], dep_b[:, q])[0, 1]
     print(f"δ = {delta:<5} correlation A-B {r:.3f}")
+
+plt.show()

@@ -46,3 +46,5 @@ target, _ = dep_core.nearest_neighbours(dep_a, dep_b)
 errors = dep_core.geodesic_error(mesh_b, target, np.arange(mesh_a.n_vertices))
 print(f"all {mesh_a.n_vertices} vertices: {np.mean(target == np.arange(mesh_a.n_vertices)):.1%} "
       f"exact, median error {np.median(errors):.3f}, mean {np.mean(errors):.3f}")
+
+plt.show()

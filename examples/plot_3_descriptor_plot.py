@@ -62,3 +62,5 @@ axes[0].set_ylabel("descriptor value")
 handles, labels = axes[0].get_legend_handles_labels()
 fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8)
 fig.tight_layout(rect=(0, 0.14, 1, 1))
+
+plt.show()

@@ -71,3 +71,5 @@ draw(mesh_axes(fig, 1, 3, 2), mesh_a, dist_b[fmap.target], "A: the same, through
 draw(mesh_axes(fig, 1, 3, 3), mesh_a, errors["functional map"], "A: geodesic error",
      cmap="magma", clim=(0.0, 0.05))
 fig.subplots_adjust(left=0, right=1, bottom=0, top=0.92, wspace=0)
+
+plt.show()

@@ -63,3 +63,5 @@ for i, mesh in enumerate(demo_pair()):
     draw(mesh_axes(fig, 1, 2, i + 1), mesh, values[:, q], f"{stem}.dep.csv: {columns[q]}")
 fig.subplots_adjust(left=0, right=1, bottom=0, top=0.92, wspace=0)
 shutil.rmtree(work)
+
+plt.show()
