@@ -5,9 +5,9 @@ DEP at three scales
 The DEP score of every vertex of the demo pair at a small, a middle and a large scale δ
 (the paper's Section 5). At a small δ a vertex is related only to points within δ of the
 diameter, so the score follows the local shape; at a large δ it measures how central a point
-is on the whole surface: high on the trunk, low at the hands and feet. The two poses get nearly
-the same colours at every scale: DEP depends on geodesic distances only, which bending changes
-little.
+is on the whole surface: high on the trunk, low at the hands and feet. The two poses get
+similar colours, the more so the larger δ: DEP depends on geodesic distances only, which
+bending changes little, and most where the joints stretch, which matters most at small δ.
 """
 import matplotlib.pyplot as plt
 import numpy as np
