@@ -30,6 +30,7 @@ extensions = [
     "dep_api",
     "readme_links",
     "local_links",
+    "unlisted_pages",
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}

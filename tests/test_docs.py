@@ -81,3 +81,13 @@ def test_the_local_link_check_finds_missing_pages_and_anchors(tmp_path):
     (site / "_images").mkdir()
     (site / "_images" / "p.png").write_bytes(b"")
     assert len(local_links.broken_links(site)) == 2
+
+
+def test_pages_missing_from_the_index_are_found(tmp_path):
+    unlisted_pages = pytest.importorskip("unlisted_pages")
+    for name in ("index.md", "SPEC.md", "testing.md", "results/README.md", "results/new.md",
+                 "auto_examples/x.md", "_build/y.md", "api/z.md"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text("# page\n", encoding="utf-8")
+    index = "```{toctree}\n:caption: Pages\n\nSPEC\nresults/README\n```\n"
+    assert unlisted_pages.unlisted(tmp_path, index, "index") == ["results/new", "testing"]
