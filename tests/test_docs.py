@@ -58,6 +58,17 @@ def test_readme_links_are_rewritten_for_a_page_in_docs(link, rewritten):
     assert readme_links.rewrite_links(link) == rewritten
 
 
+def test_a_readme_link_to_a_folder_goes_to_its_readme(tmp_path):
+    (tmp_path / "docs" / "results").mkdir(parents=True)
+    (tmp_path / "docs" / "results" / "README.md").write_text("# r\n", encoding="utf-8")
+    (tmp_path / "resources").mkdir()
+    (tmp_path / "resources" / "README.md").write_text("# r\n", encoding="utf-8")
+    (tmp_path / "empty").mkdir()
+    text = "[r](docs/results) [s](resources/) [e](empty)"
+    assert readme_links.rewrite_links(text, tmp_path) == (
+        "[r](results/README.md) [s](../resources/README.md) [e](../empty)")
+
+
 def _site(tmp_path: Path, pages: dict[str, str]) -> Path:
     for name, body in pages.items():
         path = tmp_path / name
