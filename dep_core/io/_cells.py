@@ -82,14 +82,27 @@ def from_blocks(points, blocks, src: str, fmt: str, what: str,
                             "triangle mesh")
         raise MeshError(src, "the mesh has no faces (a point cloud); DEP needs a triangle mesh")
     if skipped:
-        listed = ", ".join(f"{n} {t}" for t, n in skipped.items())
-        warnings.append(f"{sum(skipped.values())} cells that are not surface cells ignored "
-                        f"({listed})")
+        warnings.append(not_surface_warning(skipped))
     if second:
         warnings.append(f"{second} second-order surface cells read by their corners (mid-side "
                         "nodes left out)")
     return Parsed(points, np.concatenate(corners), np.concatenate(sizes), fmt, warnings,
                   info or {})
+
+
+def not_surface_warning(counts: dict[str, int]) -> str:
+    """The one warning of every reader for the cells it leaves out because they are not surface
+    cells (volume cells, lines, points), with their number by kind.
+
+    >>> not_surface_warning({"tetra": 24013, "line": 12})
+    '24025 cells that are not surface cells ignored (24013 tetra, 12 line)'
+    >>> not_surface_warning({"hexahedron": 1})
+    '1 cell that is not a surface cell ignored (1 hexahedron)'
+    """
+    total = sum(counts.values())
+    listed = ", ".join(f"{n} {kind}" for kind, n in counts.items())
+    what = "cell that is not a surface cell" if total == 1 else "cells that are not surface cells"
+    return f"{total} {what} ignored ({listed})"
 
 
 def _flat(cells, corners_read) -> tuple[np.ndarray, np.ndarray]:

@@ -156,6 +156,29 @@ def check_size(src: str, declared: str, need: int, have: int) -> None:
                         "corrupt header)")
 
 
+_LONE_CR = re.compile(rb"\r(?!\n)")
+
+
+def cr_line_ends(data: bytes) -> bool:
+    """True when the first line of ``data`` ends in a CR alone (classic Mac OS, Rhino's PLY
+    headers): then the file's lines end so, and a reader that splits on LF sees one line."""
+    m = re.search(rb"[\r\n]", data[:HEADER_SCAN])
+    return m is not None and m.group() == b"\r" and data[m.start() + 1:m.start() + 2] != b"\n"
+
+
+def with_lf(data: bytes) -> bytes:
+    """Text with every line end that is a CR alone made an LF (CRLF and LF kept): the text
+    readers split lines on LF and count lines by LF. The length is unchanged, so offsets and
+    sizes stay those of the file.
+
+    >>> with_lf(b"OFF\\r3 1 0\\r\\n0 0 0\\n")
+    b'OFF\\n3 1 0\\r\\n0 0 0\\n'
+    """
+    if b"\r" not in data:
+        return data
+    return _LONE_CR.sub(b"\n", data)
+
+
 def text_lines(body: bytes, src: str, fmt: str) -> list[bytes]:
     if b"\x00" in body:
         raise MeshError(src, f"unparsable content: binary data inside a text {fmt} file")

@@ -20,7 +20,7 @@ import struct
 import numpy as np
 
 from ..core.errors import MeshError
-from ._cells import library_reason
+from ._cells import library_reason, not_surface_warning
 from ._parsing import Parsed, quiet_library
 
 #: glTF primitive modes (the spec's numbering).
@@ -80,9 +80,7 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
         raise MeshError(src, f"glTF geometry trimesh could not decode ({placeholder[:160]})")
     warnings = []
     if skipped:
-        listed = ", ".join(f"{n} {k}" for k, n in skipped.items())
-        warnings.append(f"{sum(skipped.values())} glTF primitives that are not triangles ignored "
-                        f"({listed})")
+        warnings.append(not_surface_warning({f"{k} primitive": n for k, n in skipped.items()}))
     warnings.extend(f"trimesh: {m}" for m in messages)
     info = {"reader": "trimesh", "gltf_container": "glb" if binary else "json",
             "gltf_mesh_instances": counts}

@@ -1,4 +1,21 @@
-"""Medit ``.mesh`` reader through libigl, with its printing kept off the terminal."""
+"""Medit ``.mesh`` reader (ASCII; the binary ``.meshb`` is refused by name): our own.
+
+A Medit file is a list of keywords, most followed by a count and that many records of numbers
+(line breaks carry no meaning; ``#`` starts a comment). Read here (docs/SPEC.md §4):
+
+* ``Dimension`` 3, or 2 (a planar mesh: z = 0); ``Vertices`` (coordinates and a reference);
+* the surface elements ``Triangles`` and ``Quadrilaterals`` (and their second-order forms
+  ``TrianglesP2``, ``QuadrilateralsQ2``, read by their corners) are the faces, in file order;
+* the other elements (``Edges``, ``Tetrahedra``, ``Hexahedra``, ``Prisms``, ``Pyramids``, ...)
+  are ignored with the warning every reader gives for cells that are not surface cells
+  (:mod:`._cells`); a file with volume elements only is refused as a volume mesh;
+* every other section (``Corners``, ``Ridges``, ``RequiredVertices``, ``Normals``,
+  ``Tangents``, ``NormalAtVertices``, ...: annotations of vertices and edges) is skipped.
+
+Declared counts are checked against the size of their section before anything is allocated;
+errors name the file line. libigl's reader, used before, knew only triangles and tetrahedra in
+3-D and refused the rest in its own words.
+"""
 from __future__ import annotations
 
 import re
@@ -6,40 +23,110 @@ import re
 import numpy as np
 
 from ..core.errors import MeshError
-from ._parsing import Parsed, check_size, file_with, first_line, quiet_native
+from ._cells import from_blocks
+from ._parsing import Parsed, check_size, floats, ints, line_of_token, with_lf
 
-_MEDIT_WIDTH = {b"Vertices": 4, b"Triangles": 4, b"Quadrilaterals": 5, b"Tetrahedra": 5,
-                b"Edges": 3, b"Hexahedra": 9, b"Corners": 1, b"Ridges": 1,
-                b"RequiredVertices": 1, b"Normals": 3, b"Tangents": 3}
+#: Element sections: keyword -> (meshio cell type, nodes per element); each record is the nodes
+#: (1-based) and a reference number.
+ELEMENTS = {
+    b"Edges": ("line", 2), b"Triangles": ("triangle", 3), b"Quadrilaterals": ("quad", 4),
+    b"Tetrahedra": ("tetra", 4), b"Hexahedra": ("hexahedron", 8), b"Prisms": ("wedge", 6),
+    b"Pyramids": ("pyramid", 5), b"EdgesP2": ("line3", 3), b"TrianglesP2": ("triangle6", 6),
+    b"QuadrilateralsQ2": ("quad9", 9), b"TetrahedraP2": ("tetra10", 10),
+    b"HexahedraQ2": ("hexahedron27", 27),
+}
+#: A keyword: a word that starts with a letter, standing alone between white space (numbers
+#: such as ``1e5`` start with a digit; ``nan`` and ``inf`` are values, for validation to refuse).
+_WORD = re.compile(rb"(?<!\S)[A-Za-z][A-Za-z0-9_]*(?!\S)")
+_NOT_KEYWORDS = {b"nan", b"inf", b"infinity"}
+_COMMENT = re.compile(rb"#[^\n]*")
 
 
 def parse(data: bytes, src: str, ext: str) -> Parsed:
     if b"\x00" in data:
         raise MeshError(src, "binary Medit (.meshb) is not supported")
-    need = 0
-    for kw, n in re.findall(rb"\b(" + b"|".join(_MEDIT_WIDTH) + rb")\s+(\d+)", data):
-        need += 2 * _MEDIT_WIDTH[kw] * int(n)
-    check_size(src, "Medit element counts", need, len(data))
-    import igl
+    text = _COMMENT.sub(b"", with_lf(data))  # comments out, line numbers kept
+    dim, version, points, blocks, skipped = 3, None, None, [], []
+    for word, section, line in _sections(text):
+        if word == b"End":
+            break
+        values = section.split()
+        if word in (b"MeshVersionFormatted", b"Dimension"):
+            number = values[0] if values else b""
+            if not number.isdigit():
+                raise MeshError(src, f"unparsable Medit file: '{word.decode()}' on line {line} "
+                                f"is followed by {number[:20]!r}, not a number")
+            if word == b"Dimension":
+                dim = int(number)
+                if dim not in (2, 3):
+                    raise MeshError(src, f"Medit Dimension {dim} (line {line}): only 2 and 3 "
+                                    "are read")
+            else:
+                version = int(number)
+        elif word == b"Vertices":
+            table = _records(section, values, dim + 1, "vertices", line, src, numbers=floats)
+            points = table[:, :dim]
+        elif word in ELEMENTS:
+            cell_type, nodes = ELEMENTS[word]
+            table = _records(section, values, nodes + 1, word.decode(), line, src, numbers=ints)
+            blocks.append((cell_type, table[:, :nodes] - 1, word.decode(), line))
+        else:
+            skipped.append(word.decode("latin-1"))
+    if points is None:
+        raise MeshError(src, "the Medit file has no Vertices section")
+    for _type, cells, word, line in blocks:
+        _check_indices(cells, len(points), word, line, src)
+    info = {"reader": "own", "medit_dimension": dim, "medit_version": version}
+    if skipped:
+        info["medit_sections_skipped"] = sorted(set(skipped))
+    return from_blocks(points, [(t, c) for t, c, _w, _l in blocks], src, "medit", "Medit file",
+                       info)
 
-    failure = None
-    # libigl reads a file and picks the reader from its extension: give it one that is right
-    with file_with(data, src if ext == ".mesh" else "", ".mesh") as target, \
-            quiet_native() as log:
-        try:
-            v, _tets, f = igl.readMESH(target)
-        except Exception as err:  # noqa: BLE001 (libigl: RuntimeError, ValueError, ...)
-            failure = err
-    if failure is not None:
-        said = first_line(log)
-        raise MeshError(src, "unparsable Medit file" + (f" (libigl: {said})" if said else ""))
-    v = np.asarray(v, np.float64)
-    f = np.asarray(f, np.int64)
-    tets = np.asarray(_tets)
-    if f.size == 0 and tets.size:
-        raise MeshError(src, f"a volume mesh ({tets.shape[0]} tetrahedra) with no triangles: DEP "
-                        "needs a surface mesh (extract its boundary first)")
-    if f.size and f.shape[1] != 3:
-        raise MeshError(src, "Medit file: expected triangles")
-    return Parsed(v, f.ravel(), np.full(f.shape[0], 3, np.int64), "medit",
-                   info={"reader": "libigl"})
+
+def _sections(text: bytes):
+    """``(keyword, the bytes up to the next keyword, line of the keyword)`` in file order."""
+    found = [m for m in _WORD.finditer(text) if m.group().lower() not in _NOT_KEYWORDS]
+    line, pos = 1, 0
+    for i, m in enumerate(found):
+        line += text.count(b"\n", pos, m.start())
+        pos = m.start()
+        end = found[i + 1].start() if i + 1 < len(found) else len(text)
+        yield m.group(), text[m.end():end], line
+
+
+def _records(section: bytes, values: list, width: int, what: str, line: int, src: str,
+             numbers) -> np.ndarray:
+    """The ``(count, width)`` table of a section that starts with its count."""
+    if not values or not values[0].isdigit():
+        got = values[0][:20] if values else b"nothing"
+        raise MeshError(src, f"unparsable Medit file: section '{what}' on line {line} starts "
+                        f"with {got!r}, not a count")
+    n = int(values[0])
+    check_size(src, f"{n} {what} (Medit section on line {line})", 2 * n * width,
+               len(section))
+    have = len(values) - 1
+    if have < n * width:
+        raise MeshError(src, f"truncated Medit file: section '{what}' on line {line} declares "
+                        f"{n} records of {width} numbers but holds {have} numbers")
+    if have > n * width:
+        extra = line_of_token(section, 1 + n * width, line)
+        raise MeshError(src, f"unparsable Medit file: {have - n * width} numbers after the {n} "
+                        f"records of section '{what}' (line {line}), from line {extra} (a "
+                        "wrong count, or an unknown keyword)")
+
+    def where(i: int) -> str:
+        return f" on line {line_of_token(section, 1 + i, line)}"
+
+    return numbers(values[1:], src, f"Medit {what}", where).reshape(n, width)
+
+
+def _check_indices(cells: np.ndarray, n_points: int, what: str, line: int, src: str) -> None:
+    """Vertex numbers run from 1 to the number of vertices; name the first that does not."""
+    if cells.size == 0:
+        return
+    bad = np.flatnonzero((cells < 0) | (cells >= n_points))
+    if bad.size:
+        row = int(bad[0]) // cells.shape[1]
+        raise MeshError(src, f"Medit {what} record {row + 1} (section on line {line}) uses "
+                        f"vertex {int(cells.flat[bad[0]]) + 1}, but vertices are numbered 1 to "
+                        f"{n_points}")

@@ -161,13 +161,13 @@ def detect_format(data: bytes) -> str | None:
     except MeshError:  # a UTF-16 head cut inside a character: look at what decodes
         head = transcode(head[:len(head) // 4 * 4], "")[0]
     head = head.lstrip()
-    if re.match(rb"ply\r?\n", head):
+    if re.match(rb"ply[ \t]*[\r\n]", head):  # LF, CRLF or CR alone
         return "ply"
     if head.startswith(b"glTF") or (head.startswith(b"{") and b'"asset"' in head):
         return "gltf"
     if head.startswith(b"# vtk DataFile Version"):
         return "vtk"
-    if head.startswith((b"$MeshFormat", b"$Comments")):
+    if head.startswith((b"$MeshFormat", b"$Comments", b"$NOD")):  # $NOD: MSH 1.0
         return "gmsh"
     if head.startswith(b"<"):
         return vtk.xml_format(head)
@@ -273,9 +273,49 @@ def _build_mesh(p: Parsed, src: str, ext: str) -> Mesh:
     faces, tri_warnings, n_poly = _triangulate(p.corners, p.sizes)
     warnings.extend(tri_warnings)
     mesh = mesh_from_arrays(p.vertices, faces, name=src)
+    warnings.extend(float32_range_warnings(mesh))
     mesh.warnings[:0] = warnings
     mesh.source_info.update({"format": p.format, "polygons_triangulated": n_poly, **p.info})
     return mesh
+
+
+_F32 = np.finfo(np.float32)
+_F32_MAX, _F32_TINY = float(_F32.max), float(_F32.tiny)
+
+
+def float32_range_warnings(mesh: Mesh) -> list[str]:
+    """What float32 copies of the mesh would lose: geodesic distances are float32 by default
+    (docs/SPEC.md §1), the viewer's and the exports' coordinates are float32 too. A distance is
+    at most the sum of the edge lengths, so a sum beyond float32's largest number (3.4e38) may
+    make a distance inf, which reads as "no path" (another component); edges shorter than its
+    smallest normal number (1.2e-38) lose the distances' precision.
+
+    >>> import numpy as np
+    >>> from dep_core.core.mesh import mesh_from_arrays
+    >>> float32_range_warnings(mesh_from_arrays(np.eye(3), [[0, 1, 2]]))
+    []
+    >>> len(float32_range_warnings(mesh_from_arrays(1e38 * np.eye(3), [[0, 1, 2]])))
+    1
+    """
+    out = []
+    lengths = mesh.edge_lengths
+    total = float(lengths.sum())
+    big = float(np.abs(mesh.vertices).max())
+    if big > _F32_MAX:
+        out.append(f"coordinates up to {big:.3g} in magnitude, beyond float32's largest number "
+                   f"({_F32_MAX:.3g}): the float32 copies the viewer shows and the "
+                   "exports write become inf; rescale the mesh")
+    if total > _F32_MAX:
+        out.append(f"the edges add up to {total:.3g}, beyond float32's largest number "
+                   f"({_F32_MAX:.3g}): geodesic distances in float32 (the default) may "
+                   "overflow to inf, which reads as 'no path'; rescale the mesh or compute in "
+                   "float64")
+    short = lengths[lengths > 0]
+    if short.size and float(short.min()) < _F32_TINY:
+        out.append(f"edges as short as {float(short.min()):.3g}, below float32's smallest "
+                   f"normal number ({_F32_TINY:.3g}): geodesic distances in float32 "
+                   "(the default) lose their precision; rescale the mesh or compute in float64")
+    return out
 
 
 def _triangulate(corners: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, list[str], int]:

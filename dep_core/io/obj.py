@@ -8,6 +8,7 @@ import re
 import numpy as np
 
 from ..core.errors import MeshError
+from ._cells import not_surface_warning
 from ._parsing import (
     LineMap,
     Parsed,
@@ -18,6 +19,7 @@ from ._parsing import (
     ranges,
     text_lines,
     tokens_per_line,
+    with_lf,
 )
 
 KEYWORDS = {
@@ -27,9 +29,12 @@ KEYWORDS = {
     b"d_interp", b"lod", b"shadow_obj", b"trace_obj", b"ctech", b"stech", b"call", b"csh",
 }
 
+#: OBJ records of cells that are not surface cells (ignored with the readers' one warning).
+_NOT_SURFACE = {b"l": "line", b"p": "point"}
+
 
 def parse(data: bytes, src: str, ext: str) -> Parsed:
-    lines = [ln.strip() for ln in text_lines(data.lstrip(b"\xef\xbb\xbf"), src, "OBJ")]
+    lines = [ln.strip() for ln in text_lines(with_lf(data.lstrip(b"\xef\xbb\xbf")), src, "OBJ")]
     joined = 0
     if b"\\" in data:
         lines, joined = _join_continuations(lines)
@@ -45,6 +50,10 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
                   and ln.split(None, 1)[0] not in KEYWORDS)
     if unknown:
         warnings.append(f"{unknown} unrecognised OBJ lines ignored")
+    cells = {what: n for key, what in _NOT_SURFACE.items()
+             if (n := sum(1 for ln in lines if ln[:2] in (key + b" ", key + b"\t")))}
+    if cells:
+        warnings.append(not_surface_warning(cells))
     block = b"\n".join(flines)
     if b"-" not in block:  # no relative indices: faces do not depend on their position
         corners, sizes = _obj_faces_absolute(flines, block, lines, src)

@@ -26,6 +26,7 @@ from ._parsing import (
     ranges,
     text_lines,
     tokens_per_line,
+    with_lf,
 )
 
 #: The header keyword, optionally followed by the counts without a space (``OFF8 6 12``).
@@ -33,7 +34,7 @@ KEYWORD = re.compile(rb"((?:ST)?C?N?4?n?OFF(?:BINARY)?)(\d*)")
 
 
 def parse(data: bytes, src: str, ext: str) -> Parsed:
-    data = data.lstrip(b"\xef\xbb\xbf")
+    data = with_lf(data.lstrip(b"\xef\xbb\xbf"))  # lines may end in CR alone
     head = data[:HEADER_SCAN]
     # Header: keyword, then "nv nf [ne]" on the same line or the next non-comment line.
     pos, lineno, counts, keyword = 0, 0, None, None

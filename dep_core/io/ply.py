@@ -11,15 +11,17 @@ import struct
 import numpy as np
 
 from ..core.errors import MeshError
-from ._cells import strip_triangles
+from ._cells import not_surface_warning, strip_triangles
 from ._parsing import (
     HEADER_SCAN,
     Parsed,
     check_size,
+    cr_line_ends,
     floats,
     is_float,
     is_int,
     line_of_token,
+    with_lf,
 )
 
 _PLY_TYPES = {
@@ -43,6 +45,8 @@ class _PlyElement:
 
 def parse(data: bytes, src: str, ext: str) -> Parsed:
     fmt, elements, body_start, warnings = _ply_header(data, src)
+    if fmt == "ascii" and cr_line_ends(data):  # all text: its lines end in CR (Rhino)
+        data = with_lf(data)
     body = memoryview(data)[body_start:]
     if fmt == "ascii":
         min_item = {e.name: 2 * len(e.props) for e in elements}
@@ -82,6 +86,9 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
         else:
             all_corners.append(items)
             all_sizes.append(np.asarray(ks, np.int64))
+    edges = sum(e.count for e in elements if e.name == b"edge")
+    if edges:
+        warnings.append(not_surface_warning({"edge": edges}))
     corners = np.concatenate(all_corners) if all_corners else np.zeros(0, np.int64)
     sizes = np.concatenate(all_sizes) if all_sizes else np.zeros(0, np.int64)
     return Parsed(vertices, corners, sizes, "ply", warnings, info)
@@ -99,9 +106,11 @@ def _as_index(values: np.ndarray, src: str) -> np.ndarray:
 
 def _ply_header(data: bytes, src: str):
     head = data[:HEADER_SCAN]
-    m = re.search(rb"(^|\n)end_header[ \t]*\r?\n", head)
+    # the header's lines end as its first line does: in LF, CRLF or (Rhino) CR alone
+    eol, start = (rb"\r", rb"(^|\r)") if cr_line_ends(head) else (rb"\r?\n", rb"(^|\n)")
+    m = re.search(start + rb"end_header[ \t]*" + eol, head)
     if m is None:
-        if re.search(rb"(^|\n)end_header[ \t]*\r?$", head):
+        if re.search(start + rb"end_header[ \t]*\r?$", head):
             m_end = len(head)
             body_start = m_end
         else:

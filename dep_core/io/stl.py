@@ -9,7 +9,7 @@ import numpy as np
 
 from ..core.errors import MeshError
 from ..core.mesh import unique_rows
-from ._parsing import Parsed, floats
+from ._parsing import Parsed, floats, with_lf
 
 
 def parse(data: bytes, src: str, ext: str) -> Parsed:
@@ -19,7 +19,7 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
         soup = np.frombuffer(data, dtype=dt, count=n, offset=84)["v"].reshape(-1, 3)
         kind = "binary"
     else:
-        soup = _stl_ascii(data, src)
+        soup = _stl_ascii(with_lf(data), src)  # (lines may end in CR alone)
         kind = "ascii"
     soup = soup.astype(np.float64)
     if not np.isfinite(soup).all():

@@ -24,7 +24,15 @@ import numpy as np
 
 from ..core.errors import MeshError
 from ._cells import from_blocks, library_reason, meshio_blocks
-from ._parsing import HEADER_SCAN, Parsed, check_size, file_with, quiet_library
+from ._parsing import (
+    HEADER_SCAN,
+    Parsed,
+    check_size,
+    cr_line_ends,
+    file_with,
+    quiet_library,
+    with_lf,
+)
 
 #: The VTK XML file types read here, and their format names.
 XML_TYPES = {"UnstructuredGrid": "vtu", "PolyData": "vtp"}
@@ -53,6 +61,7 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
     legacy = head.startswith(b"# vtk DataFile Version")
     fmt = "vtk" if legacy else xml_format(head)
     if legacy:
+        data = _cr_lines(data, src)
         _legacy_checks(data, src)  # sizes first, before any library reads a byte
     with file_with(data, src, "." + fmt) as path:
         try:
@@ -75,6 +84,18 @@ _SECTION = re.compile(rb"(?m)^[ \t]*(POINTS|CELLS|POLYGONS|TRIANGLE_STRIPS|LINES
                       rb"CELL_TYPES|POINT_DATA|CELL_DATA|SCALARS|VECTORS|NORMALS|TENSORS|"
                       rb"TEXTURE_COORDINATES|COLOR_SCALARS|LOOKUP_TABLE|FIELD)\b[ \t]*([^\n]*)")
 _NUMBER = re.compile(rb"^\d+$")
+
+
+def _cr_lines(data: bytes, src: str) -> bytes:
+    """A legacy file whose lines end in CR alone, with LF line ends (libraries split on LF);
+    a binary one is refused: its data bytes cannot be told from line ends."""
+    if not cr_line_ends(data):
+        return data
+    if re.search(rb"(?m)^[ \t]*BINARY[ \t]*$", with_lf(data[:4096]), re.IGNORECASE):
+        raise MeshError(src, "a binary VTK file whose lines end in CR alone (classic Mac OS "
+                        "line ends): its binary data cannot be told from them; write it again, "
+                        "in ASCII or with LF line ends")
+    return with_lf(data)
 
 
 def _legacy_checks(data: bytes, src: str) -> None:
@@ -131,40 +152,65 @@ def _check_grid(data: bytes, src: str, dataset: str) -> None:
                         f"{len(data)}-byte file describes (corrupt header?)")
 
 
+#: Bytes a value of each legacy VTK data type takes in a binary file, at least (``long`` and
+#: ``vtkIdType`` may be 4 or 8: 4 bounds both; ``bit`` values are packed 8 a byte).
+_BINARY_SIZE = {b"bit": 1 / 8, b"unsigned_char": 1, b"char": 1, b"short": 2,
+                b"unsigned_short": 2, b"int": 4, b"unsigned_int": 4, b"long": 4,
+                b"unsigned_long": 4, b"vtkidtype": 4, b"float": 4, b"double": 8,
+                b"vtktypeint8": 1, b"vtktypeuint8": 1, b"vtktypeint16": 2, b"vtktypeuint16": 2,
+                b"vtktypeint32": 4, b"vtktypeuint32": 4, b"vtktypeint64": 8,
+                b"vtktypeuint64": 8, b"vtktypefloat32": 4, b"vtktypefloat64": 8}
+
+
 def _check_legacy_size(data: bytes, src: str, binary: bool, v5: bool) -> None:
     """Every declared section must fit in the file before anything reads it: at least 2 bytes
-    per ASCII value, 4 per binary one (geometry, cells, and the point and cell data arrays,
-    whose sizes follow from POINT_DATA / CELL_DATA n)."""
-    per = 4 if binary else 2
-    need, n_data = 0, 0
+    per ASCII value; in a binary file the size of the section's data type (1 for
+    ``unsigned_char``, 8 for ``double``; cell lists are 4-byte integers, colour scalars and
+    lookup tables bytes). Point and cell data sizes follow from POINT_DATA / CELL_DATA n."""
+    need, values, n_data = 0.0, 0, 0
 
     def ints(rest: bytes) -> list[int]:
         return [int(t) for t in rest.split() if _NUMBER.match(t)]
 
+    def size(word: bytes | None, default: float = 4) -> float:
+        """Bytes a value of the type ``word`` takes (ASCII: 2, a digit and a separator)."""
+        if not binary:
+            return 2
+        return _BINARY_SIZE.get(word.lower(), 1) if word else default
+
+    def add(count: int, word: bytes | None) -> None:
+        nonlocal need, values
+        need += count * size(word)
+        values += count
+
     for kw, rest in _SECTION.findall(data):
         words = rest.split()
         nums = ints(rest)
+        typed = words[1] if len(words) > 1 else None  # the data type after a name or count
         if kw == b"POINTS" and nums:
-            need += 3 * nums[0]
+            add(3 * nums[0], typed)
         elif kw in (b"CELLS", b"POLYGONS", b"TRIANGLE_STRIPS", b"LINES", b"VERTICES") and nums:
-            need += sum(nums[:2]) if v5 else nums[-1] if len(nums) > 1 else nums[0]
+            add(sum(nums[:2]) if v5 else nums[-1] if len(nums) > 1 else nums[0], None)
         elif kw == b"CELL_TYPES" and nums:
-            need += nums[0]
+            add(nums[0], None)
         elif kw in (b"POINT_DATA", b"CELL_DATA") and nums:
             n_data = nums[0]
         elif kw in (b"VECTORS", b"NORMALS"):
-            need += 3 * n_data
+            add(3 * n_data, typed)
         elif kw == b"TENSORS":
-            need += 9 * n_data
+            add(9 * n_data, typed)
         elif kw == b"SCALARS":
             comps = int(words[2]) if len(words) > 2 and _NUMBER.match(words[2]) else 1
-            need += comps * n_data
-        elif kw in (b"TEXTURE_COORDINATES", b"COLOR_SCALARS"):
+            add(comps * n_data, typed)
+        elif kw == b"TEXTURE_COORDINATES":
             dim = int(words[1]) if len(words) > 1 and _NUMBER.match(words[1]) else 1
-            need += dim * n_data
+            add(dim * n_data, words[2] if len(words) > 2 else None)
+        elif kw == b"COLOR_SCALARS":  # binary: unsigned char values
+            dim = int(words[1]) if len(words) > 1 and _NUMBER.match(words[1]) else 1
+            add(dim * n_data, b"unsigned_char")
         elif kw == b"LOOKUP_TABLE" and len(nums) and len(words) > 1 and words[0] != b"default":
-            need += 4 * nums[-1]
-    check_size(src, f"VTK sections of {need} values in all", need * per, len(data))
+            add(4 * nums[-1], b"unsigned_char")  # rgba per entry
+    check_size(src, f"VTK sections of {values} values in all", int(need), len(data))
 
 
 def _xml_cells(src: str) -> int | None:

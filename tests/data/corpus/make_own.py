@@ -203,6 +203,95 @@ def main() -> None:
             + f"3 1 4 1\n{3 + len(Fg)} 1 2 5 13\n$EndElements\n")
     write("surface_volume_lines_v41.msh", text)
     _ = torus  # (meshgen's torus is the unstructured twin of torus_grid)
+    issue20(Vg, Fg, quads, cube_v, cube_f, Vi, Fi)
+
+
+def _medit(dim: int, vertices, sections: dict, head: str = "") -> str:
+    """A Medit file: ``sections`` maps a keyword to its records (rows of numbers)."""
+    text = head + f"MeshVersionFormatted 2\nDimension {dim}\nVertices\n{len(vertices)}\n"
+    text += "".join(" ".join(_g(x) for x in v[:dim]) + " 0\n" for v in vertices)
+    for word, rows in sections.items():
+        text += f"{word}\n{len(rows)}\n" + "".join(" ".join(map(str, r)) + "\n" for r in rows)
+    return text + "End\n"
+
+
+def issue20(Vg, Fg, quads, cube_v, cube_f, Vi, Fi) -> None:
+    """The files of issue 20: Medit beyond libigl's triangles and tetrahedra, Gmsh 1.0 and a
+    4.1 file meshio stumbles on, CR line ends, unsigned_char VTK data, dropped cells, huge
+    coordinates."""
+    one = [[i + 1 for i in q] for q in quads]  # Medit and Gmsh number vertices from 1
+    tris = [[i + 1 for i in t] for t in Fg]
+    # Medit: quads and triangles, with Corners, Ridges, RequiredVertices, Edges and comments
+    edges = [[1, 2, 1], [2, 3, 1], [3, 4, 1], [4, 8, 1], [8, 12, 1]]
+    text = _medit(3, Vg, {
+        "Corners": [[1], [4], [9], [12]], "RequiredVertices": [[1], [12]],
+        "Edges": edges, "Ridges": [[1], [2]],
+        "Quadrilaterals": [q + [3] for q in one[:3]],
+        "Triangles": [[q[0], q[1], q[2], 7] for q in one[3:]] + [[q[0], q[2], q[3], 7]
+                                                                 for q in one[3:]]},
+        head="# written by make_own.py\n")
+    write("medit_triangles_quads_corners.mesh", text.replace("Dimension 3", "Dimension\n3"))
+    # Medit: a cube's six quadrilaterals around one hexahedron
+    cube = [[i + 1 for i in f] + [0] for f in cube_f]
+    write("medit_quads_and_hexahedra.mesh", _medit(3, cube_v, {
+        "Quadrilaterals": cube, "Hexahedra": [[1, 2, 4, 3, 5, 6, 8, 7, 0]]}))
+    # Medit: a planar mesh (Dimension 2: x y per vertex)
+    write("medit_planar_dimension2.mesh", _medit(2, Vg, {"Triangles": [t + [0] for t in tris]}))
+    # Medit: a volume mesh only (hexahedra)
+    write("medit_hexahedra_only.mesh", _medit(3, cube_v, {
+        "Hexahedra": [[1, 2, 4, 3, 5, 6, 8, 7, 1]]}))
+    # Medit: tetrahedra with their boundary triangles (the tetrahedra are left out, said so)
+    kuhn = [[0, 1, 3, 7], [0, 3, 2, 7], [0, 2, 6, 7], [0, 6, 4, 7], [0, 4, 5, 7], [0, 5, 1, 7]]
+    boundary = [[f[0], f[1], f[2]] for f in cube_f] + [[f[0], f[2], f[3]] for f in cube_f]
+    write("medit_tetrahedra_and_boundary.mesh", _medit(3, cube_v, {
+        "Tetrahedra": [[i + 1 for i in t] + [1] for t in kuhn],
+        "Triangles": [[i + 1 for i in t] + [2] for t in boundary]}))
+    # Gmsh MSH 1.0: node numbers are labels (10, 20, ...), triangles and two lines
+    text = (f"$NOD\n{len(Vg)}\n" + "".join(f"{10 * (i + 1)} {_g(x)} {_g(y)} {_g(z)}\n"
+                                          for i, (x, y, z) in enumerate(Vg))
+            + f"$ENDNOD\n$ELM\n{len(Fg) + 2}\n1 1 1 1 2 10 20\n2 1 1 1 2 20 30\n"
+            + "".join(f"{k + 3} 2 1 1 3 " + " ".join(str(10 * (i + 1)) for i in t) + "\n"
+                      for k, t in enumerate(Fg)) + "$ENDELM\n")
+    write("gmsh_v1_surface.msh", text)
+    # Gmsh 4.1: a physical group for the volume only (meshio: "Incompatible cell data")
+    old = (OWN / "surface_volume_lines_v41.msh").read_text()
+    write("gmsh_v41_physical_volume_only.msh", old.replace(
+        "$Entities\n", "$PhysicalNames\n1\n3 1 \"solid\"\n$EndPhysicalNames\n$Entities\n")
+        .replace("0 1 1\n$EndEntities", "1 1 0\n$EndEntities", 1))
+    # PLY from Rhino: binary, the header's lines end in CR alone
+    head = (f"ply\rformat binary_little_endian 1.0\rcomment Rhino\relement vertex {len(Vi)}\r"
+            "property float x\rproperty float y\rproperty float z\r"
+            f"element face {len(Fi)}\rproperty list uchar int vertex_indices\rend_header\r")
+    body = np.asarray(Vi, "<f4").tobytes() + b"".join(
+        struct.pack("<B3i", 3, *map(int, f)) for f in Fi)
+    write("rhino_cr_header_binary.ply", head.encode() + body)
+    # OFF with classic Mac OS line ends (CR alone)
+    write("classic_mac_cr_line_ends.off", "OFF\r8 6 0\r" + "".join(
+        f"{x} {y} {z}\r" for x, y, z in cube_v) + "".join(
+        "4 " + " ".join(map(str, f)) + "\r" for f in cube_f))
+    # legacy VTK, binary, unsigned_char point scalars (1 byte a value: more of them than a
+    # check of 4 bytes a value lets fit in the file) and int cell scalars
+    be = ">"
+    text = (b"# vtk DataFile Version 3.0\nlabels as bytes\nBINARY\n"
+            b"DATASET UNSTRUCTURED_GRID\nPOINTS %d float\n" % len(Vg)
+            + np.asarray(Vg, be + "f4").tobytes()
+            + b"\nCELLS %d %d\n" % (len(Fg), 4 * len(Fg))
+            + np.concatenate([np.full((len(Fg), 1), 3), Fg], axis=1).astype(be + "i4").tobytes()
+            + b"\nCELL_TYPES %d\n" % len(Fg) + np.full(len(Fg), 5, be + "i4").tobytes()
+            + b"\nPOINT_DATA %d\nSCALARS label unsigned_char 1\nLOOKUP_TABLE default\n"
+            % len(Vg) + np.arange(len(Vg), dtype="u1").tobytes()
+            + b"".join(b"\nSCALARS rgba%d unsigned_char 4\nLOOKUP_TABLE default\n" % k
+                       + np.arange(4 * len(Vg), dtype="u1").tobytes() for k in range(8))
+            + b"\nCELL_DATA %d\nSCALARS part int 1\nLOOKUP_TABLE default\n" % len(Fg)
+            + np.ones(len(Fg), be + "i4").tobytes() + b"\n")
+    write("unsigned_char_scalars_binary.vtk", text)
+    # PLY with float32 coordinates near float32's largest number (3.4e38)
+    huge = np.asarray(Vi, np.float64) * 3.0e38
+    head = (f"ply\nformat binary_little_endian 1.0\nelement vertex {len(Vi)}\n"
+            "property float x\nproperty float y\nproperty float z\n"
+            f"element face {len(Fi)}\nproperty list uchar int vertex_indices\nend_header\n")
+    write("near_float32_limit.ply", head.encode() + huge.astype("<f4").tobytes() + b"".join(
+        struct.pack("<B3i", 3, *map(int, f)) for f in Fi))
 
 
 if __name__ == "__main__":
