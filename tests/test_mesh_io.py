@@ -98,20 +98,22 @@ def test_agrees_with_libigl_on_clean_files(tmp_path, ext):
     np.testing.assert_array_equal(m.faces, Fi)
 
 
-def test_medit_through_libigl(tmp_path, capfd):
+def test_medit_read_by_our_reader(tmp_path, capfd):
     p = tmp_path / "a.mesh"
     p.write_text("MeshVersionFormatted 1\nDimension 3\nVertices\n4\n0 0 0 0\n1 0 0 0\n"
                  "0 1 0 0\n0 0 1 0\nTriangles\n2\n1 2 3 0\n1 3 4 0\nEnd\n")
     m = load_mesh(p)
-    assert m.faces.tolist() == [[0, 1, 2], [0, 2, 3]] and m.source_info["reader"] == "libigl"
+    assert m.faces.tolist() == [[0, 1, 2], [0, 2, 3]] and m.source_info["reader"] == "own"
     q = tmp_path / "bad.mesh"
     q.write_text("MeshVersionFormatted 1\nDimension 3\nVertices\n4\n0 0 0 0\n1 0 0 0\n")
-    bad(q, "unparsable Medit")
-    out, errtext = capfd.readouterr()
-    assert out == "" and errtext == ""  # libigl's own printing never reaches the terminal
+    bad(q, "the header declares 4 vertices (Medit section on line 3)", "truncated")
+    q.write_text("MeshVersionFormatted 1\nDimension 3\nVertices\n2\n0 0 0 0\n1 0 0\n")
+    bad(q, "truncated Medit file: section 'vertices' on line 3 declares 2 records of 4 numbers "
+        "but holds 7 numbers")
+    assert capfd.readouterr() == ("", "")
 
 
-def test_medit_huge_count_rejected_before_libigl(tmp_path):
+def test_medit_huge_count_rejected_before_reading(tmp_path):
     p = tmp_path / "huge.mesh"
     p.write_text("MeshVersionFormatted 1\nDimension 3\nVertices\n10000000000\n0 0 0 0\nEnd\n")
     bad(p, "declares")
@@ -277,7 +279,8 @@ def test_obj_relative_indices_colours_and_extras(tmp_path):
                  "usemtl m\ns off\nf -3 -2 -1\nv 1 1 0 1 0 0\nf 2/1 4/1 3/1\nl 1 2\n")
     m = load_mesh(p)
     assert m.faces.tolist() == [[0, 1, 2], [1, 3, 2]] and m.n_vertices == 4
-    assert m.warnings[:1] == ["4 boundary edges in 1 boundary loop (an open or partial shape)"]
+    assert m.warnings[:2] == ["1 cell that is not a surface cell ignored (1 line)",
+                              "4 boundary edges in 1 boundary loop (an open or partial shape)"]
 
 
 def test_ply_crlf_header_and_vertex_index_name(tmp_path):
@@ -812,8 +815,8 @@ def test_gltf_primitives_that_are_not_triangles_ignored_with_a_warning(tmp_path)
                               {"attributes": {"POSITION": 0}, "mode": 1}])
     m = load_mesh(p)
     assert m.n_faces == 2
-    assert any("2 glTF primitives that are not triangles ignored (1 POINTS, 1 LINES)" in w
-               for w in m.warnings)
+    assert "2 cells that are not surface cells ignored (1 POINTS primitive, 1 LINES primitive)" \
+        in m.warnings
     p = _gltf_json(tmp_path, [{"attributes": {"POSITION": 0}, "mode": 0}])
     bad(p, "no")
 

@@ -35,9 +35,10 @@ ELEMENTS = {
     b"QuadrilateralsQ2": ("quad9", 9), b"TetrahedraP2": ("tetra10", 10),
     b"HexahedraQ2": ("hexahedron27", 27),
 }
-#: A keyword: a word that starts with a letter, standing alone between white space (numbers
-#: such as ``1e5`` start with a digit; ``nan`` and ``inf`` are values, for validation to refuse).
-_WORD = re.compile(rb"(?<!\S)[A-Za-z][A-Za-z0-9_]*(?!\S)")
+#: A keyword: a word that starts a line and starts with a letter (numbers such as ``1e5`` start
+#: with a digit; ``nan`` and ``inf`` are values, for validation to refuse; a word inside a
+#: record is a value that is not a number, and named as such).
+_WORD = re.compile(rb"(?m)^[ \t]*([A-Za-z][A-Za-z0-9_]*)(?!\S)")
 _NOT_KEYWORDS = {b"nan", b"inf", b"infinity"}
 _COMMENT = re.compile(rb"#[^\n]*")
 
@@ -85,13 +86,13 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
 
 def _sections(text: bytes):
     """``(keyword, the bytes up to the next keyword, line of the keyword)`` in file order."""
-    found = [m for m in _WORD.finditer(text) if m.group().lower() not in _NOT_KEYWORDS]
+    found = [m for m in _WORD.finditer(text) if m.group(1).lower() not in _NOT_KEYWORDS]
     line, pos = 1, 0
     for i, m in enumerate(found):
-        line += text.count(b"\n", pos, m.start())
-        pos = m.start()
-        end = found[i + 1].start() if i + 1 < len(found) else len(text)
-        yield m.group(), text[m.end():end], line
+        line += text.count(b"\n", pos, m.start(1))
+        pos = m.start(1)
+        end = found[i + 1].start(1) if i + 1 < len(found) else len(text)
+        yield m.group(1), text[m.end(1):end], line
 
 
 def _records(section: bytes, values: list, width: int, what: str, line: int, src: str,
