@@ -1,7 +1,7 @@
 """The committed real-world corpus (tests/data/corpus, issue 13): every file loads with the counts
 its manifest gives, which are those of every reference reader that reads it as a surface
 (trimesh, meshio, pyvista, libigl; tests/reference_readers.py), or is refused with the reason
-the manifest names."""
+the manifest names; where the manifest gives a warning, the loader gives it."""
 from __future__ import annotations
 
 import json
@@ -52,6 +52,8 @@ def test_corpus_file(entry, workers):
         return
     m = load_mesh(path)
     assert (m.n_vertices, m.n_faces) == (entry["vertices"], entry["faces"]), m.warnings
+    if "warns" in entry:  # what the loader leaves out or cannot keep is said
+        assert any(entry["warns"] in w for w in m.warnings), m.warnings
     assert m.faces.min() >= 0 and m.faces.max() < m.n_vertices
     assert np.isfinite(m.vertices).all()
     refs = {name: workers[name](path) for name, (_, exts) in READERS.items()
