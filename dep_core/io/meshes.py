@@ -1,7 +1,7 @@
-"""Reading triangle meshes from files: OFF, OBJ, PLY (ascii and binary), STL (ascii and binary)
-with this package's own parsers; Medit ``.mesh`` through libigl; glTF 2.0 (``.gltf``, ``.glb``)
+"""Reading triangle meshes from files: OFF, OBJ, PLY (ascii and binary), STL (ascii and binary),
+Medit ``.mesh`` and Gmsh MSH 1.0 with this package's own parsers; glTF 2.0 (``.gltf``, ``.glb``)
 through trimesh; the VTK family (legacy ``.vtk``, XML ``.vtu`` and ``.vtp``) through meshio or
-VTK; Gmsh ``.msh`` through meshio.
+VTK; Gmsh ``.msh`` 2.2 and 4 through meshio.
 
 The rules (docs/SPEC.md §4):
 
@@ -17,6 +17,9 @@ The rules (docs/SPEC.md §4):
   the problem (and the line, in a text file, where there is one); problems DEP tolerates become
   strings in :attr:`Mesh.warnings`.
 * Text with a byte-order mark (UTF-8, UTF-16, UTF-32) is read as the text it encodes.
+* Line ends may be LF, CRLF or CR alone in every text format; cells that are not surface cells
+  are left out with one warning for all readers; coordinates beyond float32's range are kept
+  with a warning (:func:`float32_range_warnings`).
 * The formats read through other libraries (glTF, VTK, Gmsh) give the same kind of
   :class:`Parsed` record as the own parsers, so the same validation, warnings and welding policy
   apply to all; the libraries' printing and logging are kept off the terminal.
@@ -25,8 +28,8 @@ Why our own parsers and not libigl's readers for the four formats: on this proje
 corpus libigl's readers return silently wrong data for a truncated OFF (the missing index is
 filled in), turn OBJ index ``0`` into ``-1``, reject valid OBJ corners such as ``3//1``, and try a
 huge allocation on garbage. The parsers here are vectorised with numpy (a 160K-vertex OFF loads in
-about half a second) and check every count. libigl is still used, with its printing kept off the
-terminal, for the Medit ``.mesh`` format, which our parsers do not read.
+about half a second) and check every count. libigl's Medit reader, used before, knew only
+triangles and tetrahedra in 3-D; Medit is read by our own parser too.
 """
 from __future__ import annotations
 
