@@ -185,6 +185,19 @@ def text_lines(body: bytes, src: str, fmt: str) -> list[bytes]:
     return body.split(b"\n")
 
 
+def count_tokens(block: bytes) -> int:
+    """``len(block.split())`` without making the tokens (vectorised over the bytes).
+
+    >>> count_tokens(b" 1 2\\n3\\t4 ")
+    4
+    """
+    a = np.frombuffer(block, np.uint8)
+    if a.size == 0:
+        return 0
+    ws = (a == 32) | ((a >= 9) & (a <= 13))  # bytes.split()'s whitespace
+    return int(np.count_nonzero(~ws[1:] & ws[:-1])) + int(not ws[0])
+
+
 def tokens_per_line(block: bytes) -> np.ndarray:
     """Number of whitespace-separated tokens on each ``\\n``-separated line of ``block``.
 

@@ -19,12 +19,21 @@ errors name the file line. libigl's reader, used before, knew only triangles and
 from __future__ import annotations
 
 import re
+import warnings
 
 import numpy as np
 
 from ..core.errors import MeshError
-from ._cells import from_blocks
-from ._parsing import Parsed, check_size, floats, ints, line_of_token, with_lf
+from ._cells import from_blocks, kind_of
+from ._parsing import (
+    Parsed,
+    check_size,
+    count_tokens,
+    floats,
+    ints,
+    line_of_token,
+    with_lf,
+)
 
 #: Element sections: keyword -> (meshio cell type, nodes per element); each record is the nodes
 #: (1-based) and a reference number.
@@ -38,9 +47,10 @@ ELEMENTS = {
 #: A keyword: a word that starts a line and starts with a letter (numbers such as ``1e5`` start
 #: with a digit; ``nan`` and ``inf`` are values, for validation to refuse; a word inside a
 #: record is a value that is not a number, and named as such).
-_WORD = re.compile(rb"(?m)^[ \t]*([A-Za-z][A-Za-z0-9_]*)(?!\S)")
+_WORD = re.compile(rb"\n[ \t]*([A-Za-z][A-Za-z0-9_]*)(?!\S)")
 _NOT_KEYWORDS = {b"nan", b"inf", b"infinity"}
 _COMMENT = re.compile(rb"#[^\n]*")
+_FIRST = re.compile(rb"\s*(\S+)")
 
 
 def parse(data: bytes, src: str, ext: str) -> Parsed:
@@ -51,9 +61,8 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
     for word, section, line in _sections(text):
         if word == b"End":
             break
-        values = section.split()
         if word in (b"MeshVersionFormatted", b"Dimension"):
-            number = values[0] if values else b""
+            number = _first(section)
             if not number.isdigit():
                 raise MeshError(src, f"unparsable Medit file: '{word.decode()}' on line {line} "
                                 f"is followed by {number[:20]!r}, not a number")
@@ -65,12 +74,17 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
             else:
                 version = int(number)
         elif word == b"Vertices":
-            table = _records(section, values, dim + 1, "vertices", line, src, numbers=floats)
+            table = _records(section, dim + 1, "vertices", line, src, integers=False)
             points = table[:, :dim]
         elif word in ELEMENTS:
             cell_type, nodes = ELEMENTS[word]
-            table = _records(section, values, nodes + 1, word.decode(), line, src, numbers=ints)
-            blocks.append((cell_type, table[:, :nodes] - 1, word.decode(), line))
+            if kind_of(cell_type) == "surface":
+                table = _records(section, nodes + 1, word.decode(), line, src, integers=True)
+                cells = table[:, :nodes] - 1
+            else:  # left out (volumes, edges): counted, not read (they may be most of the file)
+                cells = np.zeros((_count(section, nodes + 1, word.decode(), line, src), 0),
+                                 np.int64)
+            blocks.append((cell_type, cells, word.decode(), line))
         else:
             skipped.append(word.decode("latin-1"))
     if points is None:
@@ -86,8 +100,9 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
 
 def _sections(text: bytes):
     """``(keyword, the bytes up to the next keyword, line of the keyword)`` in file order."""
+    text = b"\n" + text  # (a keyword follows an LF: the search jumps from LF to LF)
     found = [m for m in _WORD.finditer(text) if m.group(1).lower() not in _NOT_KEYWORDS]
-    line, pos = 1, 0
+    line, pos = 0, 0
     for i, m in enumerate(found):
         line += text.count(b"\n", pos, m.start(1))
         pos = m.start(1)
@@ -95,16 +110,47 @@ def _sections(text: bytes):
         yield m.group(1), text[m.end(1):end], line
 
 
-def _records(section: bytes, values: list, width: int, what: str, line: int, src: str,
-             numbers) -> np.ndarray:
+def _first(section: bytes) -> bytes:
+    """The first word of a section (its count), or b'' if it has none."""
+    m = _FIRST.match(section)
+    return m.group(1) if m else b""
+
+
+def _records(section: bytes, width: int, what: str, line: int, src: str,
+             integers: bool) -> np.ndarray:
     """The ``(count, width)`` table of a section that starts with its count."""
-    if not values or not values[0].isdigit():
-        got = values[0][:20] if values else b"nothing"
+    count = _first(section)
+    if not count.isdigit():
         raise MeshError(src, f"unparsable Medit file: section '{what}' on line {line} starts "
-                        f"with {got!r}, not a count")
-    n = int(values[0])
+                        f"with {count[:20] or b'nothing'!r}, not a count")
+    n = int(count)
     check_size(src, f"{n} {what} (Medit section on line {line})", 2 * n * width,
                len(section))
+    try:  # C speed, no token list; text that is not numbers: the checked path says where
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            flat = np.fromstring(section, dtype=np.float64, sep=" ")
+    except ValueError:
+        flat = np.zeros(0)
+    if flat.size == 1 + n * width and (not integers or np.array_equal(flat, np.round(flat))):
+        table = flat[1:].reshape(n, width)
+        return table.astype(np.int64) if integers else table
+    return _records_checked(section, n, width, what, line, src, integers)
+
+
+def _count(section: bytes, width: int, what: str, line: int, src: str) -> int:
+    """The number of records of a section that is not read, checked against its numbers."""
+    count = _first(section)
+    n = int(count) if count.isdigit() else -1
+    if n < 0 or count_tokens(section) != 1 + n * width:
+        _records_checked(section, max(n, 0), width, what, line, src, integers=True)  # raises
+    return n
+
+
+def _records_checked(section: bytes, n: int, width: int, what: str, line: int, src: str,
+                     integers: bool) -> np.ndarray:
+    """The table, token by token, or the error naming the line of what is wrong."""
+    values = section.split()
     have = len(values) - 1
     if have < n * width:
         raise MeshError(src, f"truncated Medit file: section '{what}' on line {line} declares "
@@ -118,6 +164,7 @@ def _records(section: bytes, values: list, width: int, what: str, line: int, src
     def where(i: int) -> str:
         return f" on line {line_of_token(section, 1 + i, line)}"
 
+    numbers = ints if integers else floats
     return numbers(values[1:], src, f"Medit {what}", where).reshape(n, width)
 
 
