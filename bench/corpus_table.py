@@ -88,6 +88,18 @@ VTK cells meshio skips or cannot read (triangle strips: read by VTK), 2D structu
 glTF Draco refused only when required. VTK's own OBJ reader crashed the reference process on
 `cubevt.obj`: a C++ reader can, on a file it does not expect, which is why `load_mesh` runs VTK
 (for PolyData) in a child process of its own.
+
+## What issue 20 changed
+
+Medit files are read by our own reader (libigl's knew only triangles and tetrahedra in 3-D):
+quadrilaterals, `Corners` and the other annotation sections, `Dimension 2` (z = 0), and volume
+meshes refused as such; Gmsh MSH 1.0 is read, and MSH 4.1 files whose physical groups meshio
+cannot combine; every text format takes CR-only line ends (Rhino's PLY headers); a binary legacy
+VTK file's data is sized by its type, so vtk-data's `StructuredPoints.vtk` and `ironProt.vtk`
+(3D grids of `unsigned_char`) are refused as volumes, no longer as truncated files; cells left
+out (volumes, lines, points) are said by one warning in every reader; coordinates beyond
+float32's range are warned about. None of the public folders above has a file of the first
+kinds, so the committed corpus's own files (`tests/data/corpus/own`) are in the table too.
 """
 
 
@@ -154,6 +166,22 @@ def collect(mirror: Path, work: Path, max_bytes: int) -> list[dict]:
             files.append({"repo": repo, "commit": commit, "path": path, "licence": licence,
                           "bytes": int(sizes[path]), "file": target})
     return files
+
+
+#: The committed corpus's files of our own (tests/data/corpus/own, written by its make_own.py):
+#: one per quirk that no public test folder above shows (issues 13 and 20).
+OWN = ("own corpus", "MIT (this project): tests/data/corpus/own, written by its make_own.py")
+
+
+def collect_own(max_bytes: int) -> list[dict]:
+    """The committed own files, read where they are (their side files are beside them)."""
+    folder = ROOT / "tests" / "data" / "corpus" / "own"
+    commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
+                            text=True).stdout.strip() or "working tree"
+    return [{"repo": OWN[0], "commit": commit, "path": f"tests/data/corpus/own/{p.name}",
+             "licence": OWN[1], "bytes": p.stat().st_size, "file": p}
+            for p in sorted(folder.iterdir())
+            if p.suffix.lower() in MESH_EXT and p.stat().st_size <= max_bytes]
 
 
 def _present(gd: Path, path: str) -> bool:
@@ -229,8 +257,11 @@ def markdown(rows: list[dict], args) -> str:
     for (repo, verdict), n in sorted(Counter((r["repo"], r["verdict"]) for r in rows).items()):
         lines.append(f"| {repo} | {verdict} | {n} |")
     lines += ["", "Sources (commit read) and the licence of their test files:", ""]
-    for repo, licence in SOURCES:
+    for repo, licence in [*SOURCES, OWN]:
         commit = next((r["commit"] for r in rows if r["repo"] == repo), None)
+        if repo == OWN[0] and commit:
+            lines.append(f"- {repo} at `{commit[:10]}`: {licence}")
+            continue
         if commit:
             lines.append(f"- [{repo}](https://github.com/{repo}) at `{commit[:10]}`: {licence}")
     lines += ["", NOTES.strip(), ""]
@@ -242,7 +273,7 @@ def markdown(rows: list[dict], args) -> str:
     for r in sorted(rows, key=lambda r: (order[r["verdict"]], r["repo"], r["path"])):
         refs = r["refs"]
         lines.append(
-            f"| {r['repo'].split('/')[1]}:`{r['path']}` | {r['bytes']} | {r['verdict']} | "
+            f"| {r['repo'].split('/')[-1]}:`{r['path']}` | {r['bytes']} | {r['verdict']} | "
             f"{_cell(r['ours'])} | {_cell(refs['trimesh']) if 'trimesh' in refs else ''} | "
             f"{_cell(refs['meshio']) if 'meshio' in refs else ''} | "
             f"{_cell(refs['pyvista']) if 'pyvista' in refs else ''} | "
@@ -256,10 +287,14 @@ def main(argv=None) -> int:
     ap.add_argument("--work", type=Path, default=None, help="where the files are extracted")
     ap.add_argument("--max-bytes", type=int, default=4_000_000)
     ap.add_argument("--markdown", type=Path, default=None, help="write the table there")
+    ap.add_argument("--no-own", action="store_true",
+                    help="leave out the committed corpus's own files (tests/data/corpus/own)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         work = args.work or Path(tmp)
         entries = collect(args.mirror, work, args.max_bytes)
+        if not args.no_own:
+            entries += collect_own(args.max_bytes)
         from reference_readers import READERS, Worker
 
         workers = {name: Worker(name) for name in ["ours", *READERS]}

@@ -102,6 +102,7 @@ def test_medit_second_order_triangles_read_by_their_corners(tmp_path):
      "4 numbers after the 1 records of section 'Triangles' (line 9), from line 12"),
     ("Vertices\n4.5\n" + V4, "section 'vertices' on line 3 starts with b'4.5', not a count"),
     ("Triangles\n1\n1 2 3 0\n", "no Vertices section"),
+    ("Vertices\n0\nTriangles\n0\n", "the mesh has no vertices (the Medit file declares 0"),
 ])
 def test_medit_errors_name_the_line(tmp_path, body, words):
     bad(medit(tmp_path, body), words)

@@ -167,14 +167,17 @@ def cr_line_ends(data: bytes) -> bool:
 
 
 def with_lf(data: bytes) -> bytes:
-    """Text with every line end that is a CR alone made an LF (CRLF and LF kept): the text
-    readers split lines on LF and count lines by LF. The length is unchanged, so offsets and
-    sizes stay those of the file.
+    """Text whose lines end in CR alone (its first line does) with those line ends made LF:
+    the text readers split lines on LF and count lines by LF. Other text is returned as it is
+    (a stray CR inside a file of LF lines is no line end). The length is unchanged, so offsets
+    and sizes stay those of the file.
 
     >>> with_lf(b"OFF\\r3 1 0\\r\\n0 0 0\\n")
     b'OFF\\n3 1 0\\r\\n0 0 0\\n'
+    >>> with_lf(b"OFF\\n2\\r2 0\\n")
+    b'OFF\\n2\\r2 0\\n'
     """
-    if b"\r" not in data:
+    if not cr_line_ends(data):
         return data
     return _LONE_CR.sub(b"\n", data)
 

@@ -89,6 +89,8 @@ def parse(data: bytes, src: str, ext: str) -> Parsed:
             skipped.append(word.decode("latin-1"))
     if points is None:
         raise MeshError(src, "the Medit file has no Vertices section")
+    if len(points) == 0:
+        raise MeshError(src, "the mesh has no vertices (the Medit file declares 0 vertices)")
     for _type, cells, word, line in blocks:
         _check_indices(cells, len(points), word, line, src)
     info = {"reader": "own", "medit_dimension": dim, "medit_version": version}

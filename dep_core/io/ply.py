@@ -45,7 +45,7 @@ class _PlyElement:
 
 def parse(data: bytes, src: str, ext: str) -> Parsed:
     fmt, elements, body_start, warnings = _ply_header(data, src)
-    if fmt == "ascii" and cr_line_ends(data):  # all text: its lines end in CR (Rhino)
+    if fmt == "ascii":  # all text: its lines may end in CR alone (Rhino)
         data = with_lf(data)
     body = memoryview(data)[body_start:]
     if fmt == "ascii":
