@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -99,7 +100,10 @@ VTK file's data is sized by its type, so vtk-data's `StructuredPoints.vtk` and `
 (3D grids of `unsigned_char`) are refused as volumes, no longer as truncated files; cells left
 out (volumes, lines, points) are said by one warning in every reader; coordinates beyond
 float32's range are warned about. None of the public folders above has a file of the first
-kinds, so the committed corpus's own files (`tests/data/corpus/own`) are in the table too.
+kinds, so the committed corpus's own files (`tests/data/corpus/own`) are in the table too. Its
+two files read that no reference reads are Gmsh files: `gmsh_v1_surface.msh` (MSH 1.0, which
+neither meshio nor libigl reads) and `gmsh_v41_physical_volume_only.msh` (meshio: "Incompatible
+cell data 'gmsh:physical'"); `tests/test_corpus.py` checks their counts and warnings.
 """
 
 
@@ -173,14 +177,16 @@ def collect(mirror: Path, work: Path, max_bytes: int) -> list[dict]:
 OWN = ("own corpus", "MIT (this project): tests/data/corpus/own, written by its make_own.py")
 
 
-def collect_own(max_bytes: int) -> list[dict]:
-    """The committed own files, read where they are (their side files are beside them)."""
+def collect_own(work: Path, max_bytes: int) -> list[dict]:
+    """The committed own files, copied with their side files (glTF buffers) under ``work``."""
     folder = ROOT / "tests" / "data" / "corpus" / "own"
+    target = work / "own" / "tests" / "data" / "corpus" / "own"
+    shutil.copytree(folder, target, dirs_exist_ok=True)
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
                             text=True).stdout.strip() or "working tree"
     return [{"repo": OWN[0], "commit": commit, "path": f"tests/data/corpus/own/{p.name}",
              "licence": OWN[1], "bytes": p.stat().st_size, "file": p}
-            for p in sorted(folder.iterdir())
+            for p in sorted(target.iterdir())
             if p.suffix.lower() in MESH_EXT and p.stat().st_size <= max_bytes]
 
 
@@ -294,7 +300,7 @@ def main(argv=None) -> int:
         work = args.work or Path(tmp)
         entries = collect(args.mirror, work, args.max_bytes)
         if not args.no_own:
-            entries += collect_own(args.max_bytes)
+            entries += collect_own(work, args.max_bytes)
         from reference_readers import READERS, Worker
 
         workers = {name: Worker(name) for name in ["ours", *READERS]}
