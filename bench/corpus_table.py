@@ -2,6 +2,7 @@
 public test folders of mesh libraries, against trimesh, meshio, pyvista and libigl (issue 13).
 
     python bench/corpus_table.py [--mirror DIR] [--work DIR] [--max-bytes N] [--markdown FILE]
+                                 [--no-own]
 
 ``--mirror`` holds bare git clones named ``owner+name/repo`` (or ``owner+name/repo/.git``), as
 the project's fetch tool leaves them: mikedh/trimesh, assimp/assimp, pyvista/vtk-data,
@@ -9,7 +10,9 @@ libigl/libigl-tutorial-data, alecjacobson/common-3d-test-models, PyMesh/PyMesh, 
 Every file with a mesh extension that is present (not a Git LFS pointer, not left out of the
 clone) and at most ``--max-bytes`` is extracted (with the other files of its folder that a glTF
 or OBJ may refer to); runs of more than 8 numbered frames of one data set are thinned to the
-first 3. Each file is read by ``load_mesh`` and by each reference that knows its extension
+first 3. The committed corpus's own files (``tests/data/corpus/own``: quirks no public folder
+shows, issues 13 and 20) are added unless ``--no-own``. Each file is read by ``load_mesh`` and
+by each reference that knows its extension
 (tests/reference_readers.py says how counts are taken). Verdicts:
 
 * **equal**: loaded, with the vertex and triangle counts of a reference that read it as a
