@@ -156,10 +156,49 @@ def check_size(src: str, declared: str, need: int, have: int) -> None:
                         "corrupt header)")
 
 
+_LONE_CR = re.compile(rb"\r(?!\n)")
+
+
+def cr_line_ends(data: bytes) -> bool:
+    """True when the first line of ``data`` ends in a CR alone (classic Mac OS, Rhino's PLY
+    headers): then the file's lines end so, and a reader that splits on LF sees one line."""
+    m = re.search(rb"[\r\n]", data[:HEADER_SCAN])
+    return m is not None and m.group() == b"\r" and data[m.start() + 1:m.start() + 2] != b"\n"
+
+
+def with_lf(data: bytes) -> bytes:
+    """Text whose lines end in CR alone (its first line does) with those line ends made LF:
+    the text readers split lines on LF and count lines by LF. Other text is returned as it is
+    (a stray CR inside a file of LF lines is no line end). The length is unchanged, so offsets
+    and sizes stay those of the file.
+
+    >>> with_lf(b"OFF\\r3 1 0\\r\\n0 0 0\\n")
+    b'OFF\\n3 1 0\\r\\n0 0 0\\n'
+    >>> with_lf(b"OFF\\n2\\r2 0\\n")
+    b'OFF\\n2\\r2 0\\n'
+    """
+    if not cr_line_ends(data):
+        return data
+    return _LONE_CR.sub(b"\n", data)
+
+
 def text_lines(body: bytes, src: str, fmt: str) -> list[bytes]:
     if b"\x00" in body:
         raise MeshError(src, f"unparsable content: binary data inside a text {fmt} file")
     return body.split(b"\n")
+
+
+def count_tokens(block: bytes) -> int:
+    """``len(block.split())`` without making the tokens (vectorised over the bytes).
+
+    >>> count_tokens(b" 1 2\\n3\\t4 ")
+    4
+    """
+    a = np.frombuffer(block, np.uint8)
+    if a.size == 0:
+        return 0
+    ws = (a == 32) | ((a >= 9) & (a <= 13))  # bytes.split()'s whitespace
+    return int(np.count_nonzero(~ws[1:] & ws[:-1])) + int(not ws[0])
 
 
 def tokens_per_line(block: bytes) -> np.ndarray:
