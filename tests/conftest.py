@@ -1,14 +1,42 @@
-"""Fixtures for the viewer tests (tests/test_app*.py, and tests/test_model.py without Qt).
+"""The suite's own HOME (every test and subprocess), and fixtures for the viewer tests
+(tests/test_app*.py, and tests/test_model.py without Qt).
 
 The meshes are built here: an icosphere and a deformed copy of it (same vertices in the same
 order, so the ground truth is the identity), written as OFF files when a test needs files.
 """
 from __future__ import annotations
 
-import meshgen
-import numpy as np
-import pytest
-from meshgen import icosphere  # noqa: F401 (re-exported to the app tests)
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+
+# ------------------------------------------------------------------ a home of the suite's own
+def _private_home() -> tuple[Path, dict[str, str], dict[str, str | None]]:
+    """A temporary HOME with its XDG folders, set in this process's environment before any test
+    module (and so Qt, platformdirs or matplotlib) is imported: every test, and every
+    subprocess a test starts, sees it instead of the user's. Returns the folder, the variables
+    set, and what they were before (the user's)."""
+    base = Path(tempfile.mkdtemp(prefix="dep-tests-home-"))
+    env = {"HOME": base, "XDG_CONFIG_HOME": base / ".config", "XDG_CACHE_HOME": base / ".cache",
+           "XDG_DATA_HOME": base / ".local" / "share", "XDG_STATE_HOME": base / ".local" / "state"}
+    before = {k: os.environ.get(k) for k in (*env, "DEP_CACHE_DIR", "DEP_VIEWER_SETTINGS")}
+    for key, folder in env.items():
+        folder.mkdir(parents=True, exist_ok=True)
+        os.environ[key] = str(folder)
+    # the user's own overrides would lead back to their files: the defaults apply (in HOME)
+    os.environ.pop("DEP_CACHE_DIR", None)
+    os.environ.pop("DEP_VIEWER_SETTINGS", None)
+    return base, {k: str(v) for k, v in env.items()}, before
+
+
+SESSION_HOME, SESSION_ENV, USER_ENV = _private_home()
+
+import meshgen  # noqa: E402 (after the environment above)
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from meshgen import icosphere  # noqa: E402, F401 (re-exported to the app tests)
 
 
 def write_off(path, vertices, faces) -> str:
@@ -83,26 +111,18 @@ def viewer(qtbot, tmp_path, monkeypatch, dialogs):
     win.close()
 
 
-# ------------------------------------------------------------------ the user's config and cache
-def _real_locations() -> dict:
-    """Where the viewer would keep its settings and descriptor cache for the user running the
-    suite (read once, before any test changes the environment)."""
-    import os
-    from pathlib import Path
+# ------------------------------------------------------------------ the viewer's default files
+def _home_locations() -> dict:
+    """Where the viewer keeps its settings and descriptor cache by default, in the session's
+    HOME: every test gets files of its own (below), so nothing may ever appear here."""
+    import platformdirs
 
-    config = Path(os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config")
-    cache = os.environ.get("DEP_CACHE_DIR")
-    if not cache:
-        import platformdirs
-
-        cache = platformdirs.user_cache_dir("dep-viewer")
-    return {"settings": config / "dep-viewer" / "dep-viewer.conf", "cache": Path(cache)}
+    return {"settings": Path(SESSION_ENV["XDG_CONFIG_HOME"]) / "dep-viewer",
+            "cache": Path(platformdirs.user_cache_dir("dep-viewer"))}
 
 
 def _snapshot(path) -> tuple:
     """(exists, and for each file below it: name, size, mtime) of a file or folder."""
-    from pathlib import Path
-
     path = Path(path)
     if not path.exists():
         return (False,)
@@ -110,38 +130,33 @@ def _snapshot(path) -> tuple:
     return (True, tuple((str(p), p.stat().st_size, p.stat().st_mtime_ns) for p in files))
 
 
-REAL_LOCATIONS = _real_locations()
-REAL_SNAPSHOT = {k: _snapshot(v) for k, v in REAL_LOCATIONS.items()}
-
-
-@pytest.fixture(scope="session")
-def _private_homes(tmp_path_factory):
-    """Config and cache homes shared by the session (matplotlib's font cache is built once)."""
-    base = tmp_path_factory.mktemp("homes")
-    return base / "config", base / "cache"
+HOME_LOCATIONS = _home_locations()
+HOME_SNAPSHOT = {k: _snapshot(v) for k, v in HOME_LOCATIONS.items()}
 
 
 @pytest.fixture(autouse=True)
-def private_user_dirs(tmp_path_factory, monkeypatch, _private_homes):
-    """Every test runs against a temporary settings file and descriptor cache: the viewer's
-    settings go to ``$DEP_VIEWER_SETTINGS`` (a fresh ini file), the cache to ``$DEP_CACHE_DIR``,
-    and XDG config and cache homes point into the session's temporary folder (subprocesses
-    inherit all of them). Returns the settings file and the cache folder."""
+def private_user_dirs(tmp_path_factory, monkeypatch):
+    """Every test runs against a temporary settings file and descriptor cache of its own: the
+    viewer's settings go to ``$DEP_VIEWER_SETTINGS`` (a fresh ini file), the cache to
+    ``$DEP_CACHE_DIR`` (subprocesses inherit both, and the session's HOME). Returns the
+    settings file and the cache folder."""
     base = tmp_path_factory.mktemp("user")
     ini, cache = base / "settings.ini", base / "cache"
     monkeypatch.setenv("DEP_VIEWER_SETTINGS", str(ini))
     monkeypatch.setenv("DEP_CACHE_DIR", str(cache))
-    monkeypatch.setenv("XDG_CONFIG_HOME", str(_private_homes[0]))
-    monkeypatch.setenv("XDG_CACHE_HOME", str(_private_homes[1]))
     return ini, cache
 
 
 def pytest_sessionfinish(session, exitstatus):
-    """The whole run fails if it changed the user's settings or descriptor cache."""
-    changed = [k for k, v in REAL_LOCATIONS.items() if _snapshot(v) != REAL_SNAPSHOT[k]]
+    """The whole run fails if a test wrote the viewer's default settings or cache (it escaped
+    its own files); the session's HOME goes. The user's real files are never looked at: a
+    viewer running beside the suite changes nothing here."""
+    changed = [k for k, v in HOME_LOCATIONS.items() if _snapshot(v) != HOME_SNAPSHOT[k]]
     if changed:
         import sys
 
-        sys.stderr.write("\nthe test suite changed the user's "
-                         + " and ".join(f"{k} ({REAL_LOCATIONS[k]})" for k in changed) + "\n")
+        sys.stderr.write("\na test wrote the viewer's default "
+                         + " and ".join(f"{k} ({HOME_LOCATIONS[k]})" for k in changed)
+                         + " instead of its own temporary files\n")
         session.exitstatus = 1
+    shutil.rmtree(SESSION_HOME, ignore_errors=True)

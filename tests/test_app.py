@@ -373,8 +373,8 @@ def test_the_suite_never_touches_the_users_settings_or_cache(qtbot, private_user
     win.queue.shutdown()
     win.queue.wait(10.0)
     win.close()
-    for key, where in conftest.REAL_LOCATIONS.items():
-        assert conftest._snapshot(where) == conftest.REAL_SNAPSHOT[key], where
+    for key, where in conftest.HOME_LOCATIONS.items():   # the defaults, in the suite's HOME
+        assert conftest._snapshot(where) == conftest.HOME_SNAPSHOT[key], where
         assert not str(where).startswith(str(ini.parent))
 
 
