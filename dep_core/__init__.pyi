@@ -8,6 +8,7 @@ from ._version import __version__ as __version__
 from .core.dep import DEFAULT_C as DEFAULT_C
 from .core.dep import PAPER_SCALES as PAPER_SCALES
 from .core.dep import agd as agd
+from .core.dep import chosen_scales as chosen_scales
 from .core.dep import dep_descriptor as dep_descriptor
 from .core.dep import dep_from_relation as dep_from_relation
 from .core.dep import dep_reference as dep_reference

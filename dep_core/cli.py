@@ -7,6 +7,8 @@ is atomic). Heavy imports happen after parsing, so ``dep --help`` and bad usage 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import importlib
 import json
 import os
 import sys
@@ -14,9 +16,14 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from .batch.arguments import add_engine_options, nonnegative_int, positive_int
+
 PROG = "dep"
 OUTPUT_FORMATS = (".csv", ".npz", ".ply")
+#: The library's descriptor kinds and geodesic methods, written here too so that parsing
+#: imports no numerics (tests/test_cli.py checks that they are the library's).
 KINDS = ("dep", "onestep", "agd", "d", "hks", "wks")
+GEODESICS = ("dijkstra", "heat", "exact")
 
 
 class UsageError(Exception):
@@ -39,24 +46,40 @@ def _scales_arg(text: str) -> tuple[float, ...]:
     return out
 
 
-def _nonnegative_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = -1
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return v
+class FieldDefault:
+    """An option's default that is a field default of a library dataclass (each default is
+    written once, there). It is looked up only when needed — for the help text (``%(default)s``)
+    or after parsing (:func:`resolve_defaults`) — so ``dep --help`` imports nothing heavy.
+
+    Examples
+    --------
+    >>> str(FieldDefault("core.descriptors.DescriptorSpec", "eigs"))
+    '100'
+    """
+
+    def __init__(self, owner: str, name: str):
+        self.owner, self.name = owner, name
+
+    @property
+    def value(self):
+        module, _, cls = self.owner.rpartition(".")
+        klass = getattr(importlib.import_module(f".{module}", __package__), cls)
+        return {f.name: f.default for f in dataclasses.fields(klass)}[self.name]
+
+    def __str__(self) -> str:
+        return str(self.value)
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return v
+_SPEC = "core.descriptors.DescriptorSpec"
+_BATCH = "batch.run.BatchOptions"
+
+
+def resolve_defaults(args: argparse.Namespace) -> argparse.Namespace:
+    """Replace every :class:`FieldDefault` left in ``args`` (an option not given) by its value."""
+    for key, value in vars(args).items():
+        if isinstance(value, FieldDefault):
+            setattr(args, key, value.value)
+    return args
 
 
 def _kinds_arg(text: str) -> tuple[str, ...]:
@@ -73,10 +96,10 @@ def _kinds_arg(text: str) -> tuple[str, ...]:
 def _add_compute_options(p: argparse.ArgumentParser, descriptors: Sequence[str],
                          several: bool = False) -> None:
     if several:
-        p.add_argument("--descriptor", type=_kinds_arg, default=("dep",),
+        p.add_argument("--descriptor", type=_kinds_arg, default=FieldDefault(_SPEC, "kind"),
                        metavar="KIND[,KIND...]",
                        help=f"descriptors to compute, comma-separated ({', '.join(descriptors)}; "
-                       "default: dep); the DEP family of one mesh shares its geodesics")
+                       "default: %(default)s); the DEP family of one mesh shares its geodesics")
     else:
         p.add_argument("--descriptor", choices=descriptors, default=None,
                        help="which descriptor (default: dep; for match --method fmap, WKS and "
@@ -84,20 +107,24 @@ def _add_compute_options(p: argparse.ArgumentParser, descriptors: Sequence[str],
     sc = p.add_mutually_exclusive_group()
     sc.add_argument("--scales", type=_scales_arg, metavar="D1,D2,...",
                     help="scales δ in (0, 1] (default: the 16 of the paper's Fig. 3)")
-    sc.add_argument("--num-scales", type=_positive_int, metavar="Q",
+    sc.add_argument("--num-scales", type=positive_int, metavar="Q",
                     help="δ_k = k/Q, k = 1..Q (Q = 100 gives DEP100)")
-    p.add_argument("--c", type=float, default=0.1, help="regularisation c in (0, 1) (0.1)")
-    p.add_argument("--geodesic", choices=("dijkstra", "heat", "exact"), default="dijkstra",
-                   help="geodesic distances (default: dijkstra on the edge graph)")
-    p.add_argument("--dim", type=_positive_int, default=100, help="HKS/WKS dimensions (100)")
-    p.add_argument("--eigs", type=_positive_int, default=100,
-                   help="Laplace-Beltrami eigenpairs for HKS/WKS (100)")
-    p.add_argument("--jobs", type=_positive_int, default=None,
+    p.add_argument("--c", type=float, default=FieldDefault(_SPEC, "c"),
+                   help="regularisation c in (0, 1) (default: %(default)s)")
+    p.add_argument("--geodesic", choices=GEODESICS,
+                   default=FieldDefault(_SPEC, "geodesic"),
+                   help="geodesic distances: dijkstra on the edge graph, the heat method, or "
+                   "exact (default: %(default)s)")
+    p.add_argument("--dim", type=positive_int, default=FieldDefault(_SPEC, "dim"),
+                   help="HKS/WKS dimensions (default: %(default)s)")
+    p.add_argument("--eigs", type=positive_int, default=FieldDefault(_SPEC, "eigs"),
+                   help="Laplace-Beltrami eigenpairs for HKS/WKS (default: %(default)s)")
+    p.add_argument("--jobs", type=positive_int, default=None,
                    help="worker threads (default: all cores)")
     px = p.add_mutually_exclusive_group()
     px.add_argument("--exact", action="store_true",
                     help="always the exact N x N path (never a proxy)")
-    px.add_argument("--proxy", type=_positive_int, metavar="K",
+    px.add_argument("--proxy", type=positive_int, metavar="K",
                     help="compute on a proxy of K vertices")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
     p.add_argument("--cache-geodesics", action="store_true",
@@ -154,17 +181,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="mesh files, folders (their mesh files) or quoted glob patterns")
     p.add_argument("-o", "--output", required=True, metavar="OUTDIR",
                    help="folder for <stem>.<kind>.<csv|npz>, their .json and manifest.csv")
-    p.add_argument("--format", choices=("csv", "npz"), default="csv",
-                   help="output format (default: csv)")
-    eng = p.add_mutually_exclusive_group()
-    eng.add_argument("--workers", type=_positive_int, metavar="N",
-                     help="worker processes of the local cluster (default: as many as the "
-                     "cores and the memory budget allow)")
-    eng.add_argument("--scheduler", metavar="ADDRESS",
-                     help="a running Dask scheduler, e.g. tcp://host:8786 (its workers need the "
-                     "project installed, not the files)")
-    p.add_argument("--retries", type=_nonnegative_int, default=2, metavar="R",
-                   help="times a task lost with its worker runs again (default: 2)")
+    p.add_argument("--format", choices=("csv", "npz"), default=FieldDefault(_BATCH, "fmt"),
+                   help="output format (default: %(default)s)")
+    add_engine_options(p, "the tasks", "as many workers as the cores and the memory budget "
+                       "allow")
+    p.add_argument("--retries", type=nonnegative_int, default=FieldDefault(_BATCH, "retries"),
+                   metavar="R", help="times a task lost with its worker runs again "
+                   "(default: %(default)s)")
     _add_compute_options(p, kinds, several=True)
     p.set_defaults(func=cmd_batch)
 
@@ -185,13 +208,12 @@ def _note(msg: str) -> None:
 
 
 def _spec_from_args(args, kind: str | None = None):
-    from .core.dep import PAPER_SCALES, uniform_scales
+    from .core.dep import chosen_scales
     from .core.descriptors import DescriptorSpec
 
-    scales = args.scales or (uniform_scales(args.num_scales) if args.num_scales
-                             else PAPER_SCALES)
-    return DescriptorSpec(kind=kind or args.descriptor or "dep", scales=scales, c=args.c,
-                          geodesic=args.geodesic, dim=args.dim, eigs=args.eigs,
+    kind = kind or args.descriptor or FieldDefault(_SPEC, "kind").value
+    return DescriptorSpec(kind=kind, scales=chosen_scales(args.scales, args.num_scales),
+                          c=args.c, geodesic=args.geodesic, dim=args.dim, eigs=args.eigs,
                           float64=args.float64)
 
 
@@ -445,7 +467,8 @@ def cmd_batch(args) -> int:
     from .batch.run import BatchOptions, run_batch
 
     _check_proxy(args)
-    specs = tuple(_spec_from_args(args, kind) for kind in args.descriptor)
+    kinds = (args.descriptor,) if isinstance(args.descriptor, str) else args.descriptor
+    specs = tuple(_spec_from_args(args, kind) for kind in kinds)
     inputs = expand_inputs(args.inputs)           # two inputs with one stem: exit 2 here
     options = BatchOptions(Path(args.output), specs, fmt=args.format, exact=args.exact,
                            proxy=args.proxy, jobs=args.jobs, use_cache=not args.no_cache,
@@ -538,7 +561,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.print_help(sys.stderr)
             return 2
         _set_threads(getattr(args, "jobs", None))
-        return int(args.func(args) or 0)
+        return int(args.func(resolve_defaults(args)) or 0)
     except UsageError as err:
         _note(f"error: {err}")
         return 2

@@ -102,6 +102,58 @@ def test_same_stem_exits_2_before_any_work(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
+def test_library_errors_name_no_command_line_option(tmp_path):
+    """The engine, the batch driver and the proxy choice speak of what they are given
+    (the CLI's parser refuses these before they are reached)."""
+    from dep_core.batch.run import BatchOptions, run_batch
+    from dep_core.core.errors import ParameterError
+    from dep_core.core.proxy import choose_proxy
+
+    with pytest.raises(ParameterError, match=r"^a local cluster needs at least 1 worker, got 0"):
+        engine.local_layout(workers=0, cores=2, memory=2**30, budget=2**20)
+    with pytest.raises(ParameterError, match=r"^a local cluster's workers and a running sch"):
+        engine.Engine(workers=1, scheduler="tcp://127.0.0.1:1")
+    with pytest.raises(DepError, match=r"^unknown output format 'vtk'; choose one of csv, npz"):
+        run_batch([], BatchOptions(tmp_path, (dep_core.DescriptorSpec(),), fmt="vtk"))
+    with pytest.raises(ParameterError, match=r"^the exact path and a proxy exclude each other"):
+        choose_proxy(1000, exact=True, proxy=10)
+
+
+def test_an_interrupted_run_marks_its_unfinished_rows_failed(tmp_path, quiet_cache,
+                                                             monkeypatch):
+    """Ctrl-C before the tasks finish: what was up to date stays 'skipped', everything else is
+    'failed' ("interrupted before it finished", no output) — never 'skipped', which would say
+    it is up to date — in the report and in manifest.csv."""
+    from dep_core.batch.run import BatchOptions, run_batch
+    from dep_core.io.export import export_descriptors
+
+    files = _meshes(tmp_path / "in", 3, level=1)
+    out = tmp_path / "out"
+    spec = dep_core.DescriptorSpec(scales=(0.5, 1.0))
+    options = BatchOptions(out, (spec,))
+    done = options.output(files[0], "dep")            # made by an earlier run
+    mesh = dep_core.load_mesh(files[0])
+    sha1 = __import__("hashlib").sha1(files[0].read_bytes()).hexdigest()
+    out.mkdir()
+    export_descriptors(done, mesh, dep_core.compute_descriptor(mesh, spec),
+                       extra={"input_sha1": sha1})
+
+    def interrupted(self):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(engine.Engine, "__enter__", interrupted)
+    report = run_batch(files, options, note=lambda _msg: None)
+    assert report.interrupted and report.failed == 2 and report.count("skipped") == 1
+    rows = {Path(r["input"]).name: r for r in read_manifest(out / "manifest.csv")}
+    assert rows[files[0].name]["status"] == "skipped"
+    assert rows[files[0].name]["output"] == str(done)
+    for f in files[1:]:
+        assert rows[f.name]["status"] == "failed", rows[f.name]
+        assert rows[f.name]["message"] == "interrupted before it finished"
+        assert rows[f.name]["output"] == "" and not options.output(f, "dep").exists()
+    assert [r.status for r in report.rows] == ["skipped", "failed", "failed"]
+
+
 def test_local_layout_respects_cores_and_memory():
     lay = engine.local_layout(cores=2, memory=24 * 2**30, budget=4 * 2**30)
     assert (lay.workers, lay.threads) == (2, 1)
@@ -140,8 +192,7 @@ def test_local_cluster_outputs_manifest_rerun_and_a_broken_file(tmp_path, quiet_
             assert got == out / f"{f.stem}.{kind}.csv"
             _same_output(got, _reference(f, kind, "csv", tmp_path))
             meta = json.loads(got.with_suffix(".json").read_text())
-            assert meta["parameters"] == dep_core.DescriptorSpec(kind=kind).to_dict() or \
-                kind == "dep"
+            assert meta["parameters"] == dep_core.DescriptorSpec(kind=kind).to_dict()
             assert meta["extra"]["command"] == "batch" and meta["mesh"]["vertices"] == 162
     assert not [p for p in out.iterdir() if p.name.startswith(".")]   # no temporary left
     # a rerun does only what is missing: one output removed, the broken file fixed
@@ -276,6 +327,10 @@ def test_ctrl_c_keeps_finished_outputs_and_stops_the_cluster(tmp_path, quiet_cac
     rows = read_manifest(out / "manifest.csv")
     done = [r for r in rows if r["status"] == "ok"]
     assert done and len(done) < 10
+    for r in rows:                                   # the rest: failed, never "up to date"
+        if r["status"] != "ok":
+            assert (r["status"], r["message"], r["output"]) == \
+                ("failed", "interrupted before it finished", ""), r
     for r in done:                                   # each finished output is complete
         assert len(Path(r["output"]).read_text().splitlines()) == 643
     assert not [p for p in out.iterdir() if p.name.startswith(".")]

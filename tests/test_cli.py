@@ -74,6 +74,61 @@ def test_compute_options(sphere_file, tmp_path, cache_env, opts, prefix, width):
     assert header[4] == prefix and len(header) == 4 + width
 
 
+@pytest.mark.parametrize("kind", ["hks", "wks"])
+def test_spectral_defaults_are_the_specs(sphere_file, tmp_path, cache_env, kind):
+    """``dep compute --descriptor hks`` without --dim/--eigs computes DescriptorSpec's defaults
+    (docs/SPEC.md §2: K = 100 eigenpairs, 100 dimensions), values and provenance."""
+    out = tmp_path / "o.npz"
+    r = run("compute", sphere_file[0], "-o", out, "--descriptor", kind, env=cache_env)
+    assert r.returncode == 0, r.stderr
+    spec = dep_core.DescriptorSpec(kind=kind)
+    assert (spec.dim, spec.eigs) == (100, 100)
+    meta = json.loads((tmp_path / "o.json").read_text())
+    assert meta["parameters"] == {"kind": kind, "dim": 100, "eigs": 100, "float64": False}
+    lib = dep_core.compute_descriptor(dep_core.load_mesh(sphere_file[0]), spec).values
+    with np.load(out) as got:
+        assert got["values"].shape == (len(sphere_file[1]), 100)
+        np.testing.assert_allclose(got["values"], lib, rtol=1e-9, atol=1e-12)
+
+
+def test_option_defaults_come_from_the_dataclasses():
+    """Each default is written once, in the library's dataclass; the CLI reads it there and
+    its help text shows it."""
+    import dataclasses
+
+    from dep_core import cli
+    from dep_core.batch.run import BatchOptions
+
+    spec = {f.name: f.default for f in dataclasses.fields(dep_core.DescriptorSpec)}
+    batch = {f.name: f.default for f in dataclasses.fields(BatchOptions)}
+    parser = cli.build_parser()
+    args = cli.resolve_defaults(parser.parse_args(["batch", "in", "-o", "out"]))
+    assert (args.c, args.geodesic, args.dim, args.eigs) == \
+        (spec["c"], spec["geodesic"], spec["dim"], spec["eigs"])
+    assert (args.descriptor, args.format, args.retries) == \
+        (spec["kind"], batch["fmt"], batch["retries"])
+    assert cli._spec_from_args(args) == dep_core.DescriptorSpec()
+    args = cli.resolve_defaults(parser.parse_args(["compute", "m.off", "-o", "o.csv",
+                                                   "--eigs", "7", "--c", "0.3"]))
+    assert (args.eigs, args.c, args.dim) == (7, 0.3, spec["dim"])
+    text = run("batch", "--help").stdout.split("options:", 1)[1]
+    for option, value in (("--c C", spec["c"]), ("--eigs EIGS", spec["eigs"]),
+                          ("--dim DIM", spec["dim"]), ("--retries R", batch["retries"])):
+        line = " ".join(text.split(option, 1)[1].split("--", 1)[0].split())
+        assert f"(default: {value})" in line, (option, line)
+    assert "(default: dijkstra)" in " ".join(text.split())
+    assert "default: dep)" in " ".join(text.split())
+
+
+def test_the_cli_and_the_library_name_the_same_kinds_and_geodesics():
+    """The parser keeps its own lists (importing the library's would load numpy before
+    parsing); they must stay the library's."""
+    from dep_core import cli
+    from dep_core.core import descriptors, geodesics
+
+    assert cli.KINDS == descriptors.KINDS and cli.GEODESICS == geodesics.METHODS
+
+
 def test_npz_and_ply_outputs(sphere_file, tmp_path, cache_env):
     for ext in ("npz", "ply"):
         out = tmp_path / f"o.{ext}"

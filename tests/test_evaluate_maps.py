@@ -52,8 +52,8 @@ def test_datasets_keep_present_pairs_only(data):
     assert [(p.source, p.target) for d in ds for p in d.pairs] == [("cat0", "cat1"),
                                                                  ("lion-00", "cat-00")]
     assert set(ds[0].shapes) == {"cat0", "cat1"}
-    with pytest.raises(ParameterError, match="shrec16"):
-        datasets.map_datasets(root, ("shrec16",))
+    with pytest.raises(ParameterError, match=r"^'shrec16' is not in the map evaluation"):
+        datasets.map_datasets(root, ("shrec16",))        # the library's words, no option
 
 
 def test_pipeline_recovers_the_isometry(results):
@@ -109,8 +109,8 @@ def test_command_line_writes_tables_and_figures(data, tmp_path):
     assert (out / "fig9.png").stat().st_size > 10_000 and (out / "fig11.png").exists()
     bad = parser.parse_args(["evaluate", "--maps", "--data", str(root), "--datasets", "faust",
                              "--no-cache"])
-    with pytest.raises(ParameterError, match="faust"):
-        command.run(bad)
+    with pytest.raises(ParameterError, match=r"^--datasets: 'faust' is not in the map eval"):
+        command.run(bad)                                  # the command names its option
 
 
 def test_paper_mix_weights_intra_and_inter():

@@ -459,6 +459,35 @@ def test_a_map_of_replaced_inputs_is_refused(pair):
     assert not m.set_correspondence(inputs, corr)
 
 
+def test_a_new_result_for_a_maps_descriptor_drops_the_map(pair):
+    """A recomputed descriptor replaces one the shown map was made from: the map of the old
+    descriptors goes (never shown beside the new ones); a result of another kind keeps it."""
+    _, b, res = pair
+    m, rec = loaded(pair)
+    assert m.set_correspondence(*correspondence(m))
+    m.set_show_map(True)
+    m.set_result("A", "hks", res[("A", "hks")], m.meshes["A"])    # not one the map used
+    assert m.correspondence is not None and m.show_map
+    rec.take()
+    fresh = dataclasses.replace(res[("B", "dep")])      # equal values, another computation
+    assert m.set_result("B", "dep", fresh, b)
+    assert ("correspondence", ()) in rec.take()
+    assert m.correspondence is None and not m.show_map and m.map_error() is None
+    np.testing.assert_array_equal(m.shown("B").values, fresh.values[:, m.scale_index])
+    assert m.correspondence_inputs().sources[0][1] is fresh    # a new map would use it
+
+
+def test_the_scale_rule_is_dep_cores():
+    """The dialog's scales follow ``dep compute``'s rule: k/Q, else the list, else DEP16."""
+    for p in (Parameters(), Parameters(num_scales=3), Parameters(scales=(0.5, 0.2)),
+              Parameters(scales=(0.5,), num_scales=2)):
+        assert p.dep_scales() == dep_core.chosen_scales(p.scales, p.num_scales)
+        assert p.spec("dep").scales == p.dep_scales()
+    assert Parameters(scales=(0.5,), num_scales=2).dep_scales() == (0.5, 1.0)
+    assert Parameters(scales=(0.5, 0.2)).dep_scales() == (0.5, 0.2)
+    assert Parameters().dep_scales() == dep_core.PAPER_SCALES
+
+
 # ------------------------------------------------------------------------------- jobs
 def test_the_jobs_call_dep_core(pair):
     a, b, res = pair

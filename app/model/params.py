@@ -50,11 +50,8 @@ class Parameters:
     normalization: str = "default"
 
     def dep_scales(self) -> tuple[float, ...]:
-        if self.num_scales > 0:
-            return tuple(dep_core.uniform_scales(self.num_scales))
-        if self.scales:
-            return tuple(self.scales)
-        return tuple(dep_core.PAPER_SCALES)
+        """The δ of these parameters, by dep_core's rule (the same as ``dep compute``'s)."""
+        return dep_core.chosen_scales(self.scales, self.num_scales)
 
     def spec(self, kind: str) -> dep_core.DescriptorSpec:
         """The DescriptorSpec for a descriptor kind (raises ParameterError on bad values)."""

@@ -61,7 +61,7 @@ def local_layout(workers: int | None = None, cores: int | None = None,
     else:
         n = int(workers)
         if n < 1:
-            raise ParameterError(f"--workers must be >= 1, got {workers}")
+            raise ParameterError(f"a local cluster needs at least 1 worker, got {workers}")
     return LocalLayout(n, max(1, cores // n), int(memory // n))
 
 
@@ -80,7 +80,8 @@ class Engine:
     def __init__(self, *, workers: int | None = None, scheduler: str | None = None,
                  retries: int = 2):
         if workers is not None and scheduler is not None:
-            raise ParameterError("--workers and --scheduler exclude each other")
+            raise ParameterError("a local cluster's workers and a running scheduler exclude "
+                                 "each other")
         self.retries = int(retries)
         self.scheduler = scheduler
         self.layout: LocalLayout | None = None

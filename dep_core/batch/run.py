@@ -92,7 +92,8 @@ def run_batch(inputs: Sequence[Path], options: BatchOptions, note: Note = print)
     back with ``interrupted=True``.
     """
     if options.fmt not in FORMATS:
-        raise DepError(f"--format: choose one of {', '.join(FORMATS)}, got {options.fmt!r}")
+        raise DepError(f"unknown output format {options.fmt!r}; choose one of "
+                       f"{', '.join(FORMATS)}")
     outdir = Path(options.outdir)
     if outdir.exists() and not outdir.is_dir():
         raise DepError(f"{outdir}: is a file, not a folder")

@@ -38,6 +38,28 @@ def uniform_scales(q: int) -> tuple[float, ...]:
     return tuple(k / q for k in range(1, q + 1))
 
 
+def chosen_scales(scales: Sequence[float] | None = None,
+                  num_scales: int | None = None) -> tuple[float, ...]:
+    """The scales δ a user chose: δ_k = k/Q for ``num_scales`` Q (> 0), else ``scales``, else
+    the paper's 16 (docs/SPEC.md §5: ``dep compute --num-scales Q`` / ``--scales``; the
+    viewer's parameters follow the same rule). Checking them is :class:`DescriptorSpec`'s.
+
+    Examples
+    --------
+    >>> chosen_scales(num_scales=4)
+    (0.25, 0.5, 0.75, 1.0)
+    >>> chosen_scales((0.5, 0.1))
+    (0.5, 0.1)
+    >>> chosen_scales() == PAPER_SCALES and chosen_scales((), 0) == PAPER_SCALES
+    True
+    """
+    if num_scales:
+        return uniform_scales(num_scales)
+    if scales:
+        return tuple(float(s) for s in scales)
+    return PAPER_SCALES
+
+
 def validate_scales(scales: Sequence[float]) -> tuple[float, ...]:
     """Check that every δ lies in (0, 1]; keep the caller's order."""
     out = tuple(float(s) for s in scales)

@@ -101,7 +101,7 @@ def choose_proxy(n_vertices: int, *, distance_based: bool = True, float64: bool 
     from .geodesics import check_budget, estimate_bytes, format_size, memory_budget
 
     if exact and proxy:
-        raise ParameterError("--exact and --proxy K exclude each other")
+        raise ParameterError("the exact path and a proxy exclude each other")
     n = int(n_vertices)
     if proxy:
         return int(proxy) if int(proxy) < n else None

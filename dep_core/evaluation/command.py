@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..batch.arguments import add_engine_options, positive_int
 from ..core.errors import DepError, ParameterError
 from .datasets import DATASETS, check_map_datasets, layout_text, needed_datasets
 from .protocol import MAP_DATASETS
@@ -53,28 +54,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--no-experiment", action="store_true",
                    help="skip the geodesic-method experiment")
     p.add_argument("--no-plots", action="store_true", help="write no PNGs")
-    p.add_argument("--jobs", type=int, default=None, help="threads (default: all cores)")
+    p.add_argument("--jobs", type=positive_int, default=None,
+                   help="threads (default: all cores)")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
     p.add_argument("--cache-max", default="4G", metavar="SIZE",
                    help="size cap of the descriptor cache during the run (default 4G: the "
                    "full run stores about 2.3 GB of descriptors)")
-    eng = p.add_mutually_exclusive_group()
-    eng.add_argument("--workers", type=_positive, metavar="N",
-                     help="run the per-shape and per-pair work on a local Dask cluster of N "
-                     "worker processes (the tables are those of the sequential run)")
-    eng.add_argument("--scheduler", metavar="ADDRESS",
-                     help="run it on a running Dask cluster, e.g. tcp://host:8786 (docs/BATCH.md)")
+    add_engine_options(p, "the per-shape and per-pair work",
+                       "in this process; the tables are the same either way")
     return p
-
-
-def _positive(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = 0
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return v
 
 
 def _on_engine(args) -> bool:
@@ -203,7 +191,10 @@ def _map_keys(args) -> list[str]:
     keys = _keys(args.datasets)
     if args.datasets == ",".join(DATASETS):     # the descriptor evaluation's default list
         keys = list(MAP_DATASETS)
-    check_map_datasets(keys)
+    try:
+        check_map_datasets(keys)
+    except ParameterError as err:                # the library's words, the option's name
+        raise ParameterError(f"--datasets: {err}") from None
     return keys
 
 

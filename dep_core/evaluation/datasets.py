@@ -252,7 +252,7 @@ def check_map_datasets(keys: Sequence[str]) -> None:
     """Refuse keys that are not in the map evaluation (docs/SPEC.md §8.9)."""
     for key in keys:
         if key not in MAP_DATASETS:
-            raise ParameterError(f"--datasets: {key!r} is not in the map evaluation; choose "
+            raise ParameterError(f"{key!r} is not in the map evaluation; choose "
                                  f"from {','.join(MAP_DATASETS)}")
 
 
