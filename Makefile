@@ -1,6 +1,6 @@
 # Wrappers for people who have make; each target sets up what is missing first.
 # Without make (a bare Debian): sh scripts/dev.sh run|test|bench|setup
-.PHONY: run test bench setup demo clean
+.PHONY: run test bench setup demo clean mutate
 
 run:
 	sh scripts/dev.sh run $(ARGS)
@@ -11,6 +11,11 @@ test:
 bench:
 	sh scripts/dev.sh bench $(ARGS)
 
+# mutation testing of dep_core/io, dep_core/batch, correspondence/options.py and app/model
+# (not in CI; docs/testing.md)
+mutate:
+	sh scripts/dev.sh mutate $(ARGS)
+
 setup:
 	sh scripts/dev.sh setup
 
@@ -19,4 +24,4 @@ demo: setup
 	.venv/bin/python resources/make_demo.py --render resources/demo.png
 
 clean:
-	rm -rf out .pytest_cache build *.egg-info
+	rm -rf out .pytest_cache build *.egg-info mutants

@@ -8,6 +8,9 @@
 #                                   before the viewer exists: dep compute on resources/demo_a.ply
 #   sh scripts/dev.sh test [ARGS]   the test suite under Xvfb (ARGS go to pytest)
 #   sh scripts/dev.sh bench [ARGS]  the benchmarks in bench/
+#   sh scripts/dev.sh mutate [NAMES]  mutation testing ([tool.mutmut] of pyproject.toml;
+#                                   NAMES: mutant globs, e.g. 'dep_core.io.atomic*'), then
+#                                   the survivors; hours for everything (docs/testing.md)
 #   sh scripts/dev.sh setup         only the set-up
 set -eu
 
@@ -24,13 +27,13 @@ cmd=${1:-run}
 [ $# -gt 0 ] && shift
 
 case $cmd in
-run | test | bench | setup) ;;
+run | test | bench | setup | mutate) ;;
 -h | --help | help)
-    sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'
+    sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'
     exit 0
     ;;
 *)
-    say "unknown command '$cmd': use run, test, bench or setup"
+    say "unknown command '$cmd': use run, test, bench, mutate or setup"
     exit 2
     ;;
 esac
@@ -65,6 +68,16 @@ test)
     if [ "$status" -eq 5 ]; then
         say "pytest collected no tests: that is a failure"
     fi
+    exit "$status"
+    ;;
+mutate)
+    # not in CI: mutmut's own extra, installed on first use
+    "$VENV/bin/python" -c 'import mutmut' 2>/dev/null ||
+        "$VENV/bin/python" -m pip install -q --disable-pip-version-check -e ".[mutate]"
+    status=0
+    $XVFB "$SCREEN" "$VENV/bin/mutmut" run "$@" || status=$?
+    "$VENV/bin/mutmut" results || true
+    say "survivors: $VENV/bin/mutmut show NAME shows one; docs/testing.md lists the judged ones"
     exit "$status"
     ;;
 bench)

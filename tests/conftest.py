@@ -6,6 +6,7 @@ order, so the ground truth is the identity), written as OFF files when a test ne
 """
 from __future__ import annotations
 
+import atexit
 import os
 import shutil
 import tempfile
@@ -31,7 +32,14 @@ def _private_home() -> tuple[Path, dict[str, str], dict[str, str | None]]:
     return base, {k: str(v) for k, v in env.items()}, before
 
 
+def _remove_home(creator: int) -> None:
+    """At exit of the process that made it (not of a fork of it, e.g. a mutation-test worker)."""
+    if os.getpid() == creator:
+        shutil.rmtree(SESSION_HOME, ignore_errors=True)
+
+
 SESSION_HOME, SESSION_ENV, USER_ENV = _private_home()
+atexit.register(_remove_home, os.getpid())
 
 import meshgen  # noqa: E402 (after the environment above)
 import numpy as np  # noqa: E402
@@ -149,8 +157,8 @@ def private_user_dirs(tmp_path_factory, monkeypatch):
 
 def pytest_sessionfinish(session, exitstatus):
     """The whole run fails if a test wrote the viewer's default settings or cache (it escaped
-    its own files); the session's HOME goes. The user's real files are never looked at: a
-    viewer running beside the suite changes nothing here."""
+    its own files). The user's real files are never looked at: a viewer running beside the
+    suite changes nothing here."""
     changed = [k for k, v in HOME_LOCATIONS.items() if _snapshot(v) != HOME_SNAPSHOT[k]]
     if changed:
         import sys
@@ -159,4 +167,3 @@ def pytest_sessionfinish(session, exitstatus):
                          + " and ".join(f"{k} ({HOME_LOCATIONS[k]})" for k in changed)
                          + " instead of its own temporary files\n")
         session.exitstatus = 1
-    shutil.rmtree(SESSION_HOME, ignore_errors=True)

@@ -56,8 +56,10 @@ def test_a_viewer_beside_the_suite_writes_the_users_config():
     real.write_text(real.read_text() + "[params]\\nc=0.3\\n")
 
 
-def test_nothing_here():
-    assert True
+def test_where_the_home_is():
+    import conftest
+
+    Path(os.environ["SUITE_HOME_NOTE"]).write_text(str(conftest.SESSION_HOME))
 '''
 
 ESCAPE = '''
@@ -86,7 +88,8 @@ def _inner_suite(tmp_path: Path, body: str) -> tuple[subprocess.CompletedProcess
     real.write_text("[general]\nrecent=/data/a.off\n")
     env = {k: v for k, v in os.environ.items()
            if not k.startswith(("XDG_", "DEP_", "PYTEST_"))}
-    env.update(HOME=str(user), USER_REAL_CONFIG=str(real), PYTHONPATH=str(ROOT))
+    env.update(HOME=str(user), USER_REAL_CONFIG=str(real), PYTHONPATH=str(ROOT),
+               SUITE_HOME_NOTE=str(tmp_path / "home.txt"))
     done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
                            "test_inner.py"], cwd=suite, env=env, capture_output=True,
                           text=True, timeout=300)
@@ -100,6 +103,8 @@ def test_a_viewer_writing_the_users_config_during_the_suite_fails_nothing(tmp_pa
     # the suite itself left nothing in the user's HOME: only the viewer's file is there
     assert [p.relative_to(user).as_posix() for p in user.rglob("*") if p.is_file()] == \
         [".config/dep-viewer/dep-viewer.conf"]
+    home = Path((tmp_path / "home.txt").read_text())
+    assert home.name.startswith("dep-tests-home-") and not home.exists()   # gone at exit
 
 
 def test_a_test_writing_the_default_settings_fails_the_run(tmp_path):
