@@ -488,6 +488,18 @@ def test_the_scale_rule_is_dep_cores():
     assert Parameters().dep_scales() == dep_core.PAPER_SCALES
 
 
+def test_parameters_give_their_values_to_the_spec_and_say_what_differs():
+    p = Parameters(scales=(0.5, 1.0), c=0.2, geodesic="heat")
+    assert p.spec("dep") == dep_core.DescriptorSpec(kind="dep", scales=(0.5, 1.0), c=0.2,
+                                                    geodesic="heat")
+    assert p.spec("wks") == dep_core.DescriptorSpec(kind="wks")     # DEP's values only
+    assert Parameters(num_scales=1).differences() == ["δ = k/1"]
+    assert Parameters(scales=(0.1, 0.2, 0.3, 0.4)).differences() == \
+        ["4 scales (0.1, 0.2, 0.3, 0.4)"]
+    assert Parameters(scales=(0.1, 0.2, 0.3, 0.4, 0.5)).differences() == \
+        ["5 scales (0.1, 0.2, 0.3, 0.4, …)"]
+
+
 # ------------------------------------------------------------------------------- jobs
 def test_the_jobs_call_dep_core(pair):
     a, b, res = pair
