@@ -103,7 +103,8 @@ def layout_text(keys: Sequence[str]) -> str:
 
 def _need(path: Path) -> Path:
     if not path.exists():
-        raise DepError(f"{path}: not found (is --data the folder of the datasets?)")
+        raise DepError(f"{path}: not found (the data folder holds the datasets as "
+                       "docs/DATASETS.md lays them out)")
     return path
 
 
