@@ -20,10 +20,11 @@ from .batch.arguments import add_engine_options, nonnegative_int, positive_int
 
 PROG = "dep"
 OUTPUT_FORMATS = (".csv", ".npz", ".ply")
-#: The library's descriptor kinds and geodesic methods, written here too so that parsing
-#: imports no numerics (tests/test_cli.py checks that they are the library's).
+#: The library's descriptor kinds, geodesic methods and batch formats, written here too so
+#: that parsing imports no numerics (tests/test_cli.py checks that they are the library's).
 KINDS = ("dep", "onestep", "agd", "d", "hks", "wks")
 GEODESICS = ("dijkstra", "heat", "exact")
+BATCH_FORMATS = ("csv", "npz")
 
 
 class UsageError(Exception):
@@ -181,7 +182,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="mesh files, folders (their mesh files) or quoted glob patterns")
     p.add_argument("-o", "--output", required=True, metavar="OUTDIR",
                    help="folder for <stem>.<kind>.<csv|npz>, their .json and manifest.csv")
-    p.add_argument("--format", choices=("csv", "npz"), default=FieldDefault(_BATCH, "fmt"),
+    p.add_argument("--format", choices=BATCH_FORMATS, default=FieldDefault(_BATCH, "fmt"),
                    help="output format (default: %(default)s)")
     add_engine_options(p, "the tasks", "as many workers as the cores and the memory budget "
                        "allow")

@@ -120,13 +120,15 @@ def test_option_defaults_come_from_the_dataclasses():
     assert "default: dep)" in " ".join(text.split())
 
 
-def test_the_cli_and_the_library_name_the_same_kinds_and_geodesics():
+def test_the_cli_and_the_library_name_the_same_kinds_geodesics_and_formats():
     """The parser keeps its own lists (importing the library's would load numpy before
     parsing); they must stay the library's."""
     from dep_core import cli
+    from dep_core.batch import run as batch_run
     from dep_core.core import descriptors, geodesics
 
     assert cli.KINDS == descriptors.KINDS and cli.GEODESICS == geodesics.METHODS
+    assert cli.BATCH_FORMATS == batch_run.FORMATS
 
 
 def test_npz_and_ply_outputs(sphere_file, tmp_path, cache_env):
