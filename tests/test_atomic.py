@@ -115,3 +115,48 @@ def test_a_failing_second_file_leaves_neither(tmp_path):
         write_group([(tmp_path / "a.csv", lambda fh: fh.write("1"), "w"),
                      (tmp_path / "a.json", boom, "w")])
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_in_place_of_the_file_is_said(tmp_path):
+    with pytest.raises(ExportError) as err:
+        atomic_write(tmp_path, lambda fh: fh.write(b"x"))
+    assert str(err.value) == f"{tmp_path}: cannot write: it is a folder"
+
+
+def test_the_temporary_is_hidden_beside_the_destination(tmp_path):
+    seen = []
+    atomic_write(tmp_path / "a.csv", lambda fh: seen.extend(p.name for p in tmp_path.iterdir()))
+    assert len(seen) == 1 and seen[0].startswith(".a.csv.") and seen[0].endswith(".tmp")
+
+
+def test_discarding_closes_the_descriptor_once_and_only_its_own(tmp_path, monkeypatch):
+    closed, real = [], os.close
+
+    def record(fd):
+        closed.append(fd)
+        real(fd)
+
+    staged = atomic._Staged(tmp_path / "a.csv")
+    fd = staged.fd
+    monkeypatch.setattr(atomic.os, "close", record)
+    staged.discard()
+    staged.discard()                                    # twice: nothing more
+    assert closed == [fd] and list(tmp_path.iterdir()) == []
+    closed.clear()
+    with pytest.raises(RuntimeError):                  # opened, then a failing writer
+        atomic_write(tmp_path / "b.csv", lambda fh: (_ for _ in ()).throw(RuntimeError("x")))
+    assert closed == [] and list(tmp_path.iterdir()) == []   # the file object closed it
+
+
+def test_a_descriptor_that_will_not_close_is_no_error(tmp_path, monkeypatch):
+    staged = atomic._Staged(tmp_path / "a.csv")
+    fd = staged.fd
+
+    def refuse(_fd):
+        raise OSError(errno.EBADF, "bad file descriptor")
+
+    monkeypatch.setattr(atomic.os, "close", refuse)
+    staged.discard()
+    monkeypatch.undo()
+    os.close(fd)
+    assert list(tmp_path.iterdir()) == []
