@@ -1,6 +1,6 @@
 # Wrappers for people who have make; each target sets up what is missing first.
-# Without make (a bare Debian): sh scripts/dev.sh run|test|docs|bench|setup
-.PHONY: run test docs bench setup demo clean
+# Without make (a bare Debian): sh scripts/dev.sh run|test|docs|bench|mutate|setup
+.PHONY: run test docs bench setup demo clean mutate
 
 run:
 	sh scripts/dev.sh run $(ARGS)
@@ -14,6 +14,11 @@ docs:
 bench:
 	sh scripts/dev.sh bench $(ARGS)
 
+# mutation testing of dep_core/io, dep_core/batch, correspondence/options.py and app/model
+# (not in CI; docs/testing.md)
+mutate:
+	sh scripts/dev.sh mutate $(ARGS)
+
 setup:
 	sh scripts/dev.sh setup
 
@@ -22,4 +27,4 @@ demo: setup
 	.venv/bin/python resources/make_demo.py --render resources/demo.png
 
 clean:
-	rm -rf out .pytest_cache build *.egg-info docs/api docs/auto_examples docs/sg_execution_times.rst
+	rm -rf out .pytest_cache build *.egg-info docs/api docs/auto_examples docs/sg_execution_times.rst mutants

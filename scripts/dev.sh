@@ -12,6 +12,9 @@
 #                                   errors; checks local links and the API reference; ARGS go
 #                                   to sphinx-build, e.g. -E to re-read every page)
 #   sh scripts/dev.sh bench [ARGS]  the benchmarks in bench/
+#   sh scripts/dev.sh mutate [NAMES]  mutation testing ([tool.mutmut] of pyproject.toml;
+#                                   NAMES: mutant globs, e.g. 'dep_core.io.atomic*'), then
+#                                   the survivors; hours for everything (docs/testing.md)
 #   sh scripts/dev.sh setup         only the set-up
 set -eu
 
@@ -28,13 +31,13 @@ cmd=${1:-run}
 [ $# -gt 0 ] && shift
 
 case $cmd in
-run | test | docs | bench | setup) ;;
+run | test | docs | bench | mutate | setup) ;;
 -h | --help | help)
-    sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'
+    sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'
     exit 0
     ;;
 *)
-    say "unknown command '$cmd': use run, test, docs, bench or setup"
+    say "unknown command '$cmd': use run, test, docs, bench, mutate or setup"
     exit 2
     ;;
 esac
@@ -95,6 +98,16 @@ test)
     ;;
 docs)
     build_docs "$@"
+    ;;
+mutate)
+    # not in CI: mutmut's own extra, installed on first use
+    "$VENV/bin/python" -c 'import mutmut' 2>/dev/null ||
+        "$VENV/bin/python" -m pip install -q --disable-pip-version-check -e ".[mutate]"
+    status=0
+    $XVFB "$SCREEN" "$VENV/bin/mutmut" run "$@" || status=$?
+    "$VENV/bin/mutmut" results || true
+    say "survivors: $VENV/bin/mutmut show NAME shows one; docs/testing.md lists the judged ones"
+    exit "$status"
     ;;
 bench)
     found=0

@@ -103,7 +103,8 @@ def layout_text(keys: Sequence[str]) -> str:
 
 def _need(path: Path) -> Path:
     if not path.exists():
-        raise DepError(f"{path}: not found (is --data the folder of the datasets?)")
+        raise DepError(f"{path}: not found (the data folder holds the datasets as "
+                       "docs/DATASETS.md lays them out)")
     return path
 
 
@@ -252,7 +253,7 @@ def check_map_datasets(keys: Sequence[str]) -> None:
     """Refuse keys that are not in the map evaluation (docs/SPEC.md §8.9)."""
     for key in keys:
         if key not in MAP_DATASETS:
-            raise ParameterError(f"--datasets: {key!r} is not in the map evaluation; choose "
+            raise ParameterError(f"{key!r} is not in the map evaluation; choose "
                                  f"from {','.join(MAP_DATASETS)}")
 
 
