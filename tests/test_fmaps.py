@@ -92,7 +92,7 @@ def test_isometry_map_is_diagonal_with_signs(shape):
     mesh_b, desc_b, _ = _copy(shape, seed=2, rotate=True)
     ba, bb = fmaps.basis(mesh, 20), fmaps.basis(mesh_b, 20)
     da, db = fmaps._prepare_descriptors(desc, desc_b, 64)
-    C = fmaps.functional_map(ba, bb, da, db, k=20, operator="lbo")
+    C = fmaps.functional_map(ba, bb, da, db, O(k=20, operator="lbo"))
     assert C.shape == (20, 20)
     np.testing.assert_allclose(np.abs(np.diag(C)), 1.0, atol=0.02)
     off = C - np.diag(np.diag(C))
@@ -251,3 +251,23 @@ def test_progress_is_monotone_and_cancel_stops(shape):
     b = fmaps.basis_with_operators(mesh, k=20, k_ops=10,
                                    progress=lambda f, s: seen.append((f, s)))
     assert b.kept_operator("dep").shape == (10, 10)
+
+
+def test_options_are_passed_whole_and_auto_is_resolved_once(shape):
+    """fmap_problem takes the options whole and refuses an unresolved 'auto'; a map computed
+    with distances keeps its reductions in the basis' explicit operator cache."""
+    _, _, mesh, desc = shape
+    mesh_b, desc_b, _ = _copy(shape, seed=6, rotate=True)
+    ba, bb = fmaps.basis(mesh, 20), fmaps.basis(mesh_b, 20)
+    da, db = fmaps._prepare_descriptors(desc, desc_b, 16)
+    with pytest.raises(ParameterError, match="resolve 'auto'"):
+        fmaps.fmap_problem(ba, bb, da, db, O(k=10))
+    prob = fmaps.fmap_problem(ba, bb, da, db, O(k=10).resolved(False))
+    assert set(prob.terms) == {"descr", "dcomm", "lbo", "orient"} and prob.ka == 10
+    g_a, g_b = dep_core.geodesic_distances(mesh), dep_core.geodesic_distances(mesh_b)
+    info = {}
+    fmaps.fmap_match(mesh, mesh_b, desc, desc_b, O(k=(8, 10), k_final=20), distances_a=g_a,
+                     distances_b=g_b, bases=(ba, bb), info=info)
+    assert info["operator"] == "lbo+dep" and set(ba.operators) == {("dep", 1.0, 0.1)}
+    np.testing.assert_allclose(ba.kept_operator("dep"),
+                               fmaps.score_operator_reduced(ba, g_a, 10), atol=1e-12)

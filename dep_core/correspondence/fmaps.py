@@ -55,12 +55,14 @@ from ..core.errors import ParameterError
 from ..core.matching import nearest_neighbours, normalize_descriptors
 from ..core.mesh import Mesh
 from ..core.progress import Reporter
-from .options import DEFAULT_OPERATOR, OPERATORS, ORIENTATIONS, CorrespondenceOptions
+from .options import CorrespondenceOptions
 
 #: The default options (the pipeline's defaults: docs/results/fmaps).
 _DEFAULTS = CorrespondenceOptions()
 #: With several map sizes, each is refined by ZoomOut up to this size before one is chosen.
 K_SELECT = 60
+#: The Laplacian commutativity mask (:func:`lbo_mask`): Ren et al. 2019's resolvent form.
+LBO_MASK = "resolvent"
 
 
 # ------------------------------------------------------------------------------------------------
@@ -69,7 +71,7 @@ K_SELECT = 60
 
 @dataclass
 class Basis:
-    """A unit-area Laplace–Beltrami basis of one mesh.
+    """A unit-area Laplace–Beltrami basis of one mesh, with the operators reduced onto it.
 
     Attributes
     ----------
@@ -78,6 +80,11 @@ class Basis:
     evecs : (N, k) M-orthonormal eigenfunctions
     mass : (N,) barycentric areas scaled to total 1
     scale : float, sqrt of the mesh's area (lengths are divided by it)
+    operators : dict
+        The explicit operator cache: ``(part, delta, c) -> (k_ops, k_ops)`` reductions of the
+        'dep' / 'dis' operators, written by :func:`reduce_operators` (:meth:`keep_operator`) and
+        read by every functional map on this basis; a reduction of size k serves every map size
+        up to k (its top-left block).
     """
 
     mesh: Mesh
@@ -85,24 +92,34 @@ class Basis:
     evecs: np.ndarray
     mass: np.ndarray
     scale: float
-    _grads: dict = field(default_factory=dict, repr=False)
+    operators: dict = field(default_factory=dict, repr=False)
+    _faces: tuple | None = field(default=None, repr=False)
 
     @property
     def k(self) -> int:
         return self.evals.size
 
+    def keep_operator(self, part: str, matrix: np.ndarray, delta: float = 1.0,
+                      c: float = 0.1) -> None:
+        """Keep the reduced operator ``part`` ('dep' with its δ and c, or 'dis')."""
+        self.operators[_operator_key(part, delta, c)] = matrix
+
     def kept_operator(self, part: str, delta: float = 1.0, c: float = 0.1
                       ) -> np.ndarray | None:
-        """The reduced 'dep' or 'dis' operator kept by :func:`reduce_operators` (or by a map
-        computed with distances), ``(k, k)``, or None."""
-        hit = self._grads.get(("op", part, float(delta), float(c)))
-        return None if hit is None else hit[0]
+        """The reduced 'dep' or 'dis' operator kept by :func:`reduce_operators`, ``(k, k)``,
+        or None."""
+        return self.operators.get(_operator_key(part, delta, c))
 
     def project(self, f: np.ndarray, k: int | None = None) -> np.ndarray:
         """Coefficients ``Φ⁺ f = Φᵀ M f`` of functions ``f`` (N,) or (N, p) on the first k."""
         k = self.k if k is None else k
         f = np.asarray(f, dtype=np.float64)
         return self.evecs[:, :k].T @ (self.mass[:, None] * f if f.ndim == 2 else self.mass * f)
+
+
+def _operator_key(part: str, delta: float, c: float) -> tuple:
+    # the distance operator has no δ or c: one key whatever they are
+    return (part, float(delta), float(c)) if part == "dep" else (part,)
 
 
 def basis(mesh: Mesh, k: int = 120) -> Basis:
@@ -165,7 +182,7 @@ def distance_operator_reduced(b: Basis, distances: np.ndarray, k: int) -> np.nda
 def _face_gradients(b: Basis) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unit-area face normals (F, 3), face areas (F,), and the per-face gradient operator as
     the three corner gradients ``∇φ_v = n × e_v / 2A`` (F, 3, 3) (corner, xyz)."""
-    if "faces" not in b._grads:
+    if b._faces is None:
         V = b.mesh.vertices / b.scale
         F = b.mesh.faces
         x0, x1, x2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
@@ -177,8 +194,8 @@ def _face_gradients(b: Basis) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         inv = np.where(good, 1.0 / np.where(good, dbl, 1.0), 0.0)
         corner = np.stack([np.cross(n, x2 - x1), np.cross(n, x0 - x2), np.cross(n, x1 - x0)],
                           axis=1) * inv[:, None, None]
-        b._grads["faces"] = (n, 0.5 * dbl, corner)
-    return b._grads["faces"]
+        b._faces = (n, 0.5 * dbl, corner)
+    return b._faces
 
 
 def gradient(b: Basis, f: np.ndarray) -> np.ndarray:
@@ -282,11 +299,12 @@ class FmapProblem:
 def reduce_operators(b: Basis, distances: np.ndarray, k: int, parts: Sequence[str] = ("dep",
                      "dis"), delta: float = 1.0, c: float = 0.1, score_op=None) -> None:
     """Reduce the 'dep' and/or 'dis' operators of one mesh to its basis (size k) and keep them
-    on ``b``, so that functional maps can use them later without the N x N distances.
+    on ``b`` (:attr:`Basis.operators`), so that functional maps use them without the N x N
+    distances.
 
     A reduction at size k serves every map size up to k (its top-left block). This is how an
     evaluation over many pairs keeps one small ``(k, k)`` matrix per shape instead of its
-    geodesic matrix.
+    geodesic matrix. ``score_op``: a prebuilt score operator of the mesh (its δ and c are used).
 
     Examples
     --------
@@ -299,118 +317,106 @@ def reduce_operators(b: Basis, distances: np.ndarray, k: int, parts: Sequence[st
     ((20, 20), (20, 20))
     """
     for part in parts:
-        _reduced(b, part, distances, k, k, delta, c, score_op if part == "dep" else None)
+        if part == "dep":
+            red = score_operator_reduced(b, distances, k, delta, c, score_op)
+        elif part == "dis":
+            red = distance_operator_reduced(b, distances, k)
+        else:
+            raise ParameterError(f"{part!r} is not a reduced operator; choose 'dep' or 'dis'")
+        b.keep_operator(part, red, delta, c)
 
 
-def basis_with_operators(mesh: Mesh, k: int = _DEFAULTS.k_final,
-                         k_ops: int = max(_DEFAULTS.k), parts: Sequence[str] = ("dep",),
-                         distances: np.ndarray | None = None, delta: float = _DEFAULTS.delta,
-                         c: float = _DEFAULTS.c, jobs: int | None = None,
-                         geodesic: str = "dijkstra", float64: bool = False,
+def basis_with_operators(mesh: Mesh, options: CorrespondenceOptions = _DEFAULTS, *,
+                         k: int | None = None, k_ops: int | None = None,
+                         parts: Sequence[str] | None = None,
+                         distances: np.ndarray | None = None,
                          progress=None, cancel=None) -> Basis:
-    """A basis of k functions with the 'dep' / 'dis' operators reduced onto it (size k_ops),
-    computing the geodesic distances if they are not given and dropping them afterwards.
+    """A basis with the 'dep' / 'dis' operators reduced onto it, computing the geodesic
+    distances if they are not given and dropping them afterwards.
 
     What :func:`fmap_match` needs for ``operator='lbo+dep'`` without keeping an N x N matrix:
-    pass the result in ``bases=`` and leave the distances out. The defaults serve
-    fmap_match's defaults (ZoomOut to 110, map sizes up to 50). ``progress(fraction, stage)``
+    pass the result in ``bases=`` and leave the distances out. The sizes and operators default
+    to what ``options`` need (:attr:`~CorrespondenceOptions.basis_size`,
+    :attr:`~CorrespondenceOptions.operator_size`, :attr:`~CorrespondenceOptions.operator_parts`);
+    δ, c and how geodesics are computed are the options'. ``progress(fraction, stage)``
     and ``cancel()`` as in :func:`dep_core.compute_descriptor` (cancelling raises
     :class:`dep_core.core.errors.Cancelled`).
     """
     from ..core.geodesics import geodesic_distances
 
+    o = options
+    k = o.basis_size if k is None else k
+    k_ops = o.operator_size if k_ops is None else k_ops
+    parts = o.operator_parts if parts is None else tuple(parts)
     rep = Reporter(progress, cancel)
-    if distances is None:
-        g = geodesic_distances(mesh, geodesic, float64=float64, jobs=jobs,
+    if distances is None and parts:
+        g = geodesic_distances(mesh, o.geodesic, float64=o.float64, jobs=o.jobs,
                                progress=rep.sub(0.0, 0.7), cancel=cancel)
     else:
         g = distances
     rep(0.7, "basis")
     b = basis(mesh, k)
     rep(0.85, "DEP operator")
-    reduce_operators(b, g, min(k_ops, k), parts, delta, c)
+    reduce_operators(b, g, min(k_ops, k), parts, o.delta, o.c)
     rep(1.0, "DEP operator")
     return b
 
 
-def _reduced(b: Basis, part: str, distances, k: int, k_ops: int, delta: float, c: float,
-             score_op=None) -> np.ndarray:
-    """The reduced 'dep' / 'dis' operator of one basis, cached on it at size k_ops (the
-    reduction at a smaller k is its top-left block, so several map sizes share one).
-
-    With ``distances=None`` a reduction kept by :func:`reduce_operators` is used."""
-    key = ("op", part, float(delta), float(c))
-    hit, source = b._grads.get(key, (None, None))    # (matrix, id of the distances it came from)
-    if distances is None:
-        if hit is None or hit.shape[0] < k:
-            raise ParameterError(
-                f"{b.mesh.name}: the {part!r} operator needs the geodesic distances of both "
-                f"meshes (distances_a, distances_b) or a reduction of size >= {k} "
-                "(fmaps.reduce_operators)")
-        return hit[:k, :k]
-    if hit is None or hit.shape[0] < k or source != id(distances):
-        size = max(k, k_ops)
-        if part == "dep":
-            hit = score_operator_reduced(b, distances, size, delta, c, score_op)
-        else:
-            hit = distance_operator_reduced(b, distances, size)
-        b._grads[key] = (hit, id(distances))
+def _kept(b: Basis, part: str, k: int, delta: float, c: float) -> np.ndarray:
+    """The kept reduction of ``part`` on ``b``, its top-left k x k block."""
+    hit = b.kept_operator(part, delta, c)
+    if hit is None or hit.shape[0] < k:
+        raise ParameterError(
+            f"{b.mesh.name}: the {part!r} operator needs the geodesic distances of both "
+            f"meshes (distances_a, distances_b) or a reduction of size >= {k} "
+            "(fmaps.reduce_operators)")
     return hit[:k, :k]
 
 
-def _operator_pairs(name: str, basis_a, basis_b, k_a, k_b, distances_a, distances_b,
-                    delta, c, score_ops=(None, None), k_ops: int = 0
-                    ) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    out = []
-    for part in name.split("+"):
-        if part in ("none", "lbo"):
-            continue
-        oa = _reduced(basis_a, part, distances_a, k_a, k_ops, delta, c, score_ops[0])
-        ob = _reduced(basis_b, part, distances_b, k_b, k_ops, delta, c, score_ops[1])
-        out.append((part, oa, ob))
-    return out
+def fmap_problem(basis_a: Basis, basis_b: Basis, desc_a: np.ndarray, desc_b: np.ndarray,
+                 options: CorrespondenceOptions, k: int | tuple[int, int] | None = None
+                 ) -> FmapProblem:
+    """Assemble the quadratic energy of C (k_B x k_A) for descriptors already normalised.
 
-
-def fmap_problem(basis_a: Basis, basis_b: Basis, desc_a: np.ndarray, desc_b: np.ndarray, *,
-                 k: int | tuple[int, int] = 30, operator: str = DEFAULT_OPERATOR,
-                 orientation: str = "preserving", distances_a=None, distances_b=None,
-                 w_descr: float = 1.0, w_dcomm: float = 1.0, w_lap: float = 0.1,
-                 w_op: float = 0.1, w_orient: float = 1.0, delta: float = 1.0,
-                 c: float = 0.1, lap: str = "resolvent", score_ops=(None, None),
-                 k_ops: int = 0) -> FmapProblem:
-    """Assemble the quadratic energy of C (k_B x k_A) for descriptors already normalised."""
-    if operator not in OPERATORS:
-        raise ParameterError(f"unknown operator {operator!r}; choose one of {OPERATORS}")
-    if orientation not in ORIENTATIONS:
-        raise ParameterError(f"unknown orientation {orientation!r}; choose one of "
-                             f"{ORIENTATIONS}")
+    ``options`` give the terms and weights (their operator must be concrete, not 'auto':
+    :meth:`CorrespondenceOptions.resolved`); the 'dep' / 'dis' operators are read from the
+    bases' kept reductions (:func:`reduce_operators`). ``k``: the map size (or (k_A, k_B)),
+    by default the options' first.
+    """
+    o = options
+    if o.operator == "auto":
+        raise ParameterError("fmap_problem needs a concrete operator; resolve 'auto' first "
+                             "(CorrespondenceOptions.resolved)")
+    k = o.k[0] if k is None else k
     ka, kb = (k, k) if np.isscalar(k) else k
     ka, kb = min(int(ka), basis_a.k), min(int(kb), basis_b.k)
     F_a, F_b = basis_a.project(desc_a, ka), basis_b.project(desc_b, kb)
     terms = {}
     H_d, lin = _normalised(*_hess_descr(F_a, F_b))
-    H = w_descr * H_d
-    lin = w_descr * lin
-    terms["descr"] = w_descr
-    if w_dcomm > 0:
-        H += w_dcomm * _normalised(_hess_comm(descriptor_operators(basis_a, desc_a, ka),
-                                              descriptor_operators(basis_b, desc_b, kb)))[0]
-        terms["dcomm"] = w_dcomm
-    if "lbo" in operator.split("+") and w_lap > 0:
-        mask = lbo_mask(basis_a.evals[:ka], basis_b.evals[:kb], lap)
-        H[np.diag_indices_from(H)] += w_lap * (mask / max(mask.mean(), 1e-300)).ravel()
-        terms["lbo"] = w_lap
-    for name, oa, ob in _operator_pairs(operator, basis_a, basis_b, ka, kb, distances_a,
-                                        distances_b, delta, c, score_ops, k_ops):
-        H += w_op * _normalised(_hess_comm(oa[None], ob[None]))[0]
-        terms[name] = w_op
-    if orientation != "none" and w_orient > 0:
+    H = o.w_descr * H_d
+    lin = o.w_descr * lin
+    terms["descr"] = o.w_descr
+    if o.w_dcomm > 0:
+        H += o.w_dcomm * _normalised(_hess_comm(descriptor_operators(basis_a, desc_a, ka),
+                                                descriptor_operators(basis_b, desc_b, kb)))[0]
+        terms["dcomm"] = o.w_dcomm
+    parts = o.operator.split("+")
+    if "lbo" in parts and o.w_lap > 0:
+        mask = lbo_mask(basis_a.evals[:ka], basis_b.evals[:kb], LBO_MASK)
+        H[np.diag_indices_from(H)] += o.w_lap * (mask / max(mask.mean(), 1e-300)).ravel()
+        terms["lbo"] = o.w_lap
+    for part in (p for p in parts if p in ("dep", "dis")):
+        oa = _kept(basis_a, part, ka, o.delta, o.c)
+        ob = _kept(basis_b, part, kb, o.delta, o.c)
+        H += o.w_op * _normalised(_hess_comm(oa[None], ob[None]))[0]
+        terms[part] = o.w_op
+    if o.orientation != "none" and o.w_orient > 0:
         wa = orientation_operators(basis_a, desc_a, ka)
         wb = orientation_operators(basis_b, desc_b, kb)
-        if orientation == "reversing":
+        if o.orientation == "reversing":
             wb = -wb
-        H += w_orient * _normalised(_hess_comm(wa, wb))[0]
-        terms["orient"] = w_orient
+        H += o.w_orient * _normalised(_hess_comm(wa, wb))[0]
+        terms["orient"] = o.w_orient
     # constants map to constants: C[:, 0] = ±e_0 (the sign of both first eigenvectors)
     first = np.zeros(kb)
     first[0] = np.sign(basis_a.evecs[:, 0].sum() * basis_b.evecs[:, 0].sum()) or 1.0
@@ -451,14 +457,15 @@ def solve_fmap(problem: FmapProblem, x0: np.ndarray | None = None,
     return x.reshape(kb, ka)
 
 
-def functional_map(basis_a: Basis, basis_b: Basis, desc_a, desc_b, **options) -> np.ndarray:
+def functional_map(basis_a: Basis, basis_b: Basis, desc_a, desc_b,
+                   options: CorrespondenceOptions, k: int | None = None) -> np.ndarray:
     """The functional map C (k_B x k_A) from descriptor and operator constraints.
 
-    Options are those of :func:`fmap_problem`; descriptors are used as given (see
+    As :func:`fmap_problem` (a concrete operator); descriptors are used as given (see
     :func:`fmap_match` for the pooled normalisation).
     """
     return solve_fmap(fmap_problem(basis_a, basis_b, np.asarray(desc_a, float),
-                                   np.asarray(desc_b, float), **options))
+                                   np.asarray(desc_b, float), options, k))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -594,22 +601,24 @@ def _prepare_descriptors(desc_a, desc_b, max_descriptors: int):
     return a[:, keep], b[:, keep]
 
 
-def _solve_and_refine(ba, bb, da, db, t, *, k, icp, zoomout, k_final, zoomout_step, report,
-                      **options):
+def _solve_and_refine(ba, bb, da, db, options: CorrespondenceOptions, k: int, k_final: int,
+                      t: dict, report):
+    """One candidate: the map of size k, then spectral ICP and/or ZoomOut to k_final."""
+    o = options
     t0 = time.perf_counter()
-    prob = fmap_problem(ba, bb, da, db, k=k, **options)
+    prob = fmap_problem(ba, bb, da, db, o, k)
     t["assemble"] = t.get("assemble", 0.0) + time.perf_counter() - t0
     t0 = time.perf_counter()
     C = solve_fmap(prob)
     t["solve"] = t.get("solve", 0.0) + time.perf_counter() - t0
     t0 = time.perf_counter()
-    if icp:
+    if o.icp:
         C, tgt, dist = icp_refine(C, ba, bb)
     report(0.2, f"functional map k = {k}")
-    if zoomout and k_final > min(C.shape):
-        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, zoomout_step,
+    if o.zoomout and k_final > min(C.shape):
+        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.zoomout_step,
                                       report=report.sub(0.2, 1.0))
-    elif not icp:
+    elif not o.icp:
         tgt, dist = fmap_to_p2p(C, ba, bb)
     t["refine"] = t.get("refine", 0.0) + time.perf_counter() - t0
     return C, tgt, dist, prob
@@ -684,17 +693,20 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
     da, db = _prepare_descriptors(desc_a, desc_b, o.max_descriptors)
     ks = list(o.k)
     k_final, zoomout, orientation = o.k_final, o.zoomout, o.orientation
-    kk = max(max(ks), k_final if zoomout else 0)
     rep = Reporter(progress, cancel)
     if bases is None:
         rep(0.0, "bases")
-        bases = (basis(mesh_a, kk), basis(mesh_b, kk))
+        bases = (basis(mesh_a, o.basis_size), basis(mesh_b, o.basis_size))
     ba, bb = bases
+    given = distances_a is not None and distances_b is not None
+    # 'auto': what the inputs allow (the memory policy is the pipeline's, which passes it resolved)
+    o = o.resolved(given or all(b.kept_operator("dep", o.delta, o.c) is not None
+                                for b in bases))
     operator = o.operator
-    if operator == "auto":  # what the inputs allow (the memory policy is the pipeline's)
-        have = (distances_a is not None and distances_b is not None) or all(
-            b.kept_operator("dep", o.delta, o.c) is not None for b in bases)
-        operator = DEFAULT_OPERATOR if have else "lbo"
+    parts = [p for p in operator.split("+") if p in ("dep", "dis")]
+    if given and parts:   # the operators from these distances, kept on the bases
+        for b, g in ((ba, distances_a), (bb, distances_b)):
+            reduce_operators(b, g, min(o.operator_size, b.k), parts, o.delta, o.c)
     t["basis"] = time.perf_counter() - t0
     rep(0.1, "functional map")
     # the sizes share 0.1-0.7 of the range, the final ZoomOut (if any) the rest
@@ -704,12 +716,8 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
     k_sel = min(k_final, max(max(ks), K_SELECT)) if len(ks) > 1 else k_final
     for i, size in enumerate(ks):
         C, tgt, dist, prob = _solve_and_refine(
-            ba, bb, da, db, t, k=size, operator=operator, orientation=orientation,
-            distances_a=distances_a, distances_b=distances_b, w_descr=o.w_descr,
-            w_dcomm=o.w_dcomm, w_lap=o.w_lap, w_op=o.w_op, w_orient=o.w_orient,
-            delta=o.delta, c=o.c, icp=o.icp, zoomout=zoomout, k_final=k_sel,
-            zoomout_step=o.zoomout_step,
-            k_ops=max(ks), report=rep.sub(0.1 + i * span, 0.1 + (i + 1) * span))
+            ba, bb, da, db, o, size, k_sel, t,
+            report=rep.sub(0.1 + i * span, 0.1 + (i + 1) * span))
         if len(ks) == 1:
             best = (0.0, C, tgt, dist, prob)
             break

@@ -6,7 +6,7 @@ functional-map pipeline, validated once, hashable, written into provenance as a 
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 from ..core.errors import ParameterError
 
@@ -105,6 +105,45 @@ class CorrespondenceOptions:
             raise ParameterError(f"delta must be in (0, 1], got {self.delta!r}")
         if self.exact and self.proxy:
             raise ParameterError("exact and proxy exclude each other")
+
+    @property
+    def basis_size(self) -> int:
+        """How many eigenfunctions each shape's basis needs: the largest map size, or k_final
+        when ZoomOut refines to it.
+
+        >>> CorrespondenceOptions().basis_size, CorrespondenceOptions(zoomout=False).basis_size
+        (110, 50)
+        """
+        return max(max(self.k), self.k_final if self.zoomout else 0)
+
+    @property
+    def operator_size(self) -> int:
+        """The size the 'dep' / 'dis' operators are reduced to: the largest map size (every
+        smaller map uses the top-left block)."""
+        return max(self.k)
+
+    @property
+    def operator_parts(self) -> tuple[str, ...]:
+        """The operators that need geodesic distances ('dep', 'dis'); for 'auto', those of
+        :data:`DEFAULT_OPERATOR` (what 'auto' becomes at most).
+
+        >>> CorrespondenceOptions().operator_parts, CorrespondenceOptions(operator="lbo").operator_parts
+        (('dep',), ())
+        """
+        name = DEFAULT_OPERATOR if self.operator == "auto" else self.operator
+        return tuple(p for p in name.split("+") if p in ("dep", "dis"))
+
+    def resolved(self, operators_available: bool) -> CorrespondenceOptions:
+        """These options with ``operator='auto'`` made concrete (the one place it is):
+        :data:`DEFAULT_OPERATOR` when the 'dep' operator can be had for both shapes (their
+        geodesics fit, or are given), 'lbo' otherwise.
+
+        >>> CorrespondenceOptions().resolved(True).operator, CorrespondenceOptions().resolved(False).operator
+        ('lbo+dep', 'lbo')
+        """
+        if self.operator != "auto":
+            return self
+        return replace(self, operator=DEFAULT_OPERATOR if operators_available else "lbo")
 
     def to_dict(self) -> dict:
         """The options as plain JSON values (provenance)."""

@@ -21,7 +21,7 @@ from ..core.mesh import Mesh
 from ..core.progress import CancelCheck, ProgressCallback, Reporter
 from ..core.proxy import choose_proxy
 from . import fmaps
-from .options import DEFAULT_OPERATOR, CorrespondenceOptions
+from .options import CorrespondenceOptions
 
 #: The defaults (a frozen dataclass: one shared instance is safe).
 _DEFAULT_OPTIONS = CorrespondenceOptions()
@@ -100,9 +100,8 @@ def choose_operator(mesh_a: Mesh, mesh_b: Mesh,
     """The commutativity operator :func:`compute_correspondence` will use (the policy)."""
     if options.operator != "auto":
         return options.operator
-    if fits_exact_path(mesh_a, options) and fits_exact_path(mesh_b, options):
-        return DEFAULT_OPERATOR
-    return "lbo"
+    return options.resolved(fits_exact_path(mesh_a, options)
+                            and fits_exact_path(mesh_b, options)).operator
 
 
 def compute_correspondence(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
@@ -142,8 +141,8 @@ def compute_correspondence(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
     """
     t0 = time.perf_counter()
     rep = Reporter(progress, cancel)
-    operator = choose_operator(mesh_a, mesh_b, options)
-    parts = [p for p in operator.split("+") if p in ("dep", "dis")]
+    concrete = replace(options, operator=choose_operator(mesh_a, mesh_b, options))
+    parts = concrete.operator_parts
     ga, gb = distances if distances is not None else (None, None)
     bases = None
     share = 0.0  # of the progress range taken by the operators' geodesics
@@ -151,23 +150,21 @@ def compute_correspondence(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
     if parts and distances is None:
         t1 = time.perf_counter()
         share = 0.5
-        k = max(options.k_final if options.zoomout else 0, max(options.k))
         built = []
         for i, (slot, mesh) in enumerate((("A", mesh_a), ("B", mesh_b))):
             part = rep.sub(0.25 * i, 0.25 * (i + 1))
             built.append(fmaps.basis_with_operators(
-                mesh, k, max(options.k), parts, delta=options.delta, c=options.c,
-                jobs=options.jobs, geodesic=options.geodesic, float64=options.float64,
+                mesh, concrete,
                 progress=lambda f, stage, part=part, slot=slot: part(f, f"{slot}: {stage}"),
                 cancel=cancel))
         bases = tuple(built)
         timings["operators"] = time.perf_counter() - t1
     info: dict = {}
-    concrete = replace(options, operator=operator)
     target, distance = fmaps.fmap_match(mesh_a, mesh_b, desc_a, desc_b, concrete,
                                         distances_a=ga, distances_b=gb, bases=bases, info=info,
                                         progress=rep.sub(share, 1.0), cancel=cancel)
     timings.update(info.get("timings", {}))
     return Correspondence(np.asarray(target, dtype=np.int64),
-                          np.asarray(distance, dtype=np.float64), operator, info["C"], options,
+                          np.asarray(distance, dtype=np.float64), concrete.operator, info["C"],
+                          options,
                           timings, time.perf_counter() - t0)

@@ -67,7 +67,8 @@ def prepare_shape(mesh, variants: Sequence[MapVariant], cache=None, jobs: int | 
     parts = sorted({p for v in variants for p in v.options.operator.split("+")
                     if p in ("dep", "dis")})
     with timer("bases and reduced operators (Š, distance)"):
-        basis = fmaps.basis_with_operators(mesh, BASIS_SIZE, OPERATOR_SIZE, parts, distances=g)
+        basis = fmaps.basis_with_operators(mesh, k=BASIS_SIZE, k_ops=OPERATOR_SIZE,
+                                             parts=parts, distances=g)
     return ShapeData(mesh, raw, basis), g
 
 
