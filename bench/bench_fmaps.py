@@ -67,6 +67,23 @@ def faust_pairs(kind: str) -> list[tuple[str, str]]:
     return inter if kind == "inter" else [p for p in pairs if p not in inter]
 
 
+#: Held out from every tuning of the pipeline (issue 19): 10 FAUST_5k inter-subject pairs that
+#: are not among the test pairs, drawn with this seed (:func:`faust_heldout_pairs`).
+HELDOUT_SEED = 19
+
+
+def faust_heldout_pairs(n: int = 10) -> list[tuple[str, str]]:
+    """``n`` inter-subject pairs of the FAUST_5k shapes here that are not test pairs (drawn with
+    :data:`HELDOUT_SEED`, sorted): the pairs the orientation decision was never tuned on."""
+    root = DATA / "FAUST_5k_BCICP"
+    names = sorted(p.stem for p in (root / "vtx_5k").glob("*.off"))
+    test = set(_bcicp_pairs("FAUST_5k_BCICP"))
+    pool = [(a, b) for a in names for b in names
+            if _subject(a) != _subject(b) and a < b and (a, b) not in test and (b, a) not in test]
+    pick = np.random.default_rng(HELDOUT_SEED).choice(len(pool), n, replace=False)
+    return sorted(pool[i] for i in pick)
+
+
 def _vts(folder: str, name: str, sym: bool = False) -> np.ndarray:
     path = DATA / folder / "vtx_5k" / "corres" / f"{name}{'.sym' if sym else ''}.vts"
     return np.loadtxt(path, dtype=np.int64).ravel() - 1  # 1-based on disk
@@ -102,9 +119,23 @@ def cat_lion_pair() -> Pair:
     return Pair("lion-cat", root / "lion-00.off", root / "cat-00.off", src, tgt, None)
 
 
+def shrec16_partial_pair() -> Pair:
+    """SHREC'16 cuts: the partial cat (5110 vertices) -> the full cat (10000); a 0-based .map of
+    one full-cat vertex per partial vertex (-1: no match), no symmetric ground truth."""
+    root = DATA / "SHREC16_cuts_sample_DPFM"
+    tgt = np.loadtxt(root / "maps" / "cuts-cat1_cuts-cat.map", dtype=np.int64).ravel()
+    src = np.flatnonzero(tgt >= 0)
+    return Pair("cuts-cat1-cuts-cat", root / "shapes" / "cuts-cat1.off",
+                root / "shapes" / "cuts-cat.off", src, tgt[src], None)
+
+
 def dataset(name: str, n_pairs: int | None = None) -> list[Pair]:
     if name in ("faust_inter", "faust_intra"):
         pairs = [bcicp_pair("FAUST_5k_BCICP", a, b) for a, b in faust_pairs(name[6:])]
+    elif name == "faust_heldout":
+        pairs = [bcicp_pair("FAUST_5k_BCICP", a, b) for a, b in faust_heldout_pairs()]
+    elif name == "shrec16_partial":
+        pairs = [shrec16_partial_pair()]
     elif name == "tosca":
         pairs = [bcicp_pair("TOSCA_Isometric_5k_BCICP", a, b)
                  for a, b in _bcicp_pairs("TOSCA_Isometric_5k_BCICP")]

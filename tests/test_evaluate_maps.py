@@ -126,3 +126,21 @@ def test_paper_mix_weights_intra_and_inter():
     assert res["rows"][0] == "faust5k:mix" and mix["pairs"] == 4
     only_tosca = {"rows": ["tosca"], "variants": {"v": {}}, "table": {"tosca": row(1.0, 1.0)}}
     assert maps.with_paper_mix(only_tosca)["rows"] == ["tosca"]
+
+
+def test_flips_are_counted_beside_both_errors():
+    """A pair whose plain error the symmetric ground truth more than halves is a flip; the table
+    cell gives the symmetric and plain means and the flip count."""
+    from dep_core.evaluation import report
+    from dep_core.evaluation.metrics import MapStats
+
+    st = MapStats()
+    st.add("good", np.full(4, 0.02), np.full(4, 0.02), 1.0)
+    st.add("mirrored", np.full(4, 0.25), np.full(4, 0.03), 1.0)
+    st.add("bad", np.full(4, 0.25), np.full(4, 0.2), 1.0)   # wrong, but not a symmetry
+    s = st.summary()
+    assert s["flipped"] == 1
+    assert report._mean_cell(s) == f"{s['mean_error_sym']:.4f} / {s['mean_error_plain']:.4f}, 1 flipped"
+    nosym = MapStats()
+    nosym.add("x", np.full(4, 0.25), None, 1.0)
+    assert nosym.summary()["flipped"] is None and "flipped" not in report._mean_cell(nosym.summary())

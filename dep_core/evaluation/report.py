@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .datasets import TITLES
-from .metrics import TAUS, roc_curve
+from .metrics import FLIP_PLAIN, TAUS, roc_curve
 from .protocol import GLOBAL_NEGATIVES, MAIN_NAMES
 
 #: The paper's Table 2 (AUC of ROC curves), the columns we can compare.
@@ -298,7 +298,9 @@ def _mean_cell(s: dict | None) -> str:
         return "–"
     if s["mean_error_sym"] is None:
         return f"{s['mean_error_plain']:.4f} (no sym. GT)"
-    return f"{s['mean_error_sym']:.4f} / {s['mean_error_plain']:.4f}"
+    flips = s.get("flipped")   # results written before flips were counted have none
+    return (f"{s['mean_error_sym']:.4f} / {s['mean_error_plain']:.4f}"
+            + ("" if flips is None else f", {flips} flipped"))
 
 
 def _figure_names(res: dict, figure: str) -> list[str]:
@@ -309,8 +311,9 @@ def _map_table(res: dict, figure: str, title: str, names: list) -> list[str]:
     """One figure's table: a row per variant, a column per result row, the best in bold."""
     rows = res["rows"]
     lines = [f"### {title}\n",
-             ("Mean geodesic error / sqrt(area), symmetric GT accepted / not accepted "
-              "(pairs in brackets).\n"),
+             ("Mean geodesic error / sqrt(area), symmetric GT accepted / not accepted, and "
+              "the pairs whose map is a left-right flip (mean plain error > "
+              f"{FLIP_PLAIN:g} and at least halved by the symmetric GT; pairs in brackets).\n"),
              "| variant | " + " | ".join(
                  f"{MAP_ROW_TITLES.get(r, r)} ({_pairs_of(res['table'][r])})" for r in rows)
              + " |",
