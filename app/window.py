@@ -953,10 +953,14 @@ class MainWindow(QMainWindow):
 
     def _map_status(self) -> str:
         s = self.model
-        mean = s.map_mean_error()
+        errors = s.map_errors()
         text = f"Correspondence A → B ({s.correspondence.inputs.label})"
-        if mean is not None:
-            text += f": mean geodesic error <b>{mean:.3g}</b> (/sqrt area)"
+        if errors is not None:
+            plain, sym, flipped = errors
+            text += f": mean geodesic error <b>{plain:.3g}</b> (/sqrt area)"
+            if sym is not None:
+                text += (f", {sym:.3g} with the symmetric truth"
+                         + (" — a left-right flip" if flipped else ""))
         elif s.ground_truth is None:
             text += ": load a ground truth for its error"
         return text
@@ -1088,7 +1092,13 @@ class MainWindow(QMainWindow):
             label = kind or "map"
             if path_a:
                 label += ": " + " + ".join(Path(p).name for p in (path_a, path_b) if p)
-            s.set_ground_truth(src, tgt, f"{label} ({len(src):,} points)")
+            sym = None
+            if sym_path := dep_core.symmetric_truth_path(path_b):   # B.sym.vts beside B.vts
+                src_s, sym = dep_core.load_correspondence(path_a, sym_path, kind,
+                                                          n_a=s.meshes["A"].n_vertices,
+                                                          n_b=s.meshes["B"].n_vertices)
+                sym = sym if np.array_equal(src_s, src) else None
+            s.set_ground_truth(src, tgt, f"{label} ({len(src):,} points)", sym)
             self._gt_source = {"kind": kind or "map",
                                "paths": [str(Path(p).resolve()) for p in (path_a, path_b) if p]}
         except dep_core.DepError as err:
@@ -1175,7 +1185,9 @@ class MainWindow(QMainWindow):
             return False
         if self.map_queue.busy:
             return False
-        self.map_queue.submit(correspondence_job(inputs))
+        # the landmark list, A's k-th with B's k-th, as hard constraints of the map
+        options = dep_core.CorrespondenceOptions(landmarks=self.model.landmark_pairs())
+        self.map_queue.submit(correspondence_job(inputs, options))
         self.info.setText(f"Computing the correspondence A → B from {inputs.label}…")
         self._sync_controls()
         if wait:

@@ -7,6 +7,8 @@ Usage (from the repository root, venv active)::
     python bench/bench_fmaps.py peer               # pyFM (pip install pyfmaps) on the same pairs
     python bench/bench_fmaps.py table              # both + docs/results/fmaps/comparison.md
     python bench/bench_fmaps.py speed              # pipeline time on two ~5000-vertex meshes
+    python bench/bench_fmaps.py compare            # before / after the orientation decision
+                                                   # and pyFM, held-out FAUST pairs (issue 19)
 
 The paper's Figs. 9 and 11 over every test pair are ``dep evaluate --maps``
 (dep_core/evaluation/maps.py).
@@ -35,6 +37,7 @@ from datadir import add_data_argument, data_dir
 
 import dep_core
 from dep_core.correspondence.ground_truth import geodesic_error
+from dep_core.evaluation.metrics import is_map_flipped
 
 DATA = data_dir()   # main() sets it from --data
 OUT = ROOT / "docs" / "results" / "fmaps"
@@ -246,15 +249,28 @@ def evaluate(pairs, fn, label, verbose=True):
         rows.append((pair.label, float(plain.mean()),
                      float(sym.mean()) if sym is not None else float("nan"), dt))
         if verbose:
+            flip = " FLIPPED" if is_map_flipped(rows[-1][1], sym_mean(rows[-1])) else ""
             print(f"  {label:28s} {pair.label:24s} plain {rows[-1][1]:.4f}  sym {rows[-1][2]:.4f}"
-                  f"  {dt:5.1f} s", flush=True)
+                  f"  {dt:5.1f} s{flip}", flush=True)
     plain = np.concatenate(plain_all)
     sym = np.concatenate(sym_all) if sym_all else None
     return {"label": label, "rows": rows, "mean_plain": float(np.mean([r[1] for r in rows])),
             "mean_sym": float(np.mean([r[2] for r in rows])) if sym_all else float("nan"),
+            "flipped": flips(rows),
             "curve_plain": curve(plain).tolist(),
             "curve_sym": curve(sym).tolist() if sym is not None else None,
             "seconds": float(np.median(secs))}
+
+
+def sym_mean(row) -> float | None:
+    """A result row's mean error with the symmetric GT, None where there is none."""
+    return None if not np.isfinite(row[2]) else row[2]
+
+
+def flips(rows) -> int | None:
+    """How many of the rows' maps are left-right flips (None: no symmetric GT to tell)."""
+    marks = [is_map_flipped(r[1], sym_mean(r)) for r in rows]
+    return None if any(m is None for m in marks) else sum(marks)
 
 
 def _save(name: str, result) -> None:
@@ -269,7 +285,8 @@ def cmd_quality(args):
     res = evaluate(pairs, lambda p: run_ours(p, args.descriptor, **opts), "ours")
     res["options"], res["descriptor"] = opts, args.descriptor
     print(f"ours ({args.descriptor}, {opts}): mean plain {res['mean_plain']:.4f}  "
-          f"sym {res['mean_sym']:.4f}  median {res['seconds']:.1f} s/pair")
+          f"sym {res['mean_sym']:.4f}  flipped {res['flipped']}  "
+          f"median {res['seconds']:.1f} s/pair")
     if not args.no_save:
         _save(f"{args.dataset}_ours", res)
     return res
@@ -281,7 +298,8 @@ def cmd_peer(args):
     for orient in ((True,) if args.orient_only else (True, False)):
         label = "pyFM WKS+orient+ZoomOut" if orient else "pyFM WKS+ZoomOut (no orient)"
         res = evaluate(pairs, lambda p, o=orient: run_peer(p, o), label)
-        print(f"{label}: mean plain {res['mean_plain']:.4f}  sym {res['mean_sym']:.4f}")
+        print(f"{label}: mean plain {res['mean_plain']:.4f}  sym {res['mean_sym']:.4f}  "
+              f"flipped {res['flipped']}")
         out["orient" if orient else "no_orient"] = res
         if not args.no_save:
             _save(f"{args.dataset}_peer_" + ("orient" if orient else "no_orient"), res)
@@ -326,12 +344,14 @@ def cmd_table(args):
     common = [row[0] for row in rows[0][1]["rows"] if all(row[0] in d for d in by_label)] \
         if rows else []
     lines = [f"{len(common)} pairs that every method below was run on.", "",
-             "| method | mean error, sym. GT accepted | mean error, no sym. | s/pair |",
-             "|---|---|---|---|"]
+             "| method | mean error, sym. GT accepted | mean error, no sym. | flipped | s/pair |",
+             "|---|---|---|---|---|"]
     for (label, r), d in zip(rows, by_label):
         plain = np.mean([d[k][1] for k in common])
         sym = np.mean([d[k][2] for k in common])
-        lines.append(f"| {label} | {sym:.4f} | {plain:.4f} | {r['seconds']:.1f} |")
+        f = flips([d[k] for k in common])
+        lines.append(f"| {label} | {sym:.4f} | {plain:.4f} | {'–' if f is None else f} "
+                     f"| {r['seconds']:.1f} |")
     if rows:
         lines += ["", "Per pair (plain / sym):", "",
                   "| pair | " + " | ".join(label for label, _ in rows) + " |",
@@ -344,6 +364,40 @@ def cmd_table(args):
     name = "comparison.md" if stem == "faust_inter" else f"comparison_{stem}.md"
     (OUT / name).write_text(text)
     print(text)
+
+
+def cmd_compare(args):
+    """Ours before the orientation decision (``decide_orientation=False``: the pipeline as it
+    was), ours now, and pyFM (its orientation term), on the same pairs, interleaved pair by pair
+    so that machine load falls on all three alike; a table with both errors and the flips."""
+    pairs = dataset(args.dataset, args.pairs)
+    methods = [("ours, before (no orientation decision)",
+                lambda p: run_ours(p, decide_orientation=False)),
+               ("ours: orientation decided", lambda p: run_ours(p))]
+    if not args.no_peer:
+        methods.append(("pyFM 1.3.1: WKS + orientation + ZoomOut", lambda p: run_peer(p, True)))
+    results = {label: [] for label, _ in methods}
+    for pair in pairs:
+        for label, fn in methods:
+            results[label].append(evaluate([pair], fn, label)["rows"][0])
+    lines = [f"{args.dataset}: {len(pairs)} pairs", "",
+             "| method | mean error, sym. GT accepted | mean error, no sym. | flipped | s/pair |",
+             "|---|---|---|---|---|"]
+    for label, rows in results.items():
+        f = flips(rows)
+        lines.append(f"| {label} | {np.mean([r[2] for r in rows]):.4f} | "
+                     f"{np.mean([r[1] for r in rows]):.4f} | {'–' if f is None else f} | "
+                     f"{np.median([r[3] for r in rows]):.1f} |")
+    lines += ["", "| pair | " + " | ".join(results) + " |", "|---|" + "---|" * len(results)]
+    for i, pair in enumerate(pairs):
+        lines.append(f"| {pair.label} | " + " | ".join(
+            f"{rows[i][1]:.3f} / {rows[i][2]:.3f}" for rows in results.values()) + " |")
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if not args.no_save:
+        OUT.mkdir(parents=True, exist_ok=True)
+        (OUT / f"orientation_{args.dataset}.md").write_text(text)
+        _save(f"orientation_{args.dataset}", results)
 
 
 def cmd_speed(args):
@@ -390,13 +444,21 @@ def main(argv=None):
         if name == "quality":
             p.add_argument("--descriptor", default="wks+dep")
             p.add_argument("--options", default="", help="JSON dict of fmap_match options")
+    p = sub.add_parser("compare", help="ours before / after the orientation decision and pyFM")
+    p.add_argument("--dataset", default="faust_heldout",
+                   choices=("faust_heldout", "faust_inter", "faust_intra", "tosca",
+                            "shrec16_partial", "cat_lion"))
+    p.add_argument("--pairs", type=int, default=None, help="only the first N pairs")
+    p.add_argument("--no-peer", action="store_true", help="without pyFM")
+    p.add_argument("--no-save", action="store_true")
     p = sub.add_parser("table")
     p.add_argument("--dataset", default="faust_inter", choices=tuple(MAP_ROWS))
     p = sub.add_parser("speed")
     p.add_argument("--runs", type=int, default=3)
     args = ap.parse_args(argv)
     DATA = data_dir(args.data)
-    {"quality": cmd_quality, "peer": cmd_peer, "table": cmd_table, "speed": cmd_speed}[args.cmd](args)
+    {"quality": cmd_quality, "peer": cmd_peer, "table": cmd_table, "speed": cmd_speed,
+     "compare": cmd_compare}[args.cmd](args)
 
 
 if __name__ == "__main__":

@@ -68,7 +68,9 @@ from .core.spectral import wks as wks
 # correspondence: ground truth
 from .correspondence.ground_truth import correspondence_lookup as correspondence_lookup
 from .correspondence.ground_truth import geodesic_error as geodesic_error
+from .correspondence.ground_truth import is_map_flipped as is_map_flipped
 from .correspondence.ground_truth import load_correspondence as load_correspondence
+from .correspondence.ground_truth import symmetric_truth_path as symmetric_truth_path
 
 # correspondence: the one entry point, its options and result
 from .correspondence.options import CorrespondenceOptions as CorrespondenceOptions

@@ -140,6 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--normalize", choices=("none", "zscore", "minmax"), default=None,
                    help="descriptor normalisation (default: none for DEP kinds, zscore for "
                    "HKS/WKS)")
+    p.add_argument("--landmarks", metavar="PAIRS.csv", default=None,
+                   help="--method fmap: known pairs, lines 'a,b' (0-based vertex of A, of B), "
+                   "kept exactly by the map")
     _add_compute_options(p, kinds)
     p.set_defaults(func=cmd_match)
 
@@ -334,10 +337,12 @@ def _descriptor_of(path: str, spec, args, label: str):
 
 
 def _fmap_options(args):
+    from .correspondence.landmarks import read_landmarks
     from .correspondence.options import CorrespondenceOptions
 
+    landmarks = read_landmarks(args.landmarks) if args.landmarks else ()
     return CorrespondenceOptions(geodesic=args.geodesic, float64=args.float64, jobs=args.jobs,
-                                 exact=args.exact, proxy=args.proxy)
+                                 exact=args.exact, proxy=args.proxy, landmarks=landmarks)
 
 
 def _fmap_side(path: str, kinds, args, options, label: str):
@@ -394,6 +399,10 @@ def _match_fmap(args, out: Path) -> int:
     if da.shape[1] != db.shape[1]:
         raise DepError(f"{args.b}: its descriptor has {db.shape[1]} dimensions but "
                        f"{args.a}'s has {da.shape[1]}")
+    if options.landmarks:
+        from .correspondence.landmarks import check_landmarks
+
+        check_landmarks(options.landmarks, ma.n_vertices, mb.n_vertices, args.landmarks)
     # both sides' distances, when both were computed; otherwise the pipeline decides
     distances = (ga, gb) if ga is not None and gb is not None else None
     bar = _Progress("A -> B functional map")
@@ -410,7 +419,8 @@ def _match_fmap(args, out: Path) -> int:
                           "options": res.options.to_dict(),
                           "timings": {k: v for k, v in res.timings.items()
                                       if isinstance(v, (int, float))},
-                          "seconds": res.seconds})
+                          "seconds": res.seconds,
+                          "orientation": res.orientation})
     return 0
 
 
@@ -419,6 +429,8 @@ def cmd_match(args) -> int:
 
     out = _check_output(args.output, (".csv",))
     _check_proxy(args)
+    if args.landmarks and args.method != "fmap":
+        raise DepError(f"{args.landmarks}: --landmarks needs --method fmap")
     if args.method == "fmap":
         return _match_fmap(args, out)
     spec = _spec_from_args(args)

@@ -157,6 +157,23 @@ def test_match_fmap_recovers_a_permutation(tmp_path, cache_env):
     meta = json.loads((tmp_path / "m.json").read_text())["extra"]
     assert meta["method"] == "fmap" and meta["operator"] == "lbo+dep"
     assert meta["descriptors"] == ["wks", "dep"]
+    # the orientation decision in the provenance: the winner and its consistency
+    assert meta["orientation"]["chosen"] in [c["name"] for c in meta["orientation"]["candidates"]]
+    assert meta["orientation"]["consistency"] > 0.95
+    # landmarks: pairs a,b kept exactly, listed in the options
+    lm = tmp_path / "lm.csv"
+    lm.write_text("a,b\n3,0\n# a comment\n10,7\n")
+    r = run("match", a, b, "-o", out, "--method", "fmap", "--landmarks", lm, env=cache_env)
+    assert r.returncode == 0, r.stderr
+    _, m = read_csv(out)
+    assert m[3, 1].astype(int) == 0 and m[10, 1].astype(int) == 7
+    meta = json.loads((tmp_path / "m.json").read_text())["extra"]
+    assert meta["options"]["landmarks"] == [[3, 0], [10, 7]]
+    lm.write_text("3,0\n10,99999\n")
+    r = run("match", a, b, "-o", tmp_path / "x.csv", "--method", "fmap", "--landmarks", lm,
+            env=cache_env)
+    assert r.returncode == 2 and "99999" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "x.csv").exists()
 
 
 def test_info(sphere_file, cache_env):

@@ -515,3 +515,24 @@ def test_estimates():
     assert t > 0 and b is None
     assert proxy_size(2000, "dep") is None and proxy_size(2000, "wks") is None
     assert proxy_size(500_000, "dep") == dep_core.choose_proxy(500_000)
+
+
+def test_map_errors_plain_and_symmetric_and_the_landmark_pairs(pair):
+    """The status line's numbers: the plain mean error, the one with a symmetric ground truth
+    accepted, whether the map is a flip; and the landmark list as the map's pairs."""
+    m, _ = loaded(pair)
+    inputs, corr = correspondence(m)
+    n = m.meshes["A"].n_vertices
+    assert m.set_correspondence(inputs, corr)
+    assert m.map_errors() is None                                  # no ground truth yet
+    # a truth that the map misses by a lot, and a "symmetric" truth equal to the map itself
+    wrong = np.roll(np.arange(n), n // 2)
+    m.set_ground_truth(np.arange(n), wrong, "wrong", sym=corr.target)
+    plain, sym, flipped = m.map_errors()
+    assert plain == pytest.approx(float(np.nanmean(corr.errors(m.meshes["B"], wrong))))
+    assert plain > 0.09 and sym == 0.0 and flipped is True
+    m.set_ground_truth(np.arange(n), wrong, "wrong")
+    assert m.map_errors() == (plain, None, None)
+    for slot, i in (("A", 3), ("B", 7), ("A", 5), ("A", 9), ("B", 1)):
+        m.add_landmark(slot, i)
+    assert m.landmark_pairs() == ((3, 7), (5, 1))

@@ -548,14 +548,18 @@ class ViewerModel:
         return np.arange(len(tgt)), tgt, dist
 
     # ================================================================ ground truth
-    def set_ground_truth(self, src: np.ndarray, tgt: np.ndarray, label: str) -> None:
+    def set_ground_truth(self, src: np.ndarray, tgt: np.ndarray, label: str,
+                         sym: np.ndarray | None = None) -> None:
         """Vertex ``src[k]`` of A corresponds to vertex ``tgt[k]`` of B (DepError without both
-        meshes)."""
+        meshes); ``sym[k]``, if given, is the left-right symmetric truth of ``src[k]`` (a
+        ``.sym.vts``), accepted by :meth:`map_errors`."""
         ma, mb = self._meshes["A"], self._meshes["B"]
         if ma is None or mb is None:
             raise dep_core.DepError("load both meshes before their correspondence")
         self._ground_truth = {"A": dep_core.correspondence_lookup(src, tgt, ma.n_vertices),
                               "B": dep_core.correspondence_lookup(tgt, src, mb.n_vertices)}
+        if sym is not None:
+            self._ground_truth["A sym"] = dep_core.correspondence_lookup(src, sym, ma.n_vertices)
         self._gt_label = str(label)
         self._map_error = None
         self.events.ground_truth.emit()
@@ -699,6 +703,13 @@ class ViewerModel:
         """The landmarks: (slot, vertex) in the order they were added."""
         return list(self._landmarks)
 
+    def landmark_pairs(self) -> tuple[tuple[int, int], ...]:
+        """The landmarks as pairs for the map's hard constraints: the k-th landmark of A with
+        the k-th of B, in the order they were added (the extra ones of either side unused)."""
+        a = [i for s, i in self._landmarks if s == "A"]
+        b = [i for s, i in self._landmarks if s == "B"]
+        return tuple(zip(a, b))
+
     def add_landmark(self, slot: str, index: int) -> bool:
         """Add vertex ``index`` of ``slot`` (IndexError off the mesh); False if already there."""
         mesh = self._meshes.get(slot)
@@ -769,6 +780,21 @@ class ViewerModel:
         if err is None or not np.isfinite(err).any():
             return None
         return float(np.nanmean(err))
+
+    def map_errors(self) -> tuple[float, float | None, bool | None] | None:
+        """The map's mean geodesic error plain, with the symmetric ground truth accepted (None
+        without one), and whether the map is a left-right flip (the rule of ``dep evaluate``'s
+        map tables; None without a symmetric truth); None without a map and a ground truth."""
+        plain = self.map_mean_error()
+        if plain is None:
+            return None
+        sym_truth = self._ground_truth.get("A sym")
+        if sym_truth is None:
+            return plain, None, None
+        err = self._map.correspondence.errors(self._meshes["B"], self._ground_truth["A"],
+                                              sym_truth)
+        sym = float(np.nanmean(err)) if np.isfinite(err).any() else None
+        return plain, sym, dep_core.is_map_flipped(plain, sym)
 
     def map_error_curve(self, thresholds=None) -> tuple[np.ndarray, np.ndarray] | None:
         """(thresholds, fraction of A's vertices whose error is at most each) — the cumulative

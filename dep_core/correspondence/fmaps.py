@@ -55,7 +55,10 @@ from ..core.errors import ParameterError
 from ..core.matching import nearest_neighbours, normalize_descriptors
 from ..core.mesh import Mesh
 from ..core.progress import Reporter
+from .candidates import Candidate
+from .landmarks import pin
 from .options import CorrespondenceOptions
+from .orientation import orientation_consistency, vertex_normals  # noqa: F401 (public here)
 
 #: The default options (the pipeline's defaults: docs/results/fmaps).
 _DEFAULTS = CorrespondenceOptions()
@@ -498,7 +501,8 @@ def fmap_from_p2p(target_idx: np.ndarray, basis_a: Basis, basis_b: Basis, ka: in
 
 
 def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, step: int = 5,
-                   subsample: int | None = None, seed: int = 0, report=None
+                   subsample: int | None = None, seed: int = 0, report=None,
+                   landmarks: np.ndarray | None = None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ZoomOut (Melzi et al. 2019): p2p ↔ C at sizes growing by ``step`` up to ``k_final``.
 
@@ -507,6 +511,8 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
     :func:`fmap_to_p2p` reads); the last conversion is over every vertex.
 
     ``report``: a :class:`dep_core.core.progress.Reporter` told each step (and checked for cancel).
+    ``landmarks``: (L, 2) pairs ``a -> b`` every point map of the refinement keeps
+    (:func:`dep_core.correspondence.landmarks.pin`).
 
     Returns ``(C, target_idx, distance)`` at the final size.
     """
@@ -521,12 +527,14 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
 
     if subsample is None or subsample >= n_a:
         tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+        pin(tgt, landmarks)
         k = min(ka, kb)
         while k < k_final:
             step_done(k)
             k = min(k + step, k_final)
             C = fmap_from_p2p(tgt, basis_a, basis_b, k, k)
             tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+            pin(tgt, landmarks)
         return C, tgt, dist
     S = np.sort(np.random.default_rng(seed).choice(n_a, int(subsample), replace=False))
     phi_a, phi_b = basis_a.evecs, basis_b.evecs
@@ -539,53 +547,35 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
         tgt_s, _ = nearest_neighbours(phi_a[S, :k], phi_b[:, :k] @ C)
     C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]
     tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
-    return C, tgt, dist
+    return C, pin(tgt, landmarks), dist
 
 
-def icp_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, iters: int = 10
+def icp_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, iters: int = 10,
+               landmarks: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Spectral ICP (Ovsjanikov et al. 2012) at fixed size: p2p, then the nearest orthogonal
-    C (Procrustes through an SVD) of ``fmap_from_p2p``; returns ``(C, target_idx, distance)``."""
+    C (Procrustes through an SVD) of ``fmap_from_p2p``; returns ``(C, target_idx, distance)``.
+    ``landmarks`` as in :func:`zoomout_refine`."""
     kb, ka = C.shape
     tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+    pin(tgt, landmarks)
     for _ in range(iters):
         u, _, vt = np.linalg.svd(fmap_from_p2p(tgt, basis_a, basis_b, ka, kb),
                                  full_matrices=False)
         C = u @ vt
         new, dist = fmap_to_p2p(C, basis_a, basis_b)
+        pin(new, landmarks)
         if np.array_equal(new, tgt):
             break
         tgt = new
     return C, tgt, dist
 
 
-def vertex_normals(mesh: Mesh) -> np.ndarray:
-    """Area-weighted vertex normals (N, 3), unit length (0 for a vertex in no face)."""
-    V, F = mesh.vertices, mesh.faces
-    cr = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    n = np.zeros_like(V)
-    for i in range(3):
-        np.add.at(n, F[:, i], cr)
-    norm = np.linalg.norm(n, axis=1)
-    return n / np.where(norm > 0, norm, 1.0)[:, None]
-
-
 def orientation_score(mesh_a: Mesh, mesh_b: Mesh, target_idx: np.ndarray) -> float:
-    """How orientation-preserving a point map A → B is, in [−1, 1].
-
-    Each triangle of A is carried to B through the map; the sign of the carried triangle's
-    normal against B's vertex normals there says whether it kept its orientation. The result
-    is the area-weighted mean sign over the triangles that stay non-degenerate: about +1 for a
-    good orientation-preserving map, about −1 for its left-right flip.
-    """
-    t = np.asarray(target_idx)[mesh_a.faces]
-    P = mesh_b.vertices[t]
-    cr = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0])
-    nb = vertex_normals(mesh_b)
-    side = np.einsum("fd,fd->f", cr, nb[t].sum(axis=1))
-    w = mesh_a.face_areas * (np.linalg.norm(cr, axis=1) > 0)
-    total = w.sum()
-    return float((np.sign(side) * w).sum() / total) if total > 0 else 0.0
+    """How orientation-preserving a point map A → B is, in [−1, 1]: ``2 c − 1`` for the
+    :func:`~dep_core.correspondence.orientation.orientation_consistency` c (about +1 for a
+    good orientation-preserving map, about −1 for its left-right flip)."""
+    return 2.0 * orientation_consistency(mesh_a, mesh_b, target_idx) - 1.0
 
 
 # ------------------------------------------------------------------------------------------------
@@ -601,9 +591,21 @@ def _prepare_descriptors(desc_a, desc_b, max_descriptors: int):
     return a[:, keep], b[:, keep]
 
 
+def _with_landmarks(mesh_a: Mesh, mesh_b: Mesh, da, db, landmarks, distances_a, distances_b):
+    """The descriptors with the landmarks' functions appended (pooled z-scores, scaled by
+    :data:`dep_core.correspondence.landmarks.WEIGHT`), after the column selection."""
+    from .landmarks import WEIGHT, landmark_functions
+
+    fa = landmark_functions(mesh_a, landmarks[:, 0], distances_a)
+    fb = landmark_functions(mesh_b, landmarks[:, 1], distances_b)
+    fa, fb = normalize_descriptors(fa, fb, "zscore")
+    return np.hstack([da, WEIGHT * fa]), np.hstack([db, WEIGHT * fb])
+
+
 def _solve_and_refine(ba, bb, da, db, options: CorrespondenceOptions, k: int, k_final: int,
-                      t: dict, report):
-    """One candidate: the map of size k, then spectral ICP and/or ZoomOut to k_final."""
+                      t: dict, report, landmarks: np.ndarray | None = None):
+    """One candidate: the map of size k, then spectral ICP and/or ZoomOut to k_final (every
+    point map keeping the landmarks)."""
     o = options
     t0 = time.perf_counter()
     prob = fmap_problem(ba, bb, da, db, o, k)
@@ -613,15 +615,46 @@ def _solve_and_refine(ba, bb, da, db, options: CorrespondenceOptions, k: int, k_
     t["solve"] = t.get("solve", 0.0) + time.perf_counter() - t0
     t0 = time.perf_counter()
     if o.icp:
-        C, tgt, dist = icp_refine(C, ba, bb)
+        C, tgt, dist = icp_refine(C, ba, bb, landmarks=landmarks)
     report(0.2, f"functional map k = {k}")
     if o.zoomout and k_final > min(C.shape):
         C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.zoomout_step,
-                                      report=report.sub(0.2, 1.0))
+                                      report=report.sub(0.2, 1.0), landmarks=landmarks)
     elif not o.icp:
         tgt, dist = fmap_to_p2p(C, ba, bb)
+        pin(tgt, landmarks)
     t["refine"] = t.get("refine", 0.0) + time.perf_counter() - t0
     return C, tgt, dist, prob
+
+
+def _decide(cands, ba, bb, o, k_sel, distances_a, distances_b, lm, report):
+    """The orientation decision (:mod:`dep_core.correspondence.candidates`): measure every
+    size's map, add its repaired versions, choose; returns the winner (``cands`` grows)."""
+    from . import candidates as cd
+
+    mesh_a, mesh_b = ba.mesh, bb.mesh
+    anch = cd.anchors(mesh_a, distances=distances_a)
+
+    def measure(c):
+        c.consistency = orientation_consistency(mesh_a, mesh_b, c.target)
+        c.distortion = float(cd.distortion(anch, mesh_b, c.target, distances_b)[0].mean())
+        return c
+
+    sizes = list(cands)
+    for i, c in enumerate(sizes):
+        measure(c)
+        cur = c
+        for r in range(cd.REPAIR_ROUNDS):
+            report((i * cd.REPAIR_ROUNDS + r) / (len(sizes) * cd.REPAIR_ROUNDS),
+                   f"orientation: repairing k = {c.k}")
+            moved = cd.repair(anch, mesh_b, cur.target, distances_b, lm)
+            C, tgt, dist = zoomout_refine(fmap_from_p2p(moved, ba, bb, c.k, c.k), ba, bb, k_sel,
+                                          o.zoomout_step, subsample=cd.REPAIR_SUBSAMPLE,
+                                          landmarks=lm)
+            cur = measure(cd.Candidate(f"k={c.k} repaired x{r + 1}", c.k, C, tgt, dist))
+            cands.append(cur)
+    report(1.0, "orientation: decided")
+    return cd.choose(cands)
 
 
 def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
@@ -708,34 +741,56 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
         for b, g in ((ba, distances_a), (bb, distances_b)):
             reduce_operators(b, g, min(o.operator_size, b.k), parts, o.delta, o.c)
     t["basis"] = time.perf_counter() - t0
+    lm = None
+    if o.landmarks:
+        from .landmarks import check_landmarks
+
+        lm = check_landmarks(o.landmarks, mesh_a.n_vertices, mesh_b.n_vertices)
+        da, db = _with_landmarks(mesh_a, mesh_b, da, db, lm, distances_a, distances_b)
     rep(0.1, "functional map")
-    # the sizes share 0.1-0.7 of the range, the final ZoomOut (if any) the rest
-    span = 0.6 / len(ks) if (zoomout and len(ks) > 1) else 0.9 / len(ks)
-    best, tried = None, []
+    decide = orientation == "preserving" and o.decide_orientation and len(ks) > 1
+    # the sizes share 0.1-0.6 (0.1-0.7 without the decision) of the range, the decision
+    # 0.6-0.8, the final ZoomOut (if any) the rest
+    end = 0.6 if decide else 0.7
+    span = (end - 0.1) / len(ks) if (zoomout and len(ks) > 1) else 0.9 / len(ks)
+    cands, tried = [], []
     # several sizes: each is refined to k_select only, the best one then to k_final
     k_sel = min(k_final, max(max(ks), K_SELECT)) if len(ks) > 1 else k_final
     for i, size in enumerate(ks):
         C, tgt, dist, prob = _solve_and_refine(
             ba, bb, da, db, o, size, k_sel, t,
-            report=rep.sub(0.1 + i * span, 0.1 + (i + 1) * span))
+            report=rep.sub(0.1 + i * span, 0.1 + (i + 1) * span), landmarks=lm)
+        cands.append(Candidate(f"k={size}", size, C, tgt, dist))
         if len(ks) == 1:
-            best = (0.0, C, tgt, dist, prob)
             break
-        if orientation == "none":
-            quality = -float(dist.mean())
-        else:
-            sign = 1.0 if orientation == "preserving" else -1.0
-            quality = sign * orientation_score(mesh_a, mesh_b, tgt)
-        tried.append((size, quality))
-        if best is None or quality > best[0]:
-            best = (quality, C, tgt, dist, prob)
-    _, C, tgt, dist, prob = best
+        if not decide:
+            if orientation == "none":
+                quality = -float(dist.mean())
+            else:
+                sign = 1.0 if orientation == "preserving" else -1.0
+                quality = sign * orientation_score(mesh_a, mesh_b, tgt)
+            tried.append((size, quality))
+            cands[-1].consistency = quality
+    if decide:
+        t0 = time.perf_counter()
+        best = _decide(cands, ba, bb, o, k_sel, distances_a, distances_b, lm,
+                       rep.sub(end, 0.8))
+        t["decide"] = time.perf_counter() - t0
+        tried = [(c.k, c.consistency) for c in cands]
+    else:
+        best = max(cands, key=lambda c: c.consistency) if len(cands) > 1 else cands[0]
+    C, tgt, dist = best.C, best.target, best.distance
     if zoomout and k_final > min(C.shape):
         t0 = time.perf_counter()
         C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.zoomout_step,
-                                      report=rep.sub(0.1 + len(ks) * span, 1.0))
+                                      report=rep.sub(0.8 if decide else end, 1.0),
+                                      landmarks=lm)
         t["refine"] = t.get("refine", 0.0) + time.perf_counter() - t0
     rep(1.0, "done")
     if info is not None:
-        info.update(timings=t, C=C, terms=prob.terms, candidates=tried, operator=operator)
+        decision = {"chosen": best.name, "consistency": orientation_consistency(mesh_a, mesh_b,
+                                                                                 tgt),
+                    "candidates": [c.summary() for c in cands]} if decide else {}
+        info.update(timings=t, C=C, terms=prob.terms, candidates=tried, operator=operator,
+                    orientation=decision)
     return tgt, dist

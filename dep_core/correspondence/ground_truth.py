@@ -152,6 +152,39 @@ def correspondence_lookup(src_idx: np.ndarray, tgt_idx: np.ndarray, n: int) -> n
     return out
 
 
+def symmetric_truth_path(path_b: str | None) -> str | None:
+    """The left-right symmetric ground truth beside B's ``.vts`` file (``X.vts`` ->
+    ``X.sym.vts``, the BCICP datasets' convention), if it exists; else None.
+
+    Examples
+    --------
+    >>> symmetric_truth_path(None) is None, symmetric_truth_path("/nonexistent/x.vts") is None
+    (True, True)
+    """
+    if not path_b or not str(path_b).endswith(".vts") or str(path_b).endswith(".sym.vts"):
+        return None
+    sym = str(path_b)[:-4] + ".sym.vts"
+    return sym if os.path.isfile(sym) else None
+
+
+#: A map counts as flipped (left sent to right) when its mean plain error exceeds this (units
+#: of sqrt(area), docs/SPEC.md §8.6) and accepting the symmetric ground truth at least halves it.
+FLIP_PLAIN = 0.09
+
+
+def is_map_flipped(mean_plain: float, mean_sym: float | None) -> bool | None:
+    """Whether a pair's map is a left-right flip (None: no symmetric ground truth to tell).
+
+    Examples
+    --------
+    >>> is_map_flipped(0.23, 0.06), is_map_flipped(0.23, 0.2), is_map_flipped(0.02, 0.02), is_map_flipped(0.2, None)
+    (True, False, False, None)
+    """
+    if mean_sym is None or not np.isfinite(mean_sym):
+        return None
+    return bool(mean_plain > FLIP_PLAIN and mean_sym <= 0.5 * mean_plain)
+
+
 def geodesic_error(mesh_b: Mesh, predicted: Sequence[int] | np.ndarray,
                    truth: Sequence[int] | np.ndarray,
                    symmetric: Sequence[int] | np.ndarray | None = None) -> np.ndarray:

@@ -52,6 +52,13 @@ class CorrespondenceOptions:
     exact, proxy :
         The descriptor path's choices (``--exact``, ``--proxy K``): a mesh "fits the exact
         path" when no proxy would be used for it.
+    landmarks : tuple of (a, b)
+        Known pairs (0-based vertex a of A goes to vertex b of B): functions to preserve and
+        hard constraints of every point map (:mod:`dep_core.correspondence.landmarks`).
+    decide_orientation : bool
+        With the 'preserving' orientation, also try each size's map with its turned-over region
+        sent through B's own symmetry, and keep the most orientation-consistent candidate
+        whose energy is competitive (:func:`dep_core.correspondence.fmaps.fmap_match`).
 
     Examples
     --------
@@ -84,6 +91,8 @@ class CorrespondenceOptions:
     jobs: int | None = None
     exact: bool = False
     proxy: int | None = None
+    landmarks: tuple[tuple[int, int], ...] = ()
+    decide_orientation: bool = True
 
     def __post_init__(self):
         ks = (self.k,) if isinstance(self.k, (int, float)) else tuple(self.k)
@@ -103,6 +112,14 @@ class CorrespondenceOptions:
             raise ParameterError(f"c must be in (0, 1), got {self.c!r}")
         if not 0.0 < float(self.delta) <= 1.0:
             raise ParameterError(f"delta must be in (0, 1], got {self.delta!r}")
+        try:
+            pairs = tuple((int(a), int(b)) for a, b in self.landmarks)
+        except (TypeError, ValueError):
+            raise ParameterError(f"landmarks must be pairs (a, b) of vertex indices, got "
+                                 f"{self.landmarks!r}") from None
+        if any(a < 0 or b < 0 for a, b in pairs):
+            raise ParameterError(f"landmark vertex indices are 0-based, got {self.landmarks!r}")
+        object.__setattr__(self, "landmarks", pairs)
         if self.exact and self.proxy:
             raise ParameterError("exact and proxy exclude each other")
 
@@ -149,4 +166,5 @@ class CorrespondenceOptions:
         """The options as plain JSON values (provenance)."""
         d = asdict(self)
         d["k"] = list(self.k)
+        d["landmarks"] = [list(p) for p in self.landmarks]
         return d

@@ -48,9 +48,14 @@ class Correspondence:
         The final functional map C.
     options : CorrespondenceOptions
     timings : dict
-        Seconds per stage (bases, operators, assemble, solve, refine).
+        Seconds per stage (bases, operators, assemble, solve, refine, decide).
     seconds : float
         The whole computation's wall time.
+    orientation : dict
+        The orientation decision (:func:`dep_core.correspondence.fmaps.fmap_match`): the
+        candidate that won (``chosen``), the final map's ``consistency`` (area share of A's
+        triangles whose image keeps its orientation) and every ``candidates`` entry's name,
+        size, consistency and distortion.
     """
 
     target: np.ndarray
@@ -60,21 +65,28 @@ class Correspondence:
     options: CorrespondenceOptions
     timings: dict = field(default_factory=dict)
     seconds: float = 0.0
+    orientation: dict = field(default_factory=dict)
 
-    def errors(self, mesh_b: Mesh, truth: np.ndarray) -> np.ndarray:
+    def errors(self, mesh_b: Mesh, truth: np.ndarray,
+               symmetric: np.ndarray | None = None) -> np.ndarray:
         """Geodesic error on B of every match, per vertex of A (NaN where ``truth`` < 0).
 
         ``truth`` is A's ground-truth lookup into B (-1: no ground truth), as
-        :func:`dep_core.correspondence_lookup` makes it; errors are in units of sqrt(area of B)
-        (docs/SPEC.md §8).
+        :func:`dep_core.correspondence_lookup` makes it; ``symmetric`` the same for the
+        left-right symmetric ground truth, if any (the error is then the smaller of the two);
+        errors are in units of sqrt(area of B) (docs/SPEC.md §8).
         """
         from .ground_truth import geodesic_error
 
         truth = np.asarray(truth, dtype=np.int64)
         err = np.full(self.target.shape[0], np.nan)
         have = np.flatnonzero(truth >= 0)
+        if symmetric is not None:
+            symmetric = np.asarray(symmetric, dtype=np.int64)
+            have = have[symmetric[have] >= 0]
         if have.size:
-            err[have] = geodesic_error(mesh_b, self.target[have], truth[have])
+            err[have] = geodesic_error(mesh_b, self.target[have], truth[have],
+                                       None if symmetric is None else symmetric[have])
         return err
 
 
@@ -166,5 +178,5 @@ def compute_correspondence(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
     timings.update(info.get("timings", {}))
     return Correspondence(np.asarray(target, dtype=np.int64),
                           np.asarray(distance, dtype=np.float64), concrete.operator, info["C"],
-                          options,
-                          timings, time.perf_counter() - t0)
+                          options, timings, time.perf_counter() - t0,
+                          info.get("orientation", {}))

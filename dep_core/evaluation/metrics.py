@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..correspondence.ground_truth import FLIP_PLAIN, is_map_flipped  # noqa: F401 (used here too)
 from .protocol import (
     GLOBAL_NEGATIVES,
     N_NEGATIVES,
@@ -171,24 +172,6 @@ def error_curve(errors: np.ndarray, taus: np.ndarray = TAUS) -> np.ndarray:
     return np.searchsorted(e, taus, side="right") / e.size
 
 
-#: A map counts as flipped (left sent to right) when its mean plain error exceeds this (units
-#: of sqrt(area), docs/SPEC.md §8.6) and accepting the symmetric ground truth at least halves it.
-FLIP_PLAIN = 0.09
-
-
-def is_flipped(mean_plain: float, mean_sym: float | None) -> bool | None:
-    """Whether a pair's map is a left-right flip (None: no symmetric ground truth to tell).
-
-    Examples
-    --------
-    >>> is_flipped(0.23, 0.06), is_flipped(0.23, 0.2), is_flipped(0.02, 0.02), is_flipped(0.2, None)
-    (True, False, False, None)
-    """
-    if mean_sym is None or not np.isfinite(mean_sym):
-        return None
-    return bool(mean_plain > FLIP_PLAIN and mean_sym <= 0.5 * mean_plain)
-
-
 def finite_mean(values: np.ndarray) -> float:
     """The mean of the finite entries.
 
@@ -281,7 +264,7 @@ class MapStats:
                 "curve_sym": (self.counts_sym / max(self.points, 1)).tolist()
                 if self.has_sym else None,
                 "unreached": self.unreached,
-                "flipped": sum(bool(is_flipped(p[1], p[2])) for p in self.pairs)
+                "flipped": sum(bool(is_map_flipped(p[1], p[2])) for p in self.pairs)
                 if self.has_sym else None,
                 "seconds_median": float(np.median([p[3] for p in self.pairs])),
                 "per_pair": self.pairs}
