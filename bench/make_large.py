@@ -2,6 +2,12 @@
 
     python bench/make_large.py OUT.ply [--level 7] [--bumps 0.08]
     python bench/make_large.py OUT.ply --torus [125x100]    # 12,500 vertices (issue 11)
+    python bench/make_large.py OUT.ply --split MESH [2500]  # MESH + 2500 vertices (issue 19)
+
+``--split``: N evenly spaced triangles of MESH (by index, not by geometry) split at their
+centroid (1 to 3), so two meshes of a class with one connectivity (TOSCA_simplified_10k's cat0,
+cat1: 10,008 vertices) become two of 12,508 with one connectivity again, their identity ground
+truth kept.
 
 Level 7 has 10 * 4**7 + 2 = 163,842 vertices and 327,680 triangles: a stand-in for a
 scan (paper Section 7.3). The bumps (a sum of a few low-frequency spherical waves, fixed seed)
@@ -67,6 +73,26 @@ def bumpy_torus(nu: int = 125, nv: int = 100, bumps: float = 0.06, seed: int = 0
     return V, F.astype(np.int64)
 
 
+def split_triangles(V: np.ndarray, F: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` evenly spaced triangles (by index) split at their centroid: ``n`` new vertices
+    after the old ones (the same geometry, the old vertices in their order; meshes with one
+    connectivity keep one connectivity).
+
+    Examples
+    --------
+    >>> V, F = split_triangles(np.eye(3), np.array([[0, 1, 2]]), 1)
+    >>> len(V), len(F), V[3].round(3).tolist()
+    (4, 3, [0.333, 0.333, 0.333])
+    """
+    big = np.unique(np.linspace(0, len(F) - 1, min(n, len(F))).round().astype(np.int64))
+    c = len(V) + np.arange(len(big))
+    a, b, d = F[big, 0], F[big, 1], F[big, 2]
+    keep = np.setdiff1d(np.arange(len(F)), big)
+    new = np.concatenate([F[keep], np.stack([a, b, c], 1), np.stack([b, d, c], 1),
+                          np.stack([d, a, c], 1)])
+    return np.vstack([V, V[F[big]].mean(axis=1)]), new
+
+
 def write_ply(path: Path, V: np.ndarray, F: np.ndarray) -> None:
     """Binary little-endian PLY: float64 x, y, z; uchar-count int32 vertex_indices."""
     header = ("ply\nformat binary_little_endian 1.0\n"
@@ -89,8 +115,17 @@ def main(argv=None) -> int:
     ap.add_argument("--bumps", type=float, default=0.08)
     ap.add_argument("--torus", nargs="?", const="125x100", default=None, metavar="NUxNV",
                     help="a bumpy torus of NU x NV vertices instead (default 125x100)")
+    ap.add_argument("--split", nargs="+", default=None, metavar=("MESH", "N"),
+                    help="MESH with its N largest triangles split at their centroid "
+                    "(default N = 2500)")
     args = ap.parse_args(argv)
-    if args.torus:
+    if args.split:
+        from dep_core.io.meshes import load_mesh
+
+        mesh = load_mesh(args.split[0])
+        V, F = split_triangles(mesh.vertices, mesh.faces,
+                             int(args.split[1]) if len(args.split) > 1 else 2500)
+    elif args.torus:
         nu, nv = (int(t) for t in args.torus.lower().split("x"))
         V, F = bumpy_torus(nu, nv)
     else:

@@ -84,7 +84,8 @@ def test_fmap_match_reports_its_decision(bilateral):
     dec = info["orientation"]
     assert (tgt == truth).mean() > 0.99 and dec["consistency"] > 0.99
     names = [c["name"] for c in dec["candidates"]]
-    assert dec["chosen"] in names and "k=15 repaired x1" in names and len(names) == 6
+    # an exact copy: the repairs move nothing, so no repaired candidate is added
+    assert dec["chosen"] in names and names == ["k=15", "k=20"]
     off = {}
     fmaps.fmap_match(mesh, mesh_b, shape[3], desc_b,
                      O(operator="lbo", k=(15, 20), k_final=40, decide_orientation=False), info=off)

@@ -33,6 +33,8 @@ SWITCH_MARGIN = 0.02
 RELIABLE_SHARE = 0.5
 #: Repair rounds per candidate (each followed by ZoomOut).
 REPAIR_ROUNDS = 2
+#: A repair that moves less than this share of A's vertices is not pursued.
+MIN_MOVED = 0.01
 #: ZoomOut after a repair runs its intermediate steps on this many vertices of A.
 REPAIR_SUBSAMPLE = 2000
 #: A candidate is competitive when its distortion is at most (1 + this) times the lowest.

@@ -536,16 +536,20 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
             tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
             pin(tgt, landmarks)
         return C, tgt, dist
+    from threadpoolctl import threadpool_limits
+
     S = np.sort(np.random.default_rng(seed).choice(n_a, int(subsample), replace=False))
     phi_a, phi_b = basis_a.evecs, basis_b.evecs
     tgt_s, _ = nearest_neighbours(phi_a[S, :ka], phi_b[:, :kb] @ C)
     k = min(ka, kb)
-    while k < k_final:
-        step_done(k)
-        k = min(k + step, k_final)
-        C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]  # (k_B, k_A)
-        tgt_s, _ = nearest_neighbours(phi_a[S, :k], phi_b[:, :k] @ C)
-    C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]
+    # small least-squares problems: one BLAS thread (threads only contend on a shared machine)
+    with threadpool_limits(limits=1, user_api="blas"):
+        while k < k_final:
+            step_done(k)
+            k = min(k + step, k_final)
+            C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]  # (k_B, k_A)
+            tgt_s, _ = nearest_neighbours(phi_a[S, :k], phi_b[:, :k] @ C)
+        C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]
     tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
     return C, pin(tgt, landmarks), dist
 
@@ -648,6 +652,8 @@ def _decide(cands, ba, bb, o, k_sel, distances_a, distances_b, lm, report):
             report((i * cd.REPAIR_ROUNDS + r) / (len(sizes) * cd.REPAIR_ROUNDS),
                    f"orientation: repairing k = {c.k}")
             moved = cd.repair(anch, mesh_b, cur.target, distances_b, lm)
+            if np.mean(moved != cur.target) < cd.MIN_MOVED:   # nothing to repair
+                break
             C, tgt, dist = zoomout_refine(fmap_from_p2p(moved, ba, bb, c.k, c.k), ba, bb, k_sel,
                                           o.zoomout_step, subsample=cd.REPAIR_SUBSAMPLE,
                                           landmarks=lm)

@@ -3,28 +3,20 @@
 Intrinsic descriptors (DEP, HKS, WKS) cannot tell a shape from its mirror image, so a map between
 two near-symmetric bodies may send A's left arm to B's right one. Such a flip reverses
 orientation: a triangle of A carried through the map turns its normal inside out on B. This
-module measures that, per triangle and per vertex, and undoes a flipped region through B's own
-left-right symmetry (a self-map of B, :func:`dep_core.correspondence.fmaps.symmetry_map`):
+module measures that:
 
 * :func:`face_orientation`: per triangle of A, +1 when its image keeps the sign of
   ``(e1 × e2) · n`` against B's normals there, −1 when it turns over, 0 when it collapses;
 * :func:`orientation_consistency`: the area-weighted share of A's triangles that keep it, in
-  [0, 1] (about 1 for a good map, about 0 for its mirror image, in between for a mirrored limb);
-* :func:`flipped_vertices`: the region of A whose image is turned over, the per-vertex signs
-  smoothed on A's spectral basis (a mirrored limb is a large, smooth region; noise is not);
-* :func:`unflip`: the map with that region sent through B's symmetry.
+  [0, 1] (about 1 for a good map, about 0 for its mirror image, in between for a mirrored limb).
 
-:func:`dep_core.correspondence.fmaps.fmap_match` uses them to decide among candidate maps.
+:mod:`dep_core.correspondence.candidates` uses it to decide among candidate maps.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ..core.mesh import Mesh
-
-#: The per-vertex orientation sign is smoothed on this many of A's eigenfunctions before the
-#: flipped region is read from it (a limb, not a triangle).
-SMOOTH_K = 20
 
 
 def vertex_normals(mesh: Mesh) -> np.ndarray:
@@ -82,44 +74,3 @@ def orientation_consistency(mesh_a: Mesh, mesh_b: Mesh, target_idx: np.ndarray) 
     w = mesh_a.face_areas * (s != 0)
     total = w.sum()
     return float((w * (s > 0)).sum() / total) if total > 0 else 0.5
-
-
-def vertex_orientation(mesh_a: Mesh, face_sign: np.ndarray) -> np.ndarray:
-    """Per vertex of A, the area-weighted mean of its triangles' signs, in [−1, 1]."""
-    F = mesh_a.faces
-    w = mesh_a.face_areas
-    num = np.zeros(mesh_a.n_vertices)
-    den = np.zeros(mesh_a.n_vertices)
-    for i in range(3):
-        np.add.at(num, F[:, i], w * face_sign)
-        np.add.at(den, F[:, i], w)
-    return num / np.where(den > 0, den, 1.0)
-
-
-def flipped_vertices(basis_a, mesh_b: Mesh, target_idx: np.ndarray,
-                     k_smooth: int = SMOOTH_K) -> np.ndarray:
-    """The vertices of A in a region whose image on B is turned over (bool, (N_A,)).
-
-    The per-vertex signs (:func:`vertex_orientation`) are projected on A's first ``k_smooth``
-    eigenfunctions (``basis_a``, a :class:`~dep_core.correspondence.fmaps.Basis`) and read
-    back: a mirrored limb stays negative, isolated folds of a good map are averaged away.
-    """
-    mesh_a = basis_a.mesh
-    s = vertex_orientation(mesh_a, face_orientation(mesh_a, mesh_b, target_idx))
-    k = min(k_smooth, basis_a.k)
-    smooth = basis_a.evecs[:, :k] @ basis_a.project(s, k)
-    return smooth < 0
-
-
-def unflip(target_idx: np.ndarray, region: np.ndarray, symmetry_b: np.ndarray) -> np.ndarray:
-    """The map with the vertices of ``region`` sent on through B's symmetry ``symmetry_b``
-    (a self-map of B that swaps its left and right).
-
-    Examples
-    --------
-    >>> unflip(np.array([0, 1, 2]), np.array([False, True, True]), np.array([2, 1, 0]))
-    array([0, 1, 0])
-    """
-    out = np.array(target_idx, copy=True)
-    out[region] = np.asarray(symmetry_b)[out[region]]
-    return out
