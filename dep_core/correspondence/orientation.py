@@ -42,7 +42,7 @@ def face_orientation(mesh_a: Mesh, mesh_b: Mesh, target_idx: np.ndarray,
     --------
     >>> import numpy as np, dep_core
     >>> m = dep_core.mesh_from_arrays(*dep_core.icosphere(1))
-    >>> face_orientation(m, m, np.arange(m.n_vertices)).min()
+    >>> float(face_orientation(m, m, np.arange(m.n_vertices)).min())
     1.0
     """
     t = np.asarray(target_idx)[mesh_a.faces]
