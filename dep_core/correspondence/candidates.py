@@ -135,3 +135,40 @@ def choose(cands: list[Candidate]) -> Candidate:
     low = min(c.distortion for c in cands)
     ok = [c for c in cands if c.distortion <= (1.0 + COMPETITIVE) * low]
     return max(ok, key=lambda c: c.consistency)
+
+
+def decide(cands: list[Candidate], ba, bb, o, k_sel: int, distances_a=None, distances_b=None,
+           lm: np.ndarray | None = None, report=None) -> Candidate:
+    """The orientation decision of :func:`dep_core.correspondence.fmaps.fmap_match`: measure
+    every size's map (``cands``, refined to ``k_sel``), add its repaired versions (``cands``
+    grows), choose; returns the winner. ``o``: the options (ZoomOut step); ``lm``: landmarks;
+    ``report``: a :class:`dep_core.core.progress.Reporter`."""
+    from .fmaps import fmap_from_p2p, zoomout_refine
+    from .orientation import orientation_consistency
+
+    report = report or (lambda *_: None)
+    mesh_a, mesh_b = ba.mesh, bb.mesh
+    anch = anchors(mesh_a, distances=distances_a)
+
+    def measure(c):
+        c.consistency = orientation_consistency(mesh_a, mesh_b, c.target)
+        c.distortion = float(distortion(anch, mesh_b, c.target, distances_b)[0].mean())
+        return c
+
+    sizes = list(cands)
+    for i, c in enumerate(sizes):
+        measure(c)
+        cur = c
+        for r in range(REPAIR_ROUNDS):
+            report((i * REPAIR_ROUNDS + r) / (len(sizes) * REPAIR_ROUNDS),
+                   f"orientation: repairing k = {c.k}")
+            moved = repair(anch, mesh_b, cur.target, distances_b, lm)
+            if np.mean(moved != cur.target) < MIN_MOVED:   # nothing to repair
+                break
+            C, tgt, dist = zoomout_refine(fmap_from_p2p(moved, ba, bb, c.k, c.k), ba, bb, k_sel,
+                                          o.zoomout_step, subsample=REPAIR_SUBSAMPLE,
+                                          landmarks=lm)
+            cur = measure(Candidate(f"k={c.k} repaired x{r + 1}", c.k, C, tgt, dist))
+            cands.append(cur)
+    report(1.0, "orientation: decided")
+    return choose(cands)

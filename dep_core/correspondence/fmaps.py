@@ -31,9 +31,10 @@ alternate them at growing k.
 Map size and flips: intrinsic terms leave a near-symmetric body's left-right flip almost as
 cheap as the truth, and the orientation term alone does not always win (on FAUST inter pairs a
 limb sometimes comes out mirrored). :func:`fmap_match` therefore solves the map at a few sizes
-(30, 40, 50 by default), refines each by ZoomOut, and keeps the one whose point map best keeps
-the orientation of A's triangles (:func:`orientation_score`): measured on FAUST_5k_BCICP, this
-choice removes most partial flips (docs/results/fmaps/README.md).
+(30, 40, 50 by default), refines each by ZoomOut, and decides the orientation
+(:mod:`dep_core.correspondence.candidates`): every candidate's orientation consistency and
+distortion are measured, each is repaired, and the most orientation-consistent candidate with a
+competitive distortion wins (docs/SPEC.md §5.4).
 
 Descriptors enter as functions: each column is z-scored with statistics pooled over both
 shapes (the same affine map on both, so ``d_B = d_A ∘ T`` still holds), which puts the
@@ -631,38 +632,6 @@ def _solve_and_refine(ba, bb, da, db, options: CorrespondenceOptions, k: int, k_
     return C, tgt, dist, prob
 
 
-def _decide(cands, ba, bb, o, k_sel, distances_a, distances_b, lm, report):
-    """The orientation decision (:mod:`dep_core.correspondence.candidates`): measure every
-    size's map, add its repaired versions, choose; returns the winner (``cands`` grows)."""
-    from . import candidates as cd
-
-    mesh_a, mesh_b = ba.mesh, bb.mesh
-    anch = cd.anchors(mesh_a, distances=distances_a)
-
-    def measure(c):
-        c.consistency = orientation_consistency(mesh_a, mesh_b, c.target)
-        c.distortion = float(cd.distortion(anch, mesh_b, c.target, distances_b)[0].mean())
-        return c
-
-    sizes = list(cands)
-    for i, c in enumerate(sizes):
-        measure(c)
-        cur = c
-        for r in range(cd.REPAIR_ROUNDS):
-            report((i * cd.REPAIR_ROUNDS + r) / (len(sizes) * cd.REPAIR_ROUNDS),
-                   f"orientation: repairing k = {c.k}")
-            moved = cd.repair(anch, mesh_b, cur.target, distances_b, lm)
-            if np.mean(moved != cur.target) < cd.MIN_MOVED:   # nothing to repair
-                break
-            C, tgt, dist = zoomout_refine(fmap_from_p2p(moved, ba, bb, c.k, c.k), ba, bb, k_sel,
-                                          o.zoomout_step, subsample=cd.REPAIR_SUBSAMPLE,
-                                          landmarks=lm)
-            cur = measure(cd.Candidate(f"k={c.k} repaired x{r + 1}", c.k, C, tgt, dist))
-            cands.append(cur)
-    report(1.0, "orientation: decided")
-    return cd.choose(cands)
-
-
 def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
                options: CorrespondenceOptions = _DEFAULTS, *,
                distances_a: np.ndarray | None = None,
@@ -779,8 +748,10 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
             cands[-1].consistency = quality
     if decide:
         t0 = time.perf_counter()
-        best = _decide(cands, ba, bb, o, k_sel, distances_a, distances_b, lm,
-                       rep.sub(end, 0.8))
+        from .candidates import decide as decide_orientation
+
+        best = decide_orientation(cands, ba, bb, o, k_sel, distances_a, distances_b, lm,
+                                  rep.sub(end, 0.8))
         t["decide"] = time.perf_counter() - t0
         tried = [(c.k, c.consistency) for c in cands]
     else:
