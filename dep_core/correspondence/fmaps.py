@@ -31,9 +31,10 @@ alternate them at growing k.
 Map size and flips: intrinsic terms leave a near-symmetric body's left-right flip almost as
 cheap as the truth, and the orientation term alone does not always win (on FAUST inter pairs a
 limb sometimes comes out mirrored). :func:`fmap_match` therefore solves the map at a few sizes
-(30, 40, 50 by default), refines each by ZoomOut, and keeps the one whose point map best keeps
-the orientation of A's triangles (:func:`orientation_score`): measured on FAUST_5k_BCICP, this
-choice removes most partial flips (docs/results/fmaps/README.md).
+(30, 40, 50 by default), refines each by ZoomOut, and decides the orientation
+(:mod:`dep_core.correspondence.candidates`): every candidate's orientation consistency and
+distortion are measured, each is repaired, and the most orientation-consistent candidate with a
+competitive distortion wins (docs/SPEC.md §5.4).
 
 Descriptors enter as functions: each column is z-scored with statistics pooled over both
 shapes (the same affine map on both, so ``d_B = d_A ∘ T`` still holds), which puts the
@@ -55,12 +56,17 @@ from ..core.errors import ParameterError
 from ..core.matching import nearest_neighbours, normalize_descriptors
 from ..core.mesh import Mesh
 from ..core.progress import Reporter
-from .options import DEFAULT_OPERATOR, OPERATORS, ORIENTATIONS, CorrespondenceOptions
+from .candidates import Candidate
+from .landmarks import pin
+from .options import CorrespondenceOptions
+from .orientation import orientation_consistency, vertex_normals  # noqa: F401 (public here)
 
 #: The default options (the pipeline's defaults: docs/results/fmaps).
 _DEFAULTS = CorrespondenceOptions()
 #: With several map sizes, each is refined by ZoomOut up to this size before one is chosen.
 K_SELECT = 60
+#: The Laplacian commutativity mask (:func:`lbo_mask`): Ren et al. 2019's resolvent form.
+LBO_MASK = "resolvent"
 
 
 # ------------------------------------------------------------------------------------------------
@@ -69,7 +75,7 @@ K_SELECT = 60
 
 @dataclass
 class Basis:
-    """A unit-area Laplace–Beltrami basis of one mesh.
+    """A unit-area Laplace–Beltrami basis of one mesh, with the operators reduced onto it.
 
     Attributes
     ----------
@@ -78,6 +84,11 @@ class Basis:
     evecs : (N, k) M-orthonormal eigenfunctions
     mass : (N,) barycentric areas scaled to total 1
     scale : float, sqrt of the mesh's area (lengths are divided by it)
+    operators : dict
+        The explicit operator cache: ``(part, delta, c) -> (k_ops, k_ops)`` reductions of the
+        'dep' / 'dis' operators, written by :func:`reduce_operators` (:meth:`keep_operator`) and
+        read by every functional map on this basis; a reduction of size k serves every map size
+        up to k (its top-left block).
     """
 
     mesh: Mesh
@@ -85,24 +96,34 @@ class Basis:
     evecs: np.ndarray
     mass: np.ndarray
     scale: float
-    _grads: dict = field(default_factory=dict, repr=False)
+    operators: dict = field(default_factory=dict, repr=False)
+    _faces: tuple | None = field(default=None, repr=False)
 
     @property
     def k(self) -> int:
         return self.evals.size
 
+    def keep_operator(self, part: str, matrix: np.ndarray, delta: float = 1.0,
+                      c: float = 0.1) -> None:
+        """Keep the reduced operator ``part`` ('dep' with its δ and c, or 'dis')."""
+        self.operators[_operator_key(part, delta, c)] = matrix
+
     def kept_operator(self, part: str, delta: float = 1.0, c: float = 0.1
                       ) -> np.ndarray | None:
-        """The reduced 'dep' or 'dis' operator kept by :func:`reduce_operators` (or by a map
-        computed with distances), ``(k, k)``, or None."""
-        hit = self._grads.get(("op", part, float(delta), float(c)))
-        return None if hit is None else hit[0]
+        """The reduced 'dep' or 'dis' operator kept by :func:`reduce_operators`, ``(k, k)``,
+        or None."""
+        return self.operators.get(_operator_key(part, delta, c))
 
     def project(self, f: np.ndarray, k: int | None = None) -> np.ndarray:
         """Coefficients ``Φ⁺ f = Φᵀ M f`` of functions ``f`` (N,) or (N, p) on the first k."""
         k = self.k if k is None else k
         f = np.asarray(f, dtype=np.float64)
         return self.evecs[:, :k].T @ (self.mass[:, None] * f if f.ndim == 2 else self.mass * f)
+
+
+def _operator_key(part: str, delta: float, c: float) -> tuple:
+    # the distance operator has no δ or c: one key whatever they are
+    return (part, float(delta), float(c)) if part == "dep" else (part,)
 
 
 def basis(mesh: Mesh, k: int = 120) -> Basis:
@@ -165,7 +186,7 @@ def distance_operator_reduced(b: Basis, distances: np.ndarray, k: int) -> np.nda
 def _face_gradients(b: Basis) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unit-area face normals (F, 3), face areas (F,), and the per-face gradient operator as
     the three corner gradients ``∇φ_v = n × e_v / 2A`` (F, 3, 3) (corner, xyz)."""
-    if "faces" not in b._grads:
+    if b._faces is None:
         V = b.mesh.vertices / b.scale
         F = b.mesh.faces
         x0, x1, x2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
@@ -177,8 +198,8 @@ def _face_gradients(b: Basis) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         inv = np.where(good, 1.0 / np.where(good, dbl, 1.0), 0.0)
         corner = np.stack([np.cross(n, x2 - x1), np.cross(n, x0 - x2), np.cross(n, x1 - x0)],
                           axis=1) * inv[:, None, None]
-        b._grads["faces"] = (n, 0.5 * dbl, corner)
-    return b._grads["faces"]
+        b._faces = (n, 0.5 * dbl, corner)
+    return b._faces
 
 
 def gradient(b: Basis, f: np.ndarray) -> np.ndarray:
@@ -282,11 +303,12 @@ class FmapProblem:
 def reduce_operators(b: Basis, distances: np.ndarray, k: int, parts: Sequence[str] = ("dep",
                      "dis"), delta: float = 1.0, c: float = 0.1, score_op=None) -> None:
     """Reduce the 'dep' and/or 'dis' operators of one mesh to its basis (size k) and keep them
-    on ``b``, so that functional maps can use them later without the N x N distances.
+    on ``b`` (:attr:`Basis.operators`), so that functional maps use them without the N x N
+    distances.
 
     A reduction at size k serves every map size up to k (its top-left block). This is how an
     evaluation over many pairs keeps one small ``(k, k)`` matrix per shape instead of its
-    geodesic matrix.
+    geodesic matrix. ``score_op``: a prebuilt score operator of the mesh (its δ and c are used).
 
     Examples
     --------
@@ -299,118 +321,106 @@ def reduce_operators(b: Basis, distances: np.ndarray, k: int, parts: Sequence[st
     ((20, 20), (20, 20))
     """
     for part in parts:
-        _reduced(b, part, distances, k, k, delta, c, score_op if part == "dep" else None)
+        if part == "dep":
+            red = score_operator_reduced(b, distances, k, delta, c, score_op)
+        elif part == "dis":
+            red = distance_operator_reduced(b, distances, k)
+        else:
+            raise ParameterError(f"{part!r} is not a reduced operator; choose 'dep' or 'dis'")
+        b.keep_operator(part, red, delta, c)
 
 
-def basis_with_operators(mesh: Mesh, k: int = _DEFAULTS.k_final,
-                         k_ops: int = max(_DEFAULTS.k), parts: Sequence[str] = ("dep",),
-                         distances: np.ndarray | None = None, delta: float = _DEFAULTS.delta,
-                         c: float = _DEFAULTS.c, jobs: int | None = None,
-                         geodesic: str = "dijkstra", float64: bool = False,
+def basis_with_operators(mesh: Mesh, options: CorrespondenceOptions = _DEFAULTS, *,
+                         k: int | None = None, k_ops: int | None = None,
+                         parts: Sequence[str] | None = None,
+                         distances: np.ndarray | None = None,
                          progress=None, cancel=None) -> Basis:
-    """A basis of k functions with the 'dep' / 'dis' operators reduced onto it (size k_ops),
-    computing the geodesic distances if they are not given and dropping them afterwards.
+    """A basis with the 'dep' / 'dis' operators reduced onto it, computing the geodesic
+    distances if they are not given and dropping them afterwards.
 
     What :func:`fmap_match` needs for ``operator='lbo+dep'`` without keeping an N x N matrix:
-    pass the result in ``bases=`` and leave the distances out. The defaults serve
-    fmap_match's defaults (ZoomOut to 110, map sizes up to 50). ``progress(fraction, stage)``
+    pass the result in ``bases=`` and leave the distances out. The sizes and operators default
+    to what ``options`` need (:attr:`~CorrespondenceOptions.basis_size`,
+    :attr:`~CorrespondenceOptions.operator_size`, :attr:`~CorrespondenceOptions.operator_parts`);
+    δ, c and how geodesics are computed are the options'. ``progress(fraction, stage)``
     and ``cancel()`` as in :func:`dep_core.compute_descriptor` (cancelling raises
     :class:`dep_core.core.errors.Cancelled`).
     """
     from ..core.geodesics import geodesic_distances
 
+    o = options
+    k = o.basis_size if k is None else k
+    k_ops = o.operator_size if k_ops is None else k_ops
+    parts = o.operator_parts if parts is None else tuple(parts)
     rep = Reporter(progress, cancel)
-    if distances is None:
-        g = geodesic_distances(mesh, geodesic, float64=float64, jobs=jobs,
+    if distances is None and parts:
+        g = geodesic_distances(mesh, o.geodesic, float64=o.float64, jobs=o.jobs,
                                progress=rep.sub(0.0, 0.7), cancel=cancel)
     else:
         g = distances
     rep(0.7, "basis")
     b = basis(mesh, k)
     rep(0.85, "DEP operator")
-    reduce_operators(b, g, min(k_ops, k), parts, delta, c)
+    reduce_operators(b, g, min(k_ops, k), parts, o.delta, o.c)
     rep(1.0, "DEP operator")
     return b
 
 
-def _reduced(b: Basis, part: str, distances, k: int, k_ops: int, delta: float, c: float,
-             score_op=None) -> np.ndarray:
-    """The reduced 'dep' / 'dis' operator of one basis, cached on it at size k_ops (the
-    reduction at a smaller k is its top-left block, so several map sizes share one).
-
-    With ``distances=None`` a reduction kept by :func:`reduce_operators` is used."""
-    key = ("op", part, float(delta), float(c))
-    hit, source = b._grads.get(key, (None, None))    # (matrix, id of the distances it came from)
-    if distances is None:
-        if hit is None or hit.shape[0] < k:
-            raise ParameterError(
-                f"{b.mesh.name}: the {part!r} operator needs the geodesic distances of both "
-                f"meshes (distances_a, distances_b) or a reduction of size >= {k} "
-                "(fmaps.reduce_operators)")
-        return hit[:k, :k]
-    if hit is None or hit.shape[0] < k or source != id(distances):
-        size = max(k, k_ops)
-        if part == "dep":
-            hit = score_operator_reduced(b, distances, size, delta, c, score_op)
-        else:
-            hit = distance_operator_reduced(b, distances, size)
-        b._grads[key] = (hit, id(distances))
+def _kept(b: Basis, part: str, k: int, delta: float, c: float) -> np.ndarray:
+    """The kept reduction of ``part`` on ``b``, its top-left k x k block."""
+    hit = b.kept_operator(part, delta, c)
+    if hit is None or hit.shape[0] < k:
+        raise ParameterError(
+            f"{b.mesh.name}: the {part!r} operator needs the geodesic distances of both "
+            f"meshes (distances_a, distances_b) or a reduction of size >= {k} "
+            "(fmaps.reduce_operators)")
     return hit[:k, :k]
 
 
-def _operator_pairs(name: str, basis_a, basis_b, k_a, k_b, distances_a, distances_b,
-                    delta, c, score_ops=(None, None), k_ops: int = 0
-                    ) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    out = []
-    for part in name.split("+"):
-        if part in ("none", "lbo"):
-            continue
-        oa = _reduced(basis_a, part, distances_a, k_a, k_ops, delta, c, score_ops[0])
-        ob = _reduced(basis_b, part, distances_b, k_b, k_ops, delta, c, score_ops[1])
-        out.append((part, oa, ob))
-    return out
+def fmap_problem(basis_a: Basis, basis_b: Basis, desc_a: np.ndarray, desc_b: np.ndarray,
+                 options: CorrespondenceOptions, k: int | tuple[int, int] | None = None
+                 ) -> FmapProblem:
+    """Assemble the quadratic energy of C (k_B x k_A) for descriptors already normalised.
 
-
-def fmap_problem(basis_a: Basis, basis_b: Basis, desc_a: np.ndarray, desc_b: np.ndarray, *,
-                 k: int | tuple[int, int] = 30, operator: str = DEFAULT_OPERATOR,
-                 orientation: str = "preserving", distances_a=None, distances_b=None,
-                 w_descr: float = 1.0, w_dcomm: float = 1.0, w_lap: float = 0.1,
-                 w_op: float = 0.1, w_orient: float = 1.0, delta: float = 1.0,
-                 c: float = 0.1, lap: str = "resolvent", score_ops=(None, None),
-                 k_ops: int = 0) -> FmapProblem:
-    """Assemble the quadratic energy of C (k_B x k_A) for descriptors already normalised."""
-    if operator not in OPERATORS:
-        raise ParameterError(f"unknown operator {operator!r}; choose one of {OPERATORS}")
-    if orientation not in ORIENTATIONS:
-        raise ParameterError(f"unknown orientation {orientation!r}; choose one of "
-                             f"{ORIENTATIONS}")
+    ``options`` give the terms and weights (their operator must be concrete, not 'auto':
+    :meth:`CorrespondenceOptions.resolved`); the 'dep' / 'dis' operators are read from the
+    bases' kept reductions (:func:`reduce_operators`). ``k``: the map size (or (k_A, k_B)),
+    by default the options' first.
+    """
+    o = options
+    if o.operator == "auto":
+        raise ParameterError("fmap_problem needs a concrete operator; resolve 'auto' first "
+                             "(CorrespondenceOptions.resolved)")
+    k = o.k[0] if k is None else k
     ka, kb = (k, k) if np.isscalar(k) else k
     ka, kb = min(int(ka), basis_a.k), min(int(kb), basis_b.k)
     F_a, F_b = basis_a.project(desc_a, ka), basis_b.project(desc_b, kb)
     terms = {}
     H_d, lin = _normalised(*_hess_descr(F_a, F_b))
-    H = w_descr * H_d
-    lin = w_descr * lin
-    terms["descr"] = w_descr
-    if w_dcomm > 0:
-        H += w_dcomm * _normalised(_hess_comm(descriptor_operators(basis_a, desc_a, ka),
-                                              descriptor_operators(basis_b, desc_b, kb)))[0]
-        terms["dcomm"] = w_dcomm
-    if "lbo" in operator.split("+") and w_lap > 0:
-        mask = lbo_mask(basis_a.evals[:ka], basis_b.evals[:kb], lap)
-        H[np.diag_indices_from(H)] += w_lap * (mask / max(mask.mean(), 1e-300)).ravel()
-        terms["lbo"] = w_lap
-    for name, oa, ob in _operator_pairs(operator, basis_a, basis_b, ka, kb, distances_a,
-                                        distances_b, delta, c, score_ops, k_ops):
-        H += w_op * _normalised(_hess_comm(oa[None], ob[None]))[0]
-        terms[name] = w_op
-    if orientation != "none" and w_orient > 0:
+    H = o.w_descr * H_d
+    lin = o.w_descr * lin
+    terms["descr"] = o.w_descr
+    if o.w_dcomm > 0:
+        H += o.w_dcomm * _normalised(_hess_comm(descriptor_operators(basis_a, desc_a, ka),
+                                                descriptor_operators(basis_b, desc_b, kb)))[0]
+        terms["dcomm"] = o.w_dcomm
+    parts = o.operator.split("+")
+    if "lbo" in parts and o.w_lap > 0:
+        mask = lbo_mask(basis_a.evals[:ka], basis_b.evals[:kb], LBO_MASK)
+        H[np.diag_indices_from(H)] += o.w_lap * (mask / max(mask.mean(), 1e-300)).ravel()
+        terms["lbo"] = o.w_lap
+    for part in (p for p in parts if p in ("dep", "dis")):
+        oa = _kept(basis_a, part, ka, o.delta, o.c)
+        ob = _kept(basis_b, part, kb, o.delta, o.c)
+        H += o.w_op * _normalised(_hess_comm(oa[None], ob[None]))[0]
+        terms[part] = o.w_op
+    if o.orientation != "none" and o.w_orient > 0:
         wa = orientation_operators(basis_a, desc_a, ka)
         wb = orientation_operators(basis_b, desc_b, kb)
-        if orientation == "reversing":
+        if o.orientation == "reversing":
             wb = -wb
-        H += w_orient * _normalised(_hess_comm(wa, wb))[0]
-        terms["orient"] = w_orient
+        H += o.w_orient * _normalised(_hess_comm(wa, wb))[0]
+        terms["orient"] = o.w_orient
     # constants map to constants: C[:, 0] = ±e_0 (the sign of both first eigenvectors)
     first = np.zeros(kb)
     first[0] = np.sign(basis_a.evecs[:, 0].sum() * basis_b.evecs[:, 0].sum()) or 1.0
@@ -451,14 +461,15 @@ def solve_fmap(problem: FmapProblem, x0: np.ndarray | None = None,
     return x.reshape(kb, ka)
 
 
-def functional_map(basis_a: Basis, basis_b: Basis, desc_a, desc_b, **options) -> np.ndarray:
+def functional_map(basis_a: Basis, basis_b: Basis, desc_a, desc_b,
+                   options: CorrespondenceOptions, k: int | None = None) -> np.ndarray:
     """The functional map C (k_B x k_A) from descriptor and operator constraints.
 
-    Options are those of :func:`fmap_problem`; descriptors are used as given (see
+    As :func:`fmap_problem` (a concrete operator); descriptors are used as given (see
     :func:`fmap_match` for the pooled normalisation).
     """
     return solve_fmap(fmap_problem(basis_a, basis_b, np.asarray(desc_a, float),
-                                   np.asarray(desc_b, float), **options))
+                                   np.asarray(desc_b, float), options, k))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -491,7 +502,8 @@ def fmap_from_p2p(target_idx: np.ndarray, basis_a: Basis, basis_b: Basis, ka: in
 
 
 def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, step: int = 5,
-                   subsample: int | None = None, seed: int = 0, report=None
+                   subsample: int | None = None, seed: int = 0, report=None,
+                   landmarks: np.ndarray | None = None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ZoomOut (Melzi et al. 2019): p2p ↔ C at sizes growing by ``step`` up to ``k_final``.
 
@@ -500,6 +512,8 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
     :func:`fmap_to_p2p` reads); the last conversion is over every vertex.
 
     ``report``: a :class:`dep_core.core.progress.Reporter` told each step (and checked for cancel).
+    ``landmarks``: (L, 2) pairs ``a -> b`` every point map of the refinement keeps
+    (:func:`dep_core.correspondence.landmarks.pin`).
 
     Returns ``(C, target_idx, distance)`` at the final size.
     """
@@ -514,71 +528,59 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
 
     if subsample is None or subsample >= n_a:
         tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+        pin(tgt, landmarks)
         k = min(ka, kb)
         while k < k_final:
             step_done(k)
             k = min(k + step, k_final)
             C = fmap_from_p2p(tgt, basis_a, basis_b, k, k)
             tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+            pin(tgt, landmarks)
         return C, tgt, dist
+    from threadpoolctl import threadpool_limits
+
     S = np.sort(np.random.default_rng(seed).choice(n_a, int(subsample), replace=False))
     phi_a, phi_b = basis_a.evecs, basis_b.evecs
     tgt_s, _ = nearest_neighbours(phi_a[S, :ka], phi_b[:, :kb] @ C)
     k = min(ka, kb)
-    while k < k_final:
-        step_done(k)
-        k = min(k + step, k_final)
-        C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]  # (k_B, k_A)
-        tgt_s, _ = nearest_neighbours(phi_a[S, :k], phi_b[:, :k] @ C)
-    C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]
+    # small least-squares problems: one BLAS thread (threads only contend on a shared machine)
+    with threadpool_limits(limits=1, user_api="blas"):
+        while k < k_final:
+            step_done(k)
+            k = min(k + step, k_final)
+            C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]  # (k_B, k_A)
+            tgt_s, _ = nearest_neighbours(phi_a[S, :k], phi_b[:, :k] @ C)
+        C = np.linalg.lstsq(phi_b[tgt_s, :k], phi_a[S, :k], rcond=None)[0]
     tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
-    return C, tgt, dist
+    return C, pin(tgt, landmarks), dist
 
 
-def icp_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, iters: int = 10
+def icp_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, iters: int = 10,
+               landmarks: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Spectral ICP (Ovsjanikov et al. 2012) at fixed size: p2p, then the nearest orthogonal
-    C (Procrustes through an SVD) of ``fmap_from_p2p``; returns ``(C, target_idx, distance)``."""
+    C (Procrustes through an SVD) of ``fmap_from_p2p``; returns ``(C, target_idx, distance)``.
+    ``landmarks`` as in :func:`zoomout_refine`."""
     kb, ka = C.shape
     tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+    pin(tgt, landmarks)
     for _ in range(iters):
         u, _, vt = np.linalg.svd(fmap_from_p2p(tgt, basis_a, basis_b, ka, kb),
                                  full_matrices=False)
         C = u @ vt
         new, dist = fmap_to_p2p(C, basis_a, basis_b)
+        pin(new, landmarks)
         if np.array_equal(new, tgt):
             break
         tgt = new
     return C, tgt, dist
 
 
-def vertex_normals(mesh: Mesh) -> np.ndarray:
-    """Area-weighted vertex normals (N, 3), unit length (0 for a vertex in no face)."""
-    V, F = mesh.vertices, mesh.faces
-    cr = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    n = np.zeros_like(V)
-    for i in range(3):
-        np.add.at(n, F[:, i], cr)
-    norm = np.linalg.norm(n, axis=1)
-    return n / np.where(norm > 0, norm, 1.0)[:, None]
-
-
 def orientation_score(mesh_a: Mesh, mesh_b: Mesh, target_idx: np.ndarray) -> float:
-    """How orientation-preserving a point map A → B is, in [−1, 1].
-
-    Each triangle of A is carried to B through the map; the sign of the carried triangle's
-    normal against B's vertex normals there says whether it kept its orientation. The result
-    is the area-weighted mean sign over the triangles that stay non-degenerate: about +1 for a
-    good orientation-preserving map, about −1 for its left-right flip.
-    """
-    t = np.asarray(target_idx)[mesh_a.faces]
-    P = mesh_b.vertices[t]
-    cr = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0])
-    nb = vertex_normals(mesh_b)
-    side = np.einsum("fd,fd->f", cr, nb[t].sum(axis=1))
-    w = mesh_a.face_areas * (np.linalg.norm(cr, axis=1) > 0)
-    total = w.sum()
-    return float((np.sign(side) * w).sum() / total) if total > 0 else 0.0
+    """How orientation-preserving a point map A → B is, in [−1, 1]: ``2 c − 1`` for the
+    :func:`~dep_core.correspondence.orientation.orientation_consistency` c (about +1 for a
+    good orientation-preserving map, about −1 for its left-right flip)."""
+    return 2.0 * orientation_consistency(mesh_a, mesh_b, target_idx) - 1.0
 
 
 # ------------------------------------------------------------------------------------------------
@@ -594,23 +596,38 @@ def _prepare_descriptors(desc_a, desc_b, max_descriptors: int):
     return a[:, keep], b[:, keep]
 
 
-def _solve_and_refine(ba, bb, da, db, t, *, k, icp, zoomout, k_final, zoomout_step, report,
-                      **options):
+def _with_landmarks(mesh_a: Mesh, mesh_b: Mesh, da, db, landmarks, distances_a, distances_b):
+    """The descriptors with the landmarks' functions appended (pooled z-scores, scaled by
+    :data:`dep_core.correspondence.landmarks.WEIGHT`), after the column selection."""
+    from .landmarks import WEIGHT, landmark_functions
+
+    fa = landmark_functions(mesh_a, landmarks[:, 0], distances_a)
+    fb = landmark_functions(mesh_b, landmarks[:, 1], distances_b)
+    fa, fb = normalize_descriptors(fa, fb, "zscore")
+    return np.hstack([da, WEIGHT * fa]), np.hstack([db, WEIGHT * fb])
+
+
+def _solve_and_refine(ba, bb, da, db, options: CorrespondenceOptions, k: int, k_final: int,
+                      t: dict, report, landmarks: np.ndarray | None = None):
+    """One candidate: the map of size k, then spectral ICP and/or ZoomOut to k_final (every
+    point map keeping the landmarks)."""
+    o = options
     t0 = time.perf_counter()
-    prob = fmap_problem(ba, bb, da, db, k=k, **options)
+    prob = fmap_problem(ba, bb, da, db, o, k)
     t["assemble"] = t.get("assemble", 0.0) + time.perf_counter() - t0
     t0 = time.perf_counter()
     C = solve_fmap(prob)
     t["solve"] = t.get("solve", 0.0) + time.perf_counter() - t0
     t0 = time.perf_counter()
-    if icp:
-        C, tgt, dist = icp_refine(C, ba, bb)
+    if o.icp:
+        C, tgt, dist = icp_refine(C, ba, bb, landmarks=landmarks)
     report(0.2, f"functional map k = {k}")
-    if zoomout and k_final > min(C.shape):
-        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, zoomout_step,
-                                      report=report.sub(0.2, 1.0))
-    elif not icp:
+    if o.zoomout and k_final > min(C.shape):
+        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.zoomout_step,
+                                      report=report.sub(0.2, 1.0), landmarks=landmarks)
+    elif not o.icp:
         tgt, dist = fmap_to_p2p(C, ba, bb)
+        pin(tgt, landmarks)
     t["refine"] = t.get("refine", 0.0) + time.perf_counter() - t0
     return C, tgt, dist, prob
 
@@ -684,50 +701,73 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
     da, db = _prepare_descriptors(desc_a, desc_b, o.max_descriptors)
     ks = list(o.k)
     k_final, zoomout, orientation = o.k_final, o.zoomout, o.orientation
-    kk = max(max(ks), k_final if zoomout else 0)
     rep = Reporter(progress, cancel)
     if bases is None:
         rep(0.0, "bases")
-        bases = (basis(mesh_a, kk), basis(mesh_b, kk))
+        bases = (basis(mesh_a, o.basis_size), basis(mesh_b, o.basis_size))
     ba, bb = bases
+    given = distances_a is not None and distances_b is not None
+    # 'auto': what the inputs allow (the memory policy is the pipeline's, which passes it resolved)
+    o = o.resolved(given or all(b.kept_operator("dep", o.delta, o.c) is not None
+                                for b in bases))
     operator = o.operator
-    if operator == "auto":  # what the inputs allow (the memory policy is the pipeline's)
-        have = (distances_a is not None and distances_b is not None) or all(
-            b.kept_operator("dep", o.delta, o.c) is not None for b in bases)
-        operator = DEFAULT_OPERATOR if have else "lbo"
+    parts = [p for p in operator.split("+") if p in ("dep", "dis")]
+    if given and parts:   # the operators from these distances, kept on the bases
+        for b, g in ((ba, distances_a), (bb, distances_b)):
+            reduce_operators(b, g, min(o.operator_size, b.k), parts, o.delta, o.c)
     t["basis"] = time.perf_counter() - t0
+    lm = None
+    if o.landmarks:
+        from .landmarks import check_landmarks
+
+        lm = check_landmarks(o.landmarks, mesh_a.n_vertices, mesh_b.n_vertices)
+        da, db = _with_landmarks(mesh_a, mesh_b, da, db, lm, distances_a, distances_b)
     rep(0.1, "functional map")
-    # the sizes share 0.1-0.7 of the range, the final ZoomOut (if any) the rest
-    span = 0.6 / len(ks) if (zoomout and len(ks) > 1) else 0.9 / len(ks)
-    best, tried = None, []
+    decide = orientation == "preserving" and o.decide_orientation and len(ks) > 1
+    # the sizes share 0.1-0.6 (0.1-0.7 without the decision) of the range, the decision
+    # 0.6-0.8, the final ZoomOut (if any) the rest
+    end = 0.6 if decide else 0.7
+    span = (end - 0.1) / len(ks) if (zoomout and len(ks) > 1) else 0.9 / len(ks)
+    cands, tried = [], []
     # several sizes: each is refined to k_select only, the best one then to k_final
     k_sel = min(k_final, max(max(ks), K_SELECT)) if len(ks) > 1 else k_final
     for i, size in enumerate(ks):
         C, tgt, dist, prob = _solve_and_refine(
-            ba, bb, da, db, t, k=size, operator=operator, orientation=orientation,
-            distances_a=distances_a, distances_b=distances_b, w_descr=o.w_descr,
-            w_dcomm=o.w_dcomm, w_lap=o.w_lap, w_op=o.w_op, w_orient=o.w_orient,
-            delta=o.delta, c=o.c, icp=o.icp, zoomout=zoomout, k_final=k_sel,
-            zoomout_step=o.zoomout_step,
-            k_ops=max(ks), report=rep.sub(0.1 + i * span, 0.1 + (i + 1) * span))
+            ba, bb, da, db, o, size, k_sel, t,
+            report=rep.sub(0.1 + i * span, 0.1 + (i + 1) * span), landmarks=lm)
+        cands.append(Candidate(f"k={size}", size, C, tgt, dist))
         if len(ks) == 1:
-            best = (0.0, C, tgt, dist, prob)
             break
-        if orientation == "none":
-            quality = -float(dist.mean())
-        else:
-            sign = 1.0 if orientation == "preserving" else -1.0
-            quality = sign * orientation_score(mesh_a, mesh_b, tgt)
-        tried.append((size, quality))
-        if best is None or quality > best[0]:
-            best = (quality, C, tgt, dist, prob)
-    _, C, tgt, dist, prob = best
+        if not decide:
+            if orientation == "none":
+                quality = -float(dist.mean())
+            else:
+                sign = 1.0 if orientation == "preserving" else -1.0
+                quality = sign * orientation_score(mesh_a, mesh_b, tgt)
+            tried.append((size, quality))
+            cands[-1].consistency = quality
+    if decide:
+        t0 = time.perf_counter()
+        from .candidates import decide as decide_orientation
+
+        best = decide_orientation(cands, ba, bb, o, k_sel, distances_a, distances_b, lm,
+                                  rep.sub(end, 0.8))
+        t["decide"] = time.perf_counter() - t0
+        tried = [(c.k, c.consistency) for c in cands]
+    else:
+        best = max(cands, key=lambda c: c.consistency) if len(cands) > 1 else cands[0]
+    C, tgt, dist = best.C, best.target, best.distance
     if zoomout and k_final > min(C.shape):
         t0 = time.perf_counter()
         C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.zoomout_step,
-                                      report=rep.sub(0.1 + len(ks) * span, 1.0))
+                                      report=rep.sub(0.8 if decide else end, 1.0),
+                                      landmarks=lm)
         t["refine"] = t.get("refine", 0.0) + time.perf_counter() - t0
     rep(1.0, "done")
     if info is not None:
-        info.update(timings=t, C=C, terms=prob.terms, candidates=tried, operator=operator)
+        decision = {"chosen": best.name, "consistency": orientation_consistency(mesh_a, mesh_b,
+                                                                                 tgt),
+                    "candidates": [c.summary() for c in cands]} if decide else {}
+        info.update(timings=t, C=C, terms=prob.terms, candidates=tried, operator=operator,
+                    orientation=decision)
     return tgt, dist

@@ -6,7 +6,7 @@ functional-map pipeline, validated once, hashable, written into provenance as a 
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 from ..core.errors import ParameterError
 
@@ -52,6 +52,13 @@ class CorrespondenceOptions:
     exact, proxy :
         The descriptor path's choices (``--exact``, ``--proxy K``): a mesh "fits the exact
         path" when no proxy would be used for it.
+    landmarks : tuple of (a, b)
+        Known pairs (0-based vertex a of A goes to vertex b of B): functions to preserve and
+        hard constraints of every point map (:mod:`dep_core.correspondence.landmarks`).
+    decide_orientation : bool
+        With the 'preserving' orientation, also try each size's map with its turned-over region
+        sent through B's own symmetry, and keep the most orientation-consistent candidate
+        whose energy is competitive (:func:`dep_core.correspondence.fmaps.fmap_match`).
 
     Examples
     --------
@@ -84,6 +91,8 @@ class CorrespondenceOptions:
     jobs: int | None = None
     exact: bool = False
     proxy: int | None = None
+    landmarks: tuple[tuple[int, int], ...] = ()
+    decide_orientation: bool = True
 
     def __post_init__(self):
         ks = (self.k,) if isinstance(self.k, (int, float)) else tuple(self.k)
@@ -103,11 +112,59 @@ class CorrespondenceOptions:
             raise ParameterError(f"c must be in (0, 1), got {self.c!r}")
         if not 0.0 < float(self.delta) <= 1.0:
             raise ParameterError(f"delta must be in (0, 1], got {self.delta!r}")
+        try:
+            pairs = tuple((int(a), int(b)) for a, b in self.landmarks)
+        except (TypeError, ValueError):
+            raise ParameterError(f"landmarks must be pairs (a, b) of vertex indices, got "
+                                 f"{self.landmarks!r}") from None
+        if any(a < 0 or b < 0 for a, b in pairs):
+            raise ParameterError(f"landmark vertex indices are 0-based, got {self.landmarks!r}")
+        object.__setattr__(self, "landmarks", pairs)
         if self.exact and self.proxy:
             raise ParameterError("exact and proxy exclude each other")
+
+    @property
+    def basis_size(self) -> int:
+        """How many eigenfunctions each shape's basis needs: the largest map size, or k_final
+        when ZoomOut refines to it.
+
+        >>> CorrespondenceOptions().basis_size, CorrespondenceOptions(zoomout=False).basis_size
+        (110, 50)
+        """
+        return max(max(self.k), self.k_final if self.zoomout else 0)
+
+    @property
+    def operator_size(self) -> int:
+        """The size the 'dep' / 'dis' operators are reduced to: the largest map size (every
+        smaller map uses the top-left block)."""
+        return max(self.k)
+
+    @property
+    def operator_parts(self) -> tuple[str, ...]:
+        """The operators that need geodesic distances ('dep', 'dis'); for 'auto', those of
+        :data:`DEFAULT_OPERATOR` (what 'auto' becomes at most).
+
+        >>> CorrespondenceOptions().operator_parts, CorrespondenceOptions(operator="lbo").operator_parts
+        (('dep',), ())
+        """
+        name = DEFAULT_OPERATOR if self.operator == "auto" else self.operator
+        return tuple(p for p in name.split("+") if p in ("dep", "dis"))
+
+    def resolved(self, operators_available: bool) -> CorrespondenceOptions:
+        """These options with ``operator='auto'`` made concrete (the one place it is):
+        :data:`DEFAULT_OPERATOR` when the 'dep' operator can be had for both shapes (their
+        geodesics fit, or are given), 'lbo' otherwise.
+
+        >>> CorrespondenceOptions().resolved(True).operator, CorrespondenceOptions().resolved(False).operator
+        ('lbo+dep', 'lbo')
+        """
+        if self.operator != "auto":
+            return self
+        return replace(self, operator=DEFAULT_OPERATOR if operators_available else "lbo")
 
     def to_dict(self) -> dict:
         """The options as plain JSON values (provenance)."""
         d = asdict(self)
         d["k"] = list(self.k)
+        d["landmarks"] = [list(p) for p in self.landmarks]
         return d

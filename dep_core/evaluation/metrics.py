@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..correspondence.ground_truth import FLIP_PLAIN, is_map_flipped  # noqa: F401 (used here too)
 from .protocol import (
     GLOBAL_NEGATIVES,
     N_NEGATIVES,
@@ -263,6 +264,8 @@ class MapStats:
                 "curve_sym": (self.counts_sym / max(self.points, 1)).tolist()
                 if self.has_sym else None,
                 "unreached": self.unreached,
+                "flipped": sum(bool(is_map_flipped(p[1], p[2])) for p in self.pairs)
+                if self.has_sym else None,
                 "seconds_median": float(np.median([p[3] for p in self.pairs])),
                 "per_pair": self.pairs}
 
@@ -287,6 +290,8 @@ def weighted_rows(rows: dict, weights: dict) -> dict:
                      **{k: _weighted(parts, k) for k in ("mean_error_plain", "mean_error_sym",
                                                          "curve_plain", "curve_sym")},
                      "unreached": sum(s["unreached"] for _, s in parts),
+                     "flipped": None if any(s.get("flipped") is None for _, s in parts)
+                     else sum(s["flipped"] for _, s in parts),
                      "seconds_median": None, "per_pair": []}
     return mix
 
