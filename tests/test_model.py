@@ -515,3 +515,23 @@ def test_estimates():
     assert t > 0 and b is None
     assert proxy_size(2000, "dep") is None and proxy_size(2000, "wks") is None
     assert proxy_size(500_000, "dep") == dep_core.choose_proxy(500_000)
+
+
+# ------------------------------------------------------------------------------- versions
+def test_locked_range_follows_columns_written_in_place(pair):
+    """Lock over δ while a computation's columns arrive: each column is written into the
+    partial array in place (same object, same id), and the locked range must still follow
+    them — it stayed that of the first column until the whole result arrived."""
+    a = pair[0]
+    m = ViewerModel()
+    m.set_mesh("A", a)
+    m.set_colour(ColourSettings(mode="minmax", lock=True))
+    m.begin_columns("A", "dep", 3)
+    n = a.n_vertices
+    m.add_column("A", "dep", 0, np.linspace(1.01, 1.99, n))
+    assert m.displayed()["A"].clim == pytest.approx((1.01, 1.99))
+    m.add_column("A", "dep", 1, np.linspace(0.5, 50.0, n))
+    assert m.displayed()["A"].clim == pytest.approx((0.5, 50.0))
+    m.set_scale_index(2)                                   # a column not there yet: NaN
+    m.add_column("A", "dep", 2, np.full(n, 70.0))
+    assert m.displayed()["A"].clim == pytest.approx((0.5, 70.0))

@@ -45,6 +45,7 @@ from .params import (
     normalization_for,
     other,
 )
+from .parts import Memo, Versions
 
 
 class ViewerEvents(SignalGroup):
@@ -122,16 +123,16 @@ class ViewerModel:
         self._ground_truth: dict[str, np.ndarray] | None = None  # slot -> lookup to other
         self._gt_label = ""
         self._map: MapResult | None = None
-        self._map_error: np.ndarray | None = None
-        self._norm_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-        self._dis_cache: dict[str, tuple] = {}  # target -> (desc A, desc B, pick, map)
         self._up = "auto"
         self._colour = ColourSettings()
-        self._range_cache: dict = {}
         self._scale_by_kind: dict[str, int] = {}
         self._landmarks: list[tuple[str, int]] = []
         self._map_view = "pattern"   # what A shows with the map: 'pattern' or 'error'
-        self._up_cache: dict[str, tuple] = {}   # slot -> (mesh, guessed up)
+        # every part of the state that derived values read carries a version, bumped by the
+        # setter that changes it (a column written in place too); derived values are memoised
+        # on the versions they read, so no cache is ever cleared by hand or keyed by id()
+        self.versions = Versions()
+        self._memo = Memo()
 
     # ================================================================ state (read-only)
     @property
@@ -208,11 +209,8 @@ class ViewerModel:
         mesh = self._meshes[slot]
         if self._up != "auto" or mesh is None:
             return "+y" if self._up == "auto" else self._up
-        hit = self._up_cache.get(slot)
-        if hit is None or hit[0] is not mesh:
-            hit = (mesh, guess_up(mesh.vertices, mesh.faces))
-            self._up_cache[slot] = hit
-        return hit[1]
+        return self._memo.get(("up", slot), self.versions.of(("mesh", slot)),
+                              lambda: guess_up(mesh.vertices, mesh.faces))
 
     def view_direction(self, slot: str) -> np.ndarray:
         """Where the view of ``slot`` looks from (unit vector from the shape to the eye): one
@@ -236,14 +234,14 @@ class ViewerModel:
         for store in (self._results, self._partial):
             for key in [k for k in store if k[0] == slot]:
                 del store[key]
-        self._norm_cache.clear()
+        self.versions.bump(("mesh", slot), *(("values", slot, k) for k in KINDS))
         had_pick, had_gt = self._pick is not None, self._ground_truth is not None
         had_map = self._map is not None
         had_lm = any(lm[0] == slot for lm in self._landmarks)
         self._landmarks = [lm for lm in self._landmarks if lm[0] != slot]
-        self._range_cache.clear()
         self._pick = None
         self._ground_truth, self._gt_label = None, ""
+        self.versions.bump("pick", "ground_truth")
         self._drop_map()
         self.events.mesh.emit(slot)
         if had_pick:
@@ -262,13 +260,14 @@ class ViewerModel:
             return
         old = self._params
         self._params = params
-        self._norm_cache.clear()
+        self.versions.bump("params")
         dropped = []
         if not params.same_dep(old):
             for store in (self._results, self._partial):
                 for key in [k for k in store if k[1] == "dep"]:
                     del store[key]
                     dropped.append(key[0])
+                    self.versions.bump(("values", key[0], "dep"))
         clamped = False
         if self._kind == "dep":
             index = min(self._scale_index, len(params.dep_scales()) - 1)
@@ -294,6 +293,7 @@ class ViewerModel:
         arr = self._partial.get((slot, kind))
         if arr is None or arr.shape != (mesh.n_vertices, n_columns):
             self._partial[(slot, kind)] = np.full((mesh.n_vertices, n_columns), np.nan)
+            self.versions.bump(("values", slot, kind))
 
     def add_column(self, slot: str, kind: str, q: int, values: np.ndarray,
                    mesh: dep_core.Mesh | None = None) -> None:
@@ -303,12 +303,14 @@ class ViewerModel:
         arr = self._partial.get((slot, kind))
         if arr is None or q >= arr.shape[1] or len(values) != arr.shape[0]:
             return
-        arr[:, q] = values
+        arr[:, q] = values     # in place: the version says it changed
+        self.versions.bump(("values", slot, kind))
         self.events.column.emit(slot, kind, int(q))
 
     def drop_partial(self, slot: str, kind: str) -> None:
         """A computation failed: its columns go."""
         if self._partial.pop((slot, kind), None) is not None:
+            self.versions.bump(("values", slot, kind))
             self.events.descriptor.emit(slot, kind)
 
     def set_result(self, slot: str, kind: str, result: dep_core.DescriptorResult,
@@ -322,8 +324,7 @@ class ViewerModel:
             return False
         self._results[(slot, kind)] = result
         self._partial.pop((slot, kind), None)
-        self._norm_cache.clear()
-        self._range_cache.clear()
+        self.versions.bump(("values", slot, kind))
         self.events.descriptor.emit(slot, kind)
         self._drop_stale_map()
         return True
@@ -436,7 +437,6 @@ class ViewerModel:
             raise TypeError("set_colour takes a ColourSettings")
         if settings != self._colour:
             self._colour = settings
-            self._range_cache.clear()
             self.events.display.emit()
 
     @property
@@ -475,6 +475,7 @@ class ViewerModel:
             pick = (slot, int(index))
         if pick != self._pick:
             self._pick = pick
+            self.versions.bump("pick")
             self.events.pick.emit(pick)
 
     def normalization(self, kind: str | None = None) -> str:
@@ -487,11 +488,17 @@ class ViewerModel:
         if ra is None or rb is None:
             return None
         method = self.normalization(kind)
-        key = (kind, method)
-        if key not in self._norm_cache:
+
+        def compute():
             na, nb = dep_core.normalize_descriptors(ra.values, rb.values, method=method)
-            self._norm_cache[key] = (np.asarray(na), np.asarray(nb))
-        return self._norm_cache[key]
+            return np.asarray(na), np.asarray(nb)
+
+        return self._memo.get(("normalized", kind), (method, self._values_version(kind)),
+                              compute)
+
+    def _values_version(self, kind: str | None = None, slots=SLOTS) -> tuple:
+        kind = kind or self._kind
+        return self.versions.of(*(("values", s, kind) for s in slots), "_")[:-1]
 
     def dissimilarity_map(self, target: str) -> np.ndarray | None:
         """Descriptor-space distance from the picked vertex to every vertex of ``target``."""
@@ -503,15 +510,15 @@ class ViewerModel:
         slot, i = self._pick
         row = (pair[0] if slot == "A" else pair[1])[i]
         desc = pair[0] if target == "A" else pair[1]
-        # one computation per pick: a click asks for it three times (view, best match, plot);
-        # the cache holds the normalised arrays themselves, so a new pair never hits it
-        hit = self._dis_cache.get(target)
-        if hit is not None and hit[0] is pair[0] and hit[1] is pair[1] and hit[2] == self._pick:
-            return hit[3]
-        d = np.asarray(dep_core.dissimilarity(row, desc), dtype=np.float64)
-        d.flags.writeable = False  # shared by the callers
-        self._dis_cache[target] = (pair[0], pair[1], self._pick, d)
-        return d
+
+        def compute():
+            d = np.asarray(dep_core.dissimilarity(row, desc), dtype=np.float64)
+            d.flags.writeable = False  # shared by the callers
+            return d
+
+        # one computation per pick: a click asks for it three times (view, best match, plot)
+        key = (self._kind, self.normalization(), self._values_version(), self._pick)
+        return self._memo.get(("dissimilarity", target), key, compute)
 
     def best_match(self) -> tuple[str, int, float] | None:
         """(slot, vertex, distance) of the picked vertex's nearest neighbour on the other mesh."""
@@ -557,12 +564,13 @@ class ViewerModel:
         self._ground_truth = {"A": dep_core.correspondence_lookup(src, tgt, ma.n_vertices),
                               "B": dep_core.correspondence_lookup(tgt, src, mb.n_vertices)}
         self._gt_label = str(label)
-        self._map_error = None
+        self.versions.bump("ground_truth")
         self.events.ground_truth.emit()
 
     def clear_ground_truth(self) -> None:
         if self._ground_truth is not None:
-            self._ground_truth, self._gt_label, self._map_error = None, "", None
+            self._ground_truth, self._gt_label = None, ""
+            self.versions.bump("ground_truth")
             self.events.ground_truth.emit()
 
     # ================================================================ correspondence
@@ -598,7 +606,7 @@ class ViewerModel:
         if not self.inputs_current(inputs):
             return False
         self._map = MapResult(correspondence, inputs)
-        self._map_error = None
+        self.versions.bump("map")
         self.events.correspondence.emit()
         return True
 
@@ -608,8 +616,9 @@ class ViewerModel:
             self.events.correspondence.emit()
 
     def _drop_map(self) -> None:
-        self._map, self._map_error = None, None
+        self._map = None
         self._show_map = False
+        self.versions.bump("map")
 
     def inputs_current(self, inputs: MapInputs) -> bool:
         """Whether ``inputs`` are still the model's meshes and descriptor results."""
@@ -622,10 +631,9 @@ class ViewerModel:
         """Per-vertex geodesic error on A of the map (NaN without ground truth), or None."""
         if self._map is None or self._ground_truth is None:
             return None
-        if self._map_error is None:
-            self._map_error = self._map.correspondence.errors(self._meshes["B"],
-                                                              self._ground_truth["A"])
-        return self._map_error
+        mp, mesh_b, truth = self._map, self._meshes["B"], self._ground_truth["A"]
+        return self._memo.get("map_error", self.versions.of("map", "ground_truth"),
+                              lambda: mp.correspondence.errors(mesh_b, truth))
 
     # ================================================================ what the views show
     def shown(self, slot: str) -> Shown:
@@ -684,14 +692,18 @@ class ViewerModel:
             return colour_range(None, settings) if settings.mode == "manual" else None
         if settings.mode == "minmax" and not settings.log and not locked:
             return finite_range(arrays[0] if len(arrays) == 1 else np.concatenate(arrays))
-        key = (locked, settings, tuple(id(a) for a in arrays), self._kind)
-        if locked and key in self._range_cache:
-            return self._range_cache[key]
-        values = arrays[0] if len(arrays) == 1 else np.concatenate([a.ravel() for a in arrays])
-        r = colour_range(values, settings)
-        if locked:
-            self._range_cache = {key: r}
-        return r
+        if not locked:   # one column: cheap enough to take at every step
+            return colour_range(arrays[0] if len(arrays) == 1 else np.concatenate(
+                [a.ravel() for a in arrays]), settings)
+
+        def compute():
+            return colour_range(arrays[0] if len(arrays) == 1 else np.concatenate(
+                [a.ravel() for a in arrays]), settings)
+
+        # every scale of the descriptor: memoised on the versions of the values it reads (a
+        # column arriving in place moves them) and on the settings
+        key = (settings, self._kind, self._values_version(slots=slots))
+        return self._memo.get(("range", slots), key, compute)
 
     # ================================================================ landmarks
     @property
