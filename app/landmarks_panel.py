@@ -19,7 +19,9 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-COLUMNS = ("#", "vertex", "best match", "distance", "true match", "error")
+from .model.texts import ERROR_UNIT
+
+COLUMNS = ("#", "vertex", "best match", "distance", "true match", f"error ({ERROR_UNIT})")
 
 
 class LandmarkPanel(QWidget):
@@ -58,8 +60,8 @@ class LandmarkPanel(QWidget):
         self.buttons["goto"].clicked.connect(w.ask_go_to_vertex)
         self.buttons["remove"].clicked.connect(self._remove)
         self.buttons["clear"].clicked.connect(w.model.clear_landmarks)
-        self.buttons["save"].clicked.connect(lambda: w.save_landmarks())
-        self.buttons["load"].clicked.connect(lambda: w.load_landmarks())
+        self.buttons["save"].clicked.connect(lambda: w.controller.save_landmarks())
+        self.buttons["load"].clicked.connect(lambda: w.ask_load_landmarks())
         lay = QVBoxLayout(self)
         lay.setContentsMargins(2, 2, 2, 2)
         lay.addWidget(self.table, 1)

@@ -188,6 +188,28 @@ class DescriptorPlot(FigureCanvasQTAgg):
         self.message = ""
         self.show_curves(None, None, None, None, "")
 
+    def show_content(self, c) -> None:
+        """Draw an :class:`app.model.texts.PlotContent` (the window's one entry point)."""
+        if c.mode == "error":
+            self.show_error_curve(c.curve[0], c.curve[1], c.mean)
+        elif c.mode == "message":
+            self.show_message(c.message)
+        elif c.mode == "empty":
+            if not self.empty or self.message:
+                self.show_curves(None, None, None, None, "")
+        else:
+            self.show_curves(list(c.x), c.picked, c.best, c.truth, c.xlabel, labels=c.labels,
+                             current=c.current, logx=c.logx)
+            self.ax.set_ylabel(c.ylabel, fontsize=8)
+
+    def print_figure(self, *args, **kwargs):
+        """Save the figure (Figures ▸ Plot as PNG/SVG) and stay live: matplotlib's Qt canvas
+        marks a draw pending after saving without scheduling one, and every later
+        ``draw_idle`` was then skipped — the plot froze until a resize."""
+        super().print_figure(*args, **kwargs)
+        self._draw_pending = False
+        self.draw_idle()
+
     def show_message(self, text: str) -> None:
         """Empty axes with a line of text (a pick on a mesh whose descriptor is not there)."""
         ax = self.ax

@@ -2,12 +2,13 @@
 
 ``python main.py A B [--scale δ] [--pick A:i | B:i] [--descriptor dep|hks|wks]
 [--screenshot PNG] [--export-csv DIR] [--map] [--up AXIS] [--landmarks CSV]
-[--session JSON] [--exit]``
+[--gt identity | A.vts B.vts | A2B.map] [--session JSON] [--save-session JSON] [--exit]``
 
 Everything that can be checked without a window (the arguments, the scale, the meshes, the pick)
 is checked before Qt starts, so bad input exits 2 with exactly one line on stderr. The actions
-then drive the same window a user sees: load, compute (through the worker), set the scale, pick,
-screenshot, export. Scripted runs ignore QSettings and use the library defaults.
+then drive the same controller a user drives (:class:`app.model.controller.ViewerController`
+of the shown window): load, compute (through the worker), set the scale, pick, screenshot,
+export, save the session. Scripted runs ignore QSettings and use the library defaults.
 
 Choices where docs/SPEC.md §7 is silent:
 
@@ -22,6 +23,10 @@ Choices where docs/SPEC.md §7 is silent:
   ``dep_core.compute_correspondence``) after the descriptors and shows it: A's checkerboard pattern
   on A and carried to B (on A the per-vertex geodesic error instead, when a ground truth is
   loaded, e.g. the demo pair's identity).
+* ``--gt`` takes ``identity``, two ``.vts`` files (A's, then B's) or one ``.map`` file; it is
+  read and checked against both meshes before Qt starts.
+* ``--save-session`` writes the session once everything is drawn (map, pick, δ, colours,
+  cameras); ``--session`` of that file then gives the same picture.
 * without ``--exit`` the window stays open after the actions. Ctrl-C in the terminal closes the
   window and exits 130; a job still running is cancelled and never waited for more than 1 s.
 """
@@ -80,8 +85,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--up", choices=("auto", "+x", "-x", "+y", "-y", "+z", "-z"), default=None,
                    help="the world axis shown upward in both views (default auto: guessed)")
     p.add_argument("--landmarks", metavar="CSV", help="landmarks to show (slot,vertex rows)")
+    p.add_argument("--gt", nargs="+", metavar="FILE", help="ground truth: identity, "
+                   "A.vts B.vts, or A2B.map (0-based, line i = B's vertex of A's vertex i)")
     p.add_argument("--session", metavar="JSON", help="restore a saved session (its meshes, "
-                   "parameters, picks, landmarks, colours and cameras) instead of A and B")
+                   "parameters, picks, landmarks, the map, colours and cameras) instead of A "
+                   "and B")
+    p.add_argument("--save-session", metavar="JSON", help="write the session of this run "
+                   "once everything is drawn")
     p.add_argument("--exit", action="store_true", help="exit after the actions")
     return p
 
@@ -98,7 +108,7 @@ def is_scripted(args: argparse.Namespace) -> bool:
     """True when any scripted action is asked for (then QSettings are ignored)."""
     return any(getattr(args, k) not in (None, False)
                for k in ("scale", "pick", "descriptor", "screenshot", "export_csv", "exit",
-                         "map", "up", "landmarks", "session"))
+                         "map", "up", "landmarks", "session", "gt", "save_session"))
 
 
 def nearest_scale(value: float, scales: Sequence[float]) -> int:
@@ -152,6 +162,28 @@ class Plan:
     up: str | None = None
     landmarks: list = field(default_factory=list)
     session: object = None        # app.model.files.Session
+    gt: tuple | None = None       # (path A or None, path B or None, kind)
+    save_session: str | None = None
+
+
+def parse_gt(values: Sequence[str]) -> tuple[str | None, str | None, str]:
+    """``--gt`` values -> (path A, path B, kind) for ``dep_core.load_correspondence``.
+
+    Examples
+    --------
+    >>> parse_gt(["identity"]), parse_gt(["a.vts", "b.vts"]), parse_gt(["a2b.map"])
+    ((None, None, 'identity'), ('a.vts', 'b.vts', 'vts'), ('a2b.map', None, 'map'))
+    """
+    if list(values) == ["identity"]:
+        return None, None, "identity"
+    if len(values) == 2:
+        return values[0], values[1], "vts"
+    if len(values) == 1:
+        if values[0].lower().endswith(".vts"):
+            raise ScriptError(f"--gt {values[0]}: a .vts ground truth is two files, A's and "
+                              "B's (--gt A.vts B.vts)")
+        return values[0], None, "map"
+    raise ScriptError(f"--gt takes identity, A.vts B.vts or A2B.map, not {len(values)} values")
 
 
 def prepare(args: argparse.Namespace, demo: Sequence[Path]) -> Plan:
@@ -176,7 +208,8 @@ def prepare(args: argparse.Namespace, demo: Sequence[Path]) -> Plan:
         raise ScriptError("the scripted mode needs two meshes, A and B (or none for the demo)")
     plan = Plan(kind=args.descriptor or (session.descriptor if session else "dep"),
                 screenshot=args.screenshot, export_dir=args.export_csv, exit=bool(args.exit),
-                map=bool(args.map), up=args.up, session=session)
+                map=bool(args.map), up=args.up, session=session,
+                save_session=args.save_session)
     if args.scale is not None:
         if plan.kind != "dep":
             raise ScriptError(f"--scale selects a DEP scale δ; it cannot be used with "
@@ -210,69 +243,65 @@ def prepare(args: argparse.Namespace, demo: Sequence[Path]) -> Plan:
             if i >= sizes[slot]:
                 raise ScriptError(f"--session {args.session}: vertex {slot}:{i} is not on mesh "
                                   f"{slot} ({sizes[slot]} vertices)")
-    if plan.screenshot:
-        folder = Path(plan.screenshot).resolve().parent
-        if not folder.is_dir():
-            raise ScriptError(f"--screenshot {plan.screenshot}: folder {folder} does not exist")
+    if args.gt is not None:
+        plan.gt = parse_gt(args.gt)
+        try:
+            dep_core.load_correspondence(*plan.gt, n_a=sizes["A"], n_b=sizes["B"])
+        except dep_core.DepError as err:
+            raise ScriptError(f"--gt: {err}") from None
+    for flag, out in (("--screenshot", plan.screenshot), ("--save-session", plan.save_session)):
+        folder = Path(out).resolve().parent if out else None
+        if folder is not None and not folder.is_dir():
+            raise ScriptError(f"{flag} {out}: folder {folder} does not exist")
     return plan
 
 
 def run(window, plan: Plan, app) -> None:
-    """Carry out a checked plan on a shown window. Raises ScriptError on failure."""
-    from PySide6.QtCore import QEventLoop
-
-    if plan.session is not None:   # the session's state, then the options on top of it
-        window.apply_session(plan.session, {s: plan.meshes[s][0] for s in ("A", "B")},
-                             wait=False)
+    """Carry out a checked plan on a shown window, through its controller (a session is
+    applied once, whole; the options then go on top). Raises ScriptError on failure."""
+    c, m = window.controller, window.model
+    meshes = {s: plan.meshes[s][0] for s in ("A", "B")}
+    if plan.session is not None:
+        c.apply_session(plan.session, meshes)
     if plan.up is not None:
-        window.model.set_up(plan.up)
-    window.model.set_kind(plan.kind)
+        m.set_up(plan.up)
+    c.set_kind(plan.kind)
     for slot in ("A", "B"):
-        mesh, path = plan.meshes[slot]
-        if window.model.meshes[slot] is not mesh:
-            window.set_mesh(slot, mesh, path)
+        if m.meshes[slot] is not meshes[slot]:
+            c.set_mesh(slot, meshes[slot], plan.meshes[slot][1])
     demo = [Path(plan.meshes[s][1]).resolve() for s in ("A", "B")] == \
         [p.resolve() for p in DEMO_PAIR]
-    if demo:  # what a user sees on the demo pair: its identity ground truth is loaded
-        window.load_demo_ground_truth()
-    if window.queue.busy:
-        loop = QEventLoop()
-        window.queue.idle.connect(loop.quit)
-        loop.exec()
-    if window.errors:
-        raise ScriptError(window.errors[0].replace("\n", " "))
-    missing = window.model.missing()
+    if plan.gt is not None:
+        c.load_ground_truth(*plan.gt)
+    elif demo and plan.session is None:  # what a user sees on the demo pair: its identity
+        c.load_demo_ground_truth()
+    c.wait_idle()
+    if c.errors:
+        raise ScriptError(c.errors[0].replace("\n", " "))
+    missing = m.missing()
     if missing:
         raise ScriptError(f"the {plan.kind.upper()} descriptor of {', '.join(missing)} "
                           "was not computed")
     if plan.scale_index is not None:
-        window.model.set_scale_index(plan.scale_index)
-    if plan.session is not None:
-        s = plan.session
-        window.model.set_scale_index(s.scale_index if plan.scale_index is None
-                                     else plan.scale_index)
-        window.model.set_landmarks(s.landmarks)
-        if s.pick and plan.pick is None:
-            window.model.set_pick(*s.pick)
-        for slot, c in s.cameras.items():
-            window.views[slot].apply_camera(c)
+        m.set_scale_index(plan.scale_index)
     if plan.landmarks:
-        window.model.set_landmarks(plan.landmarks)
+        m.set_landmarks(plan.landmarks)
     if plan.pick is not None:
-        window.model.set_pick(*plan.pick)
+        m.set_pick(*plan.pick)
         window.refresh()
         window.turn_to_pick()   # the pick and its best match visible (docs/SPEC.md §7)
-    if plan.map:  # the dense map A -> B, shown as A's pattern carried to B (app.model.maps)
-        n_err = len(window.errors)
-        window.compute_correspondence(wait=True)
-        if len(window.errors) > n_err or window.model.correspondence is None:
-            msg = window.errors[-1] if len(window.errors) > n_err else "no map was computed"
+    if plan.map and m.correspondence is None:  # the dense map A -> B (app.model.maps)
+        n_err = len(c.errors)
+        c.compute_correspondence()
+        c.wait_idle()
+        if len(c.errors) > n_err or m.correspondence is None:
+            msg = c.errors[-1] if len(c.errors) > n_err else "no map was computed"
             raise ScriptError(f"--map: {msg}".replace("\n", " "))
     window.refresh()
     for _ in range(3):
         app.processEvents()
     if plan.screenshot and not window.save_screenshot(plan.screenshot):
-        raise ScriptError(window.errors[-1])
+        raise ScriptError(c.errors[-1])
     if plan.export_dir:
         out = Path(plan.export_dir)
         try:
@@ -281,8 +310,10 @@ def run(window, plan: Plan, app) -> None:
             raise ScriptError(f"--export-csv {out}: {err.strerror or err}") from None
         for slot in ("A", "B"):
             stem = Path(plan.meshes[slot][1]).stem
-            if not window.export_descriptors(slot, str(out / f"{slot}_{stem}.csv")):
-                raise ScriptError(window.errors[-1])
+            if not c.export_descriptors(slot, str(out / f"{slot}_{stem}.csv")):
+                raise ScriptError(c.errors[-1])
+    if plan.save_session and not c.save_session(plan.save_session):
+        raise ScriptError(c.errors[-1])
 
 
 def quiet_qt_messages() -> None:
@@ -313,6 +344,7 @@ __all__ = [
     "is_scripted",
     "nearest_scale",
     "parse_args",
+    "parse_gt",
     "parse_pick",
     "prepare",
     "run",

@@ -136,6 +136,27 @@ class JobQueue(QObject):
         self._closed = True
         self.cancel()
 
+    def attach(self, listener) -> None:
+        """Report to ``listener`` (:class:`app.model.runner.Listener`): the controller's side
+        of the runner protocol, so the controller never sees a Qt signal."""
+        self.started.connect(listener.job_started)
+        self.progress.connect(listener.job_progress)
+        self.column.connect(listener.job_column)
+        self.finished.connect(listener.job_finished)
+        self.failed.connect(listener.job_failed)
+        self.cancelled.connect(listener.job_cancelled)
+        self.idle.connect(listener.job_idle)
+
+    def wait_idle(self) -> None:
+        """Run the event loop until nothing is running or queued (sessions, scripted mode)."""
+        from PySide6.QtCore import QEventLoop
+
+        if self.busy:
+            loop = QEventLoop()
+            self.idle.connect(loop.quit)
+            loop.exec()
+            self.idle.disconnect(loop.quit)
+
     def wait(self, timeout: float = 5.0) -> bool:
         """Block until this queue's job threads have stopped (tests, exit); True if in time."""
         ok = _wait(self._started, timeout)

@@ -106,7 +106,7 @@ def test_hks_dissimilarity_is_zscored(qtbot, viewer, sphere_files):
 
 def test_ground_truth_marks_true_match_and_error(qtbot, viewer, sphere_files):
     load_pair(qtbot, viewer, sphere_files)
-    assert viewer.load_correspondence(kind="identity")
+    assert viewer.controller.load_ground_truth(kind="identity")
     s = viewer.model
     s.set_pick("A", 5)
     assert s.true_match() == ("B", 5)
@@ -123,25 +123,25 @@ def test_csv_exports_equal_dep_core(qtbot, viewer, sphere_files, tmp_path, dialo
     load_pair(qtbot, viewer, sphere_files)
     s = viewer.model
     out = tmp_path / "viewer_a.csv"
-    assert viewer.export_descriptors("A", str(out))
+    assert viewer.controller.export_descriptors("A", str(out))
     ref = tmp_path / "ref_a.csv"
     dep_core.export_descriptors(str(ref), s.meshes["A"], dep_core.compute_descriptor(
         s.meshes["A"], dep_core.DescriptorSpec()))
     assert out.read_text() == ref.read_text()
     s.set_pick("A", 3)
     dis = tmp_path / "dis.csv"
-    assert viewer.export_dissimilarity(str(dis))
+    assert viewer.controller.export_dissimilarity(str(dis))
     rows = np.loadtxt(dis, delimiter=",", skiprows=1)
     np.testing.assert_allclose(rows[:, 4], s.dissimilarity_map("B"), rtol=1e-15)
     nn = tmp_path / "nn.csv"
-    assert viewer.export_matches(str(nn))
+    assert viewer.controller.export_matches(str(nn))
     m = np.loadtxt(nn, delimiter=",", skiprows=1)
     idx, _dist = dep_core.nearest_neighbours(s.result("A").values, s.result("B").values)
     np.testing.assert_array_equal(m[:, 1].astype(int), idx)
     assert not dialogs
     # a failed export says so and leaves nothing behind
     bad = tmp_path / "no_such_dir" / "x.csv"
-    assert not viewer.export_descriptors("B", str(bad))
+    assert not viewer.controller.export_descriptors("B", str(bad))
     assert dialogs and dialogs[-1][0] == "critical" and "no_such_dir" in dialogs[-1][2]
     assert not bad.parent.exists() or not any(bad.parent.iterdir())
 
@@ -163,7 +163,7 @@ def test_worker_exception_becomes_dialog(qtbot, viewer, sphere_pair, dialogs, mo
         raise RuntimeError("solver exploded")
 
     monkeypatch.setattr(dep_core, "compute_descriptor", boom)
-    viewer.set_mesh("A", sphere_pair[0])
+    viewer.controller.set_mesh("A", sphere_pair[0])
     wait_idle(qtbot, viewer)
     assert dialogs and "solver exploded" in dialogs[-1][2]
     assert viewer.model.result("A") is None
@@ -177,7 +177,7 @@ def _slow_params(viewer, q=400):
 
 def test_cancel_stops_the_computation(qtbot, viewer, sphere_pair, dialogs):
     _slow_params(viewer)
-    viewer.set_mesh("A", sphere_pair[0])
+    viewer.controller.set_mesh("A", sphere_pair[0])
     qtbot.waitUntil(lambda: viewer.cancel_btn.isVisible(), timeout=WAIT)
     qtbot.waitUntil(lambda: viewer.progress.value() > 0, timeout=WAIT)
     qtbot.mouseClick(viewer.cancel_btn, Qt.LeftButton)
@@ -187,7 +187,7 @@ def test_cancel_stops_the_computation(qtbot, viewer, sphere_pair, dialogs):
     assert not viewer.progress.isVisible()
     # F5 computes again
     viewer.model.set_parameters(type(viewer.model.params)())
-    viewer.compute_missing()
+    viewer.controller.compute_missing()
     wait_idle(qtbot, viewer)
     assert viewer.model.result("A") is not None
 
@@ -195,13 +195,13 @@ def test_cancel_stops_the_computation(qtbot, viewer, sphere_pair, dialogs):
 def test_new_mesh_during_computation_replaces_the_job(qtbot, viewer, sphere_pair, dialogs,
                                                       shapes):
     _slow_params(viewer, 200)
-    viewer.set_mesh("A", sphere_pair[0])
+    viewer.controller.set_mesh("A", sphere_pair[0])
     qtbot.waitUntil(lambda: viewer.progress.value() > 0, timeout=WAIT)
     from dep_core.core.mesh import mesh_from_arrays
 
     v, f = shapes.icosphere(2)
     small = mesh_from_arrays(v, f, name="small")
-    viewer.set_mesh("A", small)
+    viewer.controller.set_mesh("A", small)
     wait_idle(qtbot, viewer)
     res = viewer.model.result("A")
     assert res is not None and res.values.shape == (162, 200)
@@ -211,14 +211,14 @@ def test_new_mesh_during_computation_replaces_the_job(qtbot, viewer, sphere_pair
 def test_columns_arrive_scale_by_scale(qtbot, viewer, sphere_pair):
     seen = []
     viewer.queue.column.connect(lambda job, q, v: seen.append(q))
-    viewer.set_mesh("A", sphere_pair[0])
+    viewer.controller.set_mesh("A", sphere_pair[0])
     wait_idle(qtbot, viewer)
     assert sorted(seen) == list(range(16))
 
 
 def test_close_during_computation_returns_at_once(qtbot, viewer, sphere_pair):
     _slow_params(viewer)
-    viewer.set_mesh("A", sphere_pair[0])
+    viewer.controller.set_mesh("A", sphere_pair[0])
     qtbot.waitUntil(lambda: viewer.progress.value() > 0, timeout=WAIT)
     t0 = time.perf_counter()
     viewer.close()
@@ -240,7 +240,7 @@ def test_gui_stays_responsive_while_computing(qtbot, viewer, shapes):
     timer = QTimer()
     timer.timeout.connect(lambda: ticks.append(time.perf_counter()))
     timer.start(10)
-    viewer.set_mesh("A", mesh)
+    viewer.controller.set_mesh("A", mesh)
     wait_idle(qtbot, viewer, 120_000)
     timer.stop()
     assert viewer.model.result("A") is not None
@@ -365,7 +365,7 @@ def test_the_suite_never_touches_the_users_settings_or_cache(qtbot, private_user
     qtbot.addWidget(win)
     assert win.cache is not None and str(win.cache.directory) == str(cache)
     win.apply_parameters(Parameters(num_scales=3))
-    win.set_mesh("A", sphere_pair[0], "/tmp/sphere_a.off")
+    win.controller.set_mesh("A", sphere_pair[0], "/tmp/sphere_a.off")
     qtbot.waitUntil(lambda: not win.queue.busy, timeout=WAIT)
     win._add_recent("/tmp/sphere_a.off")
     assert panels.load_parameters() == Parameters(num_scales=3)

@@ -29,7 +29,7 @@ def slow(win, q=300):
 def test_loading_the_other_mesh_during_a_computation(qtbot, viewer, sphere_pair, sphere_files,
                                                      dialogs):
     slow(viewer, 100)
-    viewer.set_mesh("A", sphere_pair[0])
+    viewer.controller.set_mesh("A", sphere_pair[0])
     qtbot.waitUntil(lambda: viewer.progress.value() > 0, timeout=WAIT)
     assert viewer.open_mesh("B", sphere_files[1])  # while A computes
     wait_idle(qtbot, viewer)
@@ -45,19 +45,19 @@ def test_loading_the_other_mesh_during_a_computation(qtbot, viewer, sphere_pair,
 def test_repeated_cancel(qtbot, viewer, sphere_pair, dialogs):
     from app import worker
 
-    viewer.cancel_computation()  # nothing running: harmless
+    viewer.controller.cancel_computation()  # nothing running: harmless
     slow(viewer)
     for _round in range(3):
-        viewer.set_mesh("A", sphere_pair[0]) if _round == 0 else viewer.compute_missing()
+        viewer.controller.set_mesh("A", sphere_pair[0]) if _round == 0 else viewer.controller.compute_missing()
         qtbot.waitUntil(lambda: viewer.cancel_btn.isVisible(), timeout=WAIT)
         for _ in range(5):  # an impatient user
             qtbot.mouseClick(viewer.cancel_btn, Qt.LeftButton)
-            viewer.cancel_computation()
+            viewer.controller.cancel_computation()
         wait_idle(qtbot, viewer, 10_000)
         assert viewer.model.result("A") is None and not viewer.progress.isVisible()
     assert viewer.queue.wait(10.0) and not worker._LIVE
     viewer.model.set_parameters(type(viewer.model.params)())
-    viewer.compute_missing()
+    viewer.controller.compute_missing()
     wait_idle(qtbot, viewer)
     np.testing.assert_allclose(viewer.model.result("A").values,
                                dep_core.compute_descriptor(sphere_pair[0]).values,
@@ -96,7 +96,7 @@ def test_failed_export_shows_a_dialog_and_keeps_the_old_file(qtbot, viewer, sphe
     else:
         (tmp_path / "plain.txt").write_text("a file, not a folder")
         target = tmp_path / "plain.txt" / "a.csv"
-    assert not viewer.export_descriptors("A", str(target))
+    assert not viewer.controller.export_descriptors("A", str(target))
     monkeypatch.undo()
     assert dialogs and dialogs[-1][0] == "critical", dialogs
     assert words in dialogs[-1][2] and str(target) in dialogs[-1][2]
@@ -104,7 +104,7 @@ def test_failed_export_shows_a_dialog_and_keeps_the_old_file(qtbot, viewer, sphe
         assert (folder / "a.csv").read_text() == "old contents\n"  # atomic: the old file stays
         assert sorted(p.name for p in folder.iterdir()) == ["a.csv"]  # no temporary left
     # and the viewer goes on: the next export works
-    assert viewer.export_descriptors("A", str(folder / "b.csv"))
+    assert viewer.controller.export_descriptors("A", str(folder / "b.csv"))
     assert (folder / "b.csv").read_text().startswith("vertex,x,y,z,dep_0.01")
 
 
@@ -129,7 +129,7 @@ def test_corrupt_cache_entry_is_recomputed(qtbot, tmp_path, sphere_pair, dialogs
                 cache.put(cache_key(mesh, dep_core.DescriptorSpec()), np.ones((5, 16)))
             elif path.exists():
                 path.write_bytes(garbage)
-            win.set_mesh("A", mesh)
+            win.controller.set_mesh("A", mesh)
             wait_idle(qtbot, win)
             res = win.model.result("A")
             assert res is not None and not res.from_cache
@@ -145,7 +145,7 @@ def test_corrupt_cache_entry_is_recomputed(qtbot, tmp_path, sphere_pair, dialogs
 def test_the_gui_says_a_proxy_was_used(qtbot, viewer, sphere_pair, dialogs, monkeypatch):
     monkeypatch.setenv("DEP_MEMORY_BUDGET", "1M")  # 642 vertices need 2.4 MiB exactly
     mesh = sphere_pair[0]
-    viewer.set_mesh("A", mesh)
+    viewer.controller.set_mesh("A", mesh)
     assert "on a proxy of about" in viewer.info.text()
     wait_idle(qtbot, viewer)
     res = viewer.model.result("A")

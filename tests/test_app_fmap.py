@@ -68,7 +68,7 @@ def test_map_error_with_ground_truth_and_export(qtbot, viewer, sphere_files, tmp
 
     load_pair(qtbot, viewer, sphere_files)
     _map(qtbot, viewer)
-    assert viewer.load_correspondence(kind="identity")
+    assert viewer.controller.load_ground_truth(kind="identity")
     tgt = viewer.model.correspondence.target
     n = len(tgt)
     err = geodesic_error(viewer.model.meshes["B"], tgt, np.arange(n))
@@ -81,7 +81,7 @@ def test_map_error_with_ground_truth_and_export(qtbot, viewer, sphere_files, tmp
     np.testing.assert_allclose(viewer.views["A"].displayed_values(), err)
     assert f"{np.mean(err):.3g}" in viewer.info.text()         # the mean error is shown
     out = tmp_path / "map.csv"
-    assert viewer.export_correspondence(str(out))
+    assert viewer.controller.export_correspondence(str(out))
     rows = list(csv.reader(out.open()))
     assert rows[0] == ["source", "target", "distance"] and len(rows) == n + 1
     np.testing.assert_array_equal([int(r[1]) for r in rows[1:]], tgt)
@@ -121,15 +121,15 @@ def test_correspondence_falls_back_to_the_laplacian_when_a_mesh_needs_a_proxy(
         monkeypatch.setenv("DEP_MEMORY_BUDGET", budget)   # 162 vertices need ~157 KB exact
         with qtbot.waitSignal(queue.idle, timeout=WAIT):
             queue.submit(correspondence_job(MapInputs(m, m, d, d, ("wks",), ())))
-        assert results[-1].operator == operator
-        np.testing.assert_array_equal(results[-1].target, np.arange(m.n_vertices))
+        assert results[-1].correspondence.operator == operator
+        np.testing.assert_array_equal(results[-1].correspondence.target, np.arange(m.n_vertices))
 
 
 def test_correspondence_progress_and_cancel(qtbot, viewer, sphere_files, dialogs):
     """Cancel stops the job at its next step (no map, no dialog); the status bar's progress
     follows a job that runs to the end."""
     load_pair(qtbot, viewer, sphere_files)
-    viewer.compute_correspondence()
+    viewer.controller.compute_correspondence()
     job = viewer.map_queue.current
     assert job is not None and job.kind == "correspondence"
     assert viewer.cancel_btn.isVisibleTo(viewer) and viewer.progress.isVisibleTo(viewer)
@@ -152,10 +152,11 @@ def test_the_bar_goes_to_a_running_correspondence_when_descriptors_finish(
     """Descriptor jobs (e.g. HKS computed while a DEP map runs) ending before the map: the
     status bar's progress and Cancel stay, now the correspondence's."""
     load_pair(qtbot, viewer, sphere_files)
-    viewer.compute_correspondence()
+    viewer.controller.compute_correspondence()
     assert viewer.map_queue.busy
-    viewer._show_progress(True)                 # as a descriptor job that had the bar
-    viewer.progress.setFormat("A · HKS %p%")
+    from app.model.controller import Progress
+
+    viewer._show_progress(Progress(0.5, "A · HKS", "A: heat kernel"))   # a descriptor job
     viewer.queue.idle.emit()                    # ... and has just finished
     assert viewer.progress.isVisibleTo(viewer) and viewer.cancel_btn.isVisibleTo(viewer)
     assert viewer.progress.format() == "correspondence %p%"
@@ -167,7 +168,7 @@ def test_close_during_the_correspondence_stops_it(qtbot, viewer, sphere_files, d
     import time
 
     load_pair(qtbot, viewer, sphere_files)
-    viewer.compute_correspondence()
+    viewer.controller.compute_correspondence()
     job = viewer.map_queue.current
     t0 = time.perf_counter()
     viewer.close()

@@ -53,7 +53,7 @@ def test_up_axis_guess_menu_and_scripted_up(qtbot, viewer, tmp_path):
     q = meshgen.write_off(tmp_path / "quadruped.off", V, F)
     H, G = meshgen.human()
     h = meshgen.write_off(tmp_path / "human.off", H, G)
-    viewer.compute_missing = lambda: None        # the camera needs no descriptors
+    viewer.controller.compute_missing = lambda: None        # the camera needs no descriptors
     assert viewer.open_mesh("A", q) and viewer.open_mesh("B", h)
     va, vb = viewer.views["A"], viewer.views["B"]
     np.testing.assert_allclose(va.plotter.camera.GetViewUp(), [0, 0, 1], atol=1e-9)
@@ -131,7 +131,7 @@ def test_a_file_dropped_on_a_view_loads_into_it(qtbot, viewer, sphere_files, tmp
 def test_non_default_parameters_are_shown_and_reset(qtbot, viewer, sphere_files, dialogs):
     load_pair(qtbot, viewer, sphere_files)
     assert not viewer.params_note.isVisible() and "non-default" not in viewer.windowTitle()
-    viewer.compute_correspondence(wait=True)
+    viewer.controller.compute_correspondence() and viewer.controller.wait_idle()
     assert viewer.model.show_map
     viewer.apply_parameters(Parameters(num_scales=3, c=0.2))
     assert viewer.model.correspondence is None and not viewer.model.show_map   # not stale
@@ -213,7 +213,7 @@ def test_colour_range_clip_manual_log_lock(qtbot, viewer, sphere_files):
 
 
 def test_no_colour_bar_on_an_uncomputed_mesh(qtbot, viewer, sphere_pair):
-    viewer.set_mesh("A", sphere_pair[0])      # computing: every column NaN for now
+    viewer.controller.set_mesh("A", sphere_pair[0])      # computing: every column NaN for now
     v = viewer.views["A"]
     assert np.isnan(v.displayed_values()).all() and not v.bar.GetVisibility()
     wait_idle(qtbot, viewer)
@@ -223,7 +223,7 @@ def test_no_colour_bar_on_an_uncomputed_mesh(qtbot, viewer, sphere_pair):
 # ------------------------------------------------------------------------------------ landmarks
 def test_landmarks_list_matches_errors_and_csv(qtbot, viewer, sphere_files, tmp_path, dialogs):
     load_pair(qtbot, viewer, sphere_files)
-    assert viewer.load_correspondence(kind="identity")
+    assert viewer.controller.load_ground_truth(kind="identity")
     m = viewer.model
     activate(qtbot, viewer)
     for i in (3, 40, 200):
@@ -244,14 +244,14 @@ def test_landmarks_list_matches_errors_and_csv(qtbot, viewer, sphere_files, tmp_
     assert m.pick == ("A", 200)
     assert viewer.views["A"].landmark_points()[0][0].n_points == 3
     path = tmp_path / "lm.csv"
-    assert viewer.save_landmarks(str(path))
+    assert viewer.controller.save_landmarks(str(path))
     assert list(csv.reader(path.open())) == [["slot", "vertex"], ["A", "3"], ["A", "40"],
                                              ["A", "200"], ["B", "7"]]
     m.clear_landmarks()
-    assert viewer.load_landmarks(str(path)) and m.landmarks[-1] == ("B", 7)
+    assert viewer.controller.load_landmarks(str(path)) and m.landmarks[-1] == ("B", 7)
     bad = tmp_path / "bad.csv"
     bad.write_text("slot,vertex\nA,1\nB,99999\n")
-    assert not viewer.load_landmarks(str(bad))
+    assert not viewer.controller.load_landmarks(str(bad))
     assert dialogs[-1][1] == "Cannot load landmarks" and "line 3" in dialogs[-1][2] and \
         "642 vertices" in dialogs[-1][2]
     assert len(m.landmarks) == 4                               # nothing lost
@@ -265,7 +265,7 @@ def test_a_session_restores_the_same_picture(qtbot, viewer, sphere_files, tmp_pa
 
     load_pair(qtbot, viewer, sphere_files)
     m = viewer.model
-    assert viewer.load_correspondence(kind="identity")
+    assert viewer.controller.load_ground_truth(kind="identity")
     m.set_scale_index(6)
     m.set_pick("B", 9)
     m.add_landmark("A", 4)
@@ -387,12 +387,12 @@ def test_status_line_forgets_a_cleared_pick_and_an_old_error(qtbot, viewer, sphe
     assert "nope.off" in viewer.info.text()
     viewer.refresh()
     assert "nope.off" in viewer.info.text()                    # kept until the next action
-    viewer.on_vertex_picked("B", 3)
+    viewer.controller.pick("B", 3)
     assert "nope.off" not in viewer.info.text() and "B:3" in viewer.info.text()
 
 
 def test_a_pick_on_an_uncomputed_mesh_says_so(qtbot, viewer, sphere_files):
-    viewer.compute_missing = lambda: None
+    viewer.controller.compute_missing = lambda: None
     assert viewer.open_mesh("A", sphere_files[0])
     viewer.model.begin_columns("A", "dep", 16)
     viewer.model.set_pick("A", 4)

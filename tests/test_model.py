@@ -483,7 +483,7 @@ def test_the_jobs_call_dep_core(pair):
     assert cjob.kind == "correspondence" and cjob.inputs is inputs
     got = cjob.run(None, None, None)
     ref = dep_core.compute_correspondence(a, b, inputs.desc_a, inputs.desc_b, MAP_OPTIONS)
-    np.testing.assert_array_equal(got.target, ref.target)
+    np.testing.assert_array_equal(got.correspondence.target, ref.target)
 
 
 def test_the_one_error_ladder(capsys):

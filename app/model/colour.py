@@ -151,9 +151,11 @@ def tick_format(lo: float, hi: float, log: bool = False) -> str:
     ('%.2e', '%.2e')
     >>> tick_format(0.01, 100, log=True)
     '%.3g'
+    >>> tick_format(1.098, 1.102, log=True)     # %.3g would label every tick "1.1"
+    '%.4g'
     """
     if log:
-        return "%.3g"
+        return _distinct_log_format(float(lo), float(hi))
     lo, hi = float(lo), float(hi)
     big = max(abs(lo), abs(hi))
     if big == 0 or not math.isfinite(big):
@@ -163,6 +165,17 @@ def tick_format(lo: float, hi: float, log: bool = False) -> str:
     step = (hi - lo) / 4.0 if hi > lo else big
     decimals = max(0, 1 - math.floor(math.log10(step))) if step > 0 else 3
     return f"%.{min(decimals, 6)}f"
+
+
+def _distinct_log_format(lo: float, hi: float, n_labels: int = 5) -> str:
+    """The shortest '%.Ng' (N >= 3) that prints the log-spaced labels of [lo, hi] apart."""
+    if not (lo > 0 and hi > lo and math.isfinite(hi)):
+        return "%.3g"
+    ticks = [lo * (hi / lo) ** (k / (n_labels - 1)) for k in range(n_labels)]
+    for digits in range(3, 8):
+        if len({f"{t:.{digits}g}" for t in ticks}) == n_labels:
+            return f"%.{digits}g"
+    return "%.8g"
 
 
 __all__ = ["MODES", "ColourSettings", "colour_range", "tick_format"]

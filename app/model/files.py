@@ -7,7 +7,7 @@ file is good.
 
 Sessions (File ▸ Save / Open session, ``--session``): a small JSON object::
 
-    {"format": "dep-viewer-session", "version": 1,
+    {"format": "dep-viewer-session", "version": 2,
      "meshes": {"A": "/path/a.off", "B": "/path/b.off"},
      "ground_truth": null | {"kind": "identity" | "vts" | "map", "paths": [...]},
      "parameters": {"scales": null | [...], "num_scales": 0, "c": 0.1,
@@ -16,13 +16,19 @@ Sessions (File ▸ Save / Open session, ``--session``): a small JSON object::
      "landmarks": [["A", 1], ["B", 7]],
      "display": {"colormap": "viridis", "shared_range": true, "self_dissimilarity": false,
                  "up": "auto", "colour": {...}, "style": "surface", "flat": false,
-                 "backface": true},
+                 "backface": true, "show_map": false, "map_view": "pattern"},
+     "correspondence": false,
      "cameras": {"A": {"position": [...], "focal_point": [...], "view_up": [...],
                        "window_center": [x, y]}, "B": {...}}}
 
 Mesh paths are stored absolute and, when the session file sits beside them, relative too
 (``meshes_relative``); opening tries the relative path first, so a folder can be moved whole.
 :func:`parse_session` checks everything before the window changes anything.
+
+``correspondence`` (version 2) says a map was computed: opening the session computes it again
+from the same meshes, descriptors and parameters (the map is deterministic) and shows it as it was
+(``show_map``, ``map_view``: its pattern or its error). Version 1 files still open; a map shown in
+one is restored too.
 """
 from __future__ import annotations
 
@@ -41,7 +47,9 @@ from .colour import ColourSettings
 from .params import COLORMAPS, KINDS, NORMALIZATIONS, SLOTS, Parameters
 
 SESSION_FORMAT = "dep-viewer-session"
-SESSION_VERSION = 1
+SESSION_VERSION = 2
+#: Session versions this viewer reads (1: no ``correspondence`` entry).
+READS_VERSIONS = (1, 2)
 GEODESICS = ("dijkstra", "heat", "exact")
 STYLES = ("surface", "surface with edges", "wireframe")
 
@@ -154,6 +162,7 @@ class Session:
     backface: bool = True
     show_map: bool = False
     map_view: str = "pattern"
+    correspondence: bool = False                        # a map was computed
     cameras: dict = field(default_factory=dict)         # slot -> Camera
 
 
@@ -181,6 +190,7 @@ def session_json(s: Session, where=None) -> str:
                      "self_dissimilarity": s.self_dissimilarity, "up": s.up,
                      "colour": s.colour.to_dict(), "style": s.style, "flat": s.flat,
                      "backface": s.backface, "show_map": s.show_map, "map_view": s.map_view},
+         "correspondence": bool(s.correspondence),
          "cameras": {k: {"position": list(c.position), "focal_point": list(c.focal_point),
                          "view_up": list(c.view_up), "window_center": list(c.window_center)}
                      for k, c in s.cameras.items()}}
@@ -208,9 +218,9 @@ def parse_session(text: str, source: str = "session", where=None) -> Session:
     _need(isinstance(d, dict), source, "a session is a JSON object")
     _need(d.get("format") == SESSION_FORMAT, source,
           f"not a DEP Viewer session (format must be {SESSION_FORMAT!r})")
-    _need(d.get("version") == SESSION_VERSION, source,
+    _need(d.get("version") in READS_VERSIONS, source,
           f"session version {d.get('version')!r} is not supported (this viewer reads "
-          f"version {SESSION_VERSION})")
+          f"versions {', '.join(map(str, READS_VERSIONS))})")
     s = Session()
     meshes = d.get("meshes", {})
     _need(isinstance(meshes, dict) and set(meshes) <= set(SLOTS)
@@ -291,6 +301,8 @@ def parse_session(text: str, source: str = "session", where=None) -> Session:
     s.map_view = disp.get("map_view", "pattern")
     _need(s.map_view in ("pattern", "error"), source,
           "'display.map_view' must be 'pattern' or 'error'")
+    s.correspondence = d.get("correspondence", s.show_map)
+    _need(isinstance(s.correspondence, bool), source, "'correspondence' must be true or false")
     try:
         s.colour = ColourSettings.from_dict(disp.get("colour", {}))
     except (ValueError, TypeError) as err:

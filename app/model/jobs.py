@@ -18,6 +18,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 import dep_core
 
 from .maps import MapInputs
@@ -93,18 +95,58 @@ def descriptor_job(slot: str, mesh: dep_core.Mesh, spec: dep_core.DescriptorSpec
                n_vertices=mesh.n_vertices)
 
 
+@dataclass(frozen=True, eq=False)
+class MapOutcome:
+    """What a correspondence job returns: the map and, when a ground truth was given, its
+    per-vertex geodesic error on A (:meth:`dep_core.Correspondence.errors`)."""
+
+    correspondence: dep_core.Correspondence
+    error: Any = None
+
+
+#: Ground-truth vertices per step of the map's error: one progress step and cancel check each.
+ERROR_CHUNK = 512
+
+
 def correspondence_job(inputs: MapInputs,
-                       options: dep_core.CorrespondenceOptions | None = None) -> Job:
-    """``dep_core.compute_correspondence`` A → B from :class:`MapInputs`."""
+                       options: dep_core.CorrespondenceOptions | None = None,
+                       truth=None) -> Job:
+    """``dep_core.compute_correspondence`` A → B from :class:`MapInputs`; with ``truth`` (A's
+    ground-truth lookup into B) the map's geodesic error too, as the job's last stage — on a
+    large mesh its Dijkstra runs on B take as long as the map, and the progress says so
+    rather than sitting at 100 %."""
     options = options or dep_core.CorrespondenceOptions()
+    share = 1.0 if truth is None else 0.7
 
     def run(progress, cancel, _on_column):
-        return dep_core.compute_correspondence(inputs.mesh_a, inputs.mesh_b, inputs.desc_a,
-                                               inputs.desc_b, options, progress=progress,
+        part = (lambda f, stage: progress(share * f, stage)) if progress else None
+        corr = dep_core.compute_correspondence(inputs.mesh_a, inputs.mesh_b, inputs.desc_a,
+                                               inputs.desc_b, options, progress=part,
                                                cancel=cancel)
+        if truth is None:
+            return MapOutcome(corr)
+        return MapOutcome(corr, _map_error(corr, inputs.mesh_b, truth, progress, cancel,
+                                           share))
 
     return Job(kind="correspondence", what="the correspondence", run=run, inputs=inputs,
                n_vertices=inputs.mesh_a.n_vertices)
+
+
+def _map_error(corr, mesh_b, truth, progress, cancel, start: float):
+    """:meth:`dep_core.Correspondence.errors` in chunks of ground-truth vertices, with
+    progress from ``start`` to 1 and a cancel check between chunks."""
+    truth = np.asarray(truth, dtype=np.int64)
+    err = np.full(truth.shape[0], np.nan)
+    have = np.flatnonzero(truth >= 0)
+    for lo in range(0, have.size, ERROR_CHUNK):
+        if cancel is not None and cancel():
+            raise dep_core.Cancelled()
+        if progress is not None:
+            progress(start + (1 - start) * lo / have.size,
+                     f"B: geodesic error of the map ({lo:,} of {have.size:,} vertices)")
+        k = have[lo:lo + ERROR_CHUNK]
+        err[k] = dep_core.geodesic_error(mesh_b, corr.target[k], truth[k])
+    return err
 
 
 def failure_message(job: Job, err: BaseException) -> str | None:
@@ -185,7 +227,9 @@ def format_bytes(n: int) -> str:
 
 
 __all__ = [
+    "ERROR_CHUNK",
     "Job",
+    "MapOutcome",
     "correspondence_job",
     "descriptor_job",
     "estimate",

@@ -70,5 +70,9 @@ class Memo:
         self._store[name] = (key, value)
         return value
 
+    def put(self, name: Hashable, key: Hashable, value: Any) -> None:
+        """A value computed elsewhere (a job) for ``key``."""
+        self._store[name] = (key, value)
+
 
 __all__ = ["Memo", "Versions"]

@@ -601,12 +601,17 @@ class ViewerModel:
         return kinds, sources
 
     def set_correspondence(self, inputs: MapInputs,
-                           correspondence: dep_core.Correspondence) -> bool:
-        """A computed map; False (and ignored) when its inputs are no longer the model's."""
+                           correspondence: dep_core.Correspondence, error=None,
+                           truth_version: int | None = None) -> bool:
+        """A computed map; False (and ignored) when its inputs are no longer the model's.
+        ``error``: its per-vertex error, computed with the ground truth of version
+        ``truth_version`` (kept only if that is still the model's)."""
         if not self.inputs_current(inputs):
             return False
         self._map = MapResult(correspondence, inputs)
         self.versions.bump("map")
+        if error is not None and truth_version == self.versions.of("ground_truth"):
+            self._memo.put("map_error", self.versions.of("map", "ground_truth"), error)
         self.events.correspondence.emit()
         return True
 
