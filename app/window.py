@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from PySide6.QtCore import QEvent, Qt, QTimer, Signal
-from PySide6.QtGui import QAction, QActionGroup, QKeySequence
+from PySide6.QtGui import QAction, QActionGroup, QFontMetrics, QKeySequence
 from PySide6.QtWidgets import (
     QAbstractSpinBox,
     QApplication,
@@ -126,9 +126,11 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
         sb = self.statusBar()
         self.info = QLabel("")
         self.info.setTextInteractionFlags(Qt.TextSelectableByMouse)
-        # a long line wraps (it was cut at the window's width); its width never sizes the window
+        # a long line wraps onto a second one (it was cut at the window's width); the height is
+        # fixed, so a new text never lays the window out again (a δ step stays one frame)
         self.info.setWordWrap(True)
-        self.info.setSizePolicy(QSizePolicy.Ignored, QSizePolicy.Preferred)
+        self.info.setSizePolicy(QSizePolicy.Ignored, QSizePolicy.Fixed)
+        self.info.setFixedHeight(2 * QFontMetrics(self.info.font()).lineSpacing() + 2)
         sb.addWidget(self.info, 1)
         self.stage = QLabel("")
         self.progress = QProgressBar()
@@ -228,6 +230,7 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
         for name in ("pick", "display", "ground_truth", "correspondence", "landmarks"):
             getattr(ev, name).connect(self.refresh)
         ev.camera.connect(self.reset_views)
+        ev.parameters.connect(self._update_params_note)     # at once; the views next
         ev.parameters.connect(self.schedule_refresh)
         ce = c.events
         ce.info.connect(lambda text: self.info.setText(text))
