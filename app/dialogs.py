@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import ClassVar
 
 from PySide6.QtWidgets import (
+    QAbstractSpinBox,
     QCheckBox,
     QComboBox,
     QDialog,
@@ -68,6 +69,7 @@ class ValidatingDialog(QDialog):
     def __init__(self, title: str, parent: QWidget | None = None):
         super().__init__(parent)
         self.setWindowTitle(title)
+        self.setMinimumWidth(380)      # room for a message of two or three lines
         self.form = QFormLayout(self)
         self.error = QLabel("")
         self.error.setStyleSheet("color: #b00")
@@ -81,6 +83,37 @@ class ValidatingDialog(QDialog):
         self.buttons.rejected.connect(self.reject)
         self.form.addRow(self.error)
         self.form.addRow(self.buttons)
+        self.error.setVisible(False)
+        # the message is checked again at every edit: it goes once the value is fixed (it
+        # stayed, though wrong, until OK was pressed again)
+        for w in self.findChildren(QLineEdit):
+            w.textChanged.connect(self._recheck)
+        for w in self.findChildren(QAbstractSpinBox):
+            w.editingFinished.connect(self._recheck)
+            if hasattr(w, "valueChanged"):
+                w.valueChanged.connect(self._recheck)
+        for w in self.findChildren(QComboBox):
+            w.currentIndexChanged.connect(self._recheck)
+        for w in self.findChildren(QCheckBox):
+            w.toggled.connect(self._recheck)
+
+    def _show_error(self, text: str) -> None:
+        self.last_error = text
+        self.error.setText(text)
+        self.error.setVisible(bool(text))
+        # the dialog grows to the wrapped message (a fixed-size form cut it off)
+        self.layout().activate()
+        self.resize(self.width(), max(self.height(), self.sizeHint().height()))
+
+    def _recheck(self, *_a) -> None:
+        if not self.last_error:
+            return
+        try:
+            self.validate()
+        except (ValueError, dep_core.DepError) as err:
+            self._show_error(str(err))
+        else:
+            self._show_error("")
 
     def validate(self):  # pragma: no cover - overridden
         raise NotImplementedError
@@ -89,10 +122,9 @@ class ValidatingDialog(QDialog):
         try:
             self.value = self.validate()
         except (ValueError, dep_core.DepError) as err:
-            self.last_error = str(err)
-            self.error.setText(self.last_error)
+            self._show_error(str(err))
             return   # stays open, with what was typed
-        self.last_error = ""
+        self._show_error("")
         super().accept()
 
 

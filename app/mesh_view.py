@@ -362,7 +362,10 @@ class MeshView(QWidget):
         lo, hi = float(clim[0]), float(clim[1])
         if not hi > lo:
             hi = lo + max(abs(lo) * 1e-6, 1e-12)
-        key = (cmap, lo, hi, title, values is not None, bool(log))
+        # the bar only over colours: a grey mesh (nothing computed yet) shows none, and the
+        # previous bar never stays on it
+        coloured = values is not None and bool(np.isfinite(vals).any())
+        key = (cmap, lo, hi, title, coloured, bool(log))
         same = np.array_equal(vals, self._values, equal_nan=True)
         if same and key == self._shown_key:
             return  # nothing changed: no upload, and the caller's frame stays cheap
@@ -391,7 +394,7 @@ class MeshView(QWidget):
             self.actor.mapper.scalar_range = (lo, hi)
             self.bar.SetLabelFormat(tick_format(lo, hi, log))
         self.bar.SetTitle(title)
-        self.bar.SetVisibility(values is not None)
+        self.bar.SetVisibility(coloured)
         self._shown_key = key
 
     def displayed_values(self) -> np.ndarray | None:

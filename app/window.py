@@ -16,6 +16,7 @@ from pathlib import Path
 from PySide6.QtCore import QEvent, Qt, QTimer, Signal
 from PySide6.QtGui import QAction, QActionGroup, QFontMetrics, QKeySequence
 from PySide6.QtWidgets import (
+    QAbstractItemView,
     QAbstractSpinBox,
     QApplication,
     QFileDialog,
@@ -55,8 +56,9 @@ DEFAULT_SIZE = (1400, 820)
 #: A δ step within this time of the previous one is part of a burst (a held key, presses
 #: queued behind a frame): its frames wait for the event loop, so only the latest δ is drawn.
 STEP_BURST_S = 0.08
-#: Widgets whose arrow keys are their own (text and number fields); elsewhere ← → step δ.
-TEXT_FIELDS = (QLineEdit, QTextEdit, QPlainTextEdit, QAbstractSpinBox)
+#: Widgets whose arrow keys are their own (text and number fields, tables); elsewhere ← →
+#: step δ.
+TEXT_FIELDS = (QLineEdit, QTextEdit, QPlainTextEdit, QAbstractSpinBox, QAbstractItemView)
 
 
 class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
