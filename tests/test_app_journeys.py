@@ -61,15 +61,20 @@ def test_pick_step_export_plot_pick_again_the_plot_follows(qtbot, viewer, sphere
     assert m.scale_index == 2
     QTest.keyClick(viewer.views["B"].plotter.interactor, Qt.Key_Left)
     assert m.scale_index == 1
+    qtbot.wait(400)                                   # the plot has followed the steps
     out = tmp_path / "plot.png"
     save_dialog(monkeypatch, out)
     viewer.actions_["fig_plot"].trigger()
     assert out.is_file() and not dialogs
     draws = plot_draws(viewer)
+    # the plot's own redraw, not a repaint of its widget by something else (under Xvfb the
+    # window is repainted often, which hid the freeze): no paint reaches it meanwhile
+    viewer.plot.setVisible(False)
     j = front_vertex(vb)
     click_vertex(qtbot, vb, j)
     qtbot.waitUntil(lambda: m.pick == ("B", j), timeout=5000)
     qtbot.waitUntil(lambda: any(d and d[0] == f"picked B:{j}" for d in draws), timeout=5000)
+    viewer.plot.setVisible(True)
 
 
 def test_map_session_reopens_with_the_same_map(qtbot, viewer, sphere_files, tmp_path,
