@@ -62,19 +62,19 @@ def test_pick_step_export_plot_pick_again_the_plot_follows(qtbot, viewer, sphere
     QTest.keyClick(viewer.views["B"].plotter.interactor, Qt.Key_Left)
     assert m.scale_index == 1
     qtbot.wait(400)                                   # the plot has followed the steps
+    # the plot's own redraw, not a repaint of its widget by something else (a resize, the
+    # dialog closing over it, which hid the freeze): the Landmarks tab is in front meanwhile
+    viewer.tabs.setCurrentWidget(viewer.landmark_panel)
     out = tmp_path / "plot.png"
     save_dialog(monkeypatch, out)
     viewer.actions_["fig_plot"].trigger()
     assert out.is_file() and not dialogs
     draws = plot_draws(viewer)
-    # the plot's own redraw, not a repaint of its widget by something else (under Xvfb the
-    # window is repainted often, which hid the freeze): no paint reaches it meanwhile
-    viewer.plot.setVisible(False)
     j = front_vertex(vb)
     click_vertex(qtbot, vb, j)
     qtbot.waitUntil(lambda: m.pick == ("B", j), timeout=5000)
     qtbot.waitUntil(lambda: any(d and d[0] == f"picked B:{j}" for d in draws), timeout=5000)
-    viewer.plot.setVisible(True)
+    viewer.tabs.setCurrentWidget(viewer.plot)
 
 
 def test_map_session_reopens_with_the_same_map(qtbot, viewer, sphere_files, tmp_path,
@@ -256,3 +256,22 @@ def test_the_status_line_wraps_instead_of_being_cut(qtbot, viewer, sphere_files)
     info = viewer.info
     assert info.wordWrap()
     qtbot.waitUntil(lambda: info.heightForWidth(info.width()) <= info.height(), timeout=3000)
+
+
+def test_the_plot_draws_again_after_being_saved(qtbot, tmp_path):
+    """Defect 1 at its root: after savefig, matplotlib's Qt canvas marked a draw pending
+    without scheduling one, so every later draw_idle was skipped until a paint (a resize)
+    came by. No paint reaches this plot (it is not shown): its own redraws must."""
+    from app import figures, panels
+
+    plot = panels.DescriptorPlot()
+    qtbot.addWidget(plot)
+    plot.resize(400, 250)
+    plot.show_curves([1, 2, 3], np.array([1.0, 2.0, 3.0]), None, None, "δ")
+    qtbot.wait(100)
+    figures.save_plot(plot.figure, tmp_path / "p.png")
+    draws = []
+    plot.mpl_connect("draw_event", lambda _e: draws.append(1))
+    plot.show_curves([1, 2, 3], np.array([3.0, 1.0, 2.0]), None, None, "δ",
+                     labels=("picked B:7", "", ""))
+    qtbot.waitUntil(lambda: bool(draws), timeout=3000)
