@@ -72,3 +72,57 @@ def test_bad_input_exits_2_with_one_line(tmp_path, sphere_files, args, needle):
     assert len(lines) == 1, r.stderr
     assert needle in lines[0] and "Traceback" not in r.stderr
     assert r.stdout == ""
+
+
+def test_save_session_then_session_gives_the_same_picture(tmp_path, sphere_files):
+    """--save-session after a scripted run (map, pick, δ, colours, camera), then --session of
+    that file: the two screenshots are the same, pixel for pixel."""
+    import json
+
+    import numpy as np
+    from PIL import Image
+
+    first, second, sess = tmp_path / "1.png", tmp_path / "2.png", tmp_path / "s.json"
+    r = run_viewer(*sphere_files, "--scale", "0.1", "--pick", "A:10", "--gt", "identity",
+                   "--map", "--screenshot", first, "--save-session", sess, "--exit",
+                   tmp_path=tmp_path)
+    assert r.returncode == 0, r.stderr
+    saved = json.loads(sess.read_text())
+    assert saved["correspondence"] and saved["display"]["show_map"]
+    assert saved["pick"] == ["A", 10] and saved["ground_truth"]["kind"] == "identity"
+    r = run_viewer("--session", sess, "--screenshot", second, "--exit", tmp_path=tmp_path)
+    assert r.returncode == 0, r.stderr
+
+    def pixels(path):
+        with Image.open(path) as img:
+            return np.asarray(img.convert("RGB"))
+
+    a, b = pixels(first), pixels(second)
+    assert a.shape == b.shape
+    assert np.array_equal(a, b), f"{np.count_nonzero((a != b).any(axis=1))} rows differ"
+
+
+@pytest.mark.parametrize("gt, needle", [
+    (["{a}.vts"], "two files"),
+    (["{missing}"], "missing.map"),
+])
+def test_bad_ground_truth_exits_2(tmp_path, sphere_files, gt, needle):
+    subst = {"a": tmp_path / "a", "missing": tmp_path / "missing.map"}
+    r = run_viewer(*sphere_files, "--gt", *[g.format(**subst) for g in gt], "--exit",
+                   tmp_path=tmp_path, timeout=60)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert needle in r.stderr
+
+
+def test_gt_map_file_loads_the_ground_truth(tmp_path, sphere_files):
+    n = dep_core.load_mesh(sphere_files[0]).n_vertices
+    gt = tmp_path / "a2b.map"
+    gt.write_text("".join(f"{i}\n" for i in range(n)))
+    sess = tmp_path / "s.json"
+    r = run_viewer(*sphere_files, "--gt", gt, "--pick", "B:4", "--save-session", sess,
+                   "--exit", tmp_path=tmp_path)
+    assert r.returncode == 0, r.stderr
+    import json
+
+    saved = json.loads(sess.read_text())
+    assert saved["ground_truth"] == {"kind": "map", "paths": [str(gt.resolve())]}
