@@ -33,6 +33,37 @@ def missing_gui() -> list[str]:
     return missing
 
 
+#: Qt platforms that need no display server (``QT_QPA_PLATFORM``); ``offscreen`` is not one
+#: of them for this viewer: VTK's Qt widget crashes without an X or Wayland connection.
+HEADLESS_PLATFORMS = ("vnc", "linuxfb", "eglfs", "minimalegl", "vkkhrdisplay")
+NO_DISPLAY = ("no display to open the viewer window on (DISPLAY and WAYLAND_DISPLAY are unset): "
+              "run it on a desktop, or headless as xvfb-run -a python main.py …")
+
+
+def display_problem(environ=None, platform: str | None = None) -> str | None:
+    """Why the window cannot open here (one line), or None.
+
+    On Linux Qt's xcb and wayland platforms need a display server; without one Qt prints its
+    plugin list and aborts the process (SIGABRT), so the viewer says so first and exits 2.
+
+    Examples
+    --------
+    >>> display_problem({}, "linux") is not None
+    True
+    >>> display_problem({"DISPLAY": ":99"}, "linux") is None
+    True
+    >>> display_problem({}, "darwin") is None
+    True
+    """
+    env = os.environ if environ is None else environ
+    if not (platform or sys.platform).startswith("linux"):
+        return None
+    qpa = env.get("QT_QPA_PLATFORM", "").split(":")[0].strip().lower()
+    if env.get("DISPLAY") or env.get("WAYLAND_DISPLAY") or qpa in HEADLESS_PLATFORMS:
+        return None
+    return NO_DISPLAY
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Start the viewer; returns the exit status (0, or 2 for bad input in the scripted mode).
 
@@ -59,6 +90,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         except script.ScriptError as err:
             return script.fail(str(err))
         script.quiet_qt_messages()
+    problem = display_problem()
+    if problem:
+        return script.fail(problem)
     app = _application()
     import dep_core
 

@@ -86,9 +86,40 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: Options whose values start with a dash (``--up -z``): argparse alone takes ``-z`` for an
+#: option and says "expected one argument", so :func:`join_dash_values` glues them on.
+DASH_VALUED = ("--up",)
+
+
+def join_dash_values(argv: Sequence[str]) -> list[str]:
+    """``['--up', '-z']`` -> ``['--up=-z']``, the form argparse reads; other words unchanged.
+
+    Examples
+    --------
+    >>> join_dash_values(["a.off", "--up", "-z", "--exit"])
+    ['a.off', '--up=-z', '--exit']
+    >>> join_dash_values(["--up", "--exit"])    # no value: argparse reports it
+    ['--up', '--exit']
+    """
+    out: list[str] = []
+    words = list(argv)
+    i = 0
+    while i < len(words):
+        word = words[i]
+        value = words[i + 1] if i + 1 < len(words) else ""
+        if word in DASH_VALUED and value[:1] == "-" and value[1:2] not in ("-", ""):
+            out.append(f"{word}={value}")
+            i += 2
+            continue
+        out.append(word)
+        i += 1
+    return out
+
+
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """Parse the viewer's arguments; raises :class:`ScriptError` with a one-line message."""
-    args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    words = join_dash_values(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(words)
     if len(args.meshes) > 2:
         raise ScriptError(f"at most two meshes (A and B), got {len(args.meshes)}")
     return args
@@ -311,6 +342,7 @@ __all__ = [
     "build_parser",
     "fail",
     "is_scripted",
+    "join_dash_values",
     "nearest_scale",
     "parse_args",
     "parse_pick",
