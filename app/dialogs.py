@@ -209,6 +209,15 @@ class FigureDialog(ValidatingDialog):
         self.transparent = QCheckBox("Transparent background")
         self.transparent.setChecked(not animation)
         self.fps = QSpinBox(minimum=1, maximum=60, value=4)
+        from .figures import DEFAULT_FIGURE_STYLE, FIGURE_STYLES
+
+        self.style = QComboBox()
+        for key, look in FIGURE_STYLES.items():
+            self.style.addItem(look.label, key)
+        self.style.setCurrentIndex(list(FIGURE_STYLES).index(DEFAULT_FIGURE_STYLE))
+        self.style.setToolTip("Light: dark text on white (or on nothing), for a paper's page. "
+                              "Screen: the window's dark background and white text.")
+        self.form.addRow("Style", self.style)
         if animation:
             self.form.addRow("Frames per second", self.fps)
         else:
@@ -221,7 +230,7 @@ class FigureDialog(ValidatingDialog):
         if w * h > 40_000_000:
             raise ValueError(f"{w} × {h} is too large (at most 40 megapixels)")
         return {"size": (w, h), "transparent": self.transparent.isChecked(),
-                "fps": self.fps.value()}
+                "fps": self.fps.value(), "style": self.style.currentData()}
 
 
 __all__ = [

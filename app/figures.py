@@ -4,6 +4,9 @@
   colours, colour bar, markers, landmarks, camera, rendering style) in an off-screen pyvista
   plotter of the requested size, optionally with a transparent background: the result does not
   depend on the window's size.
+* Figures come in a **light** style by default (white background, dark colour-bar text: a
+  transparent PNG on a paper's white page stays legible); ``style="screen"`` gives the window's
+  look (dark gradient, white text). :data:`FIGURE_STYLES` holds both.
 * :func:`write_animation` writes frames as GIF (pillow) or MP4 (imageio-ffmpeg) through
   imageio; the window steps δ and hands the frames (:meth:`MainWindow.export_sweep`).
 * :func:`save_plot` writes the descriptor plot's matplotlib figure as PNG or SVG.
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -25,18 +29,79 @@ import dep_core
 from .mesh_view import BACKGROUND, MARKER_SCALE, NAN_COLOR, add_back_faces
 
 
-def render_view(view, size: tuple[int, int], transparent: bool = False) -> np.ndarray:
-    """(H, W, 4 or 3) uint8 image of what ``view`` shows, rendered off screen at ``size``."""
+@dataclass(frozen=True)
+class FigureStyle:
+    """The colours of an exported figure: background (bottom, top of a gradient; one colour for
+    a plain one), the colour-bar text, and the name the figure dialog gives it."""
+
+    background: tuple[str, str | None]
+    text: tuple[float, float, float]
+    label: str
+
+
+#: ``light``: for print (dark text on white or on nothing); ``screen``: what the window shows.
+FIGURE_STYLES = {
+    "light": FigureStyle(background=("white", None), text=(0.1, 0.1, 0.1),
+                         label="Light (dark text, for print)"),
+    "screen": FigureStyle(background=BACKGROUND, text=(1.0, 1.0, 1.0),
+                          label="Screen (as the window shows it)"),
+}
+#: The style of File ▸ Figures unless the dialog (or a caller) asks for another.
+DEFAULT_FIGURE_STYLE = "light"
+
+
+def figure_style(name: str | None) -> FigureStyle:
+    """The :class:`FigureStyle` called ``name`` (None: the default); DepError for others.
+
+    Examples
+    --------
+    >>> figure_style(None).text
+    (0.1, 0.1, 0.1)
+    """
+    key = DEFAULT_FIGURE_STYLE if name is None else str(name)
+    if key not in FIGURE_STYLES:
+        raise dep_core.DepError(f"figure style {key!r}: expected one of "
+                                f"{', '.join(FIGURE_STYLES)}")
+    return FIGURE_STYLES[key]
+
+
+def _styled_bar(view, lookup_table, style: FigureStyle, h: int):
+    """A copy of the view's colour bar with its own text properties in ``style``'s colour
+    (a shallow copy alone would share, and so restyle, the window's)."""
+    from vtkmodules.vtkRenderingAnnotation import vtkScalarBarActor
+    from vtkmodules.vtkRenderingCore import vtkTextProperty
+
+    bar = vtkScalarBarActor()
+    bar.ShallowCopy(view.bar)
+    bar.SetLookupTable(lookup_table)
+    for get, put, points in ((view.bar.GetLabelTextProperty, bar.SetLabelTextProperty, 12),
+                             (view.bar.GetTitleTextProperty, bar.SetTitleTextProperty, 14)):
+        prop = vtkTextProperty()
+        prop.ShallowCopy(get())   # its values, into a property of its own
+        prop.SetColor(*style.text)
+        prop.SetFontSize(max(points, int(points * h / 600)))
+        put(prop)
+    # the top label is centred on the bar's end and reaches half its height above it: keep the
+    # (two-line) title clear of it at every size
+    bar.SetVerticalTitleSeparation(bar.GetLabelTextProperty().GetFontSize())
+    return bar
+
+
+def render_view(view, size: tuple[int, int], transparent: bool = False,
+                style: str | None = None) -> np.ndarray:
+    """(H, W, 4 or 3) uint8 image of what ``view`` shows, rendered off screen at ``size``, in
+    the figure style ``style`` (default :data:`DEFAULT_FIGURE_STYLE`)."""
     if view.surface is None:
         raise dep_core.DepError(f"view {view.slot} shows no mesh")
+    look = figure_style(style)
     w, h = int(size[0]), int(size[1])
     p = pv.Plotter(off_screen=True, window_size=(w, h))
     try:
         if transparent:   # a plain background is what pyvista keys out
-            p.set_background("white")
+            p.set_background(look.background[0])
             p.ren_win.SetAlphaBitPlanes(1)
         else:
-            p.set_background(BACKGROUND[0], top=BACKGROUND[1])
+            p.set_background(look.background[0], top=look.background[1])
         surf = view.surface.copy(deep=True)
         mapper_range = view.actor.mapper.scalar_range
         actor = p.add_mesh(surf, scalars="values", cmap=view._shown_key[0] if view._shown_key
@@ -59,14 +124,7 @@ def render_view(view, size: tuple[int, int], transparent: bool = False) -> np.nd
             p.add_points(poly, color=color, point_size=size_px * max(h / 600, 1.0),
                          render_points_as_spheres=True, reset_camera=False)
         if view.bar.GetVisibility():
-            from vtkmodules.vtkRenderingAnnotation import vtkScalarBarActor
-
-            bar = vtkScalarBarActor()
-            bar.ShallowCopy(view.bar)
-            bar.SetLookupTable(actor.mapper.lookup_table)
-            bar.GetLabelTextProperty().SetFontSize(max(12, int(12 * h / 600)))
-            bar.GetTitleTextProperty().SetFontSize(max(14, int(14 * h / 600)))
-            p.renderer.AddViewProp(bar)
+            p.renderer.AddViewProp(_styled_bar(view, actor.mapper.lookup_table, look, h))
         cam = view.plotter.camera
         p.camera.SetPosition(cam.GetPosition())
         p.camera.SetFocalPoint(cam.GetFocalPoint())
@@ -134,5 +192,5 @@ def side_by_side(images: Sequence[np.ndarray]) -> np.ndarray:
     return np.concatenate(padded, axis=1)
 
 
-__all__ = ["png_bytes", "render_view", "save_plot", "side_by_side", "write_animation",
+__all__ = ["DEFAULT_FIGURE_STYLE", "FIGURE_STYLES", "FigureStyle", "figure_style", "png_bytes", "render_view", "save_plot", "side_by_side", "write_animation",
            "write_png"]

@@ -1579,7 +1579,7 @@ class MainWindow(QMainWindow):
     # ================================================================= figures
     def export_view(self, slot: str, path: str | None = None,
                     size: tuple[int, int] | None = None,
-                    transparent: bool | None = None) -> bool:
+                    transparent: bool | None = None, style: str | None = None) -> bool:
         """One view as PNG at ``size`` (asked when not given), optionally transparent."""
         from . import figures
 
@@ -1593,20 +1593,20 @@ class MainWindow(QMainWindow):
                                        parent=self)
             if not dlg.exec():
                 return False
-            size, transparent = dlg.value["size"], dlg.value["transparent"]
+            size, transparent, style = (dlg.value[k] for k in ("size", "transparent", "style"))
         path = path or self._ask_save(f"Save view {slot}", f"{self._stem(slot)}_view.png",
                                       "PNG (*.png)")
         if not path:
             return False
 
         def write():
-            figures.write_png(path, figures.render_view(view, size, bool(transparent)))
+            figures.write_png(path, figures.render_view(view, size, bool(transparent), style))
             return [path]
 
         return self._export(f"view {slot}", write)
 
     def export_sweep(self, path: str | None = None, size: tuple[int, int] | None = None,
-                     fps: int | None = None) -> bool:
+                     fps: int | None = None, style: str | None = None) -> bool:
         """Both views side by side, one frame per scale (GIF or MP4 by the extension)."""
         from . import figures
 
@@ -1622,7 +1622,7 @@ class MainWindow(QMainWindow):
                                        animation=True, parent=self)
             if not dlg.exec():
                 return False
-            size, fps = dlg.value["size"], dlg.value["fps"]
+            size, fps, style = dlg.value["size"], dlg.value["fps"], dlg.value["style"]
         path = path or self._ask_save("Save δ sweep", "dep_sweep.gif",
                                       "GIF (*.gif);;MP4 (*.mp4)")
         if not path:
@@ -1636,7 +1636,7 @@ class MainWindow(QMainWindow):
                     m.set_scale_index(k)
                     self._apply_scalars()
                     frames.append(figures.side_by_side(
-                        [figures.render_view(self.views[s], size) for s in shown]))
+                        [figures.render_view(self.views[s], size, style=style) for s in shown]))
             finally:
                 m.set_scale_index(keep)
             figures.write_animation(path, frames, fps or 4)
