@@ -41,9 +41,46 @@ def test_a_flat_shape_is_seen_from_above():
 
 def test_both_views_look_from_one_direction():
     V, _ = meshgen.human()
-    assert cam.view_direction(V, "+y").tolist() == [0.0, 0.0, 1.0]    # the front
+    assert cam.broad_side(V, "+y").tolist() == [0.0, 0.0, 1.0]    # the front
     Q, _ = meshgen.quadruped()
-    assert cam.view_direction(Q, "+z").tolist() == [-1.0, 0.0, 0.0]   # the side
+    assert cam.broad_side(Q, "+z").tolist() == [-1.0, 0.0, 0.0]   # the side
+
+
+def sitting_animal():
+    """A bunny-like shape, y up: as long (x) as it is tall (y), a flat back it could also rest
+    on; the Stanford bunny's proportions."""
+    return meshgen._union([meshgen.box((0, 0.25, 0), (1.0, 0.5, 0.5)),       # body
+                           meshgen.box((0.35, 0.65, 0), (0.35, 0.3, 0.3)),    # head
+                           meshgen.box((0.3, 0.88, 0), (0.1, 0.18, 0.06))])   # ear
+
+
+def test_a_sitting_animal_as_long_as_tall_is_upright():
+    """Defect 7 of issue 17: the bunny was guessed lying on its side (+x, the barely longer
+    axis, on which it also rests); of near-equal axes the one it rests on best wins."""
+    V, F = sitting_animal()
+    ext = np.ptp(V, axis=0)
+    assert ext[0] > ext[1] > cam.NEAR_EQUAL * ext[0]
+    m = cam.rest_margins(V, F)
+    assert m["+x"] > 0.01 and m["+y"] > m["+x"]
+    assert cam.guess_up(V, F) == "+y"
+    assert cam.guess_up(rotate_to(V, "+z"), F) == "+z"
+
+
+@pytest.mark.parametrize("up", ["+y", "+z", "-x"])
+def test_the_default_view_is_a_raised_three_quarter_view(up):
+    """Defect 7: the fandisk was seen exactly side-on and looked flat. The default direction is
+    the broad side turned 30° about up and raised 20° above the horizon."""
+    V, _ = meshgen.human()
+    d, side, u = cam.view_direction(V, up), cam.broad_side(V, up), cam.axis_vector(up)
+    assert np.isclose(np.linalg.norm(d), 1.0)
+    assert np.degrees(np.arcsin(d @ u)) == pytest.approx(cam.THREE_QUARTER[1])   # raised
+    flat = d - (d @ u) * u
+    flat /= np.linalg.norm(flat)
+    assert np.degrees(np.arccos(flat @ side)) == pytest.approx(cam.THREE_QUARTER[0])
+    assert d @ side > 0.75                                        # still the broad side
+    # a box seen from the three-quarter view shows three of its faces, not one
+    normals = np.vstack([np.eye(3), -np.eye(3)])
+    assert int((normals @ d > 0.1).sum()) == 3
 
 
 @pytest.mark.parametrize("aspect", [0.6, 1.0, 1.8])

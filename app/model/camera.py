@@ -3,8 +3,10 @@
 * :func:`guess_up`: the ``auto`` up axis — a guess that stands humans *and* quadrupeds upright:
   among the signed world axes it takes the one the shape would rest on (its centre of mass over
   the footprint of its lowest part), preferring long axes, positive signs and then y, z, x;
-* :func:`view_direction`: one viewing direction for both views (along the shortest horizontal
-  extent of the reference shape: a human from the front, a quadruped from the side);
+* :func:`view_direction`: one viewing direction for both views: the reference shape's broad
+  side (across its shortest horizontal extent: a human's front, a quadruped's flank) from a
+  slightly raised three-quarter angle (:data:`THREE_QUARTER`), so that no shape is seen exactly
+  side-on and flat;
 * :func:`frame`: a perspective camera that shows the whole shape (every vertex inside the view,
   with a margin and room for the colour bar on the right);
 * :func:`occluded`: which points are hidden behind the surface from an eye point (a segment /
@@ -31,6 +33,12 @@ VIEW_ANGLE = 30.0
 #: takes the right edge.
 USABLE_X = (-0.97, 0.66)
 USABLE_Y = 0.93
+#: The default view's turn from the broad side (azimuth about up, towards the screen's right)
+#: and its raise above the horizon, in degrees: a three-quarter view that shows depth.
+THREE_QUARTER = (30.0, 20.0)
+#: Two axes whose extents are within this ratio are "near-equal": the guess then takes the one
+#: the shape rests on best rather than the (barely) longer one.
+NEAR_EQUAL = 0.9
 
 
 @dataclass(frozen=True)
@@ -168,6 +176,11 @@ def guess_up(vertices: np.ndarray, faces: np.ndarray | None = None) -> str:
     order = sorted(range(3), key=lambda a: (-int(float(ext[a]) / top * 10 + 1e-9),
                                             AXIS_PREFERENCE.index(a)))
     margins = rest_margins(V, faces)
+    a0, a1 = order[:2]
+    if ext[a1] >= NEAR_EQUAL * ext[a0]:
+        # near-equal: the one it rests on best (the Stanford bunny is as long as it is tall,
+        # and lay on its side when the barely longer axis won)
+        order[:2] = sorted((a0, a1), key=lambda a: -margins[axis_name(a, 1.0)])
     for sign in (1.0, -1.0):
         for a in order[:2]:
             if margins[axis_name(a, sign)] > 0.01:
@@ -185,14 +198,15 @@ def resolve_up(choice: str, vertices: np.ndarray, faces: np.ndarray | None = Non
     return choice
 
 
-def view_direction(vertices: np.ndarray, up: str) -> np.ndarray:
-    """Unit vector from the shape towards the eye: along the shorter of the two horizontal
-    world axes (the figure's depth), on the side that keeps a right-handed picture.
+def broad_side(vertices: np.ndarray, up: str) -> np.ndarray:
+    """Unit vector from the shape towards the eye that faces its broad side: along the shorter
+    of the two horizontal world axes (the figure's depth), on the side that keeps a
+    right-handed picture.
 
     Examples
     --------
     >>> v = np.array([[0, 0, 0], [0.5, 1.7, 0.3]])
-    >>> view_direction(v, "+y").tolist()
+    >>> broad_side(v, "+y").tolist()
     [0.0, 0.0, 1.0]
     """
     V = np.asarray(vertices, dtype=np.float64)
@@ -208,6 +222,26 @@ def view_direction(vertices: np.ndarray, up: str) -> np.ndarray:
     if up[0] == "-":
         d[depth] = -d[depth]
     return d
+
+
+def view_direction(vertices: np.ndarray, up: str,
+                   angles: tuple[float, float] = THREE_QUARTER) -> np.ndarray:
+    """Unit vector from the shape towards the eye of the default view: :func:`broad_side`
+    turned by ``angles`` = (azimuth about up towards the screen's right, elevation), degrees.
+
+    Examples
+    --------
+    >>> v = np.array([[0, 0, 0], [0.5, 1.7, 0.3]])
+    >>> view_direction(v, "+y", (0.0, 0.0)).tolist()
+    [0.0, 0.0, 1.0]
+    >>> view_direction(v, "+y").round(3).tolist()       # right, raised, towards +z
+    [0.47, 0.342, 0.814]
+    """
+    d0 = broad_side(vertices, up)
+    u = axis_vector(up)
+    r = np.cross(u, d0)
+    az, el = np.radians(angles[0]), np.radians(angles[1])
+    return np.cos(el) * (np.cos(az) * d0 + np.sin(az) * r) + np.sin(el) * u
 
 
 def _basis(direction: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -350,11 +384,14 @@ def turn_to_show(vertices: np.ndarray, faces: np.ndarray, points, up, prefer,
 
 __all__ = [
     "AXIS_PREFERENCE",
+    "NEAR_EQUAL",
+    "THREE_QUARTER",
     "UP_CHOICES",
     "VIEW_ANGLE",
     "Camera",
     "axis_name",
     "axis_vector",
+    "broad_side",
     "candidate_directions",
     "frame",
     "guess_up",
