@@ -5,7 +5,10 @@
 
 Shows mesh A and, to its right, mesh B, with every descriptor column as a vertex scalar quantity
 on both, the dissimilarity map, the transferred colours of the matches and markers at the picked
-vertex and its best match. With ``--screenshot`` it renders one frame to the PNG and exits 0.
+vertex and its best match; each mesh turned into the viewer's frame when the payload has one
+(the views' up axis on polyscope's +y, their default view from its front), so the inspector shows
+the shapes upright as the viewer does. With ``--screenshot`` it renders one frame to the PNG and
+exits 0.
 
 Exit codes: 0 done, 2 bad payload or arguments, 3 the graphics backend cannot start; on error one
 line on stderr.
@@ -118,6 +121,8 @@ def _start_polyscope(backend: str, headless: bool):
     except Exception as exc:  # noqa: BLE001 (polyscope raises RuntimeError: no display, no EGL device, ...)
         _fail(f"polyscope: cannot start the {backend} backend ({exc})", EXIT_NO_BACKEND)
     ps.set_ground_plane_mode("shadow_only")
+    ps.set_up_dir("y_up")          # the payload's frames put the viewer's up on +y
+    ps.set_front_dir("z_front")
     return ps
 
 
@@ -133,7 +138,9 @@ def register_scene(ps, p: dict, show: str | None = None) -> np.ndarray:
     --------
     >>> register_scene(polyscope, read_payload("payload.npz"))   # doctest: +SKIP
     """
-    va, vb = p["a_vertices"], p["b_vertices"]
+    # each mesh in the viewer's frame (y up, seen from +z) when the payload has one
+    va, vb = (p[f"{k}_vertices"] @ p[f"{k}_frame"].T if f"{k}_frame" in p
+              else p[f"{k}_vertices"] for k in ("a", "b"))
     vb = vb + side_by_side_offset(va, vb)
     columns = [str(c) for c in p["columns"]]
     side = str(p.get("pick_side", "A"))

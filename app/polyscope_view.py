@@ -121,8 +121,19 @@ def default_column(columns: Sequence[str]) -> int | None:
 # The payload
 # ---------------------------------------------------------------------------------------------
 
+def inspector_frames(model) -> dict[str, np.ndarray]:
+    """The viewer's frame of each mesh (:func:`app.model.camera.view_basis` of its up axis and
+    default view direction): the inspector shows each mesh as the viewer's views do, the same
+    axis up, from the same side."""
+    from .model.camera import axis_vector, view_basis
+
+    return {slot: view_basis(model.view_direction(slot), axis_vector(model.up_axis(slot)))
+            for slot in ("A", "B")}
+
+
 def build_payload(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Dissimilarity | None = None,
-                  matches=None, *, pick_side: str = "A") -> dict[str, np.ndarray]:
+                  matches=None, *, pick_side: str = "A",
+                  frames: dict | None = None) -> dict[str, np.ndarray]:
     """Validate the inspector's inputs and pack them as plain arrays (see the module docstring).
 
     Parameters
@@ -137,6 +148,10 @@ def build_payload(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Dissim
         Vertex of B matched to each vertex of A.
     pick_side : {"A", "B"}
         The mesh the picked vertex lies on.
+    frames : {"A": (3, 3), "B": (3, 3)}, optional
+        Rotations (rows: screen right, up, towards the eye; :func:`inspector_frames`) applied
+        to each mesh before it is shown: the inspector's y-up front view then matches the
+        viewer's. Default: the meshes as they are (y up).
 
     Raises
     ------
@@ -169,6 +184,8 @@ def build_payload(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Dissim
             dissimilarity, picked = dissimilarity
             picked = -1 if picked is None else int(picked)
         p["dissimilarity"] = np.asarray(dissimilarity, dtype=np.float64)
+    for slot, rotation in (frames or {}).items():
+        p[f"{slot.lower()}_frame"] = np.asarray(rotation, dtype=np.float64)
     p["picked"] = np.array(picked, dtype=np.int64)
     p["pick_side"] = np.array(pick_side, dtype=np.str_)
     if matches is not None:
@@ -209,6 +226,10 @@ def check_payload(p: dict[str, np.ndarray], source: str) -> None:
         if f.size and (f.min() < 0 or f.max() >= v.shape[0]):
             raise bad(f"{key}_faces index vertices outside 0..{v.shape[0] - 1}")
         n[key] = v.shape[0]
+        frame = p.get(f"{key}_frame")
+        if frame is not None and (frame.shape != (3, 3) or not np.allclose(
+                frame @ frame.T, np.eye(3), atol=1e-6)):
+            raise bad(f"{key}_frame must be a (3, 3) rotation, got {frame.shape}")
     cols = p["columns"]
     if cols.ndim != 1 or cols.dtype.kind != "U":
         raise bad(f"columns must be a 1-d unicode array, got {cols.shape} {cols.dtype}")
@@ -288,7 +309,7 @@ def read_payload(path: str | Path) -> dict[str, np.ndarray]:
 def launch_inspector(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Dissimilarity | None = None,
                      matches=None, *, screenshot: str | Path | None = None,
                      backend: str | None = None, pick_side: str = "A",
-                     show: str | None = None) -> subprocess.Popen:
+                     show: str | None = None, frames: dict | None = None) -> subprocess.Popen:
     """Open both meshes and their quantities in a polyscope window in a separate process.
 
     Returns at once: the child runs detached from the GUI (its own session, stdin closed,
@@ -315,6 +336,8 @@ def launch_inspector(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Dis
     show : str, optional
         Quantity enabled at start: a column name (default: the first DEP scale),
         ``"dissimilarity"`` or ``"matches"``.
+    frames : dict, optional
+        Each mesh's view frame (:func:`build_payload`, :func:`inspector_frames`).
 
     Returns
     -------
@@ -332,7 +355,7 @@ def launch_inspector(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Dis
     ...                         res_a.columns, (dis, picked), matches)   # doctest: +SKIP
     """
     payload = build_payload(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity, matches,
-                            pick_side=pick_side)
+                            pick_side=pick_side, frames=frames)
     shows = list(payload["columns"]) + [k for k in ("dissimilarity", "matches") if k in payload]
     if show is not None and show not in shows:
         raise ParameterError(f"inspector: cannot show {show!r}, the payload has {shows}")

@@ -1307,7 +1307,7 @@ class MainWindow(QMainWindow):
             self.error("Polyscope", "Both descriptors must be computed first.")
             return
         try:
-            from .polyscope_view import launch_inspector
+            from .polyscope_view import inspector_frames, launch_inspector
 
             dis, side = None, "A"
             if s.pick is not None:
@@ -1316,7 +1316,8 @@ class MainWindow(QMainWindow):
             m = s.matches()
             self._polyscope = launch_inspector(
                 s.meshes["A"], s.meshes["B"], ra.values, rb.values, list(ra.columns),
-                dissimilarity=dis, matches=None if m is None else m[1], pick_side=side)
+                dissimilarity=dis, matches=None if m is None else m[1], pick_side=side,
+                frames=inspector_frames(s))
         except ImportError as err:
             self.error("Polyscope", f"The polyscope inspector is not available: {err}")
         except Exception as err:  # noqa: BLE001 (the inspector is optional: never take the viewer down)

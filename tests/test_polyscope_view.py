@@ -281,3 +281,66 @@ def test_show_matches_renders_the_transferred_colours(scene, tmp_path):
     flipped = np.abs(ga - gb[:, ::-1])[ok].mean()
     straight = np.abs(ga - gb)[ok].mean()
     assert flipped < 0.4 * straight, (flipped, straight)
+
+
+def _foreground_box(png: Path) -> tuple[int, int]:
+    """(height, width) in pixels of the bounding box of what is not background."""
+    fg = ~_background_mask(_load_rgb(png))
+    rows, cols = np.flatnonzero(fg.any(axis=1)), np.flatnonzero(fg.any(axis=0))
+    return int(rows[-1] - rows[0] + 1), int(cols[-1] - cols[0] + 1)
+
+
+def test_the_inspector_shows_a_z_up_figure_standing_as_the_viewer_does(tmp_path):
+    """Defect 7 of issue 17: the inspector showed SCAPE lying down (it had no up axis). With the
+    viewer's frames (up axis and view direction of each mesh) a z-up human stands."""
+    from types import SimpleNamespace
+
+    from app.model import camera
+
+    V, F = meshgen.human(2)
+    V = V @ np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float)        # y up -> z up (a scan)
+    assert camera.guess_up(V, F) == "+z"
+    human = mesh_from_arrays(V, F, name="human_z_up.off")
+    model = SimpleNamespace(up_axis=lambda slot: "+z",
+                            view_direction=lambda slot: camera.view_direction(V, "+z"))
+    frames = pv.inspector_frames(model)
+    assert frames["A"][1] @ [0, 0, 1] > 0.9           # screen up: +z (tilted by the raise)
+    boxes = {}
+    for name, fr in (("as_is", None), ("framed", frames)):
+        payload = pv.build_payload(human, human, None, None, [], frames=fr)
+        path = pv.write_payload(tmp_path / f"{name}.npz", payload)
+        png = tmp_path / f"{name}.png"
+        r = _run_child([path, "--screenshot", png, "--backend", "openGL3_egl"], tmp_path)
+        _skip_without_egl(r.returncode, r.stderr)
+        assert r.returncode == 0, r.stderr
+        boxes[name] = _foreground_box(png)
+    h, w = boxes["framed"]
+    assert h > 1.1 * w, boxes            # two figures side by side, each standing: tall
+    h0, w0 = boxes["as_is"]
+    assert h0 < w0, boxes                # without the frame: seen from above the head
+
+
+def test_a_payload_frame_must_be_a_rotation(scene):
+    with pytest.raises(ParameterError, match="a_frame must be a"):
+        pv.build_payload(scene["a"], scene["b"], None, None, [], frames={"A": np.ones((3, 3))})
+
+
+@pytest.mark.gui
+def test_the_window_passes_its_views_frames(qtbot, viewer, tmp_path, monkeypatch):
+    from viewer_helpers import load_pair
+
+    from app.model import camera
+
+    V, F = meshgen.human(2)
+    V = V @ np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float)        # z up
+    files = [meshgen.write_off(tmp_path / f"{s}.off", V, F) for s in "ab"]
+    load_pair(qtbot, viewer, [str(f) for f in files])
+    calls = []
+    monkeypatch.setattr(pv, "launch_inspector", lambda *a, **k: calls.append(k) or object())
+    viewer.inspect_in_polyscope()
+    frames = calls[0]["frames"]
+    for slot in "AB":
+        eye = viewer.views[slot].current_camera()
+        np.testing.assert_allclose(frames[slot], camera.view_basis(
+            viewer.model.view_direction(slot), camera.axis_vector("+z")))
+        np.testing.assert_allclose(frames[slot][2], eye.direction, atol=1e-6)

@@ -258,6 +258,19 @@ def _basis(direction: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return r, u, d
 
 
+def view_basis(direction, up) -> np.ndarray:
+    """(3, 3) rotation whose rows are the screen's right, up and towards-eye axes of a camera
+    looking along ``-direction`` with ``up`` up: ``V @ view_basis(d, u).T`` is ``V`` as that
+    camera sees it, y up and the eye on +z (how the polyscope inspector gets the views' frame).
+
+    Examples
+    --------
+    >>> view_basis([0, 0, 1], [0, 1, 0]).tolist()
+    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    """
+    return np.stack(_basis(np.asarray(direction, float), np.asarray(up, float)))
+
+
 def frame(vertices: np.ndarray, direction, up, aspect: float = 1.0,
           view_angle: float = VIEW_ANGLE, margin: float = 1.04) -> Camera:
     """A camera looking along ``-direction`` that shows every vertex (nothing cropped).
@@ -401,6 +414,7 @@ __all__ = [
     "rest_margins",
     "turn_to_show",
     "vertex_areas",
+    "view_basis",
     "vertex_normals",
     "view_direction",
 ]
