@@ -414,7 +414,7 @@ __all__ = [
     "rest_margins",
     "turn_to_show",
     "vertex_areas",
-    "view_basis",
     "vertex_normals",
+    "view_basis",
     "view_direction",
 ]
