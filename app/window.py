@@ -62,6 +62,7 @@ from .model import (
     other,
     proxy_size,
 )
+from .model.colour import SPLIT_LABEL
 from .script import DEMO_PAIR
 from .worker import JobQueue
 
@@ -183,6 +184,7 @@ class MainWindow(QMainWindow):
                                  "manual minimum and maximum")
         self.log_box = QCheckBox("Log")
         self.log_box.setToolTip("Log10 colour scale (positive values only)")
+        self.range_split = QLabel()    # says when a shared range was given up (model.colour)
         self.lock_box = QCheckBox("Lock over δ")
         self.lock_box.setToolTip("Take the colour range over every scale, so the colours do not "
                                  "change meaning while δ is stepped")
@@ -195,8 +197,8 @@ class MainWindow(QMainWindow):
             row.addWidget(w)
         row.addWidget(self.slider, 1)      # the slider takes the row's room: 100 HKS steps
         row.addWidget(self.scale_label)
-        for w in (QLabel("Colours"), self.cmap_box, self.range_box, self.clip_box, self.log_box,
-                  self.lock_box):
+        for w in (QLabel("Colours"), self.cmap_box, self.range_box, self.range_split,
+                  self.clip_box, self.log_box, self.lock_box):
             row2.addWidget(w)
         row2.addStretch(1)
         self.look_btns = {}
@@ -787,6 +789,9 @@ class MainWindow(QMainWindow):
         for slot, shown in m.displayed().items():
             self.views[slot].set_scalars(shown.values, shown.clim, m.colormap, shown.title,
                                          log=m.colour.log)
+        note = m.range_note()
+        self.range_split.setText(SPLIT_LABEL if note else "")
+        self.range_split.setToolTip(note)
 
     def _on_scale_changed(self, _index: int) -> None:
         """A δ step: the colours and both frames now, the plot's marker line a little later.

@@ -11,6 +11,10 @@ the range a view shows:
 * ``lock``: the range is taken over every scale of the descriptor at once, so it does not move
   while δ is stepped (the window passes all columns).
 
+* a **shared** range is given up for per-mesh ranges when one range would squeeze a mesh into
+  a small part of the colours (:func:`too_far_apart`: a fandisk beside foot bones came out all
+  purple); :func:`split_note` says so.
+
 :func:`tick_format` gives the colour bar labels a printf format with as many decimals as the
 range needs ("197", "0.0123", "1.5e-05", never "197.").
 """
@@ -135,6 +139,55 @@ def colour_range(values: np.ndarray | None, settings: ColourSettings
     return lo, hi
 
 
+#: A shared colour range is kept only while every mesh's own range spans at least this part of
+#: it; below, the views get per-mesh ranges (one mesh would be a few colours of the map).
+SHARE_MIN_SPAN = 1.0 / 3.0
+
+
+def _span(r: tuple[float, float], log: bool) -> float:
+    lo, hi = (math.log10(r[0]), math.log10(r[1])) if log and r[0] > 0 else r
+    return float(hi - lo)
+
+
+def too_far_apart(ranges, log: bool = False) -> bool:
+    """Whether one colour range over all of ``ranges`` (each mesh's own (lo, hi)) would give
+    some mesh less than :data:`SHARE_MIN_SPAN` of the colours.
+
+    Examples
+    --------
+    >>> too_far_apart([(1.0, 1.1), (1.0, 1.5)])     # the first: a fifth of the colours
+    True
+    >>> too_far_apart([(1.0, 1.4), (1.1, 1.5)])
+    False
+    >>> too_far_apart([(2.0, 2.0), (2.0, 2.0)])     # constant fields: nothing to gain
+    False
+    """
+    rs = [r for r in ranges if r is not None]
+    if len(rs) < 2:
+        return False
+    union = (min(r[0] for r in rs), max(r[1] for r in rs))
+    whole = _span(union, log)
+    if not whole > 0:
+        return False
+    return min(_span(r, log) for r in rs) < SHARE_MIN_SPAN * whole
+
+
+#: The short form of :func:`split_note`, beside the range box.
+SPLIT_LABEL = "⇒ per-mesh: too far apart"
+
+
+def split_note(ranges: dict) -> str:
+    """What the window says when :func:`too_far_apart` split a shared range.
+
+    Examples
+    --------
+    >>> split_note({"A": (1.0, 1.1), "B": (1.0, 1.5)})
+    'per-mesh ranges: A 1–1.1 and B 1–1.5 are too far apart to share one'
+    """
+    parts = [f"{slot} {r[0]:.3g}–{r[1]:.3g}" for slot, r in ranges.items() if r is not None]
+    return f"per-mesh ranges: {' and '.join(parts)} are too far apart to share one"
+
+
 def tick_format(lo: float, hi: float, log: bool = False) -> str:
     """A printf format for colour-bar labels over ``[lo, hi]`` (five labels).
 
@@ -165,4 +218,5 @@ def tick_format(lo: float, hi: float, log: bool = False) -> str:
     return f"%.{min(decimals, 6)}f"
 
 
-__all__ = ["MODES", "ColourSettings", "colour_range", "tick_format"]
+__all__ = ["MODES", "SHARE_MIN_SPAN", "SPLIT_LABEL", "ColourSettings", "colour_range", "split_note",
+           "tick_format", "too_far_apart"]

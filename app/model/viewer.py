@@ -33,7 +33,7 @@ import dep_core
 
 from .camera import UP_CHOICES, guess_up
 from .camera import view_direction as _view_direction
-from .colour import ColourSettings, colour_range
+from .colour import ColourSettings, colour_range, split_note, too_far_apart
 from .maps import MapInputs, MapResult
 from .params import (
     COLORMAPS,
@@ -660,14 +660,39 @@ class ViewerModel:
         shared by the views of one group when the range is shared; over every scale of the
         descriptor when the range is locked."""
         shown = {slot: self.shown(slot) for slot in SLOTS if self._meshes[slot] is not None}
+        split = self.range_split(shown)
         out = {}
         for slot, sh in shown.items():
             slots = [s for s, o in shown.items() if o.group == sh.group and o.values is not None]
-            if not (self._shared_range and sh.values is not None and len(slots) > 1):
+            if not (self._shared_range and sh.values is not None and len(slots) > 1) or \
+                    sh.group in split:
                 slots = [slot]
             out[slot] = Shown(sh.values, sh.title, sh.group,
                               self._range(tuple(slots), shown, sh.group))
         return out
+
+    def range_split(self, shown: dict[str, Shown] | None = None) -> dict[str, dict]:
+        """The range groups whose shared range is given up (:func:`~app.model.colour.too_far_apart`):
+        group -> {slot: own range}. Empty with per-mesh ranges, a manual range or the map."""
+        if not self._shared_range or self.show_map or self._colour.mode == "manual":
+            return {}
+        shown = {s: self.shown(s) for s in SLOTS if self._meshes[s] is not None} \
+            if shown is None else shown
+        out = {}
+        for group in {sh.group for sh in shown.values()}:
+            slots = [s for s, sh in shown.items() if sh.group == group and sh.values is not None]
+            if len(slots) < 2:
+                continue
+            locked = self._colour.lock and group == "scalars"
+            own = {s: colour_range(self.values(s) if locked else shown[s].values, self._colour)
+                   for s in slots}
+            if too_far_apart(own.values(), self._colour.log):
+                out[group] = own
+        return out
+
+    def range_note(self) -> str:
+        """A line for the window when a shared range was split (empty otherwise)."""
+        return "; ".join(split_note(own) for own in self.range_split().values())
 
     def _range(self, slots: tuple[str, ...], shown: dict[str, Shown], group: str):
         settings = self._colour
