@@ -118,7 +118,7 @@ def render_view(view, size: tuple[int, int], transparent: bool = False,
                                color=marker.GetProperty().GetColor(), smooth_shading=True,
                                specular=0.4, reset_camera=False)
                 m.SetVisibility(True)
-        for poly, color, size_px in view.landmark_points():
+        for poly, color, size_px in [*view.landmark_points(), view.truth_points()]:
             if poly is None:
                 continue
             p.add_points(poly, color=color, point_size=size_px * max(h / 600, 1.0),

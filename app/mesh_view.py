@@ -44,6 +44,8 @@ STYLES = ("surface", "surface with edges", "wireframe")
 MARKER_SCALE = {"pick": 1.0, "best": 1.35, "truth": 0.9}
 LANDMARK_COLOR = "#e6b800"         # landmarks on their own mesh
 LANDMARK_MATCH_COLOR = "#33c6e8"   # their best matches on the other mesh
+TRUTH_POINT_COLOR = "#9ef0b8"      # vertices that have a ground-truth match (paler than truth)
+TRUTH_POINT_SIZE = 5
 MARKER_NAMES = {"pick": "picked vertex", "best": "best match", "truth": "true match"}
 MARKER_KEYS = {"pick": "P", "best": "B", "truth": "T"}
 CLICK_SLOP = 4  # pixels a click may move and still count as a click
@@ -445,6 +447,30 @@ class MeshView(QWidget):
                 else None
             out.append((poly, color, 11))
         return out
+
+    def set_truth_points(self, indices=None) -> None:
+        """Small pale-green points at the vertices that have a ground-truth match (None or
+        empty: none). Redraws only when the vertices change (the window calls it each refresh)."""
+        idx = np.zeros(0, np.int64) if indices is None or self.mesh is None else \
+            np.asarray(indices, dtype=np.int64)
+        key = (id(self.mesh), idx.tobytes())
+        if key == getattr(self, "_truth_key", None):
+            return
+        self._truth_key, self._truth_idx = key, idx
+        self.plotter.remove_actor("truth-points", render=False)
+        poly, color, size = self.truth_points()
+        if poly is not None:
+            self.plotter.add_points(poly, color=color, point_size=size, name="truth-points",
+                                    render_points_as_spheres=True, pickable=False,
+                                    reset_camera=False, render=False)
+        self.render_soon()
+
+    def truth_points(self) -> tuple:
+        """(PolyData or None, colour, point size) of :meth:`set_truth_points`' vertices."""
+        idx = getattr(self, "_truth_idx", None)
+        poly = pv.PolyData(self.mesh.vertices[idx]) if idx is not None and idx.size and \
+            self.mesh is not None else None
+        return poly, TRUTH_POINT_COLOR, TRUTH_POINT_SIZE
 
     def marker_shown(self, name: str) -> bool:
         """Whether the marker ``name`` ('pick', 'best', 'truth') is on screen."""

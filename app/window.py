@@ -64,6 +64,7 @@ from .model import (
 )
 from .model.colour import SPLIT_LABEL
 from .script import DEMO_PAIR
+from .truth_marks import TruthMarks
 from .worker import JobQueue
 
 #: Every extension dep_core reads (from the library, so the dialog never offers what it cannot read)
@@ -432,6 +433,8 @@ class MainWindow(QMainWindow):
             gt.addAction(a[k])
         gt.addSeparator()
         gt.addAction(a["gt_clear"])
+        gt.addSeparator()
+        self.truth_marks = TruthMarks(self, gt)   # sparse ground truth: its points, snapping
         lm = f.addMenu("Landmarks")
         for k in ("landmark_add", "goto", "landmarks_save", "landmarks_load", "landmarks_clear"):
             lm.addAction(a[k])
@@ -752,7 +755,7 @@ class MainWindow(QMainWindow):
     # ================================================================= picking and display
     def on_vertex_picked(self, slot: str, index: int) -> None:
         self._status_error = None
-        self.model.set_pick(slot, index)
+        self.model.set_pick(slot, self.truth_marks.snapped(slot, index))
 
     def schedule_refresh(self) -> None:
         if not self._refresh_timer.isActive():
@@ -778,6 +781,7 @@ class MainWindow(QMainWindow):
                 truth=truth[1] if truth and truth[0] == slot else None)
             view.render() if k == 0 else view.render_soon()
         self._landmark_markers()
+        self.truth_marks.redraw()
         self._update_params_note()
         self._update_status(best, truth)
         if not self._plot_pending:
@@ -946,7 +950,7 @@ class MainWindow(QMainWindow):
             verdict = "" if err is None else f" — geodesic error <b>{err:.4f}</b>"
             parts.append(f"true match {truth[0]}:{truth[1]}{verdict}")
         elif s.ground_truth is not None:
-            parts.append("no ground truth for this vertex")
+            parts.append(self.truth_marks.no_truth_text(slot, i))
         hidden = [f"{sl}: {', '.join(self.views[sl].hidden)} hidden" for sl in SLOTS
                   if self.views[sl].hidden]
         parts += hidden
@@ -1099,7 +1103,9 @@ class MainWindow(QMainWindow):
         except dep_core.DepError as err:
             self.error("Cannot load correspondence", str(err))
             return False
-        self.info.setText(f"Ground truth loaded: {s.gt_label}.")
+        cover = self.truth_marks.coverage()   # a partial one: how much, and its points shown
+        self.info.setText(f"Ground truth loaded: {s.gt_label}." +
+                          (f" {cover}: shown as pale-green points." if cover else ""))
         return True
 
     # ================================================================= exports
