@@ -87,27 +87,48 @@ def _styled_bar(view, lookup_table, style: FigureStyle, h: int):
     return bar
 
 
-def render_view(view, size: tuple[int, int], transparent: bool = False,
-                style: str | None = None) -> np.ndarray:
-    """(H, W, 4 or 3) uint8 image of what ``view`` shows, rendered off screen at ``size``, in
-    the figure style ``style`` (default :data:`DEFAULT_FIGURE_STYLE`)."""
-    if view.surface is None:
-        raise dep_core.DepError(f"view {view.slot} shows no mesh")
-    look = figure_style(style)
-    w, h = int(size[0]), int(size[1])
-    p = pv.Plotter(off_screen=True, window_size=(w, h))
-    try:
-        if transparent:   # a plain background is what pyvista keys out
+@dataclass(frozen=True)
+class FrameContent:
+    """What one frame of a view shows when it differs from the view now (a δ-sweep frame):
+    per-vertex values of the mesh, their colour range and the colour bar's title."""
+
+    values: np.ndarray | None
+    clim: tuple[float, float] | None
+    title: str
+
+
+class ViewRenderer:
+    """An off-screen copy of what ``view`` shows (surface and colours, colour bar, markers,
+    landmarks, camera, rendering style) at ``size``, in figure style ``style``; frames are
+    rendered from the copy, so the window can change meanwhile. One plotter for many frames
+    (a δ sweep): :meth:`render` only re-colours. Close it (or use it as a context manager)."""
+
+    def __init__(self, view, size: tuple[int, int], transparent: bool = False,
+                 style: str | None = None):
+        if view.surface is None:
+            raise dep_core.DepError(f"view {view.slot} shows no mesh")
+        look = figure_style(style)
+        w, h = int(size[0]), int(size[1])
+        self.transparent, self._to_mesh, self._log = transparent, view._to_mesh, view._log
+        p = self.plotter = pv.Plotter(off_screen=True, window_size=(w, h))
+        try:
+            self._build(view, look, h)
+        except BaseException:
+            p.close()
+            raise
+
+    def _build(self, view, look: FigureStyle, h: int) -> None:
+        p = self.plotter
+        if self.transparent:   # a plain background is what pyvista keys out
             p.set_background(look.background[0])
             p.ren_win.SetAlphaBitPlanes(1)
         else:
             p.set_background(look.background[0], top=look.background[1])
-        surf = view.surface.copy(deep=True)
-        mapper_range = view.actor.mapper.scalar_range
-        actor = p.add_mesh(surf, scalars="values", cmap=view._shown_key[0] if view._shown_key
-                           else "viridis", clim=mapper_range, nan_color=NAN_COLOR,
-                           show_scalar_bar=False, log_scale=view._log, specular=0.15,
-                           reset_camera=False)
+        self.surface = surf = view.surface.copy(deep=True)
+        self.actor = actor = p.add_mesh(
+            surf, scalars="values", cmap=view._shown_key[0] if view._shown_key else "viridis",
+            clim=view.actor.mapper.scalar_range, nan_color=NAN_COLOR, show_scalar_bar=False,
+            log_scale=view._log, specular=0.15, reset_camera=False)
         actor.GetProperty().DeepCopy(view.actor.GetProperty())
         if view.back_actor is not None:            # the inside of an open surface
             add_back_faces(p, surf).GetProperty().DeepCopy(view.back_actor.GetProperty())
@@ -123,8 +144,10 @@ def render_view(view, size: tuple[int, int], transparent: bool = False,
                 continue
             p.add_points(poly, color=color, point_size=size_px * max(h / 600, 1.0),
                          render_points_as_spheres=True, reset_camera=False)
+        self.bar = None
         if view.bar.GetVisibility():
-            p.renderer.AddViewProp(_styled_bar(view, actor.mapper.lookup_table, look, h))
+            self.bar = _styled_bar(view, actor.mapper.lookup_table, look, h)
+            p.renderer.AddViewProp(self.bar)
         cam = view.plotter.camera
         p.camera.SetPosition(cam.GetPosition())
         p.camera.SetFocalPoint(cam.GetFocalPoint())
@@ -132,10 +155,48 @@ def render_view(view, size: tuple[int, int], transparent: bool = False,
         p.camera.SetViewAngle(cam.GetViewAngle())
         p.camera.SetWindowCenter(*cam.GetWindowCenter())
         p.renderer.ResetCameraClippingRange()
-        img = p.screenshot(None, transparent_background=transparent, return_img=True)
-    finally:
-        p.close()
-    return np.asarray(img)
+
+    def _show(self, content: FrameContent) -> None:
+        from .model.colour import tick_format
+
+        n = self.surface.n_points if self._to_mesh is None else len(self._to_mesh)
+        vals = np.full(n, np.nan) if content.values is None else \
+            np.asarray(content.values, dtype=np.float64)
+        arr = self.surface.point_data["values"]
+        arr[:] = vals if self._to_mesh is None else vals[self._to_mesh]
+        self.surface.GetPointData().GetArray("values").Modified()
+        lo, hi = content.clim if content.clim is not None else (0.0, 1.0)
+        hi = hi if hi > lo else lo + max(abs(lo) * 1e-6, 1e-12)
+        self.actor.mapper.scalar_range = (float(lo), float(hi))
+        if self.bar is not None:
+            self.bar.SetTitle(content.title)
+            self.bar.SetLabelFormat(tick_format(lo, hi, self._log))
+            self.bar.SetVisibility(content.values is not None)
+
+    def render(self, content: FrameContent | None = None) -> np.ndarray:
+        """(H, W, 4 or 3) uint8 image: the view as copied, or showing ``content``."""
+        if content is not None:
+            self._show(content)
+        img = self.plotter.screenshot(None, transparent_background=self.transparent,
+                                      return_img=True)
+        return np.asarray(img)
+
+    def close(self) -> None:
+        self.plotter.close()
+
+    def __enter__(self) -> ViewRenderer:
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.close()
+
+
+def render_view(view, size: tuple[int, int], transparent: bool = False,
+                style: str | None = None) -> np.ndarray:
+    """(H, W, 4 or 3) uint8 image of what ``view`` shows, rendered off screen at ``size``, in
+    the figure style ``style`` (default :data:`DEFAULT_FIGURE_STYLE`)."""
+    with ViewRenderer(view, size, transparent, style) as r:
+        return r.render()
 
 
 def png_bytes(image: np.ndarray) -> bytes:
@@ -149,6 +210,73 @@ def png_bytes(image: np.ndarray) -> bytes:
 def write_png(path, image: np.ndarray) -> None:
     data = png_bytes(image)
     dep_core.atomic_write(str(path), lambda fh: fh.write(data))
+
+
+#: Colours a GIF's palette keeps whatever the frames hold: the markers, landmarks and the grey
+#: of missing values, each as a ramp of shades (they are lit spheres), so a small red pick is
+#: never mapped to the nearest surface colour (it came out purple).
+RESERVED_SHADES = (0.35, 0.55, 0.75, 1.0)
+#: Entries of a GIF palette the frames' own colours share (256 minus the reserved ramps).
+GIF_COLOURS = 256
+
+
+def reserved_colours() -> np.ndarray:
+    """(K, 3) uint8: the marker colours of :mod:`app.mesh_view` in shades, their highlights,
+    and a ramp of greys for text and backgrounds."""
+    from matplotlib.colors import to_rgb
+
+    from . import mesh_view as mv
+
+    base = [mv.PICK_COLOR, mv.TRUTH_COLOR, mv.LANDMARK_COLOR, mv.LANDMARK_MATCH_COLOR,
+            mv.TRUTH_POINT_COLOR, mv.BACKFACE_COLOR, mv.NAN_COLOR]
+    out = []
+    for c in base:
+        rgb = np.asarray(to_rgb(c))
+        out += [rgb * t for t in RESERVED_SHADES] + [rgb + (1.0 - rgb) * 0.5]
+    out += [np.full(3, g) for g in np.linspace(0.0, 1.0, 9)]
+    return np.unique(np.round(np.asarray(out) * 255).astype(np.uint8), axis=0)
+
+
+def gif_palette(frames: Sequence[np.ndarray], reserved: np.ndarray | None = None,
+                sample: int = 200_000) -> np.ndarray:
+    """(256, 3) uint8: one palette for every frame: median cut over pixels sampled from all
+    frames, plus the reserved colours (:func:`reserved_colours`)."""
+    from PIL import Image
+
+    reserved = reserved_colours() if reserved is None else np.asarray(reserved, np.uint8)
+    pixels = np.concatenate([np.asarray(f)[..., :3].reshape(-1, 3) for f in frames])
+    step = max(1, len(pixels) // sample)
+    strip = Image.fromarray(np.ascontiguousarray(pixels[::step])[None, :, :])
+    own = strip.quantize(colors=GIF_COLOURS - len(reserved), method=Image.Quantize.MEDIANCUT,
+                         dither=Image.Dither.NONE)
+    pal = np.asarray(own.getpalette()[:3 * (GIF_COLOURS - len(reserved))], np.uint8)
+    pal = np.concatenate([pal.reshape(-1, 3), reserved])
+    return np.pad(pal, ((0, GIF_COLOURS - len(pal)), (0, 0)), mode="edge")
+
+
+def gif_bytes(frames: Sequence[np.ndarray], fps: int = 4, palette: np.ndarray | None = None,
+              progress=None, cancel=None) -> bytes:
+    """A looping GIF of RGB(A) frames on one palette (:func:`gif_palette`: the same colours in
+    every frame, no flicker), Floyd–Steinberg dithered so that smooth shading does not band
+    (the reserved ramps keep the markers their colour). ``progress(fraction, stage)`` and
+    ``cancel()`` as in dep_core (raises ``dep_core.Cancelled``)."""
+    from PIL import Image
+
+    pal = gif_palette(frames) if palette is None else palette
+    pal_img = Image.new("P", (1, 1))
+    pal_img.putpalette(pal.reshape(-1).tolist())
+    images = []
+    for k, f in enumerate(frames):
+        if cancel is not None and cancel():
+            raise dep_core.Cancelled("GIF encoding cancelled")
+        rgb = Image.fromarray(np.ascontiguousarray(np.asarray(f)[..., :3]))
+        images.append(rgb.quantize(palette=pal_img, dither=Image.Dither.FLOYDSTEINBERG))
+        if progress is not None:
+            progress((k + 1) / (len(frames) + 1), "encoding GIF")
+    buf = io.BytesIO()
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
+                   duration=int(round(1000.0 / fps)), loop=0, optimize=False)
+    return buf.getvalue()
 
 
 def write_animation(path, frames: Sequence[np.ndarray], fps: int = 4) -> None:
@@ -169,7 +297,7 @@ def write_animation(path, frames: Sequence[np.ndarray], fps: int = 4) -> None:
         except (ImportError, RuntimeError, OSError) as err:
             raise dep_core.DepError(f"{path}: cannot encode MP4 ({err}); choose .gif") from None
     else:
-        data = iio.imwrite("<bytes>", stack, extension=".gif", duration=1000.0 / fps, loop=0)
+        data = gif_bytes(list(stack), fps)
     dep_core.atomic_write(str(path), lambda fh: fh.write(data))
 
 

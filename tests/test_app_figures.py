@@ -90,3 +90,54 @@ def test_the_bar_title_clears_the_top_label(qtbot, viewer, sphere_files, tmp_pat
     heights = [b - a + 1 for a, b in groups]
     assert len(groups) >= 6                      # two title lines and five labels
     assert max(heights) <= 1.3 * heights[-1], groups
+
+
+def sweep_like_frames(n: int = 4, size=(160, 240)) -> list[np.ndarray]:
+    """Frames like a δ sweep: a shaded viridis field that changes per frame (thousands of
+    colours) and a small red pick marker (a lit sphere: a few dozen red pixels)."""
+    from matplotlib import colormaps
+
+    from app.mesh_view import PICK_COLOR
+
+    h, w = size
+    yy, xx = np.mgrid[0:h, 0:w] / max(h, w)
+    red = np.array([int(PICK_COLOR[i:i + 2], 16) for i in (1, 3, 5)], float)
+    frames = []
+    for k in range(n):
+        field = 0.5 + 0.5 * np.sin(6 * xx + 4 * yy + k) * np.cos(5 * yy - k)
+        shade = 0.55 + 0.45 * (1 - yy)
+        img = colormaps["viridis"](field)[..., :3] * shade[..., None] * 255
+        disc = (xx * max(h, w) - 0.7 * w) ** 2 + (yy * max(h, w) - 0.3 * h) ** 2 < 16
+        light = 0.6 + 0.4 * (1 - ((yy * max(h, w) - 0.3 * h + 4) / 8).clip(0, 1))
+        img[disc] = red * light[disc][:, None]
+        frames.append(img.round().astype(np.uint8))
+    return frames
+
+
+def decode_gif(path) -> np.ndarray:
+    from PIL import Image
+
+    im = Image.open(path)
+    out = []
+    for k in range(im.n_frames):
+        im.seek(k)
+        out.append(np.asarray(im.convert("RGB")))
+    return np.stack(out)
+
+
+def test_the_sweep_gif_keeps_the_red_pick_red_and_one_palette(tmp_path):
+    """Defect 5 of issue 17: each frame's own 256 colours turned the red pick purple and
+    posterised the surface. One palette for all frames, with the marker colours reserved."""
+    from app import figures
+
+    frames = sweep_like_frames()
+    gif = tmp_path / "sweep.gif"
+    figures.write_animation(gif, frames, fps=4)
+    got = decode_gif(gif).astype(int)
+    src = np.stack(frames).astype(int)
+    assert got.shape == src.shape
+    red = (src[..., 0] > 120) & (src[..., 1] < 40) & (src[..., 2] < 70)
+    assert red.sum() > 4 * 30
+    hue_err = np.abs(got[red] - src[red]).max(axis=1)
+    assert np.median(hue_err) < 25 and (got[red][:, 2] < got[red][:, 0] * 0.5).all()
+    assert np.abs(got - src).mean() < 4.0                       # the surface stays smooth
