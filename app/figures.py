@@ -275,7 +275,7 @@ def gif_bytes(frames: Sequence[np.ndarray], fps: int = 4, palette: np.ndarray | 
             progress((k + 1) / (len(frames) + 1), "encoding GIF")
     buf = io.BytesIO()
     images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
-                   duration=int(round(1000.0 / fps)), loop=0, optimize=False)
+                   duration=round(1000.0 / fps), loop=0, optimize=False)
     return buf.getvalue()
 
 
