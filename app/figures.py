@@ -162,9 +162,9 @@ class ViewRenderer:
         n = self.surface.n_points if self._to_mesh is None else len(self._to_mesh)
         vals = np.full(n, np.nan) if content.values is None else \
             np.asarray(content.values, dtype=np.float64)
-        arr = self.surface.point_data["values"]
-        arr[:] = vals if self._to_mesh is None else vals[self._to_mesh]
-        self.surface.GetPointData().GetArray("values").Modified()
+        data = self.actor.mapper.dataset          # what the mapper draws (add_mesh may copy)
+        data.point_data["values"] = vals if self._to_mesh is None else vals[self._to_mesh]
+        data.point_data.active_scalars_name = "values"
         lo, hi = content.clim if content.clim is not None else (0.0, 1.0)
         hi = hi if hi > lo else lo + max(abs(lo) * 1e-6, 1e-12)
         self.actor.mapper.scalar_range = (float(lo), float(hi))
@@ -177,6 +177,7 @@ class ViewRenderer:
         """(H, W, 4 or 3) uint8 image: the view as copied, or showing ``content``."""
         if content is not None:
             self._show(content)
+        self.plotter.render()     # screenshot() alone returns the first frame again
         img = self.plotter.screenshot(None, transparent_background=self.transparent,
                                       return_img=True)
         return np.asarray(img)
@@ -279,13 +280,21 @@ def gif_bytes(frames: Sequence[np.ndarray], fps: int = 4, palette: np.ndarray | 
     return buf.getvalue()
 
 
-def write_animation(path, frames: Sequence[np.ndarray], fps: int = 4) -> None:
-    """GIF or MP4 (by the file's extension) of equally sized RGB frames, through imageio."""
-    import imageio.v3 as iio
-
+def animation_format(path) -> str:
+    """'.gif' or '.mp4' from the file's name; DepError for anything else."""
     ext = Path(path).suffix.lower()
     if ext not in (".gif", ".mp4"):
         raise dep_core.DepError(f"{path}: an animation is .gif or .mp4, not {ext or 'nothing'}")
+    return ext
+
+
+def write_animation(path, frames: Sequence[np.ndarray], fps: int = 4, progress=None,
+                    cancel=None) -> None:
+    """GIF (:func:`gif_bytes`) or MP4 (imageio-ffmpeg), by the file's extension, of equally
+    sized RGB frames; ``progress`` and ``cancel`` as in :func:`gif_bytes`."""
+    import imageio.v3 as iio
+
+    ext = animation_format(path)
     if not frames:
         raise dep_core.DepError(f"{path}: no frames to write")
     stack = np.stack([np.ascontiguousarray(f[..., :3]) for f in frames])
@@ -297,7 +306,7 @@ def write_animation(path, frames: Sequence[np.ndarray], fps: int = 4) -> None:
         except (ImportError, RuntimeError, OSError) as err:
             raise dep_core.DepError(f"{path}: cannot encode MP4 ({err}); choose .gif") from None
     else:
-        data = gif_bytes(list(stack), fps)
+        data = gif_bytes(list(stack), fps, progress=progress, cancel=cancel)
     dep_core.atomic_write(str(path), lambda fh: fh.write(data))
 
 
@@ -320,5 +329,22 @@ def side_by_side(images: Sequence[np.ndarray]) -> np.ndarray:
     return np.concatenate(padded, axis=1)
 
 
-__all__ = ["DEFAULT_FIGURE_STYLE", "FIGURE_STYLES", "FigureStyle", "figure_style", "png_bytes", "render_view", "save_plot", "side_by_side", "write_animation",
-           "write_png"]
+__all__ = [
+    "DEFAULT_FIGURE_STYLE",
+    "FIGURE_STYLES",
+    "RESERVED_SHADES",
+    "FigureStyle",
+    "FrameContent",
+    "ViewRenderer",
+    "animation_format",
+    "figure_style",
+    "gif_bytes",
+    "gif_palette",
+    "png_bytes",
+    "render_view",
+    "reserved_colours",
+    "save_plot",
+    "side_by_side",
+    "write_animation",
+    "write_png",
+]

@@ -1618,9 +1618,11 @@ class MainWindow(QMainWindow):
         return self._export(f"view {slot}", write)
 
     def export_sweep(self, path: str | None = None, size: tuple[int, int] | None = None,
-                     fps: int | None = None, style: str | None = None) -> bool:
-        """Both views side by side, one frame per scale (GIF or MP4 by the extension)."""
-        from . import figures
+                     fps: int | None = None, style: str | None = None,
+                     wait: bool | None = None) -> bool:
+        """Both views side by side, one frame per scale (GIF or MP4 by the extension), as a
+        job (app.sweep_export); a caller that names the file waits for it (``wait``)."""
+        from .sweep_export import start_sweep
 
         m = self.model
         shown = [s for s in SLOTS if m.meshes[s] is not None]
@@ -1628,6 +1630,7 @@ class MainWindow(QMainWindow):
             self.error("Export failed", "Compute the descriptors first: the animation steps "
                                         "through their scales.")
             return False
+        wait = path is not None if wait is None else wait
         if size is None:
             w = self.views["A"].plotter.interactor
             dlg = dialogs.FigureDialog("δ sweep animation", (w.width(), w.height()),
@@ -1639,22 +1642,7 @@ class MainWindow(QMainWindow):
                                       "GIF (*.gif);;MP4 (*.mp4)")
         if not path:
             return False
-        keep = m.scale_index
-        frames = []
-
-        def write():
-            try:
-                for k in range(m.n_columns()):
-                    m.set_scale_index(k)
-                    self._apply_scalars()
-                    frames.append(figures.side_by_side(
-                        [figures.render_view(self.views[s], size, style=style) for s in shown]))
-            finally:
-                m.set_scale_index(keep)
-            figures.write_animation(path, frames, fps or 4)
-            return [path]
-
-        return self._export("the animation", write)
+        return start_sweep(self, path, size, fps or 4, style, wait=wait)
 
     def export_plot(self, path: str | None = None) -> bool:
         from . import figures
