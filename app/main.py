@@ -10,7 +10,8 @@ import sys
 from collections.abc import Sequence
 
 #: What the window needs: the "gui" extra of pyproject.toml.
-GUI_MODULES = ("PySide6", "pyvista", "pyvistaqt", "matplotlib", "superqt", "psygnal")
+GUI_MODULES = ("PySide6", "pyvista", "pyvistaqt", "matplotlib", "superqt", "psygnal",
+               "pyqtgraph")
 INSTALL_HINT = ('pip install "dep-viewer[gui]" (in a clone of the source: sh scripts/dev.sh '
                 'setup)')
 

@@ -63,6 +63,8 @@ from .model import (
     proxy_size,
 )
 from .model.colour import SPLIT_LABEL
+from .plot_view import REDRAW_DELAY_MS as PLOT_DELAY_MS
+from .plot_view import FastPlot
 from .script import DEMO_PAIR
 from .truth_marks import TruthMarks
 from .worker import JobQueue
@@ -122,8 +124,8 @@ class MainWindow(QMainWindow):
         self._last_step = -1.0   # perf_counter() of the last δ step (bursts coalesce)
         self._refresh_timer = QTimer(self, singleShot=True, interval=0)
         self._refresh_timer.timeout.connect(self.refresh)
-        # the plot after a burst of δ steps settles (matplotlib redraws take tens of ms)
-        self._plot_timer = QTimer(self, singleShot=True, interval=150)
+        # the plot after a δ step (pyqtgraph: at once; a burst of steps coalesces in the loop)
+        self._plot_timer = QTimer(self, singleShot=True, interval=PLOT_DELAY_MS)
         self._plot_timer.timeout.connect(self._deferred_plot)
         self.setWindowTitle("DEP Viewer")
         self.setAcceptDrops(True)
@@ -247,7 +249,7 @@ class MainWindow(QMainWindow):
         col.addWidget(self.help)
         col.addStretch(1)
         self.landmark_panel = LandmarkPanel(self)
-        self.plot = panels.DescriptorPlot()
+        self.plot = FastPlot()     # pyqtgraph on screen; matplotlib for the exported file
         self.plot.setMinimumSize(240, 120)
         self.plot.setSizePolicy(QSizePolicy.Preferred, QSizePolicy.Expanding)
         self.tabs = QTabWidget()
@@ -911,7 +913,7 @@ class MainWindow(QMainWindow):
             labels=(f"picked {slot}:{i}", f"best match {best[0]}:{best[1]}" if best else "",
                     f"true match {truth[0]}:{truth[1]}" if truth else ""),
             current=cur, logx=s.kind == "dep")
-        self.plot.ax.set_ylabel(KIND_LABELS[s.kind], fontsize=8)
+        self.plot.set_ylabel(KIND_LABELS[s.kind])
 
     def _update_status(self, best, truth) -> None:
         s = self.model
