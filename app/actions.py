@@ -168,7 +168,8 @@ ACTIONS: tuple[ActionSpec, ...] = (
 #: colour map, rendering styles) at the places named '@...'.
 MENUS: dict[str, list] = {
     "&File": ["open_a", "open_b", "@recent", None, "session_open", "session_save", None,
-              ("Load correspondence", ["gt_identity", "gt_vts", "gt_map", None, "gt_clear"]),
+              ("Load correspondence", ["gt_identity", "gt_vts", "gt_map", None, "gt_clear",
+                                       None, "@truth"]),
               ("Landmarks", ["landmark_add", "goto", "landmarks_save", "landmarks_load",
                              "landmarks_clear"]),
               ("Export", ["exp_a", "exp_b", "exp_map", "exp_nn", "exp_fmap"]),

@@ -177,6 +177,22 @@ class ParametersDialog(QDialog):
         return p
 
 
+def show_content(plot, c) -> None:
+    """Draw an :class:`app.model.texts.PlotContent` on ``plot`` (the on-screen
+    :class:`app.plot_view.FastPlot` or a :class:`DescriptorPlot`: the same methods)."""
+    if c.mode == "error":
+        plot.show_error_curve(c.curve[0], c.curve[1], c.mean)
+    elif c.mode == "message":
+        plot.show_message(c.message)
+    elif c.mode == "empty":
+        if not plot.empty or plot.message:
+            plot.show_curves(None, None, None, None, "")
+    else:
+        plot.set_ylabel(c.ylabel)
+        plot.show_curves(list(c.x), c.picked, c.best, c.truth, c.xlabel, labels=c.labels,
+                         current=c.current, logx=c.logx)
+
+
 class DescriptorPlot(FigureCanvasQTAgg):
     """The picked vertex's descriptor across scales beside its best (and true) match's."""
 
@@ -187,20 +203,6 @@ class DescriptorPlot(FigureCanvasQTAgg):
         self.ax = self.figure.add_subplot(111)
         self.message = ""
         self.show_curves(None, None, None, None, "")
-
-    def show_content(self, c) -> None:
-        """Draw an :class:`app.model.texts.PlotContent` (the window's one entry point)."""
-        if c.mode == "error":
-            self.show_error_curve(c.curve[0], c.curve[1], c.mean)
-        elif c.mode == "message":
-            self.show_message(c.message)
-        elif c.mode == "empty":
-            if not self.empty or self.message:
-                self.show_curves(None, None, None, None, "")
-        else:
-            self.show_curves(list(c.x), c.picked, c.best, c.truth, c.xlabel, labels=c.labels,
-                             current=c.current, logx=c.logx)
-            self.ax.set_ylabel(c.ylabel, fontsize=8)
 
     def print_figure(self, *args, **kwargs):
         """Save the figure (Figures ▸ Plot as PNG/SVG) and stay live: matplotlib's Qt canvas

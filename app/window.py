@@ -40,8 +40,11 @@ from . import dialogs, panels
 from .mesh_view import MeshView
 from .model import COLORMAPS, KIND_LABELS, KINDS, SCALE_SYMBOLS, SLOTS, ViewerModel, texts
 from .model.camera import UP_CHOICES
+from .model.colour import SPLIT_LABEL
 from .model.controller import STYLES, ViewerController
+from .plot_view import REDRAW_DELAY_MS as PLOT_DELAY_MS
 from .script import DEMO_PAIR
+from .truth_marks import TruthMarks
 from .view_pair import ViewPair
 from .window_figures import FiguresMixin
 from .window_files import FilesMixin
@@ -104,8 +107,8 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
         self._enabled: dict[str, tuple] = {}
         self._refresh_timer = QTimer(self, singleShot=True, interval=0)
         self._refresh_timer.timeout.connect(self.refresh)
-        # the plot after a burst of δ steps settles (matplotlib redraws take tens of ms)
-        self._plot_timer = QTimer(self, singleShot=True, interval=150)
+        # the plot after a δ step (pyqtgraph: at once; a burst of steps coalesces in the loop)
+        self._plot_timer = QTimer(self, singleShot=True, interval=PLOT_DELAY_MS)
         self._plot_timer.timeout.connect(self._deferred_plot)
         self.setWindowTitle("DEP Viewer")
         self.setAcceptDrops(True)
@@ -149,7 +152,7 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
         """The QActions of :data:`app.actions.ACTIONS`, the menus and the toolbar."""
         self.actions_ = {spec.key: self._make_action(spec) for spec in table.ACTIONS}
         self.actions_["backface"].setChecked(True)
-        groups = {"@recent": self._recent_menus, "@up": self._up_menu,
+        groups = {"@recent": self._recent_menus, "@up": self._up_menu, "@truth": self._truth_menu,
                   "@colormap": self._colormap_menu, "@styles": self._styles_menu}
         mb = self.menuBar()
         for title, entries in table.MENUS.items():
@@ -186,6 +189,9 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
             else:
                 menu.addAction(self.actions_[e])
 
+    def _truth_menu(self, menu) -> None:
+        self.truth_marks = TruthMarks(self, menu)   # sparse ground truth: its points, snapping
+
     def _recent_menus(self, menu) -> None:
         self.recent_menus = {s: menu.addMenu(f"Recent files → {s}") for s in SLOTS}
 
@@ -216,7 +222,8 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
     def _connect(self) -> None:
         m, c = self.model, self.controller
         for slot in SLOTS:
-            self.views[slot].vertexPicked.connect(lambda i, sl=slot: c.pick(sl, i))
+            self.views[slot].vertexPicked.connect(
+                lambda i, sl=slot: c.pick(sl, self.truth_marks.snapped(sl, i)))
             self.views[slot].filesDropped.connect(lambda paths, sl=slot: self.open_mesh(
                 sl, paths[0]))
             # a turn (T, B, P, a drag) changes what the surface hides: the line says it
@@ -355,6 +362,7 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
                 truth=truth[1] if truth and truth[0] == slot else None)
             view.render() if k == 0 else view.render_soon()
         self._landmark_markers()
+        self.truth_marks.redraw()
         self._update_params_note()
         self._update_status()
         if not self._plot_pending:
@@ -366,6 +374,9 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
         for slot, shown in m.displayed().items():
             self.views[slot].set_scalars(shown.values, shown.clim, m.colormap, shown.title,
                                          log=m.colour.log)
+        note = m.range_note()
+        self.range_split.setText(SPLIT_LABEL if note else "")
+        self.range_split.setToolTip(note)
 
     def _on_scale_changed(self, _index: int) -> None:
         """A δ step: the colours and both frames now, the plot's marker line a little later.
@@ -392,7 +403,7 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
     def _deferred_plot(self) -> None:
         """The descriptor plot of the current pick (matplotlib: after the heatmap's frame)."""
         self._plot_pending = False
-        self.plot.show_content(texts.plot_content(self.model, self.queue.busy))
+        panels.show_content(self.plot, texts.plot_content(self.model, self.queue.busy))
 
     def _sync_scale(self) -> None:
         m = self.model
@@ -453,7 +464,8 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
             self._showing_pick = True
             hidden = {s: self.views[s].hidden for s in SLOTS}
             notes = {s: self.views[s].display_note for s in SLOTS}
-            self.info.setText(texts.pick_status(m, hidden, notes))
+            self.info.setText(texts.pick_status(m, hidden, notes,
+                                                no_truth=self.truth_marks.no_truth_text(*m.pick)))
             return
         if c.status_error:
             self.info.setText(f"<span style='color:#b00'>{c.status_error}</span>")

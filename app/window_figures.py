@@ -18,7 +18,7 @@ class FiguresMixin:
 
     def export_view(self, slot: str, path: str | None = None,
                     size: tuple[int, int] | None = None,
-                    transparent: bool | None = None) -> bool:
+                    transparent: bool | None = None, style: str | None = None) -> bool:
         """One view as PNG at ``size`` (asked when not given), optionally transparent."""
         from . import figures
 
@@ -32,22 +32,24 @@ class FiguresMixin:
                                        parent=self)
             if not dlg.exec():
                 return False
-            size, transparent = dlg.value["size"], dlg.value["transparent"]
+            size, transparent, style = (dlg.value[k] for k in ("size", "transparent", "style"))
         path = path or self._ask_save(f"Save view {slot}",
                                       f"{self.controller.stem(slot)}_view.png", "PNG (*.png)")
         if not path:
             return False
 
         def write():
-            figures.write_png(path, figures.render_view(view, size, bool(transparent)))
+            figures.write_png(path, figures.render_view(view, size, bool(transparent), style))
             return [path]
 
         return self.controller._export(f"view {slot}", write)
 
     def export_sweep(self, path: str | None = None, size: tuple[int, int] | None = None,
-                     fps: int | None = None) -> bool:
-        """Both views side by side, one frame per scale (GIF or MP4 by the extension)."""
-        from . import figures
+                     fps: int | None = None, style: str | None = None,
+                     wait: bool | None = None) -> bool:
+        """Both views side by side, one frame per scale (GIF or MP4 by the extension), as a
+        job (app.sweep_export); a caller that names the file waits for it (``wait``)."""
+        from .sweep_export import start_sweep
 
         m = self.model
         shown = [s for s in SLOTS if m.meshes[s] is not None]
@@ -55,33 +57,19 @@ class FiguresMixin:
             self.error("Export failed", "Compute the descriptors first: the animation steps "
                                         "through their scales.")
             return False
+        wait = path is not None if wait is None else wait
         if size is None:
             w = self.views["A"].plotter.interactor
             dlg = dialogs.FigureDialog("δ sweep animation", (w.width(), w.height()),
                                        animation=True, parent=self)
             if not dlg.exec():
                 return False
-            size, fps = dlg.value["size"], dlg.value["fps"]
+            size, fps, style = dlg.value["size"], dlg.value["fps"], dlg.value["style"]
         path = path or self._ask_save("Save δ sweep", "dep_sweep.gif",
                                       "GIF (*.gif);;MP4 (*.mp4)")
         if not path:
             return False
-        keep = m.scale_index
-        frames = []
-
-        def write():
-            try:
-                for k in range(m.n_columns()):
-                    m.set_scale_index(k)
-                    self._apply_scalars()
-                    frames.append(figures.side_by_side(
-                        [figures.render_view(self.views[s], size) for s in shown]))
-            finally:
-                m.set_scale_index(keep)
-            figures.write_animation(path, frames, fps or 4)
-            return [path]
-
-        return self.controller._export("the animation", write)
+        return start_sweep(self, path, size, fps or 4, style, wait=wait)
 
     def export_plot(self, path: str | None = None) -> bool:
         from . import figures
@@ -142,7 +130,7 @@ class FiguresMixin:
             self.error("Polyscope", "Both descriptors must be computed first.")
             return
         try:
-            from .polyscope_view import launch_inspector
+            from .polyscope_view import inspector_frames, launch_inspector
 
             dis, side = None, "A"
             if s.pick is not None:
@@ -151,7 +139,8 @@ class FiguresMixin:
             m = s.matches()
             self._polyscope = launch_inspector(
                 s.meshes["A"], s.meshes["B"], ra.values, rb.values, list(ra.columns),
-                dissimilarity=dis, matches=None if m is None else m[1], pick_side=side)
+                dissimilarity=dis, matches=None if m is None else m[1], pick_side=side,
+                frames=inspector_frames(s))
         except ImportError as err:
             self.error("Polyscope", f"The polyscope inspector is not available: {err}")
         except Exception as err:  # noqa: BLE001 (the inspector is optional: never take the viewer down)

@@ -21,9 +21,9 @@ from PySide6.QtWidgets import (
 import dep_core
 
 from . import actions as table
-from . import panels
 from .landmarks_panel import LandmarkPanel
 from .model import COLORMAPS, KIND_LABELS, KINDS, SLOTS
+from .plot_view import FastPlot
 
 
 class LayoutMixin:
@@ -78,6 +78,7 @@ class LayoutMixin:
                                  "manual minimum and maximum")
         self.log_box = QCheckBox("Log")
         self.log_box.setToolTip("Log10 colour scale (positive values only)")
+        self.range_split = QLabel()    # says when a shared range was given up (model.colour)
         self.lock_box = QCheckBox("Lock over δ")
         self.lock_box.setToolTip("Take the colour range over every scale, so the colours do not "
                                  "change meaning while δ is stepped")
@@ -90,8 +91,8 @@ class LayoutMixin:
             row.addWidget(w)
         row.addWidget(self.slider, 1)      # the slider takes the row's room: 100 HKS steps
         row.addWidget(self.scale_label)
-        for w in (QLabel("Colours"), self.cmap_box, self.range_box, self.clip_box, self.log_box,
-                  self.lock_box):
+        for w in (QLabel("Colours"), self.cmap_box, self.range_box, self.range_split,
+                  self.clip_box, self.log_box, self.lock_box):
             row2.addWidget(w)
         row2.addStretch(1)
         self.look_btns = {}
@@ -136,7 +137,7 @@ class LayoutMixin:
         col.addWidget(self.help)
         col.addStretch(1)
         self.landmark_panel = LandmarkPanel(self)
-        self.plot = panels.DescriptorPlot()
+        self.plot = FastPlot()     # pyqtgraph on screen; matplotlib for the exported file
         self.plot.setMinimumSize(240, 120)
         self.plot.setSizePolicy(QSizePolicy.Preferred, QSizePolicy.Expanding)
         self.tabs = QTabWidget()

@@ -31,16 +31,10 @@ def map_done(qtbot, viewer):
                     is not None, timeout=WAIT)
 
 
-def plot_draws(viewer) -> list:
-    """The legend texts of every real draw of the descriptor plot from now on."""
-    seen = []
-
-    def on_draw(_event):
-        leg = viewer.plot.ax.get_legend()
-        seen.append([t.get_text() for t in leg.get_texts()] if leg else [])
-
-    viewer.plot.mpl_connect("draw_event", on_draw)
-    return seen
+def plotted(viewer) -> np.ndarray | None:
+    """The picked vertex's curve on the plot on screen."""
+    data = viewer.plot.curves["picked"].getData()[1]
+    return None if data is None else np.asarray(data)
 
 
 def test_pick_step_export_plot_pick_again_the_plot_follows(qtbot, viewer, sphere_files,
@@ -62,19 +56,16 @@ def test_pick_step_export_plot_pick_again_the_plot_follows(qtbot, viewer, sphere
     QTest.keyClick(viewer.views["B"].plotter.interactor, Qt.Key_Left)
     assert m.scale_index == 1
     qtbot.wait(400)                                   # the plot has followed the steps
-    # the plot's own redraw, not a repaint of its widget by something else (a resize, the
-    # dialog closing over it, which hid the freeze): the Landmarks tab is in front meanwhile
-    viewer.tabs.setCurrentWidget(viewer.landmark_panel)
     out = tmp_path / "plot.png"
     save_dialog(monkeypatch, out)
     viewer.actions_["fig_plot"].trigger()
     assert out.is_file() and not dialogs
-    draws = plot_draws(viewer)
     j = front_vertex(vb)
     click_vertex(qtbot, vb, j)
     qtbot.waitUntil(lambda: m.pick == ("B", j), timeout=5000)
-    qtbot.waitUntil(lambda: any(d and d[0] == f"picked B:{j}" for d in draws), timeout=5000)
-    viewer.tabs.setCurrentWidget(viewer.plot)
+    want = m.values("B")[j]
+    qtbot.waitUntil(lambda: plotted(viewer) is not None and np.allclose(plotted(viewer), want),
+                    timeout=5000)
 
 
 def test_map_session_reopens_with_the_same_map(qtbot, viewer, sphere_files, tmp_path,

@@ -51,6 +51,7 @@ from .jobs import (
 )
 from .params import KIND_LABELS, SLOTS, Parameters, other
 from .runner import Runner
+from .truth import coverage_text
 from .viewer import ViewerModel
 
 STYLES = ("surface", "surface with edges", "wireframe")
@@ -363,7 +364,10 @@ class ViewerController:
         m.set_ground_truth(src, tgt, f"{label} ({len(src):,} points)")
         self.gt_source = {"kind": kind or "map",
                           "paths": [str(Path(p).resolve()) for p in (path_a, path_b) if p]}
-        self.say(f"Ground truth loaded: {m.gt_label}.")
+        sizes = {s: m.meshes[s].n_vertices for s in SLOTS}
+        cover = coverage_text(dict(m.ground_truth), sizes)   # a partial one: how much
+        self.say(f"Ground truth loaded: {m.gt_label}." +
+                 (f" {cover}: shown as pale-green points." if cover else ""))
         return True
 
     def _on_ground_truth(self) -> None:

@@ -38,9 +38,11 @@ def map_status(model) -> str:
     return text
 
 
-def pick_status(model, hidden: dict | None = None, notes: dict | None = None) -> str:
+def pick_status(model, hidden: dict | None = None, notes: dict | None = None,
+                no_truth: str = "no ground truth for this vertex") -> str:
     """The line about the pick: where it is, its value, best and true match, the error, the
-    markers the surface hides (``hidden``: slot -> names) and the views' notes."""
+    markers the surface hides (``hidden``: slot -> names) and the views' notes; ``no_truth``
+    is said of a pick without a ground-truth match."""
     hidden, notes = hidden or {}, notes or {}
     slot, i = model.pick
     p = model.meshes[slot].vertices[i]
@@ -64,7 +66,7 @@ def pick_status(model, hidden: dict | None = None, notes: dict | None = None) ->
         verdict = "" if err is None else f" — geodesic error <b>{error_text(err)}</b>"
         parts.append(f"true match {truth[0]}:{truth[1]}{verdict}")
     elif model.ground_truth is not None:
-        parts.append("no ground truth for this vertex")
+        parts.append(no_truth)
     parts += [f"{sl}: {', '.join(hidden[sl])} hidden" for sl in SLOTS if hidden.get(sl)]
     if model.show_map:
         parts.append(map_status(model))
