@@ -29,6 +29,7 @@ from PySide6.QtWidgets import (
 import dep_core
 
 from .model import NORMALIZATIONS, Parameters
+from .model.texts import ERROR_UNIT
 
 SETTINGS_ORG = "dep-viewer"
 SETTINGS_APP = "dep-viewer"
@@ -234,7 +235,7 @@ class DescriptorPlot(FigureCanvasQTAgg):
             title += f" (mean {mean:.3g})"
         ax.set_title(title, fontsize=9)
         ax.plot(thresholds, 100.0 * np.asarray(fraction), color="#1f5fbf", lw=1.6)
-        ax.set_xlabel("geodesic error (/sqrt area)", fontsize=8)
+        ax.set_xlabel(f"geodesic error ({ERROR_UNIT})", fontsize=8)
         ax.set_ylabel("% of vertices of A", fontsize=8)
         ax.set_ylim(0, 101)
         ax.set_xlim(float(thresholds[0]), float(thresholds[-1]))

@@ -19,6 +19,8 @@ import pyqtgraph as pg
 from PySide6.QtCore import QSize, Qt
 from PySide6.QtWidgets import QWidget
 
+from .model.texts import ERROR_UNIT
+
 #: The curves' pens: the pick red (the views' pick colour), the best match dark, the truth green.
 PENS = {"picked": pg.mkPen("#e8112d", width=1.6),
         "best": pg.mkPen("#262626", width=1.3, style=Qt.DashLine),
@@ -103,7 +105,7 @@ class FastPlot(pg.PlotWidget):
         self.empty, self.message = False, ""
         title = "Correspondence A → B: error curve" + (f" (mean {mean:.3g})"
                                                         if mean is not None else "")
-        item = self._frame(title, "geodesic error (/sqrt area)")
+        item = self._frame(title, f"geodesic error ({ERROR_UNIT})")
         self._axes_on()
         item.setLabel("left", "% of vertices of A", **{"font-size": "8pt"})
         for k, c in self.curves.items():

@@ -113,6 +113,12 @@ def normalization_for(kind: str, choice: str) -> str:
     return dep_core.default_normalization(kind)
 
 
+def check_slot(slot: str) -> None:
+    """ValueError unless ``slot`` is A or B."""
+    if slot not in SLOTS:
+        raise ValueError(f"unknown mesh slot {slot!r}; choose A or B")
+
+
 __all__ = [
     "COLORMAPS",
     "KINDS",
@@ -121,6 +127,7 @@ __all__ = [
     "SCALE_SYMBOLS",
     "SLOTS",
     "Parameters",
+    "check_slot",
     "normalization_for",
     "other",
 ]

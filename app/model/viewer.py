@@ -34,6 +34,7 @@ import dep_core
 from .camera import UP_CHOICES, guess_up
 from .camera import view_direction as _view_direction
 from .colour import ColourSettings, colour_range, split_note, too_far_apart
+from .landmarks import LandmarksMixin
 from .maps import MapInputs, MapResult
 from .params import (
     COLORMAPS,
@@ -42,6 +43,7 @@ from .params import (
     SCALE_SYMBOLS,
     SLOTS,
     Parameters,
+    check_slot,
     normalization_for,
     other,
 )
@@ -87,7 +89,7 @@ class Shown:
     clim: tuple[float, float] | None = None
 
 
-class ViewerModel:
+class ViewerModel(LandmarksMixin):
     """The viewer's state and everything derived from it (see the module docstring).
 
     Parameters
@@ -228,7 +230,7 @@ class ViewerModel:
     # ================================================================ meshes and results
     def set_mesh(self, slot: str, mesh: dep_core.Mesh, path: str | None = None) -> None:
         """Put a mesh in a slot; its results, the pick, the ground truth and the map go."""
-        _check_slot(slot)
+        check_slot(slot)
         self._meshes[slot] = mesh
         self._paths[slot] = None if path is None else str(path)
         for store in (self._results, self._partial):
@@ -735,75 +737,6 @@ class ViewerModel:
         key = (settings, self._kind, self._values_version(slots=slots))
         return self._memo.get(("range", slots), key, compute)
 
-    # ================================================================ landmarks
-    @property
-    def landmarks(self) -> list[tuple[str, int]]:
-        """The landmarks: (slot, vertex) in the order they were added."""
-        return list(self._landmarks)
-
-    def add_landmark(self, slot: str, index: int) -> bool:
-        """Add vertex ``index`` of ``slot`` (IndexError off the mesh); False if already there."""
-        mesh = self._meshes.get(slot)
-        if mesh is None or not (0 <= int(index) < mesh.n_vertices):
-            raise IndexError(f"vertex {index} is not on mesh {slot}")
-        lm = (slot, int(index))
-        if lm in self._landmarks:
-            return False
-        self._landmarks.append(lm)
-        self.events.landmarks.emit()
-        return True
-
-    def remove_landmark(self, k: int) -> None:
-        del self._landmarks[k]
-        self.events.landmarks.emit()
-
-    def clear_landmarks(self) -> None:
-        if self._landmarks:
-            self._landmarks = []
-            self.events.landmarks.emit()
-
-    def set_landmarks(self, landmarks) -> None:
-        """Replace the landmarks (all checked first: IndexError, and nothing changes)."""
-        new = []
-        for slot, i in landmarks:
-            _check_slot(slot)
-            mesh = self._meshes[slot]
-            if mesh is None:
-                raise IndexError(f"landmark {slot}:{i}: mesh {slot} is not loaded")
-            if not (0 <= int(i) < mesh.n_vertices):
-                raise IndexError(f"landmark {slot}:{i}: mesh {slot} has {mesh.n_vertices} "
-                                 f"vertices, indices 0..{mesh.n_vertices - 1}")
-            if (slot, int(i)) not in new:
-                new.append((slot, int(i)))
-        if new != self._landmarks:
-            self._landmarks = new
-            self.events.landmarks.emit()
-
-    def match_of(self, slot: str, index: int) -> dict:
-        """Best match, true match and error of one vertex (as for the pick):
-        ``{'best': (slot, vertex, distance) | None, 'truth': (slot, vertex) | None,
-        'error': float | None}``."""
-        target = other(slot)
-        best = truth = err = None
-        pair = self.normalized()
-        if pair is not None:
-            row = (pair[0] if slot == "A" else pair[1])[index]
-            desc = pair[0] if target == "A" else pair[1]
-            d = np.asarray(dep_core.dissimilarity(row, desc), dtype=np.float64)
-            j = int(np.argmin(d))
-            best = (target, j, float(d[j]))
-        if self._ground_truth is not None:
-            j = int(self._ground_truth[slot][index])
-            truth = (target, j) if j >= 0 else None
-        if best is not None and truth is not None:
-            err = float(dep_core.geodesic_error(self._meshes[target], [best[1]], [truth[1]])[0])
-        return {"best": best, "truth": truth, "error": err}
-
-    def landmark_rows(self) -> list[dict]:
-        """Every landmark with its best match, true match and geodesic error (sqrt-area
-        units, docs/SPEC.md §8) when known."""
-        return [dict(slot=s, vertex=i, **self.match_of(s, i)) for s, i in self._landmarks]
-
     # ================================================================ the map's error
     def map_mean_error(self) -> float | None:
         """Mean geodesic error of the map over A's vertices with a ground truth."""
@@ -846,11 +779,6 @@ def finite_range(values: np.ndarray | None) -> tuple[float, float] | None:
     if v.size == 0:
         return None
     return float(v.min()), float(v.max())
-
-
-def _check_slot(slot: str) -> None:
-    if slot not in SLOTS:
-        raise ValueError(f"unknown mesh slot {slot!r}; choose A or B")
 
 
 __all__ = ["Shown", "ViewerEvents", "ViewerModel", "finite_range"]
