@@ -223,7 +223,7 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
         m, c = self.model, self.controller
         for slot in SLOTS:
             self.views[slot].vertexPicked.connect(
-                lambda i, sl=slot: c.pick(sl, self.truth_marks.snapped(sl, i)))
+                lambda i, sl=slot: self.on_vertex_picked(sl, i))
             self.views[slot].filesDropped.connect(lambda paths, sl=slot: self.open_mesh(
                 sl, paths[0]))
             # a turn (T, B, P, a drag) changes what the surface hides: the line says it
@@ -308,6 +308,10 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
 
     def open_demo(self, pick: bool = True) -> bool:
         return self.controller.open_demo(DEMO_PAIR, pick)
+
+    def on_vertex_picked(self, slot: str, index: int) -> None:
+        """A click on a vertex (snapped to one with a ground truth when asked)."""
+        self.controller.pick(slot, self.truth_marks.snapped(slot, index))
 
     def _on_mesh_changed(self, slot: str) -> None:
         m = self.model

@@ -49,7 +49,7 @@ def test_sparse_truth_is_shown_and_picks_snap_to_it(qtbot, viewer, sphere_files,
     marks = viewer.truth_marks
     assert not marks.show.isEnabled() and not marks.snap.isEnabled()
     covered = np.arange(0, 642, STEP)
-    assert viewer.load_correspondence(*write_vts(tmp_path, covered), kind="vts")
+    assert viewer.controller.load_ground_truth(*write_vts(tmp_path, covered), kind="vts")
     assert "107 of 642 vertices of A" in viewer.info.text()
     # a partial ground truth turns the points on: one pale point per covered vertex
     assert marks.show.isEnabled() and marks.show.isChecked()
@@ -82,6 +82,6 @@ def test_a_complete_truth_leaves_the_points_off(qtbot, viewer, sphere_files):
     from viewer_helpers import load_pair
 
     load_pair(qtbot, viewer, sphere_files)
-    assert viewer.load_correspondence(kind="identity")
+    assert viewer.controller.load_ground_truth(kind="identity")
     assert viewer.truth_marks.show.isEnabled() and not viewer.truth_marks.show.isChecked()
     assert "truth-points" not in viewer.views["A"].plotter.actors
