@@ -24,6 +24,7 @@ PENS = {"picked": pg.mkPen("#e8112d", width=1.6),
         "best": pg.mkPen("#262626", width=1.3, style=Qt.DashLine),
         "truth": pg.mkPen("#17a34a", width=1.8, style=Qt.DotLine)}
 SYMBOLS = {"picked": "o", "best": "s", "truth": None}
+BRUSHES = {k: pg.mkBrush(PENS[k].color()) for k in PENS}
 #: A δ step redraws the plot at once (it costs a few ms): no deferral needed.
 REDRAW_DELAY_MS = 0
 TITLE = "Descriptor of the picked vertex"
@@ -48,7 +49,10 @@ class FastPlot(pg.PlotWidget):
             axis.setTextPen("#444444")
         self.legend = item.addLegend(offset=(8, 8), labelTextSize="7pt", labelTextColor="#222222",
                                      brush=pg.mkBrush(255, 255, 255, 200))
-        self.curves = {k: item.plot([], [], pen=PENS[k], name=k) for k in PENS}
+        self.curves = {k: item.plot([], [], pen=PENS[k], symbolPen=PENS[k],
+                                    symbolBrush=BRUSHES[k], symbolSize=5) for k in PENS}
+        self._shown: dict = {}      # what is set now (title, labels, log, legend, symbols):
+        #                             set again only when it changes (each costs a re-layout)
         self.current = pg.InfiniteLine(angle=90, pen=pg.mkPen("#999999", width=0.8))
         item.addItem(self.current)
         self.note = pg.TextItem("", color="#666666", anchor=(0.5, 0.5))
@@ -62,22 +66,46 @@ class FastPlot(pg.PlotWidget):
         return QSize(*SIZE_HINT)
 
     # ------------------------------------------------------------------ drawing
+    def _changed(self, key: str, value) -> bool:
+        if self._shown.get(key, object()) == value:
+            return False
+        self._shown[key] = value
+        return True
+
     def _frame(self, title: str, xlabel: str = "", logx: bool = False) -> pg.PlotItem:
         item = self.getPlotItem()
-        item.setTitle(title, size="9pt", color="#222222")
-        item.setLabel("bottom", xlabel, **{"font-size": "8pt"})
-        item.setLogMode(x=logx, y=False)
-        item.getAxis("bottom").setTicks(LOG_TICKS if logx else None)
+        if self._changed("title", title):
+            item.setTitle(title, size="9pt", color="#222222")
+        self._label("bottom", xlabel)
+        if self._changed("logx", logx):
+            item.setLogMode(x=logx, y=False)
+            item.getAxis("bottom").setTicks(LOG_TICKS if logx else None)
         return item
+
+    def _label(self, axis: str, text: str) -> None:
+        if self._changed(f"label_{axis}", text):
+            self.getPlotItem().setLabel(axis, text, **{"font-size": "8pt"})
+
+    def _legend(self, entries: tuple) -> None:
+        """Legend rows (curve key, label); the labels' text only when the rows stay."""
+        if self._shown.get("legend_keys") == tuple(k for k, _ in entries):
+            for (_sample, label), (_k, text) in zip(self.legend.items, entries):
+                if label.text != text:
+                    label.setText(text)
+        else:
+            self._shown["legend_keys"] = tuple(k for k, _ in entries)
+            self.legend.clear()
+            for key, text in entries:
+                self.legend.addItem(self.curves[key], text)
+        self.legend.setVisible(bool(entries))
 
     def _blank(self, text: str) -> None:
         for c in self.curves.values():
             c.setData([], [])
         self.current.hide()
-        self.legend.hide()
+        self._legend(())
         item = self.getPlotItem()
-        item.setXRange(0, 1, padding=0)
-        item.setYRange(0, 1, padding=0)
+        self._range(item, (0.0, 1.0), (0.0, 1.0))
         self.note.setText(text)
         self.note.setPos(0.5, 0.5)
         self.note.show()
@@ -105,15 +133,15 @@ class FastPlot(pg.PlotWidget):
                                                         if mean is not None else "")
         item = self._frame(title, "geodesic error (/sqrt area)")
         self._axes_on()
-        item.setLabel("left", "% of vertices of A", **{"font-size": "8pt"})
+        self._label("left", "% of vertices of A")
+        self._shown["symbols"] = None      # the curve's pen and symbol change: set again later
         for k, c in self.curves.items():
             c.setData([], []) if k != "picked" else c.setData(
                 np.asarray(thresholds, float), 100.0 * np.asarray(fraction, float),
                 pen=pg.mkPen("#1f5fbf", width=1.6), symbol=None)
         self.current.hide()
-        self.legend.hide()
-        item.setXRange(float(thresholds[0]), float(thresholds[-1]), padding=0)
-        item.setYRange(0, 101, padding=0)
+        self._legend(())
+        self._range(item, (float(thresholds[0]), float(thresholds[-1])), (0.0, 100.0))
 
     def show_curves(self, x: Sequence[float] | None, picked: np.ndarray | None,
                     best: np.ndarray | None, truth: np.ndarray | None, xlabel: str,
@@ -127,32 +155,48 @@ class FastPlot(pg.PlotWidget):
             self._blank("click a vertex on either mesh")
             return
         self._axes_on()
-        item.setLabel("left", self._ylabel, **{"font-size": "8pt"})
+        self._label("left", self._ylabel)
         xs = np.asarray(x, dtype=np.float64)
         dense = len(xs) > 32      # markers only where they can be told apart
-        self.legend.clear()
+        if self._changed("symbols", dense):
+            for key, c in self.curves.items():
+                c.setPen(PENS[key])
+                c.setSymbol(None if dense else SYMBOLS[key])
+        entries = []
         for (key, ys), label in zip((("picked", picked), ("best", best), ("truth", truth)),
                                     labels):
             c = self.curves[key]
             if ys is None:
                 c.setData([], [])
                 continue
-            sym = None if dense else SYMBOLS[key]
-            c.setData(xs, np.asarray(ys, dtype=np.float64), pen=PENS[key], symbol=sym,
-                      symbolSize=5, symbolPen=PENS[key], symbolBrush=PENS[key].color())
-            self.legend.addItem(c, label)
-        self.legend.show()
+            c.setData(xs, np.asarray(ys, dtype=np.float64))
+            entries.append((key, label))
+        self._legend(tuple(entries))
         if current is not None:
             self.current.setPos(np.log10(current) if logx else current)
             self.current.show()
         else:
             self.current.hide()
-        item.enableAutoRange()
+        # the range set here, once: auto-ranging at paint time repaints the plot a second time
+        ys = np.concatenate([np.asarray(v, float) for v in (picked, best, truth)
+                             if v is not None])
+        ys = ys[np.isfinite(ys)]
+        xr = np.log10(xs[xs > 0]) if logx else xs
+        if ys.size and xr.size:
+            self._range(item, (float(xr.min()), float(xr.max())),
+                        (float(ys.min()), float(ys.max())))
+
+    def _range(self, item: pg.PlotItem, xr: tuple[float, float], yr: tuple[float, float]
+               ) -> None:
+        if self._changed("range", (xr, yr)):
+            item.disableAutoRange()
+            pad = 0.05 * max(yr[1] - yr[0], 1e-12)
+            item.setRange(xRange=xr, yRange=(yr[0] - pad, yr[1] + pad), padding=0.02)
 
     def set_ylabel(self, text: str) -> None:
         self._ylabel = str(text)
         if not self.empty:
-            self.getPlotItem().setLabel("left", self._ylabel, **{"font-size": "8pt"})
+            self._label("left", self._ylabel)
 
     # ------------------------------------------------------------------ export
     @property

@@ -38,6 +38,15 @@ one run, on the real ``MainWindow`` (``app.window``) under Xvfb:
    them up); from the last press to the moment both views show the last scale and the GUI is
    idle. Only the latest δ is drawn (the frames drawn are counted). Target ≤ 300 ms.
 
+6. *Until idle* (issue 17, item 5): the clicks above and ``--steps`` δ steps with a vertex picked
+   are also timed until the window is idle with everything updated: both views drawn, the
+   descriptor plot repainted (a paint event of the plot widget after the input), and then
+   nothing left in the event queue. Target ≤ 60 ms at ~12.5K vertices.
+
+``--baseline-code DIR`` runs, interleaved with each run of this tree's code, a run of the viewer
+code in DIR (an unpacked older commit: ``git archive <commit> | tar -x -C DIR``), with this same
+bench, and prints both and their ratios: old and new in one run of the bench, on one load.
+
 ``--large`` makes the ~12.5K-vertex bench mesh with bench/make_large.py's torus (instead of
 FAUST); the click target of issue 11 is ≤ 50 ms median there.
 
@@ -69,6 +78,7 @@ STEP_GOAL = 0.050  # s, issue 11 (median δ step, ~12.5K vertices)
 CLICK_GOAL_11 = 0.050  # s, issue 11 (median click -> heatmap, ~12.5K vertices)
 BURST_GOAL = 0.300  # s, issue 11 (15 presses settled after the last)
 BURST = 15
+IDLE_GOAL = 0.060  # s, issue 17 item 5 (click or δ step until idle, plot included, ~12.5K)
 LOAD_GOAL = 10.0  # s, issue 6 (163,842 vertices)
 
 
@@ -102,6 +112,7 @@ class Child:
         self.out: dict = {}
         self.frames: dict[str, list[tuple[float, object]]] = {"A": [], "B": []}
         self.swaps: list[float] = []
+        self.plot_paints: list[float] = []
         self.sampler = StackSampler().start() if args.profile else None
 
     # ------------------------------------------------------------------ event-loop helpers
@@ -155,6 +166,33 @@ class Child:
         self.win.views["A"].plotter.interactor.frameSwapped.connect(
             lambda: self.swaps.append(time.perf_counter()))
 
+    def watch_plot(self) -> None:
+        """Record the time of every paint of the descriptor plot (matplotlib's canvas paints
+        itself, pyqtgraph's view its viewport)."""
+        from PySide6.QtCore import QEvent, QObject
+
+        paints = self.plot_paints
+
+        class Filter(QObject):
+            def eventFilter(self, _obj, event):  # noqa: N802 - Qt API
+                if event.type() == QEvent.Paint:
+                    paints.append(time.perf_counter())
+                return False
+
+        self._plot_filter = Filter()
+        plot = self.win.plot
+        for w in {plot, getattr(plot, "viewport", lambda: plot)()}:
+            w.installEventFilter(self._plot_filter)
+
+    def plot_painted_after(self, t0: float) -> bool:
+        return any(t >= t0 for t in self.plot_paints)
+
+    def until_idle(self, t0: float, what: str) -> float:
+        """Seconds from ``t0`` until the plot has repainted and the event queue is empty."""
+        self.spin_until(lambda: self.plot_painted_after(t0), 10, f"the plot after {what}")
+        self.drain()
+        return time.perf_counter() - t0
+
     def first_swap_after(self, t0: float) -> float | None:
         return next((t for t in self.swaps if t >= t0), None)
 
@@ -180,6 +218,7 @@ class Child:
         self.out["startup"] = {"import_app_s": t1 - t0,
                                "window_shown_s": time.perf_counter() - t1}
         self.watch_frames()
+        self.watch_plot()
 
     def phase_load(self) -> None:
         import dep_core
@@ -322,8 +361,8 @@ class Child:
                             self.first_frame_after(other, t0) is not None, 30,
                             f"the redraw after click {k}")
             t_frame = self.first_frame_after(other, t0)
-            self.drain()  # what the click queued: the plot's draw_idle, the camera's release
-            t_settle = time.perf_counter()
+            # what the click queued: the plot's redraw, the camera's release
+            t_settle = t0 + self.until_idle(t0, f"click {k}")
             spans.append((t0, t_settle))
             shown = win.views[other].displayed_values()
             want = s.dissimilarity_map(other)
@@ -387,6 +426,35 @@ class Child:
                              "max_s": max(lat), "on_screen_s": shown,
                              "on_screen_median_s": statistics.median(shown)}
 
+    def phase_picked_steps(self) -> None:
+        """δ steps with a vertex picked: key press until idle, the plot's line moved too."""
+        from PySide6.QtCore import Qt
+        from PySide6.QtTest import QTest
+
+        win, s = self.win, self.win.model
+        s.set_scale_index(0)
+        s.set_pick("A", 0)
+        win.slider.setFocus()
+        self.spin(0.5)
+        drawn, idle = [], []
+        for k in range(self.args.steps):
+            if s.scale_index >= s.n_columns() - 1:
+                s.set_scale_index(0)
+                self.spin(0.3)
+            t0 = time.perf_counter()
+            QTest.keyClick(win.slider, Qt.Key_Right)
+            self.spin_until(lambda t0=t0: self.first_frame_after("A", t0) is not None and
+                            self.first_frame_after("B", t0) is not None, 10,
+                            f"the frames of picked step {k}")
+            drawn.append(max(self.first_frame_after("A", t0), self.first_frame_after("B", t0))
+                         - t0)
+            idle.append(self.until_idle(t0, f"picked step {k}"))
+            self.spin(0.3)
+        s.set_pick(None)
+        self.out["picked_steps"] = {"n": len(idle), "drawn_s": drawn, "idle_s": idle,
+                                    "drawn_median_s": statistics.median(drawn),
+                                    "idle_median_s": statistics.median(idle)}
+
     def phase_burst(self) -> None:
         from PySide6.QtCore import QCoreApplication, QEvent, Qt
         from PySide6.QtGui import QKeyEvent
@@ -429,6 +497,7 @@ class Child:
                 self.phase_gaps(kind)
         self.phase_clicks()
         self.phase_steps()
+        self.phase_picked_steps()
         self.phase_burst()
         self.win.close()
         self.win.queue.wait(5.0)
@@ -591,6 +660,8 @@ def summarize(runs: list[dict], mach: dict, args) -> dict:
     summ["steps"] = {"median_s": med(runs, "steps", "median_s"),
                      "max_all_s": [r["steps"]["max_s"] for r in runs],
                      "on_screen_median_s": med(runs, "steps", "on_screen_median_s")}
+    summ["picked_steps"] = {"drawn_median_s": med(runs, "picked_steps", "drawn_median_s"),
+                            "idle_median_s": med(runs, "picked_steps", "idle_median_s")}
     summ["burst"] = {"median_s": statistics.median(
         [x for r in runs for x in r["burst"]["settled_s"]]),
         "frames_drawn": [r["burst"]["frames_drawn"] for r in runs]}
@@ -644,9 +715,44 @@ def print_summary(s: dict) -> None:
           f"max per run: " + ", ".join(ms(x) for x in st["max_all_s"]))
     print(f"      until the window is on screen (composed and swapped): median "
           f"{ms(st['on_screen_median_s'])}")
+    ps = s["picked_steps"]
+    print(f"  until idle, plot included (issue 17, <= {ms(IDLE_GOAL)}): click "
+          f"{ms(c['settled_median_s'])} "
+          f"({'ok' if c['settled_median_s'] <= IDLE_GOAL else 'OVER'}); δ step with a pick "
+          f"{ms(ps['idle_median_s'])} ({'ok' if ps['idle_median_s'] <= IDLE_GOAL else 'OVER'}; "
+          f"both views drawn at {ms(ps['drawn_median_s'])})")
     print(f"    burst of {BURST} presses settled after the last: median {ms(bu['median_s'])} "
           f"({'ok' if bu['median_s'] <= BURST_GOAL else 'OVER'}, <= {ms(BURST_GOAL)}); "
           f"frames drawn per burst (both views): {bu['frames_drawn']}")
+
+
+def child_run(args, work: Path, tag: str, code: Path) -> dict:
+    """One measurement in a fresh process running the viewer code in ``code``."""
+    env = dict(os.environ, DEP_CACHE_DIR=str(work / f"cache-{tag}"))  # cold cache
+    env["PYTHONPATH"] = os.pathsep.join([str(code), env.get("PYTHONPATH", "")])
+    out = work / f"run-{tag}.json"
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "--child-out", str(out),
+           "--code", str(code), "--mesh", args.mesh, "--mesh-b", args.mesh_b,
+           "--clicks", str(args.clicks), "--steps", str(args.steps),
+           "--bursts", str(args.bursts)] + (["--no-gaps"] if args.no_gaps else []) \
+        + (["--profile"] if args.profile else [])
+    proc = subprocess.run(cmd, env=env, cwd=code, check=False)
+    if proc.returncode != 0 or not out.exists():
+        sys.exit(f"bench_viewer: run {tag} failed ({proc.returncode})")
+    return json.loads(out.read_text())
+
+
+def print_ratios(old: dict, new: dict) -> None:
+    """New over old for the interactive figures (medians over runs)."""
+    rows = [("click -> heatmap drawn", ("clicks", "median_s")),
+            ("click until idle (plot included)", ("clicks", "settled_median_s")),
+            ("δ step, both views drawn", ("steps", "median_s")),
+            ("δ step with a pick until idle", ("picked_steps", "idle_median_s")),
+            ("burst settled", ("burst", "median_s"))]
+    print("=== new / old (medians)")
+    for label, (a, b) in rows:
+        o, n = old[a][b], new[a][b]
+        print(f"  {label:<36} old {ms(o):>7}  new {ms(n):>7}  ratio {n / o:.2f}")
 
 
 def main() -> None:
@@ -667,6 +773,10 @@ def main() -> None:
     ap.add_argument("--bursts", type=int, default=3, help="bursts of 15 presses per run")
     ap.add_argument("--large", action="store_true",
                     help="the ~12.5K-vertex generated torus (bench/make_large.py --torus)")
+    ap.add_argument("--baseline-code", default=None, metavar="DIR",
+                    help="also run the viewer code in DIR (an older commit, unpacked), "
+                         "interleaved with this tree's, and print both")
+    ap.add_argument("--code", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--child-out", default=None, help=argparse.SUPPRESS)
     add_data_argument(ap)
@@ -681,7 +791,7 @@ def main() -> None:
     args.mesh = str(Path(args.mesh or data_dir(args.data) / FAUST_MESH).resolve())
     args.mesh_b = str(Path(args.mesh_b).resolve()) if args.mesh_b else args.mesh
     if args.child:
-        sys.path.insert(0, str(ROOT))
+        sys.path.insert(0, str(Path(args.code or ROOT).resolve()))
         child_main(args)
         return
     for p in {args.mesh, args.mesh_b}:
@@ -694,23 +804,23 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="dep-bench-viewer-"))
     try:
         warm_up()
-        runs = []
+        codes = {"new": ROOT}
+        if args.baseline_code:
+            codes = {"old": Path(args.baseline_code).resolve(), "new": ROOT}
+        runs: dict[str, list] = {k: [] for k in codes}
         for r in range(args.runs):
-            env = dict(os.environ, DEP_CACHE_DIR=str(work / f"cache-{r}"))  # cold cache
-            out = work / f"run-{r}.json"
-            cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "--child-out",
-                   str(out), "--mesh", args.mesh, "--mesh-b", args.mesh_b,
-                   "--clicks", str(args.clicks), "--steps", str(args.steps),
-                   "--bursts", str(args.bursts)] + (["--no-gaps"] if args.no_gaps else []) \
-                + (["--profile"] if args.profile else [])
-            proc = subprocess.run(cmd, env=env, cwd=ROOT, check=False)
-            if proc.returncode != 0 or not out.exists():
-                sys.exit(f"bench_viewer: run {r} failed ({proc.returncode})")
-            runs.append(json.loads(out.read_text()))
-        summ = summarize(runs, mach, args)
-        print_summary(summ)
+            for name, code in codes.items():    # interleaved: old and new share the load
+                runs[name].append(child_run(args, work, f"{name}-{r}", code))
+        summ = {name: summarize(rs, mach, args) for name, rs in runs.items()}
+        for name in codes:
+            if len(codes) > 1:
+                print(f"=== {name} code: {codes[name]}")
+            print_summary(summ[name])
+        if len(codes) > 1:
+            print_ratios(summ["old"], summ["new"])
         if args.json:
-            Path(args.json).write_text(json.dumps(summ, indent=1))
+            Path(args.json).write_text(json.dumps(summ if len(codes) > 1 else summ["new"],
+                                                  indent=1))
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
