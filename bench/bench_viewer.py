@@ -101,6 +101,12 @@ def machine() -> dict:
 
 
 # ==================================================================================== child
+
+def workflows(win):
+    """Where the viewer's workflows are: its controller, or (a baseline tree from before
+    app.model.controller) the window itself."""
+    return getattr(win, "controller", win)
+
 class Child:
     """One measurement run inside a fresh process (``--child``)."""
 
@@ -231,7 +237,7 @@ class Child:
         dep_core.load_mesh(b)
         base = time.perf_counter() - tb
         win = self.win
-        win.controller.compute_missing = lambda: None  # descriptors aside: jobs are held back here
+        workflows(win).compute_missing = lambda: None  # descriptors aside: held back
         t0 = time.perf_counter()
         ok = win.open_mesh("A", a) and win.open_mesh("B", b)
         t_call = time.perf_counter() - t0
@@ -242,7 +248,7 @@ class Child:
                         and self.first_frame_after("B", t0, mb) is not None, 60,
                         "the first frames")
         t_end = max(self.first_frame_after("A", t0, ma), self.first_frame_after("B", t0, mb))
-        del win.controller.compute_missing  # back to the class's method
+        del workflows(win).compute_missing  # back to the class's method
         self.out["mesh"] = {"A": str(a), "B": str(b), "n_vertices": [ma.n_vertices, mb.n_vertices],
                             "n_faces": [ma.n_faces, mb.n_faces]}
         self.out["load"] = {"load_and_first_render_s": t_end - t0, "open_calls_s": t_call,
@@ -288,7 +294,7 @@ class Child:
         self.spin(0.1)
         t0 = time.perf_counter()
         if kind == "dep":
-            win.controller.compute_missing()
+            workflows(win).compute_missing()
         else:
             win.model.set_kind(kind)  # the descriptor box: queues it for both views
         if not q.busy:
@@ -339,7 +345,7 @@ class Child:
         if s.kind != "dep":
             s.set_kind("dep")
         if s.missing("dep") and not win.queue.busy:
-            win.controller.compute_missing()  # --no-gaps: nothing has computed them yet
+            workflows(win).compute_missing()  # --no-gaps: nothing has computed them yet
         self.spin_until(lambda: not win.queue.busy and s.normalized() is not None, 1800,
                         "both DEP descriptors")
         self.spin(0.3)
