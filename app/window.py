@@ -107,6 +107,8 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
         self._enabled: dict[str, tuple] = {}
         self._refresh_timer = QTimer(self, singleShot=True, interval=0)
         self._refresh_timer.timeout.connect(self.refresh)
+        self._status_timer = QTimer(self, singleShot=True, interval=60)
+        self._status_timer.timeout.connect(self._update_status)
         # the plot after a δ step (pyqtgraph: at once; a burst of steps coalesces in the loop)
         self._plot_timer = QTimer(self, singleShot=True, interval=PLOT_DELAY_MS)
         self._plot_timer.timeout.connect(self._deferred_plot)
@@ -226,8 +228,9 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
                 lambda i, sl=slot: self.on_vertex_picked(sl, i))
             self.views[slot].filesDropped.connect(lambda paths, sl=slot: self.open_mesh(
                 sl, paths[0]))
-            # a turn (T, B, P, a drag) changes what the surface hides: the line says it
-            self.views[slot].cameraMoved.connect(self._update_status)
+            # a turn (T, B, P, a drag) changes what the surface hides: the line says it (once
+            # the camera rests a moment: a drag moves it at every frame)
+            self.views[slot].cameraMoved.connect(self._status_timer.start)
         self.main_split.splitterMoved.connect(lambda *_a: setattr(self, "_user_split", True))
         # the model's events (psygnal): the window redraws from the model, never the reverse
         ev = m.events

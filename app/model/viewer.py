@@ -546,7 +546,11 @@ class ViewerModel(LandmarksMixin):
         best, truth = self.best_match(), self.true_match()
         if best is None or truth is None:
             return None
-        return float(dep_core.geodesic_error(self._meshes[best[0]], [best[1]], [truth[1]])[0])
+        mesh = self._meshes[best[0]]
+        # a Dijkstra run on the mesh: once per (best, truth) pair, not at every status line
+        return self._memo.get("match_error", (best[:2], truth, self.versions.of(
+            ("mesh", best[0]))), lambda: float(dep_core.geodesic_error(
+                mesh, [best[1]], [truth[1]])[0]))
 
     def matches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Nearest-neighbour matches A -> B in descriptor space: (source, target, distance)."""
