@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from PySide6.QtCore import QEvent, Qt, QTimer, Signal
-from PySide6.QtGui import QAction, QActionGroup, QFontMetrics, QKeySequence
+from PySide6.QtGui import QAction, QActionGroup, QFontMetrics, QKeyEvent, QKeySequence, QShortcut
 from PySide6.QtWidgets import (
     QAbstractItemView,
     QAbstractSpinBox,
@@ -30,7 +30,6 @@ from PySide6.QtWidgets import (
     QSizePolicy,
     QSlider,
     QTextEdit,
-    QWidget,
 )
 
 import dep_core
@@ -120,7 +119,7 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
         self._connect()
         self.resize(*DEFAULT_SIZE)
         self._split_default()
-        QApplication.instance().installEventFilter(self)   # ← → anywhere in the window
+        self._arrow_keys()
         self.refresh()
 
     @property
@@ -516,18 +515,24 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
         self.controller.set_rendering(style, flat, backface)
 
     # ================================================================= keys
-    def eventFilter(self, obj, event) -> bool:  # noqa: N802 - Qt API
-        """← → step the scale anywhere in this window, except in a text or number field (and
-        on the slider, which steps itself)."""
-        if event.type() == QEvent.KeyPress and event.key() in (Qt.Key_Left, Qt.Key_Right) \
-                and not event.modifiers() & ~Qt.KeypadModifier and self.isActiveWindow():
-            focus = QApplication.focusWidget()
-            if isinstance(obj, QWidget) and obj.window() is self and \
-                    not isinstance(focus, (*TEXT_FIELDS, QSlider)):
-                step = 1 if event.key() == Qt.Key_Right else -1
-                self.model.set_scale_index(self.model.scale_index + step)
-                return True
-        return super().eventFilter(obj, event)
+    def _arrow_keys(self) -> None:
+        """← → step the scale anywhere in this window (window shortcuts: a text field claims
+        its arrows first, Qt's shortcut override; an application-wide event filter cost every
+        event of the process a Python call, and a burst of δ steps no longer coalesced)."""
+        for key, step in ((Qt.Key_Left, -1), (Qt.Key_Right, 1)):
+            sc = QShortcut(QKeySequence(key), self)
+            sc.setContext(Qt.WindowShortcut)
+            sc.activated.connect(lambda k=key, st=step: self._arrow(k, st))
+
+    def _arrow(self, key, step: int) -> None:
+        focus = QApplication.focusWidget()
+        # a table (or a field that did not claim them) keeps its arrows; the slider steps
+        # itself, as it did (its bursts coalesce, STEP_BURST_S)
+        if isinstance(focus, (*TEXT_FIELDS, QSlider)):
+            # its own handler, not an event (which would come back to this shortcut)
+            focus.keyPressEvent(QKeyEvent(QEvent.KeyPress, key, Qt.NoModifier))
+            return
+        self.model.set_scale_index(self.model.scale_index + step)
 
     # ================================================================= views and cameras
     def reset_views(self) -> None:
@@ -704,7 +709,6 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
         # cancel and go: the descriptor jobs stop at their next check, nobody waits for them
         # here (the process's exit does, app.main); the correspondence must not outlive its
         # window: it stops at its next step (well under a second) and is waited for
-        QApplication.instance().removeEventFilter(self)
         self.queue.shutdown()
         self.map_queue.shutdown()
         self.map_queue.wait(5.0)

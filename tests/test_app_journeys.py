@@ -266,3 +266,29 @@ def test_the_plot_draws_again_after_being_saved(qtbot, tmp_path):
     plot.show_curves([1, 2, 3], np.array([3.0, 1.0, 2.0]), None, None, "δ",
                      labels=("picked B:7", "", ""))
     qtbot.waitUntil(lambda: bool(draws), timeout=3000)
+
+
+def test_arrow_keys_stay_with_text_fields_and_tables(qtbot, viewer, sphere_files):
+    """← → step δ from anywhere but a text field (its cursor) or the landmark table (its
+    rows)."""
+    from PySide6.QtWidgets import QLineEdit
+
+    load_pair(qtbot, viewer, sphere_files)
+    m = viewer.model
+    field = QLineEdit("abc", viewer.help.parentWidget())
+    field.show()
+    activate(qtbot, viewer)
+    field.setFocus()
+    field.setCursorPosition(1)
+    QTest.keyClick(field, Qt.Key_Right)
+    assert m.scale_index == 0 and field.cursorPosition() == 2
+    viewer.model.add_landmark("A", 1)
+    viewer.model.add_landmark("A", 2)
+    table = viewer.landmark_panel.table
+    viewer.tabs.setCurrentWidget(viewer.landmark_panel)
+    table.setFocus()
+    QTest.keyClick(table, Qt.Key_Right)
+    assert m.scale_index == 0
+    viewer.kind_box.setFocus()
+    QTest.keyClick(viewer.kind_box, Qt.Key_Right)
+    assert m.scale_index == 1
