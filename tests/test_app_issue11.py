@@ -56,14 +56,15 @@ def test_up_axis_guess_menu_and_scripted_up(qtbot, viewer, tmp_path):
     viewer.compute_missing = lambda: None        # the camera needs no descriptors
     assert viewer.open_mesh("A", q) and viewer.open_mesh("B", h)
     va, vb = viewer.views["A"], viewer.views["B"]
-    np.testing.assert_allclose(va.plotter.camera.GetViewUp(), [0, 0, 1], atol=1e-9)
-    np.testing.assert_allclose(vb.plotter.camera.GetViewUp(), [0, 1, 0], atol=1e-9)
+    # screen up along the axis, tilted by the three-quarter view's raise (app.model.camera)
+    assert np.dot(va.plotter.camera.GetViewUp(), [0, 0, 1]) > 0.9
+    assert np.dot(vb.plotter.camera.GetViewUp(), [0, 1, 0]) > 0.9
     assert viewer.model.up_axis("A") == "+z" and viewer.model.up_axis("B") == "+y"
     act = next(a for a in viewer.up_group.actions() if a.data() == "+x")
     act.trigger()
     assert viewer.model.up == "+x"
     for v in (va, vb):
-        np.testing.assert_allclose(v.plotter.camera.GetViewUp(), [1, 0, 0], atol=1e-9)
+        assert np.dot(v.plotter.camera.GetViewUp(), [1, 0, 0]) > 0.9
     # both views from one direction when they share the up axis
     np.testing.assert_allclose(va.current_camera().direction, vb.current_camera().direction,
                                atol=1e-9)
@@ -209,7 +210,10 @@ def test_colour_range_clip_manual_log_lock(qtbot, viewer, sphere_files):
         m.set_scale_index(k)
         ranges.add(viewer.views["B"].actor.mapper.scalar_range)
     assert len(ranges) == 3                                    # unlocked it follows δ
-    assert viewer.views["A"].bar.GetLabelFormat() in ("%.3f", "%.4f", "%.2f")
+    from app.model.colour import tick_format
+
+    lo, hi = viewer.views["A"].actor.mapper.scalar_range       # labels as fine as the range
+    assert viewer.views["A"].bar.GetLabelFormat() == tick_format(lo, hi)
 
 
 def test_no_colour_bar_on_an_uncomputed_mesh(qtbot, viewer, sphere_pair):
