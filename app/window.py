@@ -200,12 +200,12 @@ class MainWindow(QMainWindow):
             row.addWidget(w)
         row.addWidget(self.slider, 1)      # the slider takes the row's room: 100 HKS steps
         row.addWidget(self.scale_label)
-        for w in (QLabel("Colours"), self.cmap_box, self.range_box, self.range_split,
-                  self.clip_box, self.log_box, self.lock_box):
+        for w in (QLabel("Colours"), self.cmap_box, self.range_box, self.clip_box, self.log_box,
+                  self.lock_box):
             row2.addWidget(w)
         row2.addStretch(1)
         self.look_btns = {}
-        for w in (self.self_box, self.clear_btn):
+        for w in (self.self_box, self.clear_btn, self.range_split):   # row 2 is full at 900 px
             row3.addWidget(w)
         row3.addStretch(1)
         row4.addWidget(QLabel("Look at:"))

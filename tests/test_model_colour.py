@@ -101,5 +101,6 @@ def test_the_window_says_the_range_is_per_mesh(qtbot, viewer, sphere_files):
     viewer.refresh()
     assert viewer.range_split.text() == SPLIT_LABEL
     assert "too far apart" in viewer.range_split.toolTip()
+    assert viewer.minimumSizeHint().width() <= 900             # the window still fits 900 px
     ranges = [tuple(viewer.views[s].actor.mapper.scalar_range) for s in "AB"]
     assert ranges[0] != ranges[1]

@@ -173,7 +173,7 @@ def too_far_apart(ranges, log: bool = False) -> bool:
 
 
 #: The short form of :func:`split_note`, beside the range box.
-SPLIT_LABEL = "⇒ per-mesh: too far apart"
+SPLIT_LABEL = "Colours: per-mesh ranges (too far apart to share)"
 
 
 def split_note(ranges: dict) -> str:
