@@ -109,11 +109,17 @@ class FastPlot(pg.PlotWidget):
         self.note.setText(text)
         self.note.setPos(0.5, 0.5)
         self.note.show()
+        self._grid(item, False)
         for name in ("left", "bottom"):
             item.getAxis(name).setStyle(showValues=False)
 
+    def _grid(self, item: pg.PlotItem, on: bool) -> None:
+        if self._changed("grid", on):
+            item.showGrid(x=on, y=on, alpha=0.25)
+
     def _axes_on(self) -> None:
         item = self.getPlotItem()
+        self._grid(item, True)
         for name in ("left", "bottom"):
             item.getAxis(name).setStyle(showValues=True)
         self.note.hide()
