@@ -292,3 +292,22 @@ def test_arrow_keys_stay_with_text_fields_and_tables(qtbot, viewer, sphere_files
     viewer.kind_box.setFocus()
     QTest.keyClick(viewer.kind_box, Qt.Key_Right)
     assert m.scale_index == 1
+
+
+def test_colour_dialog_message_wraps_and_goes_once_fixed(qtbot):
+    """A bad manual minimum: the message is shown whole (it was cut off), and it goes as soon
+    as the value is fixed (it stayed until OK was pressed again)."""
+    from app.dialogs import ColourDialog
+
+    dlg = ColourDialog(ColourSettings())
+    qtbot.addWidget(dlg)
+    dlg.show()
+    dlg.mode.setCurrentIndex(2)                      # manual
+    dlg.vmin.setText("abc")
+    dlg.vmax.setText("1")
+    dlg.accept()
+    qtbot.waitUntil(lambda: dlg.error.isVisible(), timeout=3000)
+    assert "abc" in dlg.error.text() and dlg.isVisible()
+    assert dlg.error.height() >= dlg.error.heightForWidth(dlg.error.width())
+    dlg.vmin.setText("0")
+    assert not dlg.error.isVisible() and dlg.last_error == ""
