@@ -29,6 +29,7 @@ from PySide6.QtWidgets import (
 import dep_core
 
 from .model import NORMALIZATIONS, Parameters
+from .model.texts import ERROR_UNIT
 
 SETTINGS_ORG = "dep-viewer"
 SETTINGS_APP = "dep-viewer"
@@ -177,6 +178,22 @@ class ParametersDialog(QDialog):
         return p
 
 
+def show_content(plot, c) -> None:
+    """Draw an :class:`app.model.texts.PlotContent` on ``plot`` (the on-screen
+    :class:`app.plot_view.FastPlot` or a :class:`DescriptorPlot`: the same methods)."""
+    if c.mode == "error":
+        plot.show_error_curve(c.curve[0], c.curve[1], c.mean)
+    elif c.mode == "message":
+        plot.show_message(c.message)
+    elif c.mode == "empty":
+        if not plot.empty or plot.message:
+            plot.show_curves(None, None, None, None, "")
+    else:
+        plot.set_ylabel(c.ylabel)
+        plot.show_curves(list(c.x), c.picked, c.best, c.truth, c.xlabel, labels=c.labels,
+                         current=c.current, logx=c.logx)
+
+
 class DescriptorPlot(FigureCanvasQTAgg):
     """The picked vertex's descriptor across scales beside its best (and true) match's."""
 
@@ -187,6 +204,14 @@ class DescriptorPlot(FigureCanvasQTAgg):
         self.ax = self.figure.add_subplot(111)
         self.message = ""
         self.show_curves(None, None, None, None, "")
+
+    def print_figure(self, *args, **kwargs):
+        """Save the figure (Figures ▸ Plot as PNG/SVG) and stay live: matplotlib's Qt canvas
+        marks a draw pending after saving without scheduling one, and every later
+        ``draw_idle`` was then skipped — the plot froze until a resize."""
+        super().print_figure(*args, **kwargs)
+        self._draw_pending = False
+        self.draw_idle()
 
     def show_message(self, text: str) -> None:
         """Empty axes with a line of text (a pick on a mesh whose descriptor is not there)."""
@@ -210,7 +235,7 @@ class DescriptorPlot(FigureCanvasQTAgg):
             title += f" (mean {mean:.3g})"
         ax.set_title(title, fontsize=9)
         ax.plot(thresholds, 100.0 * np.asarray(fraction), color="#1f5fbf", lw=1.6)
-        ax.set_xlabel("geodesic error (/sqrt area)", fontsize=8)
+        ax.set_xlabel(f"geodesic error ({ERROR_UNIT})", fontsize=8)
         ax.set_ylabel("% of vertices of A", fontsize=8)
         ax.set_ylim(0, 101)
         ax.set_xlim(float(thresholds[0]), float(thresholds[-1]))

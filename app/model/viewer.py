@@ -33,7 +33,8 @@ import dep_core
 
 from .camera import UP_CHOICES, guess_up
 from .camera import view_direction as _view_direction
-from .colour import ColourSettings, colour_range
+from .colour import ColourSettings, colour_range, split_note, too_far_apart
+from .landmarks import LandmarksMixin
 from .maps import MapInputs, MapResult
 from .params import (
     COLORMAPS,
@@ -42,9 +43,11 @@ from .params import (
     SCALE_SYMBOLS,
     SLOTS,
     Parameters,
+    check_slot,
     normalization_for,
     other,
 )
+from .parts import Memo, Versions
 
 
 class ViewerEvents(SignalGroup):
@@ -86,7 +89,7 @@ class Shown:
     clim: tuple[float, float] | None = None
 
 
-class ViewerModel:
+class ViewerModel(LandmarksMixin):
     """The viewer's state and everything derived from it (see the module docstring).
 
     Parameters
@@ -122,16 +125,16 @@ class ViewerModel:
         self._ground_truth: dict[str, np.ndarray] | None = None  # slot -> lookup to other
         self._gt_label = ""
         self._map: MapResult | None = None
-        self._map_error: np.ndarray | None = None
-        self._norm_cache: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-        self._dis_cache: dict[str, tuple] = {}  # target -> (desc A, desc B, pick, map)
         self._up = "auto"
         self._colour = ColourSettings()
-        self._range_cache: dict = {}
         self._scale_by_kind: dict[str, int] = {}
         self._landmarks: list[tuple[str, int]] = []
         self._map_view = "pattern"   # what A shows with the map: 'pattern' or 'error'
-        self._up_cache: dict[str, tuple] = {}   # slot -> (mesh, guessed up)
+        # every part of the state that derived values read carries a version, bumped by the
+        # setter that changes it (a column written in place too); derived values are memoised
+        # on the versions they read, so no cache is ever cleared by hand or keyed by id()
+        self.versions = Versions()
+        self._memo = Memo()
 
     # ================================================================ state (read-only)
     @property
@@ -208,11 +211,8 @@ class ViewerModel:
         mesh = self._meshes[slot]
         if self._up != "auto" or mesh is None:
             return "+y" if self._up == "auto" else self._up
-        hit = self._up_cache.get(slot)
-        if hit is None or hit[0] is not mesh:
-            hit = (mesh, guess_up(mesh.vertices, mesh.faces))
-            self._up_cache[slot] = hit
-        return hit[1]
+        return self._memo.get(("up", slot), self.versions.of(("mesh", slot)),
+                              lambda: guess_up(mesh.vertices, mesh.faces))
 
     def view_direction(self, slot: str) -> np.ndarray:
         """Where the view of ``slot`` looks from (unit vector from the shape to the eye): one
@@ -230,20 +230,20 @@ class ViewerModel:
     # ================================================================ meshes and results
     def set_mesh(self, slot: str, mesh: dep_core.Mesh, path: str | None = None) -> None:
         """Put a mesh in a slot; its results, the pick, the ground truth and the map go."""
-        _check_slot(slot)
+        check_slot(slot)
         self._meshes[slot] = mesh
         self._paths[slot] = None if path is None else str(path)
         for store in (self._results, self._partial):
             for key in [k for k in store if k[0] == slot]:
                 del store[key]
-        self._norm_cache.clear()
+        self.versions.bump(("mesh", slot), *(("values", slot, k) for k in KINDS))
         had_pick, had_gt = self._pick is not None, self._ground_truth is not None
         had_map = self._map is not None
         had_lm = any(lm[0] == slot for lm in self._landmarks)
         self._landmarks = [lm for lm in self._landmarks if lm[0] != slot]
-        self._range_cache.clear()
         self._pick = None
         self._ground_truth, self._gt_label = None, ""
+        self.versions.bump("pick", "ground_truth")
         self._drop_map()
         self.events.mesh.emit(slot)
         if had_pick:
@@ -262,13 +262,14 @@ class ViewerModel:
             return
         old = self._params
         self._params = params
-        self._norm_cache.clear()
+        self.versions.bump("params")
         dropped = []
         if not params.same_dep(old):
             for store in (self._results, self._partial):
                 for key in [k for k in store if k[1] == "dep"]:
                     del store[key]
                     dropped.append(key[0])
+                    self.versions.bump(("values", key[0], "dep"))
         clamped = False
         if self._kind == "dep":
             index = min(self._scale_index, len(params.dep_scales()) - 1)
@@ -294,6 +295,7 @@ class ViewerModel:
         arr = self._partial.get((slot, kind))
         if arr is None or arr.shape != (mesh.n_vertices, n_columns):
             self._partial[(slot, kind)] = np.full((mesh.n_vertices, n_columns), np.nan)
+            self.versions.bump(("values", slot, kind))
 
     def add_column(self, slot: str, kind: str, q: int, values: np.ndarray,
                    mesh: dep_core.Mesh | None = None) -> None:
@@ -303,12 +305,14 @@ class ViewerModel:
         arr = self._partial.get((slot, kind))
         if arr is None or q >= arr.shape[1] or len(values) != arr.shape[0]:
             return
-        arr[:, q] = values
+        arr[:, q] = values     # in place: the version says it changed
+        self.versions.bump(("values", slot, kind))
         self.events.column.emit(slot, kind, int(q))
 
     def drop_partial(self, slot: str, kind: str) -> None:
         """A computation failed: its columns go."""
         if self._partial.pop((slot, kind), None) is not None:
+            self.versions.bump(("values", slot, kind))
             self.events.descriptor.emit(slot, kind)
 
     def set_result(self, slot: str, kind: str, result: dep_core.DescriptorResult,
@@ -322,8 +326,7 @@ class ViewerModel:
             return False
         self._results[(slot, kind)] = result
         self._partial.pop((slot, kind), None)
-        self._norm_cache.clear()
-        self._range_cache.clear()
+        self.versions.bump(("values", slot, kind))
         self.events.descriptor.emit(slot, kind)
         self._drop_stale_map()
         return True
@@ -436,7 +439,6 @@ class ViewerModel:
             raise TypeError("set_colour takes a ColourSettings")
         if settings != self._colour:
             self._colour = settings
-            self._range_cache.clear()
             self.events.display.emit()
 
     @property
@@ -475,6 +477,7 @@ class ViewerModel:
             pick = (slot, int(index))
         if pick != self._pick:
             self._pick = pick
+            self.versions.bump("pick")
             self.events.pick.emit(pick)
 
     def normalization(self, kind: str | None = None) -> str:
@@ -487,11 +490,17 @@ class ViewerModel:
         if ra is None or rb is None:
             return None
         method = self.normalization(kind)
-        key = (kind, method)
-        if key not in self._norm_cache:
+
+        def compute():
             na, nb = dep_core.normalize_descriptors(ra.values, rb.values, method=method)
-            self._norm_cache[key] = (np.asarray(na), np.asarray(nb))
-        return self._norm_cache[key]
+            return np.asarray(na), np.asarray(nb)
+
+        return self._memo.get(("normalized", kind), (method, self._values_version(kind)),
+                              compute)
+
+    def _values_version(self, kind: str | None = None, slots=SLOTS) -> tuple:
+        kind = kind or self._kind
+        return self.versions.of(*(("values", s, kind) for s in slots), "_")[:-1]
 
     def dissimilarity_map(self, target: str) -> np.ndarray | None:
         """Descriptor-space distance from the picked vertex to every vertex of ``target``."""
@@ -503,15 +512,15 @@ class ViewerModel:
         slot, i = self._pick
         row = (pair[0] if slot == "A" else pair[1])[i]
         desc = pair[0] if target == "A" else pair[1]
-        # one computation per pick: a click asks for it three times (view, best match, plot);
-        # the cache holds the normalised arrays themselves, so a new pair never hits it
-        hit = self._dis_cache.get(target)
-        if hit is not None and hit[0] is pair[0] and hit[1] is pair[1] and hit[2] == self._pick:
-            return hit[3]
-        d = np.asarray(dep_core.dissimilarity(row, desc), dtype=np.float64)
-        d.flags.writeable = False  # shared by the callers
-        self._dis_cache[target] = (pair[0], pair[1], self._pick, d)
-        return d
+
+        def compute():
+            d = np.asarray(dep_core.dissimilarity(row, desc), dtype=np.float64)
+            d.flags.writeable = False  # shared by the callers
+            return d
+
+        # one computation per pick: a click asks for it three times (view, best match, plot)
+        key = (self._kind, self.normalization(), self._values_version(), self._pick)
+        return self._memo.get(("dissimilarity", target), key, compute)
 
     def best_match(self) -> tuple[str, int, float] | None:
         """(slot, vertex, distance) of the picked vertex's nearest neighbour on the other mesh."""
@@ -537,7 +546,11 @@ class ViewerModel:
         best, truth = self.best_match(), self.true_match()
         if best is None or truth is None:
             return None
-        return float(dep_core.geodesic_error(self._meshes[best[0]], [best[1]], [truth[1]])[0])
+        mesh = self._meshes[best[0]]
+        # a Dijkstra run on the mesh: once per (best, truth) pair, not at every status line
+        return self._memo.get("match_error", (best[:2], truth, self.versions.of(
+            ("mesh", best[0]))), lambda: float(dep_core.geodesic_error(
+                mesh, [best[1]], [truth[1]])[0]))
 
     def matches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Nearest-neighbour matches A -> B in descriptor space: (source, target, distance)."""
@@ -561,12 +574,13 @@ class ViewerModel:
         if sym is not None:
             self._ground_truth["A sym"] = dep_core.correspondence_lookup(src, sym, ma.n_vertices)
         self._gt_label = str(label)
-        self._map_error = None
+        self.versions.bump("ground_truth")
         self.events.ground_truth.emit()
 
     def clear_ground_truth(self) -> None:
         if self._ground_truth is not None:
-            self._ground_truth, self._gt_label, self._map_error = None, "", None
+            self._ground_truth, self._gt_label = None, ""
+            self.versions.bump("ground_truth")
             self.events.ground_truth.emit()
 
     # ================================================================ correspondence
@@ -597,12 +611,17 @@ class ViewerModel:
         return kinds, sources
 
     def set_correspondence(self, inputs: MapInputs,
-                           correspondence: dep_core.Correspondence) -> bool:
-        """A computed map; False (and ignored) when its inputs are no longer the model's."""
+                           correspondence: dep_core.Correspondence, error=None,
+                           truth_version: int | None = None) -> bool:
+        """A computed map; False (and ignored) when its inputs are no longer the model's.
+        ``error``: its per-vertex error, computed with the ground truth of version
+        ``truth_version`` (kept only if that is still the model's)."""
         if not self.inputs_current(inputs):
             return False
         self._map = MapResult(correspondence, inputs)
-        self._map_error = None
+        self.versions.bump("map")
+        if error is not None and truth_version == self.versions.of("ground_truth"):
+            self._memo.put("map_error", self.versions.of("map", "ground_truth"), error)
         self.events.correspondence.emit()
         return True
 
@@ -612,8 +631,9 @@ class ViewerModel:
             self.events.correspondence.emit()
 
     def _drop_map(self) -> None:
-        self._map, self._map_error = None, None
+        self._map = None
         self._show_map = False
+        self.versions.bump("map")
 
     def inputs_current(self, inputs: MapInputs) -> bool:
         """Whether ``inputs`` are still the model's meshes and descriptor results."""
@@ -626,10 +646,9 @@ class ViewerModel:
         """Per-vertex geodesic error on A of the map (NaN without ground truth), or None."""
         if self._map is None or self._ground_truth is None:
             return None
-        if self._map_error is None:
-            self._map_error = self._map.correspondence.errors(self._meshes["B"],
-                                                              self._ground_truth["A"])
-        return self._map_error
+        mp, mesh_b, truth = self._map, self._meshes["B"], self._ground_truth["A"]
+        return self._memo.get("map_error", self.versions.of("map", "ground_truth"),
+                              lambda: mp.correspondence.errors(mesh_b, truth))
 
     # ================================================================ what the views show
     def shown(self, slot: str) -> Shown:
@@ -664,14 +683,39 @@ class ViewerModel:
         shared by the views of one group when the range is shared; over every scale of the
         descriptor when the range is locked."""
         shown = {slot: self.shown(slot) for slot in SLOTS if self._meshes[slot] is not None}
+        split = self.range_split(shown)
         out = {}
         for slot, sh in shown.items():
             slots = [s for s, o in shown.items() if o.group == sh.group and o.values is not None]
-            if not (self._shared_range and sh.values is not None and len(slots) > 1):
+            if not (self._shared_range and sh.values is not None and len(slots) > 1) or \
+                    sh.group in split:
                 slots = [slot]
             out[slot] = Shown(sh.values, sh.title, sh.group,
                               self._range(tuple(slots), shown, sh.group))
         return out
+
+    def range_split(self, shown: dict[str, Shown] | None = None) -> dict[str, dict]:
+        """The range groups whose shared range is given up (:func:`~app.model.colour.too_far_apart`):
+        group -> {slot: own range}. Empty with per-mesh ranges, a manual range or the map."""
+        if not self._shared_range or self.show_map or self._colour.mode == "manual":
+            return {}
+        shown = {s: self.shown(s) for s in SLOTS if self._meshes[s] is not None} \
+            if shown is None else shown
+        out = {}
+        for group in {sh.group for sh in shown.values()}:
+            slots = [s for s, sh in shown.items() if sh.group == group and sh.values is not None]
+            if len(slots) < 2:
+                continue
+            locked = self._colour.lock and group == "scalars"
+            own = {s: colour_range(self.values(s) if locked else shown[s].values, self._colour)
+                   for s in slots}
+            if too_far_apart(own.values(), self._colour.log):
+                out[group] = own
+        return out
+
+    def range_note(self) -> str:
+        """A line for the window when a shared range was split (empty otherwise)."""
+        return "; ".join(split_note(own) for own in self.range_split().values())
 
     def _range(self, slots: tuple[str, ...], shown: dict[str, Shown], group: str):
         settings = self._colour
@@ -688,90 +732,18 @@ class ViewerModel:
             return colour_range(None, settings) if settings.mode == "manual" else None
         if settings.mode == "minmax" and not settings.log and not locked:
             return finite_range(arrays[0] if len(arrays) == 1 else np.concatenate(arrays))
-        key = (locked, settings, tuple(id(a) for a in arrays), self._kind)
-        if locked and key in self._range_cache:
-            return self._range_cache[key]
-        values = arrays[0] if len(arrays) == 1 else np.concatenate([a.ravel() for a in arrays])
-        r = colour_range(values, settings)
-        if locked:
-            self._range_cache = {key: r}
-        return r
+        if not locked:   # one column: cheap enough to take at every step
+            return colour_range(arrays[0] if len(arrays) == 1 else np.concatenate(
+                [a.ravel() for a in arrays]), settings)
 
-    # ================================================================ landmarks
-    @property
-    def landmarks(self) -> list[tuple[str, int]]:
-        """The landmarks: (slot, vertex) in the order they were added."""
-        return list(self._landmarks)
+        def compute():
+            return colour_range(arrays[0] if len(arrays) == 1 else np.concatenate(
+                [a.ravel() for a in arrays]), settings)
 
-    def landmark_pairs(self) -> tuple[tuple[int, int], ...]:
-        """The landmarks as pairs for the map's hard constraints: the k-th landmark of A with
-        the k-th of B, in the order they were added (the extra ones of either side unused)."""
-        a = [i for s, i in self._landmarks if s == "A"]
-        b = [i for s, i in self._landmarks if s == "B"]
-        return tuple(zip(a, b))
-
-    def add_landmark(self, slot: str, index: int) -> bool:
-        """Add vertex ``index`` of ``slot`` (IndexError off the mesh); False if already there."""
-        mesh = self._meshes.get(slot)
-        if mesh is None or not (0 <= int(index) < mesh.n_vertices):
-            raise IndexError(f"vertex {index} is not on mesh {slot}")
-        lm = (slot, int(index))
-        if lm in self._landmarks:
-            return False
-        self._landmarks.append(lm)
-        self.events.landmarks.emit()
-        return True
-
-    def remove_landmark(self, k: int) -> None:
-        del self._landmarks[k]
-        self.events.landmarks.emit()
-
-    def clear_landmarks(self) -> None:
-        if self._landmarks:
-            self._landmarks = []
-            self.events.landmarks.emit()
-
-    def set_landmarks(self, landmarks) -> None:
-        """Replace the landmarks (all checked first: IndexError, and nothing changes)."""
-        new = []
-        for slot, i in landmarks:
-            _check_slot(slot)
-            mesh = self._meshes[slot]
-            if mesh is None:
-                raise IndexError(f"landmark {slot}:{i}: mesh {slot} is not loaded")
-            if not (0 <= int(i) < mesh.n_vertices):
-                raise IndexError(f"landmark {slot}:{i}: mesh {slot} has {mesh.n_vertices} "
-                                 f"vertices, indices 0..{mesh.n_vertices - 1}")
-            if (slot, int(i)) not in new:
-                new.append((slot, int(i)))
-        if new != self._landmarks:
-            self._landmarks = new
-            self.events.landmarks.emit()
-
-    def match_of(self, slot: str, index: int) -> dict:
-        """Best match, true match and error of one vertex (as for the pick):
-        ``{'best': (slot, vertex, distance) | None, 'truth': (slot, vertex) | None,
-        'error': float | None}``."""
-        target = other(slot)
-        best = truth = err = None
-        pair = self.normalized()
-        if pair is not None:
-            row = (pair[0] if slot == "A" else pair[1])[index]
-            desc = pair[0] if target == "A" else pair[1]
-            d = np.asarray(dep_core.dissimilarity(row, desc), dtype=np.float64)
-            j = int(np.argmin(d))
-            best = (target, j, float(d[j]))
-        if self._ground_truth is not None:
-            j = int(self._ground_truth[slot][index])
-            truth = (target, j) if j >= 0 else None
-        if best is not None and truth is not None:
-            err = float(dep_core.geodesic_error(self._meshes[target], [best[1]], [truth[1]])[0])
-        return {"best": best, "truth": truth, "error": err}
-
-    def landmark_rows(self) -> list[dict]:
-        """Every landmark with its best match, true match and geodesic error (sqrt-area
-        units, docs/SPEC.md §8) when known."""
-        return [dict(slot=s, vertex=i, **self.match_of(s, i)) for s, i in self._landmarks]
+        # every scale of the descriptor: memoised on the versions of the values it reads (a
+        # column arriving in place moves them) and on the settings
+        key = (settings, self._kind, self._values_version(slots=slots))
+        return self._memo.get(("range", slots), key, compute)
 
     # ================================================================ the map's error
     def map_mean_error(self) -> float | None:
@@ -791,8 +763,9 @@ class ViewerModel:
         sym_truth = self._ground_truth.get("A sym")
         if sym_truth is None:
             return plain, None, None
-        err = self._map.correspondence.errors(self._meshes["B"], self._ground_truth["A"],
-                                              sym_truth)
+        mp, mesh_b, truth = self._map, self._meshes["B"], self._ground_truth["A"]
+        err = self._memo.get("map_error_sym", self.versions.of("map", "ground_truth"),
+                             lambda: mp.correspondence.errors(mesh_b, truth, sym_truth))
         sym = float(np.nanmean(err)) if np.isfinite(err).any() else None
         return plain, sym, dep_core.is_map_flipped(plain, sym)
 
@@ -830,11 +803,6 @@ def finite_range(values: np.ndarray | None) -> tuple[float, float] | None:
     if v.size == 0:
         return None
     return float(v.min()), float(v.max())
-
-
-def _check_slot(slot: str) -> None:
-    if slot not in SLOTS:
-        raise ValueError(f"unknown mesh slot {slot!r}; choose A or B")
 
 
 __all__ = ["Shown", "ViewerEvents", "ViewerModel", "finite_range"]
