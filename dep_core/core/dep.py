@@ -454,6 +454,48 @@ def _lanczos_group(product, sqrt_w, b, c, r_fixed, tol_rho, tol_solve, rep, on_d
     rep(1.0, "DEP")
 
 
+def solve_groups(groups, uniq, scales, w, f, c, float64, generic_f0, rep, on_column):
+    """The DEP columns (N, Q) from groups ``(idx, product, cost)`` of the distinct scales
+    ``uniq`` (``idx`` into it; ``product(x, active)`` gives D_δ x for the group's scales, as
+    :class:`_DenseProduct`), each group solved in lockstep by :func:`_lanczos_group`.
+    ``cost`` shares out the progress range; ``generic_f0``: ``f`` is not all ones."""
+    columns_of = {float(s): [q for q, t in enumerate(scales) if t == s] for s in uniq}
+    out = np.empty((len(w), len(scales)))
+    tol_rho, tol_solve = (1e-13, 1e-13) if float64 else (1e-7, 1e-9)
+    sqrt_w = np.sqrt(w)
+    b_rho = sqrt_w.copy()  # Ω^½ e: a positive start, whatever f0 is
+    total = sum(cost for _, _, cost in groups)
+    start = 0.0
+    for idx, product, cost in groups:
+        sub = rep.sub(start / total, (start + cost) / total)
+        start += cost
+        r_of = np.zeros(len(idx))
+
+        def finish(k, r, image, idx=idx, r_of=r_of):
+            r_of[k] = r
+            if generic_f0:
+                return
+            v = f + r * image
+            for q in columns_of[float(uniq[idx[k]])]:
+                out[:, q] = v
+                if on_column is not None:
+                    on_column(q, v)
+
+        _lanczos_group(product, sqrt_w, b_rho, c, None, tol_rho, tol_solve,
+                       sub.sub(0.0, 0.5 if generic_f0 else 1.0), finish)
+        if generic_f0:
+            def finish_f0(k, r, image, idx=idx):
+                v = f + r * image
+                for q in columns_of[float(uniq[idx[k]])]:
+                    out[:, q] = v
+                    if on_column is not None:
+                        on_column(q, v)
+
+            _lanczos_group(product, sqrt_w, sqrt_w * f, c, r_of, tol_rho, tol_solve,
+                           sub.sub(0.5, 1.0), finish_f0)
+    return out
+
+
 def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
                    c: float = DEFAULT_C, f0=None, *, diameter: float | None = None,
                    float64: bool | None = None, jobs: int | None = None,
@@ -544,13 +586,6 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
     # T32 = the float32 nearest to T, in the dense and the sparse part alike.
     thr_abs = ball_threshold(uniq, diam, g.dtype)
     thr_use = thr_abs if float64 else thr_abs.astype(np.float32).astype(np.float64)
-    columns_of = {float(s): [q for q, t in enumerate(scales) if t == s] for s in uniq}
-    out = np.empty((n, len(scales)))
-    tol_rho, tol_solve = (1e-13, 1e-13) if float64 else (1e-7, 1e-9)
-    sqrt_w = np.sqrt(w)
-    generic_f0 = f0 is not None and not np.all(f == 1.0)
-    b_rho = sqrt_w.copy()  # Ω^½ e: a positive start, whatever f0 is
-
     rows = np.linspace(0, n - 1, min(n, 256)).astype(np.int64)
     from . import _kernels
 
@@ -587,35 +622,8 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
                                               None if ties is None else excluded(idx),
                                               blocked=True),
                            float(len(idx))))
-        total = sum(cost for _, _, cost in groups)
-        start = 0.0
-        for idx, product, cost in groups:
-            sub = rep.sub(start / total, (start + cost) / total)
-            start += cost
-            r_of = np.zeros(len(idx))
-
-            def finish(k, r, image, idx=idx, r_of=r_of):
-                r_of[k] = r
-                if generic_f0:
-                    return
-                v = f + r * image
-                for q in columns_of[float(uniq[idx[k]])]:
-                    out[:, q] = v
-                    if on_column is not None:
-                        on_column(q, v)
-
-            _lanczos_group(product, sqrt_w, b_rho, c, None, tol_rho, tol_solve,
-                           sub.sub(0.0, 0.5 if generic_f0 else 1.0), finish)
-            if generic_f0:
-                def finish_f0(k, r, image, idx=idx):
-                    v = f + r * image
-                    for q in columns_of[float(uniq[idx[k]])]:
-                        out[:, q] = v
-                        if on_column is not None:
-                            on_column(q, v)
-
-                _lanczos_group(product, sqrt_w, sqrt_w * f, c, r_of, tol_rho, tol_solve,
-                               sub.sub(0.5, 1.0), finish_f0)
+        out = solve_groups(groups, uniq, scales, w, f, c, float64,
+                           f0 is not None and not np.all(f == 1.0), rep, on_column)
     finally:
         numba.set_num_threads(old_threads)
     return out
