@@ -2,6 +2,7 @@
 
     python bench/make_large.py OUT.ply [--level 7] [--bumps 0.08]
     python bench/make_large.py OUT.ply --torus [125x100]    # 12,500 vertices (issue 11)
+    python bench/make_large.py OUT.ply --subdivide MESH [--times 2]  # midpoint subdivision
 
 Level 7 has 10 * 4**7 + 2 = 163,842 vertices and 327,680 triangles: a stand-in for a
 scan (paper Section 7.3). The bumps (a sum of a few low-frequency spherical waves, fixed seed)
@@ -67,6 +68,31 @@ def bumpy_torus(nu: int = 125, nv: int = 100, bumps: float = 0.06, seed: int = 0
     return V, F.astype(np.int64)
 
 
+def midpoint_subdivide(V: np.ndarray, F: np.ndarray, times: int = 1
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Split every triangle into four at its edge midpoints, ``times`` times; vertex i of the
+    input stays vertex i (so a ground truth on the input carries over), midpoints follow.
+
+    Examples
+    --------
+    >>> V, F = icosphere(1)
+    >>> V2, F2 = midpoint_subdivide(V, F)
+    >>> len(V2), len(F2), bool((V2[:len(V)] == V).all())
+    (162, 320, True)
+    """
+    for _ in range(times):
+        e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+        uniq, inv = np.unique(e, axis=0, return_inverse=True)
+        mid = len(V) + inv.reshape(3, -1).T  # (M, 3): midpoints of edges 01, 12, 20
+        V = np.concatenate([V, 0.5 * (V[uniq[:, 0]] + V[uniq[:, 1]])])
+        a, b, c = F.T
+        ab, bc, ca = mid.T
+        F = np.concatenate([np.stack([a, ab, ca], 1), np.stack([ab, b, bc], 1),
+                            np.stack([ca, bc, c], 1), np.stack([ab, bc, ca], 1)]
+                           ).astype(np.int64)
+    return V, F
+
+
 def write_ply(path: Path, V: np.ndarray, F: np.ndarray) -> None:
     """Binary little-endian PLY: float64 x, y, z; uchar-count int32 vertex_indices."""
     header = ("ply\nformat binary_little_endian 1.0\n"
@@ -87,10 +113,18 @@ def main(argv=None) -> int:
     ap.add_argument("out", type=Path)
     ap.add_argument("--level", type=int, default=7)
     ap.add_argument("--bumps", type=float, default=0.08)
+    ap.add_argument("--subdivide", type=Path, default=None, metavar="MESH",
+                    help="midpoint-subdivide MESH (--times, default 1) instead")
+    ap.add_argument("--times", type=int, default=1)
     ap.add_argument("--torus", nargs="?", const="125x100", default=None, metavar="NUxNV",
                     help="a bumpy torus of NU x NV vertices instead (default 125x100)")
     args = ap.parse_args(argv)
-    if args.torus:
+    if args.subdivide:
+        from dep_core import load_mesh
+
+        m = load_mesh(args.subdivide)
+        V, F = midpoint_subdivide(m.vertices, m.faces, args.times)
+    elif args.torus:
         nu, nv = (int(t) for t in args.torus.lower().split("x"))
         V, F = bumpy_torus(nu, nv)
     else:

@@ -59,6 +59,16 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def _delta_star_arg(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a scale in [0, 1], got {text!r}") from None
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a scale in [0, 1], got {text!r}")
+    return v
+
+
 def _kinds_arg(text: str) -> tuple[str, ...]:
     kinds = tuple(k.strip() for k in text.split(",") if k.strip())
     bad = [k for k in kinds if k not in KINDS]
@@ -71,7 +81,7 @@ def _kinds_arg(text: str) -> tuple[str, ...]:
 
 
 def _add_compute_options(p: argparse.ArgumentParser, descriptors: Sequence[str],
-                         several: bool = False) -> None:
+                         several: bool = False, hybrid: bool = True) -> None:
     if several:
         p.add_argument("--descriptor", type=_kinds_arg, default=("dep",),
                        metavar="KIND[,KIND...]",
@@ -99,6 +109,12 @@ def _add_compute_options(p: argparse.ArgumentParser, descriptors: Sequence[str],
                     help="always the exact N x N path (never a proxy)")
     px.add_argument("--proxy", type=_positive_int, metavar="K",
                     help="compute on a proxy of K vertices")
+    if hybrid:
+        p.add_argument("--exact-up-to", type=_delta_star_arg, default=None, metavar="DELTA",
+                       help="DEP: the scales δ <= DELTA exact at full resolution (sparse "
+                       "geodesic balls), the larger ones on the proxy; 0 puts every scale on "
+                       "the proxy (default over the memory budget: the largest DELTA whose "
+                       "balls fit it)")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
     p.add_argument("--cache-geodesics", action="store_true",
                    help="also cache the N x N geodesic distances (large; off by default)")
@@ -165,7 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "project installed, not the files)")
     p.add_argument("--retries", type=_nonnegative_int, default=2, metavar="R",
                    help="times a task lost with its worker runs again (default: 2)")
-    _add_compute_options(p, kinds, several=True)
+    _add_compute_options(p, kinds, several=True, hybrid=False)
     p.set_defaults(func=cmd_batch)
 
     p = sub.add_parser("cache", help="the descriptor cache")
@@ -237,10 +253,16 @@ class _Progress:
         self.bar.close()
 
 
-def _announce(mesh, spec, n: int | None = None) -> None:
+def _announce(mesh, spec, n: int | None = None, plan=None) -> None:
     from .core.descriptors import estimate_seconds
     from .core.geodesics import estimate_bytes, format_size
 
+    if plan is not None and plan.path in ("sparse", "hybrid"):
+        secs, mem = sum(plan.seconds.values()), max(plan.bytes.values())
+        if secs >= 2.0:
+            _note(f"{mesh.name}: {mesh.n_vertices} vertices: about {secs:.0f} s and "
+                  f"{format_size(mem)}")
+        return
     n = mesh.n_vertices if n is None else n  # the proxy's size on the proxy path
     secs = estimate_seconds(n, spec)
     if secs < 2.0:
@@ -252,26 +274,46 @@ def _announce(mesh, spec, n: int | None = None) -> None:
 
 def _compute(mesh, spec, args, label: str):
     from .core.descriptors import compute_descriptor
-    from .core.proxy import build_proxy, choose_proxy
+    from .core.paths import plan_path
+    from .core.proxy import build_proxy
     from .io.cache import default_cache
 
-    # docs/SPEC.md §5: exact if the N x N work fits the budget, else a proxy; --exact / --proxy K
-    k = choose_proxy(mesh.n_vertices, distance_based=spec.needs_geodesics,
-                     float64=spec.float64, exact=args.exact, proxy=args.proxy)
+    # docs/SPEC.md §5: dense if the N x N work fits the budget (or sparse if measured faster),
+    # else the hybrid (DEP) or the proxy; --exact / --proxy K / --exact-up-to force a path
+    up_to = getattr(args, "exact_up_to", None)
+    plan = plan_path(mesh, spec, exact=args.exact, proxy=args.proxy, exact_up_to=up_to,
+                     jobs=args.jobs)
     for w in mesh.warnings:
         _note(f"{mesh.name}: warning: {w}")
     cache = None if args.no_cache else default_cache()
     bar = _Progress(label)
     try:
         px = None
-        if k is not None:
-            px = build_proxy(mesh, k, progress=lambda f, s: bar(0.05 * f, s))
-            _proxy_note(mesh, spec, px.size, forced=args.proxy is not None)
-        _announce(mesh, spec, px.size if px is not None else None)
+        if plan.path == "proxy":
+            px = build_proxy(mesh, plan.proxy_size, progress=lambda f, s: bar(0.05 * f, s))
+            _proxy_note(mesh, spec, px.size, forced=args.proxy is not None or up_to == 0.0)
+        elif plan.path in ("sparse", "hybrid"):
+            _sparse_note(mesh, spec, plan, forced=up_to is not None)
+        _announce(mesh, spec, px.size if px is not None else None, plan)
         return compute_descriptor(mesh, spec, jobs=args.jobs, cache=cache, progress=bar,
-                                  cache_geodesics=args.cache_geodesics, proxy=px)
+                                  cache_geodesics=args.cache_geodesics, proxy=px, plan=plan)
     finally:
         bar.close()
+
+
+def _sparse_note(mesh, spec, plan, forced: bool) -> None:
+    """The one line saying which scales are exact on the sparse path (a warning when some are
+    on a proxy and that was not asked for)."""
+    exact = [f"{s:g}" for s, e in zip(spec.scales, plan.exact) if e]
+    if plan.path == "sparse":
+        _note(f"{mesh.name}: the sparse exact path (geodesic balls up to δ = "
+              f"{plan.delta_star:g}): every scale at full resolution")
+        return
+    head = f"{mesh.name}: " + ("" if forced else "warning: ")
+    _note(f"{head}{mesh.n_vertices} vertices: δ <= {plan.delta_star:g} ({len(exact)} scales) "
+          f"exact at full resolution, the other {len(spec.scales) - len(exact)} on a proxy of "
+          f"{plan.proxy_size} vertices (--exact-up-to sets the split, --exact forces the "
+          "dense path)")
 
 
 def _proxy_note(mesh, spec, size: int, forced: bool) -> None:
@@ -467,7 +509,7 @@ def cmd_batch(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .core.descriptors import DescriptorSpec, estimate_path, estimate_seconds
+    from .core.descriptors import DescriptorSpec, estimate_seconds
     from .core.errors import MemoryBudgetError
     from .core.geodesics import estimate_bytes, format_size, memory_budget
     from .io.meshes import load_mesh
@@ -481,16 +523,22 @@ def cmd_info(args) -> int:
     info["fits_budget"] = info["exact_path_bytes"] <= info["memory_budget_bytes"]
     info["exact_path_seconds_dep16"] = round(estimate_seconds(n, spec), 2)
     # docs/SPEC.md §5.5: the path `dep compute` takes (§5.11) and that path's estimates
+    from .core.paths import plan_path
+
     try:
-        plan = estimate_path(n, spec)
+        plan = plan_path(mesh, spec)
     except MemoryBudgetError as err:
         info.update(compute_path="none", proxy_size=None, estimated_seconds_dep16=None,
                     estimated_bytes_dep16=None, compute_path_note=str(err))
     else:
-        info["compute_path"] = plan["path"]
-        info["proxy_size"] = plan["proxy_size"]
-        info["estimated_seconds_dep16"] = round(plan["seconds"], 2)
-        info["estimated_bytes_dep16"] = plan["bytes"]
+        info["compute_path"] = plan.path
+        info["proxy_size"] = plan.proxy_size
+        info["estimated_seconds_dep16"] = round(sum(plan.seconds.values()), 2)
+        info["estimated_bytes_dep16"] = max(plan.bytes.values())
+        info["delta_star"] = plan.delta_star
+        info["exact_columns"] = [c for c, e in zip(spec.column_names(), plan.exact) if e]
+        info["parts"] = {k: {"seconds": round(plan.seconds[k], 2), "bytes": plan.bytes[k]}
+                         for k in plan.seconds}
     if args.json:
         print(json.dumps(info, indent=2, default=str))
         return 0
@@ -501,6 +549,16 @@ def cmd_info(args) -> int:
         human["compute_path"] = (f"proxy of {info['proxy_size']} vertices (the exact path needs "
                                  f"{format_size(info['exact_path_bytes'])}, over the budget of "
                                  f"{format_size(info['memory_budget_bytes'])}; --exact forces it)")
+    elif info["compute_path"] in ("sparse", "hybrid"):
+        rest = (f", the larger on a proxy of {info['proxy_size']} vertices"
+                if info["compute_path"] == "hybrid" else "")
+        human["compute_path"] = (f"{info['compute_path']}: δ <= {info['delta_star']:g} exact "
+                                 f"on sparse geodesic balls{rest}")
+    if info.get("parts"):
+        human["parts"] = "; ".join(f"{k} about {v['seconds']:g} s, {format_size(v['bytes'])}"
+                                   for k, v in info["parts"].items())
+    if "exact_columns" in human:
+        human["exact_columns"] = ", ".join(info["exact_columns"]) or "none"
     if info["estimated_bytes_dep16"] is not None:
         human["estimated_seconds_dep16"] = f"{info['estimated_seconds_dep16']} (that path)"
         human["estimated_bytes_dep16"] = (f"{info['estimated_bytes_dep16']} "

@@ -19,6 +19,7 @@ from .mesh import Mesh
 from .progress import CancelCheck, ProgressCallback, Reporter
 
 if TYPE_CHECKING:
+    from .paths import PathPlan
     from .proxy import Proxy
 
 #: DEP and its ablations (need geodesics) and the spectral baselines.
@@ -103,6 +104,11 @@ class DescriptorResult:
     the time ``t_j`` for HKS and the energy ``e_j`` (in log λ) for WKS (docs/SPEC.md §2, on
     the mesh scaled to unit area); ``None`` when it is not known (a spectral descriptor served
     by a cache entry written before the scales were stored).
+
+    ``path`` is how the values were computed (docs/SPEC.md §5: ``'dense'``, ``'sparse'``,
+    ``'hybrid'`` or ``'proxy'``); ``exact_columns`` ``(D,)`` bool says which columns are at
+    full resolution (the others interpolated from a proxy of ``proxy_size`` vertices);
+    ``delta_star`` the largest scale computed exactly on the sparse path (None: not used).
     """
 
     values: np.ndarray
@@ -112,6 +118,17 @@ class DescriptorResult:
     from_cache: bool = False
     proxy_size: int | None = None
     scales: np.ndarray | None = None
+    path: str = "dense"
+    exact_columns: np.ndarray | None = None
+    delta_star: float | None = None
+
+    def __post_init__(self):
+        if self.exact_columns is None:
+            exact = self.proxy_size is None
+            self.exact_columns = np.full(len(self.columns), exact, dtype=bool)
+            if not exact and self.path == "dense":
+                self.path = "proxy"
+        self.exact_columns = np.asarray(self.exact_columns, dtype=bool)
 
 
 ColumnCallback = Callable[[int, np.ndarray], None]
@@ -126,7 +143,9 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
                        progress: ProgressCallback | None = None,
                        cancel: CancelCheck | None = None,
                        on_column: ColumnCallback | None = None,
-                       proxy: int | str | Proxy | None = None) -> DescriptorResult:
+                       proxy: int | str | Proxy | None = None,
+                       exact_up_to: float | None = None,
+                       plan: PathPlan | None = None) -> DescriptorResult:
     """Compute a descriptor for every vertex of ``mesh``.
 
     Parameters
@@ -159,6 +178,15 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
         N x N work fits the memory budget, a proxy otherwise (docs/SPEC.md §5,
         :func:`dep_core.core.proxy.choose_proxy`). A :class:`dep_core.core.proxy.Proxy` built from this
         mesh is used as it is. ``result.proxy_size`` is the proxy's vertex count (None: exact).
+        With ``'auto'`` DEP over the budget takes the hybrid path (the scales whose geodesic
+        balls fit the budget exact, the others on the proxy) and, under it, the sparse path
+        when that is measured to be faster (docs/SPEC.md §5; :func:`dep_core.core.paths.plan_path`).
+    exact_up_to : float, optional
+        δ*: the scales δ <= δ* exact on the sparse path, the others on a proxy (of ``proxy``
+        vertices if an int, else the default size); 0 puts every scale on the proxy.
+    plan : PathPlan, optional
+        A plan from :func:`dep_core.core.paths.plan_path` for this mesh and spec (then
+        ``proxy`` only supplies a prebuilt Proxy for a proxy plan).
 
     Returns
     -------
@@ -173,6 +201,19 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
     ((2562, 16), 'dep_0.01')
     """
     rep = Reporter(progress, cancel)
+    if plan is None and distances is None and (proxy == "auto" or exact_up_to is not None):
+        from .paths import plan_path
+
+        plan = plan_path(mesh, spec, proxy=None if isinstance(proxy, str) else proxy,
+                         exact_up_to=exact_up_to, jobs=jobs, progress=rep.sub(0.0, 0.02),
+                         cancel=cancel)
+    if plan is not None:
+        if plan.path in ("sparse", "hybrid"):
+            return _sparse_result(mesh, spec, plan, jobs, cache, rep, cancel, on_column)
+        from .proxy import Proxy
+
+        if not (plan.path == "proxy" and isinstance(proxy, Proxy)):
+            proxy = plan.proxy_size if plan.path == "proxy" else None
     k, built = _resolve_proxy(mesh, spec, proxy)
     if k is not None:
         if distances is not None:
@@ -398,6 +439,46 @@ def _proxy_descriptor(mesh, spec, k, built, jobs, cache, rep, cancel, on_column)
         _store_scales(spec, cache, key, sub.scales)
     return DescriptorResult(values, columns, spec, timings, proxy_size=px.size,
                             scales=sub.scales)
+
+
+def _sparse_result(mesh, spec, plan, jobs, cache, rep, cancel, on_column) -> DescriptorResult:
+    """The sparse or hybrid path of ``plan`` (:func:`dep_core.core.paths.sparse_descriptor`),
+    cached under its own mode (its values are not the dense path's bit for bit)."""
+    from .paths import sparse_descriptor
+
+    columns = spec.column_names()
+    mode = f"{plan.path}-{plan.delta_star!r}" + (
+        f"-proxy-{plan.proxy_size}" if plan.path == "hybrid" else "")
+    key = cache_key(mesh, spec, mode=mode) if cache is not None else None
+    exact = np.asarray(plan.exact, dtype=bool)
+    proxy_size = None
+    if cache is not None:
+        hit = cache.get(key)
+        size = cache.get_array("proxy_size", key)
+        if hit is not None and hit.shape == (mesh.n_vertices, len(columns)):
+            rep(1.0, "cached")
+            if on_column is not None:
+                for q in range(hit.shape[1]):
+                    on_column(q, hit[:, q])
+            if size is not None and size.shape == (1,):
+                proxy_size = int(size[0]) if size[0] > 0 else None
+            flags = cache.get_array("exact_columns", key)
+            if flags is not None and flags.shape == exact.shape:
+                exact = flags.astype(bool)
+            return DescriptorResult(hit, columns, spec, {}, from_cache=True,
+                                    proxy_size=proxy_size, scales=_known_scales(spec),
+                                    path=plan.path, exact_columns=exact,
+                                    delta_star=plan.delta_star)
+    values, timings, proxy_size, exact = sparse_descriptor(
+        mesh, spec, plan, jobs=jobs, rep=rep, on_column=on_column, cancel=cancel)
+    rep(1.0, "done")
+    if cache is not None:
+        cache.put(key, values)
+        cache.put_array("proxy_size", key, np.array([proxy_size or 0], dtype=np.int64))
+        cache.put_array("exact_columns", key, exact.astype(np.int64))
+    return DescriptorResult(values, columns, spec, timings, proxy_size=proxy_size,
+                            scales=_known_scales(spec), path=plan.path, exact_columns=exact,
+                            delta_star=plan.delta_star)
 
 
 def _cached_geodesics(mesh, spec, cache, jobs, rep, timings):

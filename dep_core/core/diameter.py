@@ -113,12 +113,16 @@ def _component_lengths(graph: sp.csr_matrix) -> np.ndarray:
 
 
 def _pick(cand: np.ndarray, upper: np.ndarray, lower: np.ndarray, k: int) -> np.ndarray:
-    """Up to ``k`` distinct candidates, alternately the largest upper and smallest lower bound."""
+    """Up to ``k`` distinct candidates, alternately the largest upper and smallest lower bound
+    (the latter among vertices a run has reached, so that components nobody needs are not
+    opened for it)."""
     hi = np.where(cand, upper, -np.inf)
-    lo = np.where(cand, lower, np.inf)
+    lo = np.where(cand & (lower > 0.0), lower, np.inf)
     out = []
     for t in range(min(k, int(cand.sum()))):
-        v = int(np.argmax(hi)) if t % 2 == 0 else int(np.argmin(lo))
+        v = int(np.argmin(lo))
+        if t % 2 == 0 or lo[v] == np.inf:
+            v = int(np.argmax(hi))
         out.append(v)
         hi[v], lo[v] = -np.inf, np.inf
     return np.asarray(out, dtype=np.int64)

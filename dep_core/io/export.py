@@ -230,10 +230,23 @@ def descriptor_metadata(path: PathLike, mesh, result, extra: dict | None = None)
         "columns": list(result.columns),
         "mesh": _mesh_meta(mesh),
         "proxy_size": result.proxy_size,
+        **_path_meta(result),
         "from_cache": bool(getattr(result, "from_cache", False)),
         "timings": dict(result.timings or {}),
         "extra": dict(extra or {}),
     }
+
+
+def _path_meta(result) -> dict:
+    """docs/SPEC.md §5: the path, δ* and which columns are at full resolution."""
+    exact = getattr(result, "exact_columns", None)
+    cols = list(result.columns)
+    if exact is None or len(exact) != len(cols):
+        exact = [getattr(result, "proxy_size", None) is None] * len(cols)
+    return {"path": getattr(result, "path", "dense"),
+            "delta_star": getattr(result, "delta_star", None),
+            "exact_columns": [c for c, e in zip(cols, exact) if e],
+            "proxied_columns": [c for c, e in zip(cols, exact) if not e]}
 
 
 def export_descriptors(path: PathLike, mesh, result, extra: dict | None = None) -> list[Path]:
@@ -267,7 +280,10 @@ def export_descriptors(path: PathLike, mesh, result, extra: dict | None = None) 
 
     The JSON holds ``file``, ``format``, ``dep_core_version``, ``created`` (UTC, ISO 8601),
     ``descriptor``, ``parameters`` (``spec.to_dict()``), ``columns``, ``mesh`` (``name``, ``hash``,
-    ``vertices``, ``faces``), ``proxy_size`` (``null`` on the exact path), ``from_cache``,
+    ``vertices``, ``faces``), ``proxy_size`` (``null`` on the exact path), ``path``
+    (``dense``, ``sparse``, ``hybrid`` or ``proxy``), ``delta_star`` (the largest scale
+    computed exactly on the sparse path, else ``null``), ``exact_columns`` and
+    ``proxied_columns`` (column names), ``from_cache``,
     ``timings`` (seconds) and ``extra``.
 
     Examples
@@ -302,6 +318,7 @@ def export_descriptors(path: PathLike, mesh, result, extra: dict | None = None) 
                   "meta": np.array(json.dumps(meta, default=_jsonable))}
         if result.spec.needs_geodesics:
             arrays["scales"] = np.asarray(result.spec.scales, dtype=np.float64)
+        arrays["exact_columns"] = np.array([c in meta["exact_columns"] for c in columns])
         writer = _npz_writer(arrays)
     else:
         writer = _ply_writer(mesh, values, columns)
