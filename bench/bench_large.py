@@ -1,6 +1,11 @@
-"""Benchmark of the large-mesh path (issue 6): `dep compute` DEP16 on 163,842 vertices.
+"""Benchmark of the large-mesh paths: `dep compute` DEP16 on 163,842 vertices (issue 6) and
+the hybrid's targets on subdivided FAUST meshes and a real scan (issue 18, ``--hybrid``).
 
     python bench/bench_large.py [--level 7] [--runs 3] [--out csv|npz] [--viewer] [--json OUT]
+    python bench/bench_large.py --hybrid [--data DIR] [--scan SCAN.ply] [--runs 1] [--json OUT]
+
+``--hybrid`` runs ``bench/large_hybrid.py`` (see there: times, peak memory, accuracy against a
+float64 sparse reference, the correlation / median-error table against the proxy of before).
 
 The mesh is generated (``bench/make_large.py``: a bumpy icosphere of subdivision level 7, a
 stand-in for a scan) into a temporary folder, never committed. Its exact path needs about
@@ -103,7 +108,19 @@ def main(argv=None) -> int:
     ap.add_argument("--viewer", action="store_true", help="also run bench_viewer.py on it")
     ap.add_argument("--clicks", type=int, default=20)
     ap.add_argument("--json", default=None, help="write the summary here")
+    ap.add_argument("--hybrid", action="store_true",
+                    help="the hybrid path's targets instead (bench/large_hybrid.py)")
+    ap.add_argument("--scan", default=None, help="with --hybrid: a real scan to add")
+    ap.add_argument("--data", default=None, metavar="DIR",
+                    help="with --hybrid: the research data folder (docs/DATASETS.md)")
     args = ap.parse_args(argv)
+    if args.hybrid:
+        import large_hybrid
+
+        return large_hybrid.main((["--data", args.data] if args.data else [])
+                                 + (["--scan", args.scan] if args.scan else [])
+                                 + ["--runs", str(args.runs)]
+                                 + (["--json", args.json] if args.json else []))
 
     from make_large import bumpy_icosphere, write_ply
 

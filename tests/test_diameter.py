@@ -4,7 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from meshgen import bumpy_sphere, grid, human, icosphere, moved_copy, quadruped, torus, two_components
+from meshgen import (
+    bumpy_sphere,
+    grid,
+    human,
+    icosphere,
+    moved_copy,
+    quadruped,
+    torus,
+    two_components,
+)
 
 import dep_core
 from dep_core.core.diameter import exact_diameter
@@ -66,6 +75,7 @@ def test_a_round_sphere_needs_many_sweeps_and_is_still_exact():
     d, sweeps = exact_diameter(m.edge_graph, return_sweeps=True)
     assert d == _all_pairs_max(m)
     assert sweeps > 50
+    assert exact_diameter(m.edge_graph, max_sweeps=20, return_sweeps=True) == (None, 20)
 
 
 def test_an_elongated_shape_needs_few_sweeps():

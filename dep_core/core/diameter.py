@@ -37,7 +37,7 @@ def graph_arrays(graph: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarr
 def exact_diameter(graph: sp.csr_matrix, *, jobs: int | None = None,
                    progress: ProgressCallback | None = None,
                    cancel: CancelCheck | None = None,
-                   return_sweeps: bool = False):
+                   return_sweeps: bool = False, max_sweeps: int | None = None):
     """The largest finite shortest-path length of a symmetric non-negative CSR graph.
 
     Equal (in float64) to the maximum of :func:`dep_core.core._dijkstra.all_pairs_dijkstra`'s
@@ -53,6 +53,9 @@ def exact_diameter(graph: sp.csr_matrix, *, jobs: int | None = None,
         As everywhere in ``dep_core``.
     return_sweeps : bool
         Also return the number of single-source runs made.
+    max_sweeps : int, optional
+        Give up after this many runs (a surface close to a round sphere may need thousands)
+        and return None.
 
     Examples
     --------
@@ -81,6 +84,8 @@ def exact_diameter(graph: sp.csr_matrix, *, jobs: int | None = None,
     numba.set_num_threads(min(jobs, numba.config.NUMBA_NUM_THREADS))
     try:
         while cand.any():
+            if max_sweeps is not None and sweeps >= max_sweeps:
+                return (None, sweeps) if return_sweeps else None
             rep(1.0 - cand.mean(), "diameter")
             src = _pick(cand, upper, lower, max(2, jobs))
             rows = np.empty((len(src), n))

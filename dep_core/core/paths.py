@@ -32,10 +32,22 @@ SPARSE_SPEEDUP = 0.5
 #: requested δ is at most SPARSE_MAX_DELTA (else the dense path is surely faster)
 SPARSE_MIN_VERTICES = 3000
 SPARSE_MAX_DELTA = 0.2
-#: calibration of the sparse path's time on the benchmark machine (2 cores, bench_large.py):
-#: Lanczos products per scale, seconds per stored pair and product (both cores)
+#: δ* is at most the largest scale whose mean ball sizes, summed over the exact scales, stay
+#: within this many pairs per vertex (the work of one Lanczos product per vertex: the time of
+#: the exact part grows with it while the proxy is within 0.4 % at the larger scales). With
+#: the memory budget it makes δ* = 0.05 on a 27.5K-vertex human, 0.03 on a 110K one.
+MAX_PAIRS_PER_VERTEX = 4500
+#: the sparse path's cost model, calibrated on the benchmark machine (bench/bench_large.py;
+#: deterministic, so that the path and δ* never depend on the machine's load): Lanczos
+#: products per scale, seconds per stored pair and product (both cores), seconds per settled
+#: vertex of a Dijkstra run (one core), single-source runs of the diameter
 SPARSE_STEPS = 60
 SECONDS_PER_PAIR_STEP = 3e-9
+SECONDS_PER_SETTLED = 1.5e-7
+DIAMETER_SWEEPS = 60
+#: the automatic plan gives up the sparse part (the proxy path as before) when the exact
+#: diameter is not found within this many single-source runs (a near-round sphere)
+MAX_PLAN_SWEEPS = 200
 
 
 @dataclass
@@ -153,19 +165,20 @@ def _sparse_plan(mesh, spec, delta_star, k, budget, jobs, progress, cancel, forc
     uniq = np.unique(np.asarray(spec.scales, dtype=np.float64))
     cand = uniq if delta_star is None else uniq[uniq <= delta_star]
     rep = Reporter(progress, cancel)
-    t0 = time.perf_counter()
     diam = exact_diameter(mesh.edge_graph, jobs=jobs, progress=rep.sub(0.0, 0.7),
-                          cancel=cancel)
-    t_diam = time.perf_counter() - t0
+                          cancel=cancel, max_sweeps=None if forced else MAX_PLAN_SWEEPS)
+    if diam is None:  # too round to bound quickly: the proxy (or dense) path
+        return _proxy_plan(n, spec, k, len(spec.scales)) if k is not None else PathPlan("dense")
     fit = np.zeros(len(cand), dtype=bool)
     sample = None
     if len(cand):
         per_row = budget / (n * PAIR_BYTES[spec.float64])
-        cap = None if forced else int(2 * per_row) + 1
+        cap = None if forced else min(int(2 * per_row), 8 * MAX_PAIRS_PER_VERTEX) + 1
         sample = sample_balls(mesh.edge_graph, cand, diam, max_count=cap, jobs=jobs)
         need = np.array([sparse_bytes(n, sample.mean_counts[q], q + 1, spec.float64)
                          for q in range(len(cand))])
-        fit = ~sample.capped & (need <= budget)
+        work = np.cumsum(sample.mean_counts)
+        fit = ~sample.capped & (need <= budget) & (forced | (work <= MAX_PAIRS_PER_VERTEX))
         if forced and not fit.all():
             from .geodesics import format_size
 
@@ -187,10 +200,8 @@ def _sparse_plan(mesh, spec, delta_star, k, budget, jobs, progress, cancel, forc
         return plan
     q = int(np.flatnonzero(fit)[-1])
     counts = sample.mean_counts[: q + 1]
-    per_ball = sample.seconds_per_ball * counts[-1] / max(sample.mean_counts[-1], 1.0)
-    cores = _cores(jobs)
-    seconds = {"sparse": t_diam + n * per_ball / cores
-               + SPARSE_STEPS * n * float(counts.sum()) * SECONDS_PER_PAIR_STEP}
+    seconds = {"sparse": (DIAMETER_SWEEPS + float(counts[-1])) * n * SECONDS_PER_SETTLED
+               / _cores(jobs) + SPARSE_STEPS * n * float(counts.sum()) * SECONDS_PER_PAIR_STEP}
     nbytes = {"sparse": sparse_bytes(n, counts[-1], q + 1, spec.float64)}
     rest = [s for s, e in zip(spec.scales, exact) if not e]
     if rest and k is not None:
