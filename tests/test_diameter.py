@@ -76,6 +76,7 @@ def test_a_round_sphere_needs_many_sweeps_and_is_still_exact():
     assert d == _all_pairs_max(m)
     assert sweeps > 50
     assert exact_diameter(m.edge_graph, max_sweeps=20, return_sweeps=True) == (None, 20)
+    assert exact_diameter(m.edge_graph, give_up=[(10, 0.25)], return_sweeps=True) == (None, 10)
 
 
 def test_an_elongated_shape_needs_few_sweeps():

@@ -188,6 +188,19 @@ def test_a_new_mesh_drops_its_results_the_pick_the_ground_truth_and_the_map(pair
     assert rec.take() == [("mesh", ("B",))]
 
 
+def test_proxied_scales_are_labelled(pair):
+    """A hybrid result (docs/SPEC.md §5) computes the small scales exactly and the others on a
+    proxy: the scale label says which."""
+    a, b, res = pair
+    hybrid = dataclasses.replace(res[("B", "dep")], exact_columns=np.arange(16) < 6,
+                                 path="hybrid", delta_star=0.05, proxy_size=100)
+    m, _ = loaded((a, b, {**res, ("B", "dep"): hybrid}))
+    m.set_scale_index(5)
+    assert m.scale_label() == "δ = 0.05"
+    m.set_scale_index(6)
+    assert m.scale_label() == "δ = 0.07 (proxy)"
+
+
 def test_kind_and_scale(pair):
     m, rec = loaded(pair, ("dep", "hks"))
     assert m.scale_label() == "δ = 0.01" and m.scales() == dep_core.PAPER_SCALES

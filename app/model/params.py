@@ -18,6 +18,24 @@ COLORMAPS = ("viridis", "inferno", "plasma", "coolwarm", "jet", "turbo", "hot_r"
 NORMALIZATIONS = ("default", "none", "zscore", "minmax")
 
 
+def proxied_suffix(exact_columns, index: int) -> str:
+    """' (proxy)' when column ``index`` of any of the results' ``exact_columns`` (one bool
+    array per mesh, None for none) was interpolated from a proxy (docs/SPEC.md §5: the hybrid
+    computes only the small scales at full resolution), else ''.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> flags = [np.array([True, False]), None]
+    >>> proxied_suffix(flags, 0), proxied_suffix(flags, 1)
+    ('', ' (proxy)')
+    """
+    for flags in exact_columns:
+        if flags is not None and 0 <= index < len(flags) and not flags[index]:
+            return " (proxy)"
+    return ""
+
+
 def other(slot: str) -> str:
     """The other slot.
 

@@ -44,6 +44,7 @@ from .params import (
     Parameters,
     normalization_for,
     other,
+    proxied_suffix,
 )
 
 
@@ -385,8 +386,9 @@ class ViewerModel:
         the spectral descriptors, with the time or energy of ``slot``'s mesh (default: of
         each mesh computed, 'A / B' when they differ); 'HKS time 3 of 100' while unknown."""
         i = self._scale_index if index is None else index
-        if self._kind == "dep":
-            return f"δ = {self.scales()[i]:g}"
+        if self._kind == "dep":  # "δ = 0.35 (proxy)" for a column interpolated from a proxy
+            flags = [getattr(self.result(s), "exact_columns", None) for s in SLOTS]
+            return f"δ = {self.scales()[i]:g}" + proxied_suffix(flags, i)
         slots = SLOTS if slot is None else (slot,)
         values = [v for v in (self.scale_value(s, i) for s in slots) if v is not None]
         values = list(dict.fromkeys(f"{v:.3g}" for v in values))     # equal ones once

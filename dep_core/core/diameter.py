@@ -16,6 +16,8 @@ and scans need about ten to a few tens (tests/test_diameter.py).
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
@@ -37,7 +39,8 @@ def graph_arrays(graph: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarr
 def exact_diameter(graph: sp.csr_matrix, *, jobs: int | None = None,
                    progress: ProgressCallback | None = None,
                    cancel: CancelCheck | None = None,
-                   return_sweeps: bool = False, max_sweeps: int | None = None):
+                   return_sweeps: bool = False, max_sweeps: int | None = None,
+                   give_up: Sequence[tuple[int, float]] = ()):
     """The largest finite shortest-path length of a symmetric non-negative CSR graph.
 
     Equal (in float64) to the maximum of :func:`dep_core.core._dijkstra.all_pairs_dijkstra`'s
@@ -56,6 +59,10 @@ def exact_diameter(graph: sp.csr_matrix, *, jobs: int | None = None,
     max_sweeps : int, optional
         Give up after this many runs (a surface close to a round sphere may need thousands)
         and return None.
+    give_up : sequence of (int, float)
+        Checkpoints ``(k, f)``: also give up (None) when after k runs more than the fraction
+        f of the vertices are still candidates (bounds that hardly prune: a near-round
+        surface).
 
     Examples
     --------
@@ -75,37 +82,105 @@ def exact_diameter(graph: sp.csr_matrix, *, jobs: int | None = None,
     indptr, indices, weights = graph_arrays(graph)
     n = len(indptr) - 1
     jobs = default_jobs() if jobs is None else max(1, int(jobs))
-    upper = _component_lengths(graph)
-    lower = np.zeros(n)
-    best = 0.0
-    cand = upper > 0.0
-    sweeps = 0
+    b = _Bounds(graph)
     old = numba.get_num_threads()
     numba.set_num_threads(min(jobs, numba.config.NUMBA_NUM_THREADS))
     try:
-        while cand.any():
-            if max_sweeps is not None and sweeps >= max_sweeps:
-                return (None, sweeps) if return_sweeps else None
-            rep(1.0 - cand.mean(), "diameter")
-            src = _pick(cand, upper, lower, max(2, jobs))
+        while b.cand.any():
+            if ((max_sweeps is not None and b.sweeps >= max_sweeps)
+                    or any(b.sweeps >= k and b.cand.mean() > f for k, f in give_up)):
+                return (None, b.sweeps) if return_sweeps else None
+            rep(1.0 - b.cand.mean(), "diameter")
+            src = b.picks(max(2, jobs))
             rows = np.empty((len(src), n))
             full_rows(indptr, indices, weights, src, rows)
-            sweeps += len(src)
             for v, d in zip(src, rows):
-                reach = np.isfinite(d)
-                dr = d[reach]
-                e = float(dr.max())
-                best = max(best, e)
-                lower[reach] = np.maximum(lower[reach], np.maximum(dr, e - dr))
-                upper[reach] = np.minimum(upper[reach], (e + dr) * (1.0 + _SLACK))
-                cand[v] = False
-            cand &= upper > best
+                b.add(int(v), d)
+            b.prune()
     finally:
         numba.set_num_threads(old)
     rep(1.0, "diameter")
-    if not best > 0.0:
+    if not b.best > 0.0:
         raise ParameterError("the mesh has no edge of positive length (diameter 0)")
-    return (best, sweeps) if return_sweeps else best
+    return (b.best, b.sweeps) if return_sweeps else b.best
+
+
+class _Bounds:
+    """The bounds of every vertex's eccentricity e(w) (its row maximum) and the candidates.
+
+    Two upper bounds, each widened by _SLACK per use of a triangle inequality (float64 sums
+    along different paths round differently; the widening is far larger, so a pruned vertex's
+    row maximum is strictly below the best):
+
+    * Takes–Kosters: e(w) <= e(v) + d(v, w) for every swept v;
+    * iFUB's centre (Crescenzi et al. 2013), once a centre u is swept: the farthest vertex from
+      w is swept (at most S(w), the largest distance from a swept vertex to w), pruned (its own
+      bound is below the best) or a candidate x, with d(w, x) <= d(u, w) + R, R the largest
+      d(u, x) over the candidates; runs alternate with the candidate farthest from u, which
+      shrinks R. This is what rules out round, closed surfaces, where every e(w) is similar.
+    """
+
+    def __init__(self, graph):
+        self.upper = _component_lengths(graph)
+        n = len(self.upper)
+        self.lower = np.zeros(n)
+        self.far = np.zeros(n)  # S(w)
+        self.cand = self.upper > 0.0
+        self.best, self.best_reach = 0.0, None
+        self.sweeps = 0
+        self.centre, self.du = None, None
+
+    def add(self, v: int, d: np.ndarray) -> None:
+        reach = np.isfinite(d)
+        dr = d[reach]
+        e = float(dr.max())
+        if e > self.best:
+            self.best, self.best_reach = e, reach
+        self.lower[reach] = np.maximum(self.lower[reach], np.maximum(dr, e - dr))
+        self.upper[reach] = np.minimum(self.upper[reach], (e + dr) * (1.0 + _SLACK))
+        self.far[reach] = np.maximum(self.far[reach], dr)
+        self.cand[v] = False
+        self.sweeps += 1
+        if v == self.centre:
+            self.du = d
+
+    def prune(self) -> None:
+        bound = self.upper
+        if self.du is not None:
+            inside = self.cand & np.isfinite(self.du)
+            if inside.any():
+                reach = float(self.du[inside].max())
+                w = (1.0 + _SLACK)
+                centre = np.maximum(self.far * w, (reach + self.du) * w * w)
+                bound = np.minimum(bound, centre)
+        self.cand &= bound > self.best
+
+    def picks(self, k: int) -> np.ndarray:
+        """Up to ``k`` distinct candidates: the centre when due, then alternately the largest
+        upper bound and (with a centre) the farthest from it, (without) the smallest lower
+        bound among vertices a run has reached (so that components nobody needs are not
+        opened for it)."""
+        out: list[int] = []
+        if self.centre is None and self.sweeps >= 4 and self.best_reach is not None:
+            s = np.where(self.best_reach, self.far, np.inf)
+            self.centre = int(np.argmin(s))
+            out.append(self.centre)  # swept even if pruned: its row is what is needed
+        hi = np.where(self.cand, self.upper, -np.inf)
+        if self.du is not None:
+            lo = np.where(self.cand & np.isfinite(self.du), -self.du, np.inf)
+        else:
+            lo = np.where(self.cand & (self.lower > 0.0), self.lower, np.inf)
+        for v in out:
+            hi[v], lo[v] = -np.inf, np.inf
+        t = 0
+        while len(out) < k and np.isfinite(hi).any():
+            v = int(np.argmin(lo))
+            if t % 2 == 0 or lo[v] == np.inf:
+                v = int(np.argmax(hi))
+            out.append(v)
+            hi[v], lo[v] = -np.inf, np.inf
+            t += 1
+        return np.asarray(out, dtype=np.int64)
 
 
 def _component_lengths(graph: sp.csr_matrix) -> np.ndarray:
@@ -115,19 +190,3 @@ def _component_lengths(graph: sp.csr_matrix) -> np.ndarray:
     rows = np.repeat(np.arange(g.shape[0]), np.diff(g.indptr))
     total = np.bincount(labels[rows], weights=g.data, minlength=labels.max() + 1) / 2.0
     return total[labels] * (1.0 + _SLACK)
-
-
-def _pick(cand: np.ndarray, upper: np.ndarray, lower: np.ndarray, k: int) -> np.ndarray:
-    """Up to ``k`` distinct candidates, alternately the largest upper and smallest lower bound
-    (the latter among vertices a run has reached, so that components nobody needs are not
-    opened for it)."""
-    hi = np.where(cand, upper, -np.inf)
-    lo = np.where(cand & (lower > 0.0), lower, np.inf)
-    out = []
-    for t in range(min(k, int(cand.sum()))):
-        v = int(np.argmin(lo))
-        if t % 2 == 0 or lo[v] == np.inf:
-            v = int(np.argmax(hi))
-        out.append(v)
-        hi[v], lo[v] = -np.inf, np.inf
-    return np.asarray(out, dtype=np.int64)

@@ -46,8 +46,12 @@ SECONDS_PER_PAIR_STEP = 3e-9
 SECONDS_PER_SETTLED = 1.5e-7
 DIAMETER_SWEEPS = 60
 #: the automatic plan gives up the sparse part (the proxy path as before) when the exact
-#: diameter is not found within this many single-source runs (a near-round sphere)
-MAX_PLAN_SWEEPS = 200
+#: diameter is not found within this many single-source runs, or when at a checkpoint (k runs,
+#: share f) more than the share f of the vertices are still candidates: a near-round sphere
+#: keeps 96 % after 40 runs; the FAUST human 2 % after 20; a closed 134K-vertex bust 38 % after
+#: 40, 2 % after 200, done after ~540
+MAX_PLAN_SWEEPS = 1000
+PLAN_GIVE_UP = ((40, 0.6), (200, 0.1))
 
 
 @dataclass
@@ -166,7 +170,8 @@ def _sparse_plan(mesh, spec, delta_star, k, budget, jobs, progress, cancel, forc
     cand = uniq if delta_star is None else uniq[uniq <= delta_star]
     rep = Reporter(progress, cancel)
     diam = exact_diameter(mesh.edge_graph, jobs=jobs, progress=rep.sub(0.0, 0.7),
-                          cancel=cancel, max_sweeps=None if forced else MAX_PLAN_SWEEPS)
+                          cancel=cancel, max_sweeps=None if forced else MAX_PLAN_SWEEPS,
+                          give_up=() if forced else PLAN_GIVE_UP)
     if diam is None:  # too round to bound quickly: the proxy (or dense) path
         return _proxy_plan(n, spec, k, len(spec.scales)) if k is not None else PathPlan("dense")
     fit = np.zeros(len(cand), dtype=bool)
