@@ -23,6 +23,7 @@ from .core.descriptors import DescriptorSpec as DescriptorSpec
 from .core.descriptors import compute_descriptor as compute_descriptor
 from .core.descriptors import estimate_seconds as estimate_seconds
 from .core.descriptors import warm_up as warm_up
+from .core.diameter import exact_diameter as exact_diameter
 
 # errors
 from .core.errors import Cancelled as Cancelled
@@ -48,6 +49,8 @@ from .core.matching import normalize_descriptors as normalize_descriptors
 from .core.mesh import Mesh as Mesh
 from .core.mesh import icosphere as icosphere
 from .core.mesh import mesh_from_arrays as mesh_from_arrays
+from .core.paths import PathPlan as PathPlan
+from .core.paths import plan_path as plan_path
 from .core.progress import CancelCheck as CancelCheck
 from .core.progress import ProgressCallback as ProgressCallback
 

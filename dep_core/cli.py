@@ -531,7 +531,7 @@ def cmd_info(args) -> int:
         info.update(compute_path="none", proxy_size=None, estimated_seconds_dep16=None,
                     estimated_bytes_dep16=None, compute_path_note=str(err))
     else:
-        info["compute_path"] = plan.path
+        info["compute_path"] = "exact" if plan.path == "dense" else plan.path
         info["proxy_size"] = plan.proxy_size
         info["estimated_seconds_dep16"] = round(sum(plan.seconds.values()), 2)
         info["estimated_bytes_dep16"] = max(plan.bytes.values())

@@ -16,6 +16,7 @@ import numpy as np
 from . import dep as _dep
 from .errors import ParameterError
 from .mesh import Mesh
+from .paths import PROXY_BYTES_PER_VERTEX, PROXY_SECONDS_PER_VERTEX, estimate_seconds
 from .progress import CancelCheck, ProgressCallback, Reporter
 
 if TYPE_CHECKING:
@@ -308,26 +309,6 @@ def warm_up(float64: bool = False, spectral: bool = True) -> float:
     return time.perf_counter() - t0
 
 
-def estimate_seconds(n_vertices: int, spec: DescriptorSpec = DescriptorSpec()) -> float:
-    """A rough wall-time estimate on a 2-core machine (for the "about N s" notice).
-
-    Calibrated on this project's benchmark machine: all-pairs Dijkstra ~0.7e-7 s per pair,
-    DEP ~0.2e-7 s per pair per 16 scales; HKS/WKS ~0.3 ms per vertex.
-    """
-    n = float(n_vertices)
-    if spec.kind in SPECTRAL_KINDS:
-        return 3e-4 * n
-    geo = {"dijkstra": 0.7e-7, "heat": 4e-7, "exact": 2e-5}[spec.geodesic] * n * n
-    return geo + 0.2e-7 * n * n * max(1.0, len(spec.scales) / 16.0)
-
-
-#: Rough costs of the proxy path beyond the descriptor on K vertices, per original vertex, on
-#: the benchmark machine (bench/bench_large.py, 163,842 vertices: decimation 2.8 s,
-#: interpolation 0.05 s, peak 0.58 GB of which 0.38 GB the proxy's N x N work).
-PROXY_SECONDS_PER_VERTEX = 1.8e-5
-PROXY_BYTES_PER_VERTEX = 1024
-
-
 def estimate_path(n_vertices: int, spec=None, *, exact: bool = False,
                   proxy: int | None = None, budget: int | None = None) -> dict:
     """Which path ``dep compute`` takes on a mesh of N vertices, and its rough time and memory.
@@ -470,7 +451,8 @@ def _sparse_result(mesh, spec, plan, jobs, cache, rep, cancel, on_column) -> Des
                                     path=plan.path, exact_columns=exact,
                                     delta_star=plan.delta_star)
     values, timings, proxy_size, exact = sparse_descriptor(
-        mesh, spec, plan, jobs=jobs, rep=rep, on_column=on_column, cancel=cancel)
+        mesh, spec, plan, compute_descriptor, jobs=jobs, rep=rep, on_column=on_column,
+        cancel=cancel)
     rep(1.0, "done")
     if cache is not None:
         cache.put(key, values)

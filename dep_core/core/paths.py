@@ -84,6 +84,33 @@ class PathPlan:
     plan_seconds: float = 0.0
 
 
+def estimate_seconds(n_vertices: int, spec=None) -> float:
+    """A rough wall-time estimate on a 2-core machine (for the "about N s" notice).
+
+    Calibrated on this project's benchmark machine: all-pairs Dijkstra ~0.7e-7 s per pair,
+    DEP ~0.2e-7 s per pair per 16 scales; HKS/WKS ~0.3 ms per vertex. ``spec``: a
+    DescriptorSpec (default: DEP16).
+
+    Examples
+    --------
+    >>> round(estimate_seconds(10_000), 1)
+    9.0
+    """
+    n = float(n_vertices)
+    if spec is not None and not spec.needs_geodesics:
+        return 3e-4 * n
+    geodesic, q = ("dijkstra", 16) if spec is None else (spec.geodesic, len(spec.scales))
+    geo = {"dijkstra": 0.7e-7, "heat": 4e-7, "exact": 2e-5}[geodesic] * n * n
+    return geo + 0.2e-7 * n * n * max(1.0, q / 16.0)
+
+
+#: Rough costs of the proxy path beyond the descriptor on K vertices, per original vertex, on
+#: the benchmark machine (bench/bench_large.py, 163,842 vertices: decimation 2.8 s,
+#: interpolation 0.05 s, peak 0.58 GB of which 0.38 GB the proxy's N x N work).
+PROXY_SECONDS_PER_VERTEX = 1.8e-5
+PROXY_BYTES_PER_VERTEX = 1024
+
+
 def sparse_capable(spec) -> bool:
     """DEP on Dijkstra geodesics: the kinds and geodesics the sparse path computes."""
     return spec.kind == "dep" and spec.geodesic == "dijkstra"
@@ -105,7 +132,6 @@ def plan_path(mesh, spec, *, exact: bool = False, proxy=None, exact_up_to: float
     >>> plan_path(m, dep_core.DescriptorSpec()).path
     'dense'
     """
-    from .descriptors import estimate_seconds
     from .geodesics import estimate_bytes, memory_budget
     from .proxy import DEFAULT_PROXY_SIZE, choose_proxy
 
@@ -149,7 +175,6 @@ def plan_path(mesh, spec, *, exact: bool = False, proxy=None, exact_up_to: float
 
 
 def _proxy_plan(n, spec, k, cols) -> PathPlan:
-    from .descriptors import PROXY_BYTES_PER_VERTEX, PROXY_SECONDS_PER_VERTEX, estimate_seconds
     from .geodesics import estimate_bytes
 
     need = estimate_bytes(k, spec.float64) if spec.needs_geodesics else 0
@@ -226,11 +251,12 @@ def _cores(jobs) -> int:
     return default_jobs() if jobs is None else max(1, int(jobs))
 
 
-def sparse_descriptor(mesh, spec, plan: PathPlan, *, jobs=None, rep=None, on_column=None,
-                      cancel=None):
+def sparse_descriptor(mesh, spec, plan: PathPlan, compute_descriptor, *, jobs=None, rep=None,
+                      on_column=None, cancel=None):
     """(values (N, Q), timings, proxy size or None, exact (Q,) bool) on the sparse or hybrid
-    path of ``plan`` (a proxy as large as the mesh is the mesh: its columns are exact too)."""
-    from .descriptors import compute_descriptor
+    path of ``plan`` (a proxy as large as the mesh is the mesh: its columns are exact too).
+    ``compute_descriptor``: :func:`dep_core.core.descriptors.compute_descriptor`, for the
+    larger scales on the proxy."""
     from .sparse import build_balls, dep_sparse
 
     rep = rep or Reporter()

@@ -243,7 +243,7 @@ def sample_balls(graph, scales, diameter: float, *, max_count: int | None = None
     --------
     >>> import dep_core
     >>> m = dep_core.mesh_from_arrays(*dep_core.icosphere(2))
-    >>> s = sample_balls(m.edge_graph, [0.05, 1.0], 3.2)
+    >>> s = sample_balls(m.edge_graph, [0.05, 1.0], 4.0)
     >>> float(s.mean_counts[-1])
     162.0
     """
