@@ -54,7 +54,7 @@ class Balls:
     diameter : float
         The normalising diameter.
     blocks : list
-        CSR row blocks (every vertex's row in exactly one).
+        CSR row blocks (every vertex's row in exactly one; one block once built).
     seconds : float
         Time taken to build them.
     """
@@ -138,8 +138,29 @@ def build_balls(graph, scales, diameter: float, *, float64: bool = False,
             chunk = int(min(max(8 * jobs, rate * chunk_seconds), 16384))
     finally:
         numba.set_num_threads(old)
+    balls.blocks = [_merge(balls.blocks)]
     balls.seconds = time.perf_counter() - t0
     return balls
+
+
+def _merge(blocks: list) -> _Block:
+    """One block from many, each freed as it is copied (the peak: the total plus one block):
+    a product is then one kernel call, not one per block (each a thread barrier)."""
+    nnz = sum(len(b.cols) for b in blocks)
+    cols = np.empty(nnz, dtype=np.int32)
+    wts = np.empty(nnz, dtype=blocks[0].wts.dtype)
+    rows = np.concatenate([b.rows for b in blocks])
+    ends = np.concatenate([b.ends for b in blocks])
+    at = 0
+    while blocks:
+        b = blocks.pop(0)
+        cols[at:at + len(b.cols)] = b.cols
+        wts[at:at + len(b.cols)] = b.wts
+        at += len(b.cols)
+        del b
+    indptr = np.zeros(len(rows) + 1, dtype=np.int64)
+    np.cumsum(ends[:, -1], out=indptr[1:])
+    return _Block(rows, indptr, ends, cols, wts)
 
 
 def _gather(src, parts, cap, cols, wts, ends, used, done):
