@@ -93,6 +93,48 @@ def test_float32_default_holds_the_contract_on_irregular_meshes(seed):
     np.testing.assert_allclose(own, fast, rtol=1e-12)
 
 
+def twin_cells(gap=7e-5, seed=0):
+    # A flat 40 x 30 vertex grid of random spacings (0.8-1, one column pair 0.3 apart) whose
+    # two far-apart vertices (8, 8) and (30, 20) have the largest cells, 1.25 x 1.25 and that
+    # times (1 - gap): at δ = 0.01 (0.64 here) each ball holds one vertex or two (that column
+    # pair), A_δ is nearly diagonal and its two largest eigenvalues are those cells, 1.1e-5
+    # apart (two more within 5e-5: the z jitter's doing).
+    rng = np.random.default_rng(seed)
+    hx, hy = rng.uniform(0.8, 1.0, 39), rng.uniform(0.8, 1.0, 29)
+    hx[20] = 0.3
+    hx[[7, 8, 29, 30]] = 1.25
+    hy[[7, 8]] = 1.25
+    hy[[19, 20]] = 1.25 * np.sqrt(1 - gap)
+    V, F = grid(39, 29)
+    i, j = np.rint(V[:, 0] * 39).astype(int), np.rint(V[:, 1] * 29).astype(int)
+    xs, ys = np.concatenate([[0], np.cumsum(hx)]), np.concatenate([[0], np.cumsum(hy)])
+    V = np.stack([xs[i], ys[j], 0.002 * rng.standard_normal(len(i))], 1)
+    return mesh_from_arrays(V, F, "twin")
+
+
+@pytest.fixture(scope="module")
+def twin():
+    mesh = twin_cells()
+    g64 = geodesic_distances(mesh, float64=True)
+    return mesh, g64, D.dep_reference(g64, mesh.areas, [0.01, 0.02])
+
+
+@pytest.mark.parametrize("path", ["sparse", "dense"])
+@pytest.mark.parametrize("float64", [False, True])
+def test_rho_is_certified_when_the_largest_eigenvalues_nearly_tie(twin, path, float64,
+                                                                  monkeypatch):
+    # Lanczos's own test (its residual over the gap to the next Ritz value) stopped between
+    # the two largest eigenvalues: r = c/ρ came out high and the float32 default was off by
+    # 2.9e-6 at δ = 0.01. The Collatz–Wielandt bracket sends it on to the largest.
+    mesh, g64, ref = twin
+    if path == "dense":
+        monkeypatch.setattr(D, "SPARSE_FRACTION", -1.0)  # every scale on the dense product
+    g = g64 if float64 else g64.astype(np.float32)
+    fast = D.dep_descriptor(g, mesh.areas, [0.01, 0.02], float64=float64,
+                            exact_distances=lambda i, j: g64[i, j])
+    assert rel_err(fast, ref).max() <= (1e-12 if float64 else 1e-7)
+
+
 def test_float64_mode_reaches_1e8(case):
     mesh, g64, ref = case
     fast = D.dep_descriptor(g64, mesh.areas, float64=True)

@@ -19,6 +19,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from ._lanczos import MAX_STEPS  # noqa: F401 (a default of the solver, kept here)
+from ._lanczos import lanczos_group as _lanczos_group
+from ._perron import CERTIFY_TOL
 from .errors import ParameterError
 
 #: The 16 scales under Fig. 3 of the paper (DEP16).
@@ -157,7 +160,6 @@ def dep_reference(distances, areas, scales: Sequence[float] = PAPER_SCALES,
 
 #: a scale whose ball holds at most this fraction of the pairs is solved on the sparse copy
 SPARSE_FRACTION = 0.12
-MAX_STEPS = 300
 
 
 class _Exclusions:
@@ -257,43 +259,6 @@ class _SparseProduct:
         return y
 
 
-class _LanczosState:
-    """The Krylov basis of one scale and its tridiagonal matrix (alpha, beta)."""
-
-    def __init__(self, b_unit: np.ndarray, steps: int):
-        self.n = b_unit.shape[0]
-        self.steps = steps
-        self.basis = np.empty((min(steps + 1, 16), self.n))  # grows by doubling
-        self.alpha = np.zeros(steps)
-        self.beta = np.zeros(steps)
-        self.basis[0] = b_unit
-        self.m = 0  # steps taken
-
-    def extend(self, u: np.ndarray, sqrt_w: np.ndarray) -> float:
-        """Take one step given u = D_δ Ω^½ q_m; return the new off-diagonal β_m."""
-        j = self.m
-        q = self.basis[j]
-        z = u * sqrt_w
-        a = float(z @ q)
-        self.alpha[j] = a
-        z -= a * q
-        if j > 0:
-            z -= self.beta[j - 1] * self.basis[j - 1]
-        v = self.basis[: j + 1]
-        for _ in range(2):  # full re-orthogonalisation; twice is enough
-            z -= (v @ z) @ v
-        bnorm = float(np.linalg.norm(z))
-        self.beta[j] = bnorm
-        if j + 1 >= self.basis.shape[0]:
-            grown = np.empty((min(2 * self.basis.shape[0], self.steps + 1), self.n))
-            grown[: j + 1] = self.basis[: j + 1]
-            self.basis = grown
-        if bnorm > 0.0:
-            self.basis[j + 1] = z / bnorm
-        self.m = j + 1
-        return bnorm
-
-
 #: scales on a grid k / L with L up to this use the fast tie filter (see _kernels)
 _GRID_MAX = 2000
 #: float64 distances are asked for this many rows' ties at a time (cancel is checked between)
@@ -390,68 +355,6 @@ def _exact_diameter(g, exact_distances):
     if not (exact.astype(np.float32) == np.float32(top)).all():
         return top
     return float(exact.max())
-
-
-def _lanczos_group(product, sqrt_w, b, c, r_fixed, tol_rho, tol_solve, rep, on_done,
-                   max_steps=MAX_STEPS):
-    """Lockstep Lanczos for the ``product.width`` scales sharing ``product``.
-
-    ``b`` (N,) is the start vector (Ω^½ e, or Ω^½ f0) of every scale. If ``r_fixed`` is None
-    each scale finds ρ (so r = c/ρ) and solves; otherwise it only solves with the given r.
-    Once every scale has converged, one more product gives D_δ Ω^½ w for all of them, and
-    ``on_done(k, r, image)`` receives scale k's r and that image. (Keeping the images of the
-    basis vectors instead would save that product but double the solver's memory.)
-    """
-    from scipy.linalg import eigh_tridiagonal
-
-    width = product.width
-    n = b.shape[0]
-    beta0 = float(np.linalg.norm(b))
-    r_out = np.zeros(width) if r_fixed is None else np.asarray(r_fixed, dtype=np.float64)
-    solutions = np.zeros((width, n))
-    if beta0 > 0.0:
-        steps = min(max_steps, n)
-        states = {k: _LanczosState(b / beta0, steps) for k in range(width)}
-    else:  # no area at all: A = 0, v = f0
-        states = {}
-    while states:
-        rep.check()
-        act = np.fromiter(states, dtype=np.int64)
-        q = np.stack([states[k].basis[states[k].m] for k in act])
-        u = product(q * sqrt_w, act)
-        for row, k in enumerate(act):
-            st = states[k]
-            bnorm = st.extend(u[row], sqrt_w)
-            m = st.m
-            d, e = st.alpha[:m], st.beta[: m - 1]
-            if r_fixed is None:
-                theta, s_vec = (d.copy(), np.ones((1, 1))) if m == 1 else eigh_tridiagonal(d, e)
-                rho = float(theta[-1])
-                res = abs(bnorm * s_vec[-1, -1])
-                gap = float(theta[-1] - theta[-2]) if m > 1 else abs(rho)
-                err = min(res, res * res / max(gap, 1e-300))
-                r = c / rho if rho > 0 else 0.0
-                rho_ok = err <= tol_rho * abs(rho)
-            else:
-                r = float(r_fixed[k])
-                rho_ok = True
-            t = np.diag(1.0 - r * d)
-            if m > 1:
-                t -= r * (np.diag(e, 1) + np.diag(e, -1))
-            rhs = np.zeros(m)
-            rhs[0] = beta0
-            y = np.linalg.solve(t, rhs)
-            solve_ok = abs(r * bnorm * y[-1]) <= tol_solve * beta0
-            exhausted = bnorm <= 1e-13 * max(float(np.abs(d).max()), 1e-300)
-            if exhausted or (rho_ok and solve_ok) or m == st.steps:
-                r_out[k] = r
-                solutions[k] = y @ st.basis[:m]
-                del states[k]
-        rep(0.95 * (1.0 - len(states) / width), "DEP")
-    images = product(solutions * sqrt_w, np.arange(width)) if beta0 > 0.0 else solutions
-    for k in range(width):
-        on_done(k, float(r_out[k]), images[k])
-    rep(1.0, "DEP")
 
 
 def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
@@ -605,7 +508,8 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
                         on_column(q, v)
 
             _lanczos_group(product, sqrt_w, b_rho, c, None, tol_rho, tol_solve,
-                           sub.sub(0.0, 0.5 if generic_f0 else 1.0), finish)
+                           sub.sub(0.0, 0.5 if generic_f0 else 1.0), finish,
+                           tol_cert=CERTIFY_TOL[float64])
             if generic_f0:
                 def finish_f0(k, r, image, idx=idx):
                     v = f + r * image
@@ -700,7 +604,8 @@ class ScoreOperator(spla.LinearOperator):
         from .progress import Reporter
 
         _lanczos_group(self._product, self.sqrt_w, self.sqrt_w.copy(), self.c, None,
-                       1e-12, 1e-12, Reporter(), keep)
+                       1e-12, 1e-12, Reporter(), keep,
+                       tol_cert=CERTIFY_TOL[self.g.dtype == np.float64])
         return rho[0]
 
     def _d(self, x):  # D_δ x for a block x (W, N)

@@ -327,7 +327,9 @@ def estimate_path(n_vertices: int, spec=None, *, exact: bool = False,
 #: ones (other kinds, and DEP in float64, keep their keys and entries). Absent (= 1): before
 #: issue 10 item 7. 2: the float32 balls are exactly the float64 ones (pairs at a threshold
 #: settled by their float64 distances), and the dense products sum in float64 across blocks.
-DEP_FLOAT32_NUMERICS = 2
+#: 3: ρ certified by a Collatz–Wielandt bracket (issue 18 item 5): a scale whose two largest
+#: eigenvalues nearly tie gets the largest (values elsewhere unchanged, bit for bit).
+DEP_FLOAT32_NUMERICS = 3
 
 
 def cache_key(mesh: Mesh, spec: DescriptorSpec, mode: str = "exact") -> dict:
