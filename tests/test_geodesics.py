@@ -53,6 +53,49 @@ def test_heap_matches_scipy_on_irregular_and_tied_graphs(shape):
     np.testing.assert_allclose(geodesic_distances(mesh, float64=True), ref, rtol=1e-14, atol=0)
 
 
+
+def noisy_sphere():
+    v, f = bumpy_sphere(3)
+    return mesh_from_arrays(v + np.random.default_rng(0).normal(scale=0.01, size=v.shape), f)
+
+
+GRAPHS = {"noisy bumpy sphere": noisy_sphere,
+          "square grid (many ties)": lambda: mesh_from_arrays(*square_grid(20)),
+          "two components": lambda: mesh_from_arrays(*two_components(2))}
+
+
+@pytest.mark.parametrize("shape", sorted(GRAPHS))
+def test_kernel_is_scipys_to_the_last_bit_but_for_ties(shape):
+    """The indexed heap: scipy's distances, bit for bit except (within an ulp) where two paths
+    of different rounding tie; inf across components; the diameter is the largest finite."""
+    mesh = GRAPHS[shape]()
+    ref = dijkstra(mesh.edge_graph, directed=False)
+    g64, diam = geodesic_distances(mesh, float64=True, return_diameter=True)
+    finite = np.isfinite(ref)
+    assert np.array_equal(np.isinf(g64), ~finite)
+    assert (np.abs(g64[finite] - ref[finite]) <= np.spacing(ref[finite])).all()
+    assert np.mean(g64[finite] == ref[finite]) > 0.99
+    assert diam == ref[finite].max()
+
+
+@pytest.mark.parametrize("shape", sorted(GRAPHS))
+def test_truncated_runs_are_the_rows_within_the_radius(shape):
+    from dep_core.core._dijkstra import dijkstra_balls
+
+    mesh = GRAPHS[shape]()
+    g64 = geodesic_distances(mesh, float64=True)
+    radius = 0.07 * float(g64[np.isfinite(g64)].max())
+    src = np.array([0, 5, mesh.n_vertices - 1, 5])
+    indptr, cols, dists = dijkstra_balls(mesh.edge_graph, radius, sources=src, jobs=2)
+    for s, i in enumerate(src):
+        c, d = cols[indptr[s]:indptr[s + 1]], dists[indptr[s]:indptr[s + 1]]
+        assert c[0] == i and d[0] == 0.0 and (np.diff(d) >= 0).all()
+        assert set(c) == set(np.flatnonzero(g64[i] <= radius))
+        assert np.array_equal(d, g64[i, c])  # the all-pairs float64 values, bit for bit
+    indptr, cols, _ = dijkstra_balls(mesh.edge_graph, 0.0)  # every ball the vertex alone
+    assert np.array_equal(cols, np.arange(mesh.n_vertices)) and indptr[-1] == len(cols)
+
+
 def test_jobs_do_not_change_the_result(sphere):
     one = geodesic_distances(sphere, float64=True, jobs=1)
     two = geodesic_distances(sphere, float64=True, jobs=2)

@@ -1,9 +1,15 @@
 """Multi-source Dijkstra on a CSR graph, compiled with numba and run on all cores.
 
-One single-source run per row, a 4-ary heap with lazy deletion, float64 accumulation, rows
-written straight into the (N, N) output (float32 by default). Sources are handed out in chunks
-so progress and cancellation are checked every few hundred milliseconds; the kernel releases
-the GIL, so a GUI thread keeps running while it works.
+One single-source kernel (:func:`_sssp`) serves every caller: all-pairs rows, the entries of
+a few pairs (stopped once the targets are settled) and truncated runs (stopped at a radius,
+for geodesic balls). It keeps float64 accumulation and an indexed 4-ary heap with
+decrease-key; rows are written straight into the (N, N) output (float32 by default). Sources
+are handed out in chunks so progress and cancellation are checked every few hundred
+milliseconds; the kernels release the GIL, so a GUI thread keeps running while they work.
+
+Every distance is min over the settled neighbours u of fl(d(u) + w(u, v)), whichever exact
+priority queue orders the pops, so the distances are bit for bit those of the earlier lazy
+heap (tests/test_geodesics.py checks them against scipy's too).
 """
 from __future__ import annotations
 
@@ -17,92 +23,137 @@ from numba import njit, prange
 
 from .progress import Reporter
 
-# The heap: 4-ary, with each entry's distance and vertex side by side in one float64 array
-# (entry i at [2i], [2i + 1]; vertex ids are exact in float64 below 2**53). Against a binary
-# heap with two arrays: half the levels, one cache line per entry, 1.34x faster on FAUST
-# (6890 vertices, one thread), with bit-identical distances (tests/test_geodesics.py).
+# The heap: 4-ary, keys (float64) and vertices (int32) in two arrays, each vertex's slot in
+# ``pos`` (-1: never pushed), so a shorter path moves the vertex up instead of pushing a
+# second entry. Against the lazy-deletion heap with (key, vertex) pairs side by side that it
+# replaced: no stale entries to pop, a heap no larger than the wavefront, the row maximum free
+# (the last key popped) and int32 CSR indices: 0.79-0.84x the time per source on FAUST (one
+# thread, interleaved medians; README "Geodesics"). An 8-ary heap and a reverse Cuthill-McKee
+# vertex order measured within the noise of it there, so neither is used.
+
 
 @njit(cache=True, nogil=True, inline="always")
-def _push(h, size, d, v):
-    i = size
+def _sift_up(hk, hv, pos, i, d, v):
+    """Place key d of vertex v at slot i or above."""
     while i > 0:
         p = (i - 1) >> 2
-        if h[2 * p] <= d:
+        pk = hk[p]
+        if pk <= d:
             break
-        h[2 * i] = h[2 * p]
-        h[2 * i + 1] = h[2 * p + 1]
+        hk[i] = pk
+        pv = hv[p]
+        hv[i] = pv
+        pos[pv] = i
         i = p
-    h[2 * i] = d
-    h[2 * i + 1] = v
-    return size + 1
+    hk[i] = d
+    hv[i] = v
+    pos[v] = i
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _pop(h, size):
-    """Remove the root; return the new size (the root was read by the caller)."""
-    size -= 1
-    d = h[2 * size]
-    v = h[2 * size + 1]
+def _sift_down(hk, hv, pos, size, d, v):
+    """Place key d of vertex v (the old last entry) from the root down."""
     i = 0
     while True:
         c = 4 * i + 1
         if c >= size:
             break
         best = c
-        best_d = h[2 * c]
+        bd = hk[c]
         for k in range(c + 1, min(c + 4, size)):
-            if h[2 * k] < best_d:
-                best_d = h[2 * k]
+            if hk[k] < bd:
+                bd = hk[k]
                 best = k
-        if best_d >= d:
+        if bd >= d:
             break
-        h[2 * i] = best_d
-        h[2 * i + 1] = h[2 * best + 1]
+        hk[i] = bd
+        bv = hv[best]
+        hv[i] = bv
+        pos[bv] = i
         i = best
-    h[2 * i] = d
-    h[2 * i + 1] = v
-    return size
+    hk[i] = d
+    hv[i] = v
+    pos[v] = i
 
 
 @njit(cache=True, nogil=True)
-def _sssp(indptr, indices, weights, src, dist, h):
-    dist[:] = np.inf
+def _sssp(indptr, indices, weights, src, dist, hk, hv, pos, order, radius, want, n_want):
+    """Dijkstra from ``src``: settled vertices in ``order`` (returns their count and the last,
+    largest, distance); ``dist`` holds their final distances (and tentative ones of vertices
+    reached but not settled). Stops before settling a vertex farther than ``radius``, and once
+    the ``n_want`` vertices flagged in ``want`` (if n_want > 0; cleared as settled) are."""
+    n = dist.shape[0]
+    for j in range(n):
+        dist[j] = np.inf
+        pos[j] = -1
     dist[src] = 0.0
-    size = _push(h, 0, 0.0, src)
+    size = 1
+    hk[0] = 0.0
+    hv[0] = src
+    pos[src] = 0
+    cnt = 0
+    last = 0.0
+    stop_on_targets = n_want > 0
     while size > 0:
-        d = h[0]
-        u = int(h[1])
-        size = _pop(h, size)
-        if d > dist[u]:
-            continue        # a stale entry (lazy deletion)
+        d = hk[0]
+        if d > radius:
+            break
+        u = hv[0]
+        order[cnt] = u
+        cnt += 1
+        last = d
+        size -= 1
+        if size > 0:
+            _sift_down(hk, hv, pos, size, hk[size], hv[size])
+        if stop_on_targets and want[u]:
+            want[u] = False
+            n_want -= 1
+            if n_want == 0:
+                break
         for k in range(indptr[u], indptr[u + 1]):
             v = indices[k]
             nd = d + weights[k]
-            if nd < dist[v]:
+            if nd < dist[v]:  # never true for a settled v: weights are >= 0
                 dist[v] = nd
-                size = _push(h, size, nd, v)
+                p = pos[v]
+                if p < 0:
+                    _sift_up(hk, hv, pos, size, nd, v)
+                    size += 1
+                else:
+                    _sift_up(hk, hv, pos, p, nd, v)
+    return cnt, last
+
+
+@njit(cache=True, nogil=True)
+def _workspace(n):
+    return (np.empty(n, dtype=np.float64), np.empty(n, dtype=np.float64),
+            np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32),
+            np.empty(n, dtype=np.int32), np.zeros(n, dtype=np.bool_))
 
 
 @njit(cache=True, nogil=True, parallel=True)
 def _rows(indptr, indices, weights, sources, out, out_offset, n_parts, row_max):
     n = indptr.shape[0] - 1
     m = sources.shape[0]
-    cap = indices.shape[0] + 1      # at most one push per relaxed edge, plus the source
     for p in prange(n_parts):
         lo = (m * p) // n_parts
         hi = (m * (p + 1)) // n_parts
-        dist = np.empty(n, dtype=np.float64)
-        h = np.empty(2 * cap, dtype=np.float64)
+        dist, hk, hv, pos, order, want = _workspace(n)
         for s in range(lo, hi):
-            _sssp(indptr, indices, weights, sources[s], dist, h)
+            _, last = _sssp(indptr, indices, weights, sources[s], dist, hk, hv, pos, order,
+                            np.inf, want, 0)
             row = out[out_offset + s]
-            best = 0.0
             for j in range(n):
-                d = dist[j]
-                row[j] = d
-                if d > best and d < np.inf:
-                    best = d
-            row_max[out_offset + s] = best
+                row[j] = dist[j]
+            row_max[out_offset + s] = last
+
+
+def _csr32(graph):
+    """int32 CSR arrays (int64 above 2**31 entries) and float64 weights of a graph."""
+    g = sp.csr_matrix(graph)
+    itype = np.int32 if g.nnz < 2**31 - 1 else np.int64
+    return (g.indptr.astype(itype), g.indices.astype(itype),
+            g.data.astype(np.float64), g.shape[0])
 
 
 def default_jobs() -> int:
@@ -119,11 +170,7 @@ def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: int | No
     ``sources``: only the rows of these vertices, ``(len(sources), N)`` — bit for bit the rows
     of the full matrix (the same float64 search, rounded to ``dtype`` the same way)."""
     report = report or Reporter()
-    g = sp.csr_matrix(graph)
-    n = g.shape[0]
-    indptr = g.indptr.astype(np.int64)
-    indices = g.indices.astype(np.int64)
-    weights = g.data.astype(np.float64)
+    indptr, indices, weights, n = _csr32(graph)
     jobs = default_jobs() if jobs is None else max(1, int(jobs))
     sources = np.arange(n, dtype=np.int64) if sources is None else \
         np.asarray(sources, dtype=np.int64)
@@ -153,44 +200,15 @@ def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: int | No
 
 
 
-@njit(cache=True, nogil=True)
-def _sssp_until(indptr, indices, weights, src, dist, h, want, n_want):
-    """_sssp, stopped once the ``n_want`` vertices with ``want`` set are settled (their
-    distances are then final and equal to a full run's: the same pops in the same order)."""
-    dist[:] = np.inf
-    dist[src] = 0.0
-    size = _push(h, 0, 0.0, src)
-    while size > 0 and n_want > 0:
-        d = h[0]
-        u = int(h[1])
-        size = _pop(h, size)
-        if d > dist[u]:
-            continue
-        if want[u]:
-            want[u] = False
-            n_want -= 1
-            if n_want == 0:
-                break
-        for k in range(indptr[u], indptr[u + 1]):
-            v = indices[k]
-            nd = d + weights[k]
-            if nd < dist[v]:
-                dist[v] = nd
-                size = _push(h, size, nd, v)
-
-
 @njit(cache=True, nogil=True, parallel=True)
 def _pairs(indptr, indices, weights, sources, starts, targets, out, n_parts):
     """out[k] = distance from sources[s] to targets[k], k in starts[s]:starts[s + 1]."""
     n = indptr.shape[0] - 1
     m = sources.shape[0]
-    cap = indices.shape[0] + 1
     for p in prange(n_parts):
         lo = (m * p) // n_parts
         hi = (m * (p + 1)) // n_parts
-        dist = np.empty(n, dtype=np.float64)
-        h = np.empty(2 * cap, dtype=np.float64)
-        want = np.zeros(n, dtype=np.bool_)
+        dist, hk, hv, pos, order, want = _workspace(n)
         for s in range(lo, hi):
             n_want = 0
             for k in range(starts[s], starts[s + 1]):
@@ -198,7 +216,8 @@ def _pairs(indptr, indices, weights, sources, starts, targets, out, n_parts):
                 if not want[t]:
                     want[t] = True
                     n_want += 1
-            _sssp_until(indptr, indices, weights, sources[s], dist, h, want, n_want)
+            _sssp(indptr, indices, weights, sources[s], dist, hk, hv, pos, order, np.inf,
+                  want, n_want)
             for k in range(starts[s], starts[s + 1]):
                 out[k] = dist[targets[k]]
                 want[targets[k]] = False  # unreachable targets stay set: clear them
@@ -220,8 +239,91 @@ def dijkstra_pairs(graph: sp.csr_matrix, rows: np.ndarray, cols: np.ndarray,
     starts = np.append(first, len(rows)).astype(np.int64)
     jobs = default_jobs() if jobs is None else max(1, int(jobs))
     res = np.empty(len(rows), dtype=np.float64)
-    _pairs(g.indptr.astype(np.int64), g.indices.astype(np.int64), g.data.astype(np.float64),
-           sources, starts, np.ascontiguousarray(cols[order]), res,
+    indptr, indices, weights, _ = _csr32(g)
+    _pairs(indptr, indices, weights, sources, starts, np.ascontiguousarray(cols[order]), res,
            min(jobs, len(sources)))
     out[order] = res
     return out
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _balls(indptr, indices, weights, sources, radius, cap, counts, cols, dists, n_parts):
+    """Row s: the vertices within ``radius`` of sources[s] in the order settled (so by
+    distance), at most ``cap`` of them in cols[s], dists[s]; counts[s] = how many there are."""
+    n = indptr.shape[0] - 1
+    m = sources.shape[0]
+    for p in prange(n_parts):
+        lo = (m * p) // n_parts
+        hi = (m * (p + 1)) // n_parts
+        dist, hk, hv, pos, order, want = _workspace(n)
+        for s in range(lo, hi):
+            cnt, _ = _sssp(indptr, indices, weights, sources[s], dist, hk, hv, pos, order,
+                           radius, want, 0)
+            counts[s] = cnt
+            for t in range(min(cnt, cap)):
+                v = order[t]
+                cols[s, t] = v
+                dists[s, t] = dist[v]
+
+
+#: bytes of one chunk's buffers in :func:`dijkstra_balls`
+BALL_CHUNK_BYTES = 64 * 1024**2
+
+
+def dijkstra_balls(graph: sp.csr_matrix, radius: float, *, sources: np.ndarray | None = None,
+                   jobs: int | None = None, report: Reporter | None = None,
+                   chunk_seconds: float = 0.25):
+    """Truncated Dijkstra: for each source, every vertex at distance <= ``radius`` (the source
+    included) and that distance, as CSR arrays ``(indptr, indices, distances)`` with row s
+    the ball of ``sources[s]`` (default: every vertex) in increasing distance.
+
+    The distances are bit for bit :func:`all_pairs_dijkstra`'s float64 ones (the same kernel,
+    stopped before the first vertex beyond the radius).
+
+    Examples
+    --------
+    >>> import scipy.sparse as sp
+    >>> path = sp.csr_matrix(([1.0, 1.0, 2.0, 2.0], ([0, 1, 1, 2], [1, 0, 2, 1])), (3, 3))
+    >>> indptr, cols, d = dijkstra_balls(path, 1.5)
+    >>> indptr.tolist(), cols.tolist(), d.tolist()
+    ([0, 2, 4, 5], [0, 1, 1, 0, 2], [0.0, 1.0, 0.0, 1.0, 0.0])
+    """
+    report = report or Reporter()
+    indptr, indices, weights, n = _csr32(graph)
+    jobs = default_jobs() if jobs is None else max(1, int(jobs))
+    sources = np.arange(n, dtype=np.int64) if sources is None else \
+        np.asarray(sources, dtype=np.int64)
+    m = sources.shape[0]
+    counts = np.zeros(m, dtype=np.int64)
+    parts_c, parts_d = [], []
+    cap = min(n, 64)
+    old_threads = numba.get_num_threads()
+    numba.set_num_threads(min(jobs, numba.config.NUMBA_NUM_THREADS))
+    try:
+        start, chunk = 0, max(jobs, 8)
+        report(0.0, "geodesic balls")
+        while start < m:
+            stop = min(m, start + max(1, min(chunk, BALL_CHUNK_BYTES // (12 * cap))))
+            t0 = time.perf_counter()
+            c = np.empty((stop - start, cap), dtype=np.int32)
+            d = np.empty((stop - start, cap), dtype=np.float64)
+            _balls(indptr, indices, weights, sources[start:stop], float(radius), cap,
+                   counts[start:stop], c, d, min(jobs, stop - start))
+            need = int(counts[start:stop].max())
+            if need > cap:  # a ball larger than the buffers: again with room for it
+                cap = min(n, 2 * need)
+                continue
+            keep = np.arange(cap)[None, :] < counts[start:stop, None]
+            parts_c.append(c[keep])
+            parts_d.append(d[keep])
+            dt = time.perf_counter() - t0
+            chunk = int(min(max(jobs, (stop - start) / max(dt, 1e-6) * chunk_seconds), 4096))
+            start = stop
+            report(start / m, "geodesic balls")
+    finally:
+        numba.set_num_threads(old_threads)
+    out_ptr = np.zeros(m + 1, dtype=np.int64)
+    np.cumsum(counts, out=out_ptr[1:])
+    cols = np.concatenate(parts_c) if parts_c else np.zeros(0, dtype=np.int32)
+    dists = np.concatenate(parts_d) if parts_d else np.zeros(0)
+    return out_ptr, cols, dists
