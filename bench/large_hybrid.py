@@ -104,7 +104,7 @@ def npz_values(path: Path, columns: list[str]) -> np.ndarray:
 
 
 def one_target(name: str, mesh_path: Path, goal_delta: float, goal_s: float, tmp: Path,
-               runs: int) -> dict:
+               runs: int, reference: bool = True) -> dict:
     import dep_core
 
     print(f"\n== {name}: {mesh_path.name}", flush=True)
@@ -127,13 +127,19 @@ def one_target(name: str, mesh_path: Path, goal_delta: float, goal_s: float, tmp
     mesh = dep_core.load_mesh(mesh_path)
     exact_scales = [s for s in dep_core.PAPER_SCALES if f"dep_{s:g}" in r["exact_columns"]]
     table = [s for s in TABLE_SCALES if s in exact_scales]
-    t0 = time.perf_counter()
-    ref = float64_reference(mesh, exact_scales)
-    print(f"  float64 sparse reference: {time.perf_counter() - t0:.1f} s ({load()})", flush=True)
     got = npz_values(out, [f"dep_{s:g}" for s in exact_scales])
-    acc = agreement(got, ref)
-    print(f"  exact columns vs float64 reference: {100 * acc['within_1e-6']:.3f} % within "
-          f"1e-6 relative (goal 99.9 %), max {acc['max_rel']:.2e}")
+    acc = None
+    if reference:
+        t0 = time.perf_counter()
+        ref = float64_reference(mesh, exact_scales)
+        print(f"  float64 sparse reference: {time.perf_counter() - t0:.1f} s ({load()})",
+              flush=True)
+        acc = agreement(got, ref)
+        print(f"  exact columns vs float64 reference: {100 * acc['within_1e-6']:.3f} % within "
+              f"1e-6 relative (goal 99.9 %), max {acc['max_rel']:.2e}")
+    else:  # the exact columns themselves stand for the reference in the table
+        ref = got
+        print("  (no float64 reference: the table compares with the exact columns)")
     cols = [f"dep_{s:g}" for s in table]
     proxy_out = tmp / f"{name}.proxy.npz"
     p = run_compute(mesh_path, proxy_out, ["--exact-up-to", "0"])
@@ -148,7 +154,8 @@ def one_target(name: str, mesh_path: Path, goal_delta: float, goal_s: float, tmp
             "proxy_run": p}
 
 
-def hybrid_targets(data: Path, scan: Path | None, runs: int) -> list[dict]:
+def hybrid_targets(data: Path, scan: Path | None, runs: int, only=None,
+                   reference: bool = True) -> list[dict]:
     from make_large import midpoint_subdivide, write_ply
 
     import dep_core
@@ -166,7 +173,9 @@ def hybrid_targets(data: Path, scan: Path | None, runs: int) -> list[dict]:
         if scan is not None:
             targets.append(("scan", scan, 0.02, 90.0))
         for name, path, goal_delta, goal_s in targets:
-            out.append(one_target(name, path, goal_delta, goal_s, tmp, runs))
+            if only and name not in only:
+                continue
+            out.append(one_target(name, path, goal_delta, goal_s, tmp, runs, reference))
     return out
 
 
@@ -207,11 +216,17 @@ def main(argv=None) -> int:
     ap.add_argument("--scan", type=Path, default=None, help="a real scan to add (not committed)")
     ap.add_argument("--runs", type=int, default=1)
     ap.add_argument("--sparse-vs-dense", action="store_true")
+    ap.add_argument("--only", default=None, help="comma-separated target names "
+                    "(faust_27554, faust_110210, scan)")
+    ap.add_argument("--no-reference", action="store_true",
+                    help="skip the float64 sparse reference (slow on 100K+ vertices)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     data = data_dir(args.data)
     summary = ({"sparse_vs_dense": sparse_vs_dense(data)} if args.sparse_vs_dense else
-               {"targets": hybrid_targets(data, args.scan, args.runs)})
+               {"targets": hybrid_targets(data, args.scan, args.runs,
+                                          args.only.split(",") if args.only else None,
+                                          not args.no_reference)})
     if args.json:
         Path(args.json).write_text(json.dumps(summary, indent=2, default=str))
     return 0

@@ -14,9 +14,53 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ._dijkstra import _pop, _push
-
 _FAST = {"reassoc", "contract", "nsz", "arcp"}
+
+# A 4-ary heap with lazy deletion, each entry's distance and vertex side by side in one
+# float64 array (entry i at [2i], [2i + 1]). The balls keep their own heap and search: a
+# truncated run must touch (and reset) only what it reaches, O(ball) per source; the shared
+# single-source kernel of _dijkstra resets all N entries per run, O(N²) over every vertex.
+
+@njit(cache=True, nogil=True, inline="always")
+def _push(h, size, d, v):
+    i = size
+    while i > 0:
+        p = (i - 1) >> 2
+        if h[2 * p] <= d:
+            break
+        h[2 * i] = h[2 * p]
+        h[2 * i + 1] = h[2 * p + 1]
+        i = p
+    h[2 * i] = d
+    h[2 * i + 1] = v
+    return size + 1
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _pop(h, size):
+    """Remove the root; return the new size (the root was read by the caller)."""
+    size -= 1
+    d = h[2 * size]
+    v = h[2 * size + 1]
+    i = 0
+    while True:
+        c = 4 * i + 1
+        if c >= size:
+            break
+        best = c
+        best_d = h[2 * c]
+        for k in range(c + 1, min(c + 4, size)):
+            if h[2 * k] < best_d:
+                best_d = h[2 * k]
+                best = k
+        if best_d >= d:
+            break
+        h[2 * i] = best_d
+        h[2 * i + 1] = h[2 * best + 1]
+        i = best
+    h[2 * i] = d
+    h[2 * i + 1] = v
+    return size
 
 
 @njit(cache=True, nogil=True)
