@@ -129,21 +129,22 @@ def test_sample_counts_match_the_balls(sphere3, g3):
 
 # --- the path choice ---------------------------------------------------------------------------
 
-def test_plan_dense_for_dep16_and_sparse_for_small_scales(sphere3, monkeypatch):
-    assert paths.plan_path(sphere3, dep_core.DescriptorSpec()).path == "dense"
+def test_plan_dense_for_dep16_and_sparse_for_small_scales(monkeypatch):
+    mesh = mesh_from_arrays(*human(6))  # elongated: its diameter needs few runs
+    assert paths.plan_path(mesh, dep_core.DescriptorSpec()).path == "dense"
     small = dep_core.DescriptorSpec(scales=(0.01, 0.02))
-    assert paths.plan_path(sphere3, small).path == "dense"  # under SPARSE_MIN_VERTICES
+    assert paths.plan_path(mesh, small).path == "dense"  # under SPARSE_MIN_VERTICES
     monkeypatch.setattr(paths, "SPARSE_MIN_VERTICES", 0)
     monkeypatch.setattr(paths, "SPARSE_SPEEDUP", 1e6)  # so tiny a mesh is never faster
-    plan = paths.plan_path(sphere3, small)
+    plan = paths.plan_path(mesh, small)
     assert plan.path == "sparse" and plan.delta_star == 0.02 and plan.exact == (True, True)
-    res = dep_core.compute_descriptor(sphere3, small, proxy="auto")
+    res = dep_core.compute_descriptor(mesh, small, proxy="auto")
     assert res.path == "sparse" and res.exact_columns.all() and res.proxy_size is None
-    np.testing.assert_allclose(res.values, dep_core.compute_descriptor(sphere3, small).values,
+    np.testing.assert_allclose(res.values, dep_core.compute_descriptor(mesh, small).values,
                                rtol=1e-6)
     # the cost model: when the sparse path is estimated slower, the dense path stays
     monkeypatch.setattr(paths, "SECONDS_PER_PAIR_STEP", 1e3)
-    assert paths.plan_path(sphere3, small).path == "dense"
+    assert paths.plan_path(mesh, small).path == "dense"
 
 
 def test_hybrid_over_the_budget(monkeypatch, tmp_path):
@@ -190,6 +191,14 @@ def test_exact_up_to_forces_the_split(sphere3, monkeypatch):
     monkeypatch.setenv("DEP_MEMORY_BUDGET", "1M")
     with pytest.raises(dep_core.MemoryBudgetError, match="exact-up-to"):
         paths.plan_path(sphere3, spec, exact_up_to=0.5)
+
+
+def test_a_round_surface_over_the_budget_falls_back_to_the_proxy(sphere3, monkeypatch):
+    """Its eccentricities are all alike: the diameter bounds give up and every scale is
+    proxied, as before the sparse path."""
+    monkeypatch.setenv("DEP_MEMORY_BUDGET", "2M")
+    plan = paths.plan_path(sphere3, dep_core.DescriptorSpec())
+    assert plan.path == "proxy" and not any(plan.exact)
 
 
 def test_ablations_over_the_budget_keep_the_proxy(sphere3, monkeypatch):
