@@ -37,12 +37,13 @@ SPARSE_MAX_DELTA = 0.2
 #: the exact part grows with it while the proxy is within 0.4 % at the larger scales). With
 #: the memory budget it makes δ* = 0.05 on a 27.5K-vertex human, 0.03 on a 110K one.
 MAX_PAIRS_PER_VERTEX = 4500
-#: the sparse path's cost model, calibrated on the benchmark machine (bench/bench_large.py;
-#: deterministic, so that the path and δ* never depend on the machine's load): Lanczos
-#: products per scale, seconds per stored pair and product (both cores), seconds per settled
-#: vertex of a Dijkstra run (one core), single-source runs of the diameter
+#: the sparse path's cost model, calibrated on the benchmark machine (bench/bench_large.py
+#: --hybrid: half the CPU seconds of the 27.5K and 110K runs; deterministic, so that the path
+#: never depends on the machine's load): Lanczos products per scale, seconds per stored pair
+#: and product (both cores), seconds per settled vertex of a Dijkstra run (one core),
+#: single-source runs of the diameter
 SPARSE_STEPS = 60
-SECONDS_PER_PAIR_STEP = 3e-9
+SECONDS_PER_PAIR_STEP = 1.2e-9
 SECONDS_PER_SETTLED = 1.5e-7
 DIAMETER_SWEEPS = 60
 #: the automatic plan gives up the sparse part (the proxy path as before) when the exact
