@@ -52,16 +52,18 @@ def run_compute(mesh: Path, out: Path, cache: Path, extra: list[str]) -> dict:
     env.pop("DEP_MEMORY_BUDGET", None)  # the default 4 GiB budget, as a user has it
     shutil.rmtree(cache, ignore_errors=True)
     tfile = out.with_suffix(".time")
-    cmd = ["/usr/bin/time", "-f", "%M", "-o", str(tfile)] + dep_command() + \
+    cmd = ["/usr/bin/time", "-f", "%M %U %S", "-o", str(tfile)] + dep_command() + \
         ["compute", str(mesh), "-o", str(out)] + extra
     t0 = time.perf_counter()
     r = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=ROOT)
     wall = time.perf_counter() - t0
     if r.returncode != 0:
         raise SystemExit(f"dep compute failed ({r.returncode}):\n{r.stderr}")
-    peak = int(tfile.read_text().strip().splitlines()[-1]) * 1024
+    peak, user, system = tfile.read_text().split()[-3:]
     meta = json.loads(out.with_suffix(".json").read_text())
-    return {"wall_s": wall, "peak_bytes": peak, "stderr": r.stderr.strip(),
+    return {"wall_s": wall, "peak_bytes": int(peak) * 1024, "stderr": r.stderr.strip(),
+            "cpu_s": float(user) + float(system), "load": os.getloadavg(),
+            "path": meta.get("path"),
             "proxy_size": meta.get("proxy_size"), "timings": meta.get("timings")}
 
 
@@ -139,7 +141,8 @@ def main(argv=None) -> int:
         for i in range(args.runs):
             r = run_compute(mesh, tmp / f"out.{args.out}", tmp / "cache", [])
             runs.append(r)
-            print(f"run {i + 1}: {r['wall_s']:.1f} s, peak {r['peak_bytes'] / 1e9:.2f} GB, "
+            print(f"run {i + 1}: {r['wall_s']:.1f} s (CPU {r['cpu_s']:.1f} s, load average "
+                  f"{r['load'][0]:.1f}), peak {r['peak_bytes'] / 1e9:.2f} GB, path {r['path']}, "
                   f"proxy {r['proxy_size']} vertices; stages "
                   + ", ".join(f"{k} {v:.1f} s" for k, v in (r["timings"] or {}).items()
                               if isinstance(v, (int, float))))
