@@ -258,6 +258,8 @@ def _announce(mesh, spec, n: int | None = None, plan=None) -> None:
     from .core.geodesics import estimate_bytes, format_size
 
     if plan is not None and plan.path in ("sparse", "hybrid"):
+        if not plan.seconds:  # a plan from the cache: no estimates
+            return
         secs, mem = sum(plan.seconds.values()), max(plan.bytes.values())
         if secs >= 2.0:
             _note(f"{mesh.name}: {mesh.n_vertices} vertices: about {secs:.0f} s and "
@@ -273,19 +275,18 @@ def _announce(mesh, spec, n: int | None = None, plan=None) -> None:
 
 
 def _compute(mesh, spec, args, label: str):
-    from .core.descriptors import compute_descriptor
-    from .core.paths import plan_path
+    from .core.descriptors import cached_plan, compute_descriptor
     from .core.proxy import build_proxy
     from .io.cache import default_cache
 
     # docs/SPEC.md §5: dense if the N x N work fits the budget (or sparse if measured faster),
     # else the hybrid (DEP) or the proxy; --exact / --proxy K / --exact-up-to force a path
     up_to = getattr(args, "exact_up_to", None)
-    plan = plan_path(mesh, spec, exact=args.exact, proxy=args.proxy, exact_up_to=up_to,
-                     jobs=args.jobs)
+    cache = None if args.no_cache else default_cache()
+    plan = cached_plan(mesh, spec, cache, exact=args.exact, proxy=args.proxy,
+                       exact_up_to=up_to, jobs=args.jobs)
     for w in mesh.warnings:
         _note(f"{mesh.name}: warning: {w}")
-    cache = None if args.no_cache else default_cache()
     bar = _Progress(label)
     try:
         px = None

@@ -161,6 +161,10 @@ def test_hybrid_over_the_budget(monkeypatch, tmp_path):
     res = dep_core.compute_descriptor(mesh, spec, proxy="auto", cache=cache)
     assert res.path == "hybrid" and (res.exact_columns == exact).all()
     assert res.delta_star == plan.delta_star and res.proxy_size is not None
+    def no_plan(*a, **k):
+        raise AssertionError("the plan was made again")
+
+    monkeypatch.setattr(paths, "plan_path", no_plan)  # the plan comes from the cache too
     again = dep_core.compute_descriptor(mesh, spec, proxy="auto", cache=cache)
     assert again.from_cache and again.path == "hybrid" and (again.exact_columns == exact).all()
     np.testing.assert_array_equal(again.values, res.values)

@@ -203,11 +203,9 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
     """
     rep = Reporter(progress, cancel)
     if plan is None and distances is None and (proxy == "auto" or exact_up_to is not None):
-        from .paths import plan_path
-
-        plan = plan_path(mesh, spec, proxy=None if isinstance(proxy, str) else proxy,
-                         exact_up_to=exact_up_to, jobs=jobs, progress=rep.sub(0.0, 0.02),
-                         cancel=cancel)
+        plan = cached_plan(mesh, spec, cache, proxy=None if isinstance(proxy, str) else proxy,
+                           exact_up_to=exact_up_to, jobs=jobs, progress=rep.sub(0.0, 0.02),
+                           cancel=cancel)
     if plan is not None:
         if plan.path in ("sparse", "hybrid"):
             return _sparse_result(mesh, spec, plan, jobs, cache, rep, cancel, on_column)
@@ -422,6 +420,42 @@ def _proxy_descriptor(mesh, spec, k, built, jobs, cache, rep, cancel, on_column)
         _store_scales(spec, cache, key, sub.scales)
     return DescriptorResult(values, columns, spec, timings, proxy_size=px.size,
                             scales=sub.scales)
+
+
+_PATHS = ("dense", "sparse", "hybrid", "proxy")
+
+
+def cached_plan(mesh: Mesh, spec: DescriptorSpec, cache=None, *, exact: bool = False,
+                proxy=None, exact_up_to: float | None = None, jobs: int | None = None,
+                progress=None, cancel=None) -> PathPlan:
+    """:func:`dep_core.core.paths.plan_path`, its decision kept in ``cache`` (the diameter and
+    the ball sample of a large mesh cost seconds; a cache hit should not): keyed by the mesh,
+    the parameters, the options, the memory budget and the version. A plan from the cache has
+    no time or memory estimates (``seconds``, ``bytes`` empty)."""
+    from .._version import __version__
+    from .geodesics import memory_budget
+    from .paths import PathPlan, plan_path
+
+    key = {"mesh": mesh.content_hash(), "spec": spec.to_dict(), "budget": memory_budget(),
+           "options": [bool(exact), proxy if isinstance(proxy, int) else None, exact_up_to],
+           "version": __version__}
+    hit = cache.get_array("plan", key) if cache is not None else None
+    if hit is not None and hit.shape == (4,) and 0 <= int(hit[0]) < len(_PATHS):
+        path = _PATHS[int(hit[0])]
+        star = None if hit[1] < 0 else float(hit[1])
+        exact_cols = {"dense": (True,) * len(spec.scales), "proxy": (False,) * len(spec.scales)}
+        cols = exact_cols.get(path) or tuple(s <= star for s in spec.scales)
+        return PathPlan(path, proxy_size=None if hit[3] < 0 else int(hit[3]), delta_star=star,
+                        diameter=None if hit[2] < 0 else float(hit[2]), exact=cols)
+    plan = plan_path(mesh, spec, exact=exact, proxy=proxy, exact_up_to=exact_up_to, jobs=jobs,
+                     progress=progress, cancel=cancel)
+    if cache is not None:
+        code = [_PATHS.index(plan.path),
+                -1.0 if plan.delta_star is None else plan.delta_star,
+                -1.0 if plan.diameter is None else plan.diameter,
+                -1.0 if plan.proxy_size is None else plan.proxy_size]
+        cache.put_array("plan", key, np.array(code, dtype=np.float64))
+    return plan
 
 
 def _sparse_result(mesh, spec, plan, jobs, cache, rep, cancel, on_column) -> DescriptorResult:
