@@ -429,7 +429,8 @@ def cached_plan(mesh: Mesh, spec: DescriptorSpec, cache=None, *, exact: bool = F
                 proxy=None, exact_up_to: float | None = None, jobs: int | None = None,
                 progress=None, cancel=None) -> PathPlan:
     """:func:`dep_core.core.paths.plan_path`, its decision kept in ``cache`` (the diameter and
-    the ball sample of a large mesh cost seconds; a cache hit should not): keyed by the mesh,
+    the ball sample of a large mesh cost seconds; a cache hit should not; plans that needed no
+    diameter are not stored): keyed by the mesh,
     the parameters, the options, the memory budget and the version. A plan from the cache has
     no time or memory estimates (``seconds``, ``bytes`` empty)."""
     from .._version import __version__
@@ -449,7 +450,7 @@ def cached_plan(mesh: Mesh, spec: DescriptorSpec, cache=None, *, exact: bool = F
                         diameter=None if hit[2] < 0 else float(hit[2]), exact=cols)
     plan = plan_path(mesh, spec, exact=exact, proxy=proxy, exact_up_to=exact_up_to, jobs=jobs,
                      progress=progress, cancel=cancel)
-    if cache is not None:
+    if cache is not None and plan.diameter is not None:  # only plans that cost something
         code = [_PATHS.index(plan.path),
                 -1.0 if plan.delta_star is None else plan.delta_star,
                 -1.0 if plan.diameter is None else plan.diameter,
