@@ -1,6 +1,11 @@
-"""Benchmark of the large-mesh path (issue 6): `dep compute` DEP16 on 163,842 vertices.
+"""Benchmark of the large-mesh paths: `dep compute` DEP16 on 163,842 vertices (issue 6) and
+the hybrid's targets on subdivided FAUST meshes and a real scan (issue 18, ``--hybrid``).
 
     python bench/bench_large.py [--level 7] [--runs 3] [--out csv|npz] [--viewer] [--json OUT]
+    python bench/bench_large.py --hybrid [--data DIR] [--scan SCAN.ply] [--runs 1] [--json OUT]
+
+``--hybrid`` runs ``bench/large_hybrid.py`` (see there: times, peak memory, accuracy against a
+float64 sparse reference, the correlation / median-error table against the proxy of before).
 
 The mesh is generated (``bench/make_large.py``: a bumpy icosphere of subdivision level 7, a
 stand-in for a scan) into a temporary folder, never committed. Its exact path needs about
@@ -47,16 +52,18 @@ def run_compute(mesh: Path, out: Path, cache: Path, extra: list[str]) -> dict:
     env.pop("DEP_MEMORY_BUDGET", None)  # the default 4 GiB budget, as a user has it
     shutil.rmtree(cache, ignore_errors=True)
     tfile = out.with_suffix(".time")
-    cmd = ["/usr/bin/time", "-f", "%M", "-o", str(tfile)] + dep_command() + \
+    cmd = ["/usr/bin/time", "-f", "%M %U %S", "-o", str(tfile)] + dep_command() + \
         ["compute", str(mesh), "-o", str(out)] + extra
     t0 = time.perf_counter()
     r = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=ROOT)
     wall = time.perf_counter() - t0
     if r.returncode != 0:
         raise SystemExit(f"dep compute failed ({r.returncode}):\n{r.stderr}")
-    peak = int(tfile.read_text().strip().splitlines()[-1]) * 1024
+    peak, user, system = tfile.read_text().split()[-3:]
     meta = json.loads(out.with_suffix(".json").read_text())
-    return {"wall_s": wall, "peak_bytes": peak, "stderr": r.stderr.strip(),
+    return {"wall_s": wall, "peak_bytes": int(peak) * 1024, "stderr": r.stderr.strip(),
+            "cpu_s": float(user) + float(system), "load": os.getloadavg(),
+            "path": meta.get("path"),
             "proxy_size": meta.get("proxy_size"), "timings": meta.get("timings")}
 
 
@@ -103,7 +110,19 @@ def main(argv=None) -> int:
     ap.add_argument("--viewer", action="store_true", help="also run bench_viewer.py on it")
     ap.add_argument("--clicks", type=int, default=20)
     ap.add_argument("--json", default=None, help="write the summary here")
+    ap.add_argument("--hybrid", action="store_true",
+                    help="the hybrid path's targets instead (bench/large_hybrid.py)")
+    ap.add_argument("--scan", default=None, help="with --hybrid: a real scan to add")
+    ap.add_argument("--data", default=None, metavar="DIR",
+                    help="with --hybrid: the research data folder (docs/DATASETS.md)")
     args = ap.parse_args(argv)
+    if args.hybrid:
+        import large_hybrid
+
+        return large_hybrid.main((["--data", args.data] if args.data else [])
+                                 + (["--scan", args.scan] if args.scan else [])
+                                 + ["--runs", str(args.runs)]
+                                 + (["--json", args.json] if args.json else []))
 
     from make_large import bumpy_icosphere, write_ply
 
@@ -122,7 +141,8 @@ def main(argv=None) -> int:
         for i in range(args.runs):
             r = run_compute(mesh, tmp / f"out.{args.out}", tmp / "cache", [])
             runs.append(r)
-            print(f"run {i + 1}: {r['wall_s']:.1f} s, peak {r['peak_bytes'] / 1e9:.2f} GB, "
+            print(f"run {i + 1}: {r['wall_s']:.1f} s (CPU {r['cpu_s']:.1f} s, load average "
+                  f"{r['load'][0]:.1f}), peak {r['peak_bytes'] / 1e9:.2f} GB, path {r['path']}, "
                   f"proxy {r['proxy_size']} vertices; stages "
                   + ", ".join(f"{k} {v:.1f} s" for k, v in (r["timings"] or {}).items()
                               if isinstance(v, (int, float))))

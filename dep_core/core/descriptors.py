@@ -16,9 +16,11 @@ import numpy as np
 from . import dep as _dep
 from .errors import ParameterError
 from .mesh import Mesh
+from .paths import PROXY_BYTES_PER_VERTEX, PROXY_SECONDS_PER_VERTEX, estimate_seconds
 from .progress import CancelCheck, ProgressCallback, Reporter
 
 if TYPE_CHECKING:
+    from .paths import PathPlan
     from .proxy import Proxy
 
 #: DEP and its ablations (need geodesics) and the spectral baselines.
@@ -103,6 +105,11 @@ class DescriptorResult:
     the time ``t_j`` for HKS and the energy ``e_j`` (in log λ) for WKS (docs/SPEC.md §2, on
     the mesh scaled to unit area); ``None`` when it is not known (a spectral descriptor served
     by a cache entry written before the scales were stored).
+
+    ``path`` is how the values were computed (docs/SPEC.md §5: ``'dense'``, ``'sparse'``,
+    ``'hybrid'`` or ``'proxy'``); ``exact_columns`` ``(D,)`` bool says which columns are at
+    full resolution (the others interpolated from a proxy of ``proxy_size`` vertices);
+    ``delta_star`` the largest scale computed exactly on the sparse path (None: not used).
     """
 
     values: np.ndarray
@@ -112,6 +119,17 @@ class DescriptorResult:
     from_cache: bool = False
     proxy_size: int | None = None
     scales: np.ndarray | None = None
+    path: str = "dense"
+    exact_columns: np.ndarray | None = None
+    delta_star: float | None = None
+
+    def __post_init__(self):
+        if self.exact_columns is None:
+            exact = self.proxy_size is None
+            self.exact_columns = np.full(len(self.columns), exact, dtype=bool)
+            if not exact and self.path == "dense":
+                self.path = "proxy"
+        self.exact_columns = np.asarray(self.exact_columns, dtype=bool)
 
 
 ColumnCallback = Callable[[int, np.ndarray], None]
@@ -126,7 +144,9 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
                        progress: ProgressCallback | None = None,
                        cancel: CancelCheck | None = None,
                        on_column: ColumnCallback | None = None,
-                       proxy: int | str | Proxy | None = None) -> DescriptorResult:
+                       proxy: int | str | Proxy | None = None,
+                       exact_up_to: float | None = None,
+                       plan: PathPlan | None = None) -> DescriptorResult:
     """Compute a descriptor for every vertex of ``mesh``.
 
     Parameters
@@ -159,6 +179,15 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
         N x N work fits the memory budget, a proxy otherwise (docs/SPEC.md §5,
         :func:`dep_core.core.proxy.choose_proxy`). A :class:`dep_core.core.proxy.Proxy` built from this
         mesh is used as it is. ``result.proxy_size`` is the proxy's vertex count (None: exact).
+        With ``'auto'`` DEP over the budget takes the hybrid path (the scales whose geodesic
+        balls fit the budget exact, the others on the proxy) and, under it, the sparse path
+        when that is measured to be faster (docs/SPEC.md §5; :func:`dep_core.core.paths.plan_path`).
+    exact_up_to : float, optional
+        δ*: the scales δ <= δ* exact on the sparse path, the others on a proxy (of ``proxy``
+        vertices if an int, else the default size); 0 puts every scale on the proxy.
+    plan : PathPlan, optional
+        A plan from :func:`dep_core.core.paths.plan_path` for this mesh and spec (then
+        ``proxy`` only supplies a prebuilt Proxy for a proxy plan).
 
     Returns
     -------
@@ -173,6 +202,17 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
     ((2562, 16), 'dep_0.01')
     """
     rep = Reporter(progress, cancel)
+    if plan is None and distances is None and (proxy == "auto" or exact_up_to is not None):
+        plan = cached_plan(mesh, spec, cache, proxy=None if isinstance(proxy, str) else proxy,
+                           exact_up_to=exact_up_to, jobs=jobs, progress=rep.sub(0.0, 0.02),
+                           cancel=cancel)
+    if plan is not None:
+        if plan.path in ("sparse", "hybrid"):
+            return _sparse_result(mesh, spec, plan, jobs, cache, rep, cancel, on_column)
+        from .proxy import Proxy
+
+        if not (plan.path == "proxy" and isinstance(proxy, Proxy)):
+            proxy = plan.proxy_size if plan.path == "proxy" else None
     k, built = _resolve_proxy(mesh, spec, proxy)
     if k is not None:
         if distances is not None:
@@ -267,26 +307,6 @@ def warm_up(float64: bool = False, spectral: bool = True) -> float:
     return time.perf_counter() - t0
 
 
-def estimate_seconds(n_vertices: int, spec: DescriptorSpec = DescriptorSpec()) -> float:
-    """A rough wall-time estimate on a 2-core machine (for the "about N s" notice).
-
-    Calibrated on this project's benchmark machine: all-pairs Dijkstra ~0.7e-7 s per pair,
-    DEP ~0.2e-7 s per pair per 16 scales; HKS/WKS ~0.3 ms per vertex.
-    """
-    n = float(n_vertices)
-    if spec.kind in SPECTRAL_KINDS:
-        return 3e-4 * n
-    geo = {"dijkstra": 0.7e-7, "heat": 4e-7, "exact": 2e-5}[spec.geodesic] * n * n
-    return geo + 0.2e-7 * n * n * max(1.0, len(spec.scales) / 16.0)
-
-
-#: Rough costs of the proxy path beyond the descriptor on K vertices, per original vertex, on
-#: the benchmark machine (bench/bench_large.py, 163,842 vertices: decimation 2.8 s,
-#: interpolation 0.05 s, peak 0.58 GB of which 0.38 GB the proxy's N x N work).
-PROXY_SECONDS_PER_VERTEX = 1.8e-5
-PROXY_BYTES_PER_VERTEX = 1024
-
-
 def estimate_path(n_vertices: int, spec=None, *, exact: bool = False,
                   proxy: int | None = None, budget: int | None = None) -> dict:
     """Which path ``dep compute`` takes on a mesh of N vertices, and its rough time and memory.
@@ -327,7 +347,9 @@ def estimate_path(n_vertices: int, spec=None, *, exact: bool = False,
 #: ones (other kinds, and DEP in float64, keep their keys and entries). Absent (= 1): before
 #: issue 10 item 7. 2: the float32 balls are exactly the float64 ones (pairs at a threshold
 #: settled by their float64 distances), and the dense products sum in float64 across blocks.
-DEP_FLOAT32_NUMERICS = 2
+#: 3: ρ certified by a Collatz–Wielandt bracket (issue 18 item 5): a scale whose two largest
+#: eigenvalues nearly tie gets the largest (values elsewhere unchanged, bit for bit).
+DEP_FLOAT32_NUMERICS = 3
 
 
 def cache_key(mesh: Mesh, spec: DescriptorSpec, mode: str = "exact") -> dict:
@@ -398,6 +420,84 @@ def _proxy_descriptor(mesh, spec, k, built, jobs, cache, rep, cancel, on_column)
         _store_scales(spec, cache, key, sub.scales)
     return DescriptorResult(values, columns, spec, timings, proxy_size=px.size,
                             scales=sub.scales)
+
+
+_PATHS = ("dense", "sparse", "hybrid", "proxy")
+
+
+def cached_plan(mesh: Mesh, spec: DescriptorSpec, cache=None, *, exact: bool = False,
+                proxy=None, exact_up_to: float | None = None, jobs: int | None = None,
+                progress=None, cancel=None) -> PathPlan:
+    """:func:`dep_core.core.paths.plan_path`, its decision kept in ``cache`` (the diameter and
+    the ball sample of a large mesh cost seconds; a cache hit should not; plans that needed no
+    diameter are not stored): keyed by the mesh,
+    the parameters, the options, the memory budget and the version. A plan from the cache has
+    no time or memory estimates (``seconds``, ``bytes`` empty)."""
+    from .._version import __version__
+    from .geodesics import memory_budget
+    from .paths import PathPlan, plan_path
+
+    key = {"mesh": mesh.content_hash(), "spec": spec.to_dict(), "budget": memory_budget(),
+           "options": [bool(exact), proxy if isinstance(proxy, int) else None, exact_up_to],
+           "version": __version__}
+    hit = cache.get_array("plan", key) if cache is not None else None
+    if hit is not None and hit.shape == (4,) and 0 <= int(hit[0]) < len(_PATHS):
+        path = _PATHS[int(hit[0])]
+        star = None if hit[1] < 0 else float(hit[1])
+        exact_cols = {"dense": (True,) * len(spec.scales), "proxy": (False,) * len(spec.scales)}
+        cols = exact_cols.get(path) or tuple(s <= star for s in spec.scales)
+        return PathPlan(path, proxy_size=None if hit[3] < 0 else int(hit[3]), delta_star=star,
+                        diameter=None if hit[2] < 0 else float(hit[2]), exact=cols)
+    plan = plan_path(mesh, spec, exact=exact, proxy=proxy, exact_up_to=exact_up_to, jobs=jobs,
+                     progress=progress, cancel=cancel)
+    if cache is not None and plan.diameter is not None:  # only plans that cost something
+        code = [_PATHS.index(plan.path),
+                -1.0 if plan.delta_star is None else plan.delta_star,
+                -1.0 if plan.diameter is None else plan.diameter,
+                -1.0 if plan.proxy_size is None else plan.proxy_size]
+        cache.put_array("plan", key, np.array(code, dtype=np.float64))
+    return plan
+
+
+def _sparse_result(mesh, spec, plan, jobs, cache, rep, cancel, on_column) -> DescriptorResult:
+    """The sparse or hybrid path of ``plan`` (:func:`dep_core.core.paths.sparse_descriptor`),
+    cached under its own mode (its values are not the dense path's bit for bit)."""
+    from .paths import sparse_descriptor
+
+    columns = spec.column_names()
+    mode = f"{plan.path}-{plan.delta_star!r}" + (
+        f"-proxy-{plan.proxy_size}" if plan.path == "hybrid" else "")
+    key = cache_key(mesh, spec, mode=mode) if cache is not None else None
+    exact = np.asarray(plan.exact, dtype=bool)
+    proxy_size = None
+    if cache is not None:
+        hit = cache.get(key)
+        size = cache.get_array("proxy_size", key)
+        if hit is not None and hit.shape == (mesh.n_vertices, len(columns)):
+            rep(1.0, "cached")
+            if on_column is not None:
+                for q in range(hit.shape[1]):
+                    on_column(q, hit[:, q])
+            if size is not None and size.shape == (1,):
+                proxy_size = int(size[0]) if size[0] > 0 else None
+            flags = cache.get_array("exact_columns", key)
+            if flags is not None and flags.shape == exact.shape:
+                exact = flags.astype(bool)
+            return DescriptorResult(hit, columns, spec, {}, from_cache=True,
+                                    proxy_size=proxy_size, scales=_known_scales(spec),
+                                    path=plan.path, exact_columns=exact,
+                                    delta_star=plan.delta_star)
+    values, timings, proxy_size, exact = sparse_descriptor(
+        mesh, spec, plan, compute_descriptor, jobs=jobs, rep=rep, on_column=on_column,
+        cancel=cancel)
+    rep(1.0, "done")
+    if cache is not None:
+        cache.put(key, values)
+        cache.put_array("proxy_size", key, np.array([proxy_size or 0], dtype=np.int64))
+        cache.put_array("exact_columns", key, exact.astype(np.int64))
+    return DescriptorResult(values, columns, spec, timings, proxy_size=proxy_size,
+                            scales=_known_scales(spec), path=plan.path, exact_columns=exact,
+                            delta_star=plan.delta_star)
 
 
 def _cached_geodesics(mesh, spec, cache, jobs, rep, timings):
