@@ -130,12 +130,15 @@ def _home_locations() -> dict:
 
 
 def _snapshot(path) -> tuple:
-    """(exists, and for each file below it: name, size, mtime) of a file or folder."""
+    """For each file in it (or the file itself): name, size, mtime. Only the
+    folder's own files count: Qt keeps its OpenGL shader cache in a subfolder of the same
+    cache folder (``dep-viewer/DEP Viewer/qtshadercache-*``, named by the application), which
+    is Qt's, not a descriptor the test forgot to put in its own cache."""
     path = Path(path)
     if not path.exists():
-        return (False,)
-    files = [path] if path.is_file() else sorted(p for p in path.rglob("*") if p.is_file())
-    return (True, tuple((str(p), p.stat().st_size, p.stat().st_mtime_ns) for p in files))
+        return ()
+    files = [path] if path.is_file() else sorted(p for p in path.glob("*") if p.is_file())
+    return tuple((str(p), p.stat().st_size, p.stat().st_mtime_ns) for p in files)
 
 
 HOME_LOCATIONS = _home_locations()

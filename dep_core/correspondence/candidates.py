@@ -137,13 +137,14 @@ def choose(cands: list[Candidate]) -> Candidate:
     return max(ok, key=lambda c: c.consistency)
 
 
-def decide(cands: list[Candidate], ba, bb, o, k_sel: int, distances_a=None, distances_b=None,
+def decide(cands: list[Candidate], ba, bb, refine, distances_a=None, distances_b=None,
            lm: np.ndarray | None = None, report=None) -> Candidate:
     """The orientation decision of :func:`dep_core.correspondence.fmaps.fmap_match`: measure
     every size's map (``cands``, refined to ``k_sel``), add its repaired versions (``cands``
-    grows), choose; returns the winner. ``o``: the options (ZoomOut step); ``lm``: landmarks;
-    ``report``: a :class:`dep_core.core.progress.Reporter`."""
-    from .fmaps import fmap_from_p2p, zoomout_refine
+    grows), choose; returns the winner. ``refine(point_map, k)``: the functional map of a
+    repaired point map at size ``k``, refined (ZoomOut) to ``k_sel`` -> ``(C, target,
+    distance)`` — passed in by fmaps, which this module must not import (no cycle);
+    ``lm``: landmarks; ``report``: a :class:`dep_core.core.progress.Reporter`."""
     from .orientation import orientation_consistency
 
     report = report or (lambda *_: None)
@@ -165,9 +166,7 @@ def decide(cands: list[Candidate], ba, bb, o, k_sel: int, distances_a=None, dist
             moved = repair(anch, mesh_b, cur.target, distances_b, lm)
             if np.mean(moved != cur.target) < MIN_MOVED:   # nothing to repair
                 break
-            C, tgt, dist = zoomout_refine(fmap_from_p2p(moved, ba, bb, c.k, c.k), ba, bb, k_sel,
-                                          o.zoomout_step, subsample=REPAIR_SUBSAMPLE,
-                                          landmarks=lm)
+            C, tgt, dist = refine(moved, c.k)
             cur = measure(Candidate(f"k={c.k} repaired x{r + 1}", c.k, C, tgt, dist))
             cands.append(cur)
     report(1.0, "orientation: decided")

@@ -748,9 +748,14 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
             cands[-1].consistency = quality
     if decide:
         t0 = time.perf_counter()
+        from .candidates import REPAIR_SUBSAMPLE
         from .candidates import decide as decide_orientation
 
-        best = decide_orientation(cands, ba, bb, o, k_sel, distances_a, distances_b, lm,
+        def refine(point_map, k):
+            return zoomout_refine(fmap_from_p2p(point_map, ba, bb, k, k), ba, bb, k_sel,
+                                  o.zoomout_step, subsample=REPAIR_SUBSAMPLE, landmarks=lm)
+
+        best = decide_orientation(cands, ba, bb, refine, distances_a, distances_b, lm,
                                   rep.sub(end, 0.8))
         t["decide"] = time.perf_counter() - t0
         tried = [(c.k, c.consistency) for c in cands]
