@@ -321,7 +321,7 @@ def run(window, plan: Plan, app) -> None:
         m.set_pick(*plan.pick)
         window.refresh()
         window.turn_to_pick()   # the pick and its best match visible (docs/SPEC.md §7)
-    if plan.map and m.correspondence is None:  # the dense map A -> B (app.model.maps)
+    if plan.map and m.correspondence is None:  # the dense map A -> B (app.model.map_state)
         n_err = len(c.errors)
         c.compute_correspondence()
         c.wait_idle()

@@ -707,7 +707,7 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
     # ================================================================= closing
     def closeEvent(self, event) -> None:  # noqa: N802 - Qt API
         # cancel and go: the descriptor jobs stop at their next check, nobody waits for them
-        # here (the process's exit does, app.main); the correspondence must not outlive its
+        # here (the process's exit does, app.launcher); the correspondence must not outlive its
         # window: it stops at its next step (well under a second) and is waited for
         self.queue.shutdown()
         self.map_queue.shutdown()

@@ -130,7 +130,7 @@ class FiguresMixin:
             self.error("Polyscope", "Both descriptors must be computed first.")
             return
         try:
-            from .polyscope_view import inspector_frames, launch_inspector
+            from .polyscope_payload import inspector_frames, launch_inspector
 
             dis, side = None, "A"
             if s.pick is not None:

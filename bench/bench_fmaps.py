@@ -11,7 +11,7 @@ Usage (from the repository root, venv active)::
                                                    # and pyFM, held-out FAUST pairs (issue 19)
 
 The paper's Figs. 9 and 11 over every test pair are ``dep evaluate --maps``
-(dep_core/evaluation/maps.py).
+(dep_core/evaluation/map_eval.py).
 
 Data are read from ``--data DIR``, else ``$DEP_DATA_DIR``, else ``../shared/data`` beside the
 repository (bench/datadir.py); nothing of it is written out

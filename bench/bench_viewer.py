@@ -214,7 +214,7 @@ class Child:
         import dep_core
         from app.window import MainWindow  # the import is part of the start-up
 
-        dep_core.warm_up()  # as app.main does before it builds the window
+        dep_core.warm_up()  # as app.launcher does before it builds the window
         t1 = time.perf_counter()
         self.win = MainWindow(use_settings=False, interactive=False, cache="default")
         self.win.show()

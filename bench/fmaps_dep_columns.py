@@ -3,7 +3,7 @@ smallest scale?
 
 The paper's 6 columns of DEP100 are scales 1, 20, 40, 60, 80, 100 (δ = 0.01, 0.2, ..., 1). On a
 5000-vertex mesh the δ = 0.01 ball holds a handful of vertices. This runs the Fig. 9 set-up of
-``dep evaluate --maps`` (dep_core/evaluation/maps.py) on 6 FAUST_5k inter pairs and 6 TOSCA pairs
+``dep evaluate --maps`` (dep_core/evaluation/map_eval.py) on 6 FAUST_5k inter pairs and 6 TOSCA pairs
 (every 47th) with DEP's columns as in the paper, with δ = 0.1 in place of δ = 0.01, and with a
 mid-range set, beside HKS; it prints the mean error (symmetric ground truth accepted).
 
@@ -25,7 +25,7 @@ from datadir import add_data_argument, data_dir
 
 import dep_core
 from dep_core.evaluation.datasets import map_datasets
-from dep_core.evaluation.maps import MapEvaluation
+from dep_core.evaluation.map_eval import MapEvaluation
 from dep_core.evaluation.protocol import FIGURE_OPTIONS, PAPER_COLUMNS, MapVariant
 from dep_core.evaluation.report import MAP_ROW_TITLES
 

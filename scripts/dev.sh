@@ -66,7 +66,7 @@ build_docs() {
 case $cmd in
 setup) ;;
 run)
-    if [ -f main.py ] && [ -f app/main.py ]; then
+    if [ -f main.py ] && [ -f app/launcher.py ]; then
         if [ -n "${DISPLAY:-}${WAYLAND_DISPLAY:-}" ]; then
             exec "$VENV/bin/python" main.py "$@"
         fi

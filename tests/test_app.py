@@ -326,7 +326,7 @@ def test_drop_linked_cameras_parameters_and_polyscope_failure(qtbot, viewer, sph
     assert viewer.model.result("A").columns == ["dep_0.25", "dep_0.5", "dep_0.75", "dep_1"]
     assert viewer.slider.maximum() == 3
     # the polyscope inspector failing to start is a dialog, not a crash
-    import app.polyscope_view as pv_mod
+    import app.polyscope_payload as pv_mod
 
     def broken(*_a, **_k):
         raise RuntimeError("no GL")
@@ -379,7 +379,7 @@ def test_the_suite_never_touches_the_users_settings_or_cache(qtbot, private_user
 
 
 def test_inspect_in_polyscope_passes_a_valid_payload(qtbot, viewer, sphere_files, monkeypatch):
-    import app.polyscope_view as pv_mod
+    import app.polyscope_payload as pv_mod
 
     load_pair(qtbot, viewer, sphere_files)
     viewer.model.set_pick("B", 11)

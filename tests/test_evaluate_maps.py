@@ -1,4 +1,4 @@
-"""dep_core.evaluation.maps (``dep evaluate --maps``) on small generated meshes, never the data.
+"""dep_core.evaluation.map_eval (``dep evaluate --maps``) on small generated meshes, never the data.
 
 A bumpy icosphere and its permuted, rigidly moved copy are isometric with a known map, so the
 functional-map pipeline must recover it (error 0), the variants' errors must be read through

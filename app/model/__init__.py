@@ -5,7 +5,7 @@
   events it emits (:class:`ViewerEvents`); everything derived from the state;
 * :mod:`~app.model.camera`: the up axis, framing, occlusion and turning of the views;
 * :mod:`~app.model.colour`: the colour range (percentile clip, manual, log, lock);
-* :mod:`~app.model.maps`: the correspondence as the views show it (:class:`MapInputs`,
+* :mod:`~app.model.map_state`: the correspondence as the views show it (:class:`MapInputs`,
   :class:`MapResult`, the checkerboard pattern and its pull-back);
 * :mod:`~app.model.jobs`: the computations as :class:`Job` objects for the worker
   (:mod:`app.worker`), their estimates and the one error ladder (:func:`failure_message`).
@@ -24,7 +24,7 @@ from .jobs import (
                    format_seconds,
                    proxy_size,
 )
-from .maps import CELLS, MapInputs, MapResult, pattern, pull_back
+from .map_state import CELLS, MapInputs, MapResult, pattern, pull_back
 from .params import (
                    COLORMAPS,
                    KIND_LABELS,

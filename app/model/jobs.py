@@ -22,7 +22,7 @@ import numpy as np
 
 import dep_core
 
-from .maps import MapInputs
+from .map_state import MapInputs
 
 #: ``run(progress, cancel, on_column) -> result``
 JobFunction = Callable[[dep_core.ProgressCallback | None, dep_core.CancelCheck | None,
@@ -44,7 +44,7 @@ class Job:
     slot : str or None
         The mesh slot of a descriptor job.
     inputs : object
-        What it computes from (the Mesh, or the :class:`~app.model.maps.MapInputs`): the
+        What it computes from (the Mesh, or the :class:`~app.model.map_state.MapInputs`): the
         model drops a result whose inputs are no longer its own.
     spec : DescriptorSpec or None
     subject : str

@@ -34,8 +34,8 @@ import dep_core
 from .camera import UP_CHOICES, guess_up
 from .camera import view_direction as _view_direction
 from .colour import ColourSettings, colour_range, split_note, too_far_apart
-from .landmarks import LandmarksMixin
-from .maps import MapInputs, MapResult
+from .landmark_list import LandmarksMixin
+from .map_state import MapInputs, MapResult
 from .params import (
     COLORMAPS,
     KIND_LABELS,

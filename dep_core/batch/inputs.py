@@ -6,7 +6,7 @@ import os
 from pathlib import Path
 
 from ..core.errors import DepError
-from ..io.meshes import SUPPORTED_FORMATS
+from ..io.formats import SUPPORTED_FORMATS
 
 #: File extensions a folder is searched for (every format the loader reads).
 MESH_EXTENSIONS = tuple(sorted({e for exts in SUPPORTED_FORMATS.values() for e in exts}))

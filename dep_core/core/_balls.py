@@ -3,7 +3,7 @@
 A *ball* is the set of vertices within a raw distance T of a source, found by a Dijkstra run
 that never pushes a tentative distance above T. Its vertices come out in settling order, so a
 row of balls is sorted by distance and the pairs of a smaller scale are a prefix of it: the
-same prefix layout as the dense path's compact copy of its small scales (``_kernels``'s
+same prefix layout as the dense path's compact copy of its small scales (``_dep_kernels``'s
 ``prefix_product``), with no sort at all. The distances are the float64 values of the full
 run (a vertex's distance is the minimum over its relaxations, all of which lie within T), so
 the ball test G ≤ T is the float64 one of the dense reference, pairs at the threshold

@@ -84,7 +84,7 @@ def validate_c(c: float) -> float:
 
 def finite_diameter(distances: np.ndarray) -> float:
     """The largest finite entry of a distance matrix (the mesh diameter of docs/SPEC.md §1)."""
-    from ._kernels import finite_max
+    from ._dep_kernels import finite_max
 
     d = float(finite_max(distances))
     if not d > 0.0:
@@ -210,7 +210,7 @@ class _DenseProduct:
     """x (W, N) -> D_δ x for a group of dense scales, one pass over G."""
 
     def __init__(self, g, inv_diam, thr_abs, float64, exclude=None, blocked=False):
-        from . import _kernels
+        from . import _dep_kernels
 
         self.g = g
         self.dtype = np.float64 if float64 else np.float32
@@ -219,8 +219,8 @@ class _DenseProduct:
         self.thr = np.asarray(thr_abs, dtype=self.dtype)
         # float32 DEP: float64 sums across blocks of columns (the score operator keeps the
         # plain float32 sums)
-        self._f = (_kernels.masked_product_blocked if blocked and not float64
-                   else _kernels.masked_product)
+        self._f = (_dep_kernels.masked_product_blocked if blocked and not float64
+                   else _dep_kernels.masked_product)
         self.width = len(self.thr)
         self.exclude = None
         if exclude is not None and len(exclude[0]):
@@ -242,13 +242,13 @@ class _SparseProduct:
     """x (W, N) -> D_δ x for the small scales, on a copy of the near pairs grouped by shell."""
 
     def __init__(self, g, inv_diam, thr_abs, tie_search=None):
-        from . import _kernels
+        from . import _dep_kernels
 
         thr_abs = np.ascontiguousarray(thr_abs, dtype=np.float64)  # ascending
         # (N, Q): pairs per scale shell; on the way, the tie counts of _tie_search's rows
         ties, other, per_step, step = tie_search or (np.zeros(0, dtype=np.int64),
                                                      np.zeros(0, dtype=np.float32), 0.0, 0.0)
-        counts = _kernels.count_buckets(g, thr_abs, ties, other, per_step, step)
+        counts = _dep_kernels.count_buckets(g, thr_abs, ties, other, per_step, step)
         n = g.shape[0]
         row_len = counts.sum(axis=1)
         self.indptr = np.zeros(n + 1, dtype=np.int64)
@@ -258,9 +258,9 @@ class _SparseProduct:
         nnz = int(self.indptr[-1])
         self.cols = np.empty(nnz, dtype=np.int32)
         self.weights = np.empty(nnz, dtype=np.float64)
-        _kernels.fill_buckets(g, thr_abs, inv_diam, np.ascontiguousarray(starts), self.cols,
+        _dep_kernels.fill_buckets(g, thr_abs, inv_diam, np.ascontiguousarray(starts), self.cols,
                               self.weights)
-        self._f = _kernels.prefix_product
+        self._f = _dep_kernels.prefix_product
         self.width = len(thr_abs)
         self.exclude = None
         self._g, self._inv_diam = g, inv_diam
@@ -282,7 +282,7 @@ class _SparseProduct:
         return y
 
 
-#: scales on a grid k / L with L up to this use the fast tie filter (see _kernels)
+#: scales on a grid k / L with L up to this use the fast tie filter (see _dep_kernels)
 _GRID_MAX = 2000
 #: float64 distances are asked for this many rows' ties at a time (cancel is checked between)
 _EXACT_ROWS = 512
@@ -323,14 +323,14 @@ class _TieSearch:
         return self.counts, self.other, self.per_step, self.step
 
     def count_alone(self):
-        from . import _kernels
+        from . import _dep_kernels
 
-        self.counts[:] = _kernels.threshold_tie_counts(self.g, self.other, self.per_step,
+        self.counts[:] = _dep_kernels.threshold_tie_counts(self.g, self.other, self.per_step,
                                                        self.step)
 
     def exclusions(self, exact_distances, rep):
         """(q, i, j): the pairs kept at scale q (an index into uniq) that lie outside it."""
-        from . import _kernels
+        from . import _dep_kernels
 
         g, counts, thr32 = self.g, self.counts, self.thr32
         empty = (np.zeros(0, dtype=np.int64),) * 3
@@ -342,7 +342,7 @@ class _TieSearch:
         cols = np.empty(int(offsets[-1]), dtype=np.int64)
         big = _grid_step(self.uniq)
         per_step, step = (big / self.diam, self.diam / big) if big else (0.0, 0.0)
-        _kernels.threshold_ties(g, rows, offsets, np.unique(thr32), per_step, step, cols)
+        _dep_kernels.threshold_ties(g, rows, offsets, np.unique(thr32), per_step, step, cols)
         ii = np.repeat(rows, counts[rows])
         x = g[ii, cols]
         exact = np.empty(len(ii), dtype=np.float64)
@@ -365,9 +365,9 @@ def _exact_diameter(g, exact_distances):
     """The float64 diameter from float32 distances and their float64 values: the largest
     finite float64 distance is among the entries at the float32 maximum (rounding is
     monotone)."""
-    from . import _kernels
+    from . import _dep_kernels
 
-    row_max = _kernels.finite_row_max(g)
+    row_max = _dep_kernels.finite_row_max(g)
     top = float(row_max.max()) if row_max.size else 0.0
     if not top > 0.0:
         raise ParameterError("the distance matrix has no positive finite entry (diameter 0)")
@@ -514,13 +514,13 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
     thr_abs = ball_threshold(uniq, diam, g.dtype)
     thr_use = thr_abs if float64 else thr_abs.astype(np.float32).astype(np.float64)
     rows = np.linspace(0, n - 1, min(n, 256)).astype(np.int64)
-    from . import _kernels
+    from . import _dep_kernels
 
     old_threads = numba.get_num_threads()
     if jobs is not None:
         numba.set_num_threads(max(1, min(int(jobs), numba.config.NUMBA_NUM_THREADS)))
     try:
-        frac = _kernels.sample_fractions(g, rows, thr_abs)
+        frac = _dep_kernels.sample_fractions(g, rows, thr_abs)
         sparse = frac <= SPARSE_FRACTION
         search = (_TieSearch(g, uniq, thr_abs, diam, sparse)
                   if exact_distances is not None else None)
@@ -559,7 +559,7 @@ def dep_descriptor(distances, areas, scales: Sequence[float] = PAPER_SCALES,
 # --- ablations of Section 7.5 (docs/SPEC.md §1) -------------------------------------------------
 
 def _masked_sums(distances, areas, scales, x_of_w, progress=None, diameter=None):
-    from . import _kernels
+    from . import _dep_kernels
     from .progress import Reporter
 
     g, w, _ = _check_inputs(distances, areas, None)
@@ -571,7 +571,7 @@ def _masked_sums(distances, areas, scales, x_of_w, progress=None, diameter=None)
     ys = [np.empty((len(scales), n)) for _ in range(3)]
     x = np.ascontiguousarray(x_of_w(w), dtype=np.float64)
     Reporter(progress)(0.0, "ablation")
-    _kernels.masked_sums(g, 1.0 / diam, thr, x, *ys)
+    _dep_kernels.masked_sums(g, 1.0 / diam, thr, x, *ys)
     Reporter(progress)(1.0, "ablation")
     return [y.T.copy() for y in ys]
 

@@ -149,7 +149,7 @@ def _ablations_on(args) -> tuple[str, ...]:
 def run_descriptors(args) -> int:
     """``dep evaluate`` (``--all`` or ``--quick``): results.md, results.json, the PNGs."""
     from .datasets import load_datasets, sweep_pairs
-    from .descriptors import Evaluation, geodesic_method_experiment
+    from .descriptor_eval import Evaluation, geodesic_method_experiment
     from .report import write_results
 
     t0 = time.perf_counter()
@@ -201,7 +201,7 @@ def _map_keys(args) -> list[str]:
 def run_maps(args) -> int:
     """``dep evaluate --maps``: OUT/fmaps/maps.md, maps.json, fig9.png, fig11.png."""
     from .datasets import map_datasets
-    from .maps import MapEvaluation
+    from .map_eval import MapEvaluation
     from .report import write_map_results
 
     t0 = time.perf_counter()

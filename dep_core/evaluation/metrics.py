@@ -90,7 +90,7 @@ def auc_wins(fa: np.ndarray, fb: np.ndarray, sources, positives, negatives
     >>> w.tolist()          # source 1: a tie with its own match (1/2) and a win
     [4, 3]
     """
-    from ._kernels import pair_distances
+    from ._pair_distances import pair_distances
 
     s = np.asarray(sources, dtype=np.int64)
     neg = np.asarray(negatives, dtype=np.int64).reshape(s.size, -1)

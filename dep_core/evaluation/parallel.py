@@ -62,7 +62,7 @@ def descriptor_target_task(mesh_b, desc_b, work: list, jobs) -> list:
     """A worker: every pair ending on one target. ``work`` holds, per pair, (entries, source
     mesh, source descriptors, ground truth); returns each pair's scores."""
     from ..core.geodesics import geodesic_distances
-    from .descriptors import pair_sample, score_pair
+    from .descriptor_eval import pair_sample, score_pair
 
     timer = Timer()
     rows = max(len(set(gt.tgt.tolist()) | set(() if gt.sym is None else gt.sym.tolist()))
@@ -78,7 +78,7 @@ def descriptor_target_task(mesh_b, desc_b, work: list, jobs) -> list:
 
 
 def run_descriptor_evaluation(evaluation, run: EngineRun) -> None:
-    """Fill ``evaluation`` (a :class:`~dep_core.evaluation.descriptors.Evaluation`) as its
+    """Fill ``evaluation`` (a :class:`~dep_core.evaluation.descriptor_eval.Evaluation`) as its
     ``run()`` would, with the work on the engine."""
     for ds in evaluation.datasets:
         t0 = time.perf_counter()
@@ -137,7 +137,7 @@ def _on_engine(ds: Dataset, run: EngineRun, timer: Timer, shape, target) -> dict
 
 def shape_task(mesh, variants: Sequence, cache: tuple, jobs):
     """A worker: one shape's descriptors, basis and reduced operators (no N x N matrix)."""
-    from .maps import prepare_shape
+    from .map_eval import prepare_shape
 
     data, _ = prepare_shape(mesh, variants, _worker_cache(cache), jobs, Timer())
     return data
@@ -146,7 +146,7 @@ def shape_task(mesh, variants: Sequence, cache: tuple, jobs):
 def map_target_task(b, work: list, variants: Sequence, jobs) -> list:
     """A worker: the maps of every pair ending on one target and their errors."""
     from ..core.geodesics import geodesic_distances
-    from .maps import map_pair, truth_pair
+    from .map_eval import map_pair, truth_pair
 
     g_b = geodesic_distances(b.mesh, jobs=jobs)
     return [map_pair(variants, a, b, truth_pair(pair, a, b, g_b, gt))
@@ -154,7 +154,7 @@ def map_target_task(b, work: list, variants: Sequence, jobs) -> list:
 
 
 def run_map_evaluation(evaluation, run: EngineRun) -> None:
-    """Fill ``evaluation`` (a :class:`~dep_core.evaluation.maps.MapEvaluation`) as its
+    """Fill ``evaluation`` (a :class:`~dep_core.evaluation.map_eval.MapEvaluation`) as its
     ``run()`` would, with the work on the engine."""
     variants = evaluation.variants
     for ds in evaluation.datasets:

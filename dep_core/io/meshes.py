@@ -47,7 +47,7 @@ from . import gltf, gmsh, medit, obj, off, ply, stl, vtk
 from ._parsing import HEADER_SCAN, Parsed, looks_binary, transcode
 from .formats import SHORT_NAMES, SUPPORTED_FORMATS
 
-__all__ = ["SUPPORTED_FORMATS", "detect_format", "load_mesh", "parse_mesh"]
+__all__ = ["detect_format", "load_mesh", "parse_mesh"]
 
 #: The reader module of each format: ``parse(data, src, ext) -> Parsed``.
 _READERS = {"off": off, "obj": obj, "ply": ply, "stl": stl, "medit": medit, "gltf": gltf,

@@ -15,7 +15,7 @@ import meshgen
 import numpy as np
 import pytest
 
-from app import polyscope_view as pv
+from app import polyscope_payload as pv
 from dep_core.core.errors import ParameterError
 from dep_core.core.mesh import mesh_from_arrays
 
@@ -57,7 +57,7 @@ def _payload(s, **kw):
 def _run_child(args, cwd, timeout=CHILD_TIMEOUT):
     # cwd: polyscope writes imgui.ini into the working directory; keep it out of the repo.
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-    return subprocess.run([sys.executable, "-m", "app.polyscope_main", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "app.polyscope_inspector", *map(str, args)],
                           cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
 
 

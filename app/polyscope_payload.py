@@ -3,7 +3,7 @@
 Polyscope owns its window and GL context and cannot live inside a Qt widget; its context also
 conflicts with pyvistaqt's in one process. So the viewer writes both meshes, their descriptors, the
 current dissimilarity map and the matches into a temporary ``.npz`` and starts
-``python -m app.polyscope_main payload.npz`` as a detached child. This module never imports
+``python -m app.polyscope_inspector payload.npz`` as a detached child. This module never imports
 polyscope (nor Qt): it only writes and reads the payload and starts the process.
 
 Payload format (``np.savez``, read back with ``allow_pickle=False``)::
@@ -363,7 +363,7 @@ def launch_inspector(mesh_a, mesh_b, desc_a, desc_b, columns, dissimilarity: Dis
     tmp = Path(tempfile.mkdtemp(prefix=TEMP_PREFIX))
     try:
         payload_path = write_payload(tmp / PAYLOAD_NAME, payload)
-        cmd = [sys.executable, "-m", "app.polyscope_main", str(payload_path), "--delete-payload"]
+        cmd = [sys.executable, "-m", "app.polyscope_inspector", str(payload_path), "--delete-payload"]
         if screenshot is not None:
             cmd += ["--screenshot", str(Path(screenshot).resolve())]
         if backend:

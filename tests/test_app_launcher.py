@@ -1,4 +1,4 @@
-"""The viewer's entry point (app/main.py) and its argument words (app/script.py): the documented
+"""The viewer's entry point (app/launcher.py) and its argument words (app/script.py): the documented
 ``--up -z`` form, and a run without a display (defect 11 of issue 17)."""
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from app.main import NO_DISPLAY, display_problem
+from app.launcher import NO_DISPLAY, display_problem
 from app.script import ScriptError, parse_args
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -1,6 +1,6 @@
-"""Entry point of the polyscope inspector process (started by :mod:`app.polyscope_view`).
+"""Entry point of the polyscope inspector process (started by :mod:`app.polyscope_payload`).
 
-``python -m app.polyscope_main PAYLOAD.npz [--screenshot PNG] [--backend openGL3_egl]
+``python -m app.polyscope_inspector PAYLOAD.npz [--screenshot PNG] [--backend openGL3_egl]
 [--show QUANTITY] [--delete-payload]``
 
 Shows mesh A and, to its right, mesh B, with every descriptor column as a vertex scalar quantity
@@ -25,7 +25,7 @@ import numpy as np
 
 from dep_core import DepError
 
-from .polyscope_view import (
+from .polyscope_payload import (
     EXIT_NO_BACKEND,
     default_column,
     read_payload,
@@ -44,7 +44,7 @@ MATCH_COLOR = (1.0, 1.0, 1.0)  # the paper's white ball at the best match
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2, as for a bad payload
-        _fail(f"polyscope_main: {message}", 2)
+        _fail(f"polyscope_inspector: {message}", 2)
 
 
 def _fail(message: str, code: int) -> None:
@@ -61,8 +61,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     >>> main(["missing.npz"])   # doctest: +SKIP
     2
     """
-    parser = _Parser(prog="python -m app.polyscope_main", description=__doc__.splitlines()[0])
-    parser.add_argument("payload", help="the .npz written by app.polyscope_view")
+    parser = _Parser(prog="python -m app.polyscope_inspector", description=__doc__.splitlines()[0])
+    parser.add_argument("payload", help="the .npz written by app.polyscope_payload")
     parser.add_argument("--screenshot", metavar="PNG", help="render one frame to PNG and exit")
     parser.add_argument("--backend", choices=BACKENDS, default=None,
                         help="polyscope backend (default: auto; openGL3_egl when there is no "
