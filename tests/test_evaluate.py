@@ -17,7 +17,7 @@ from dep_core.core.descriptors import compute_descriptor
 from dep_core.core.errors import DepError
 from dep_core.core.mesh import mesh_from_arrays
 from dep_core.correspondence.ground_truth import TruthDistances
-from dep_core.evaluation import command, datasets, descriptors, metrics, protocol, shapes
+from dep_core.evaluation import command, datasets, descriptor_eval, metrics, protocol, shapes
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +41,7 @@ def test_permuted_moved_copy_auc_one_and_zero_error(pair):
     ds = _dataset(d)
     ds.ablations = False
     variants = [v for v in protocol.MAIN_VARIANTS if v.name in ("DEP16", "DEP100", "HKS100")]
-    run = descriptors.Evaluation([ds], cache=None, variants=variants).run()
+    run = descriptor_eval.Evaluation([ds], cache=None, variants=variants).run()
     res = run.results()["table"]["toy"]
     sources, negatives = metrics.sample_auc(np.arange(a.n_vertices), b.n_vertices)
     ties = (negatives == a_to_b[sources][:, None]).mean()   # y = gt(x) itself counts 1/2
@@ -176,7 +176,7 @@ def test_combined_blocks_weigh_the_same():
     rng = np.random.default_rng(2)
     ra = {"dep16": rng.normal(size=(50, 16)) * 0.01 + 1, "wks": rng.normal(size=(50, 100))}
     rb = {"dep16": rng.normal(size=(40, 16)) * 0.01 + 1, "wks": rng.normal(size=(40, 100))}
-    fa, fb = descriptors.pair_features(protocol.Variant("c", ("dep16", "wks")), ra, rb)
+    fa, fb = descriptor_eval.pair_features(protocol.Variant("c", ("dep16", "wks")), ra, rb)
     pooled = np.vstack([fa, fb])
     assert pooled[:, :16].var(0).sum() == pytest.approx(1.0)
     assert pooled[:, 16:].var(0).sum() == pytest.approx(1.0)

@@ -12,7 +12,7 @@ import pytest
 from meshgen import moved_copy, write_cat_lion, write_off
 
 from dep_core.core.errors import ParameterError
-from dep_core.evaluation import command, datasets, maps, protocol
+from dep_core.evaluation import command, datasets, map_eval, protocol
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +43,7 @@ def data(tmp_path_factory):
 def results(data):
     root, _ = data
     ds = datasets.map_datasets(root, ("tosca", "catlion"))
-    return maps.MapEvaluation(ds, cache=None).run().results()
+    return map_eval.MapEvaluation(ds, cache=None).run().results()
 
 
 def test_datasets_keep_present_pairs_only(data):
@@ -120,12 +120,12 @@ def test_paper_mix_weights_intra_and_inter():
 
     res = {"rows": ["faust5k:intra", "faust5k:inter"], "variants": {"v": {}},
            "table": {"faust5k:intra": row(1.0, 0.5), "faust5k:inter": row(2.0, 1.5)}}
-    mix = maps.with_paper_mix(res)["table"]["faust5k:mix"]["v"]
+    mix = map_eval.with_paper_mix(res)["table"]["faust5k:mix"]["v"]
     assert mix["mean_error_plain"] == pytest.approx(0.1 * 1.0 + 0.9 * 2.0)
     assert mix["curve_sym"] == pytest.approx([0.1 * 0.5 + 0.9 * 1.5, 1.0])
     assert res["rows"][0] == "faust5k:mix" and mix["pairs"] == 4
     only_tosca = {"rows": ["tosca"], "variants": {"v": {}}, "table": {"tosca": row(1.0, 1.0)}}
-    assert maps.with_paper_mix(only_tosca)["rows"] == ["tosca"]
+    assert map_eval.with_paper_mix(only_tosca)["rows"] == ["tosca"]
 
 
 def test_flips_are_counted_beside_both_errors():
