@@ -78,24 +78,6 @@ def test_kernel_is_scipys_to_the_last_bit_but_for_ties(shape):
     assert diam == ref[finite].max()
 
 
-@pytest.mark.parametrize("shape", sorted(GRAPHS))
-def test_truncated_runs_are_the_rows_within_the_radius(shape):
-    from dep_core.core._dijkstra import dijkstra_balls
-
-    mesh = GRAPHS[shape]()
-    g64 = geodesic_distances(mesh, float64=True)
-    radius = 0.07 * float(g64[np.isfinite(g64)].max())
-    src = np.array([0, 5, mesh.n_vertices - 1, 5])
-    indptr, cols, dists = dijkstra_balls(mesh.edge_graph, radius, sources=src, jobs=2)
-    for s, i in enumerate(src):
-        c, d = cols[indptr[s]:indptr[s + 1]], dists[indptr[s]:indptr[s + 1]]
-        assert c[0] == i and d[0] == 0.0 and (np.diff(d) >= 0).all()
-        assert set(c) == set(np.flatnonzero(g64[i] <= radius))
-        assert np.array_equal(d, g64[i, c])  # the all-pairs float64 values, bit for bit
-    indptr, cols, _ = dijkstra_balls(mesh.edge_graph, 0.0)  # every ball the vertex alone
-    assert np.array_equal(cols, np.arange(mesh.n_vertices)) and indptr[-1] == len(cols)
-
-
 def test_jobs_do_not_change_the_result(sphere):
     one = geodesic_distances(sphere, float64=True, jobs=1)
     two = geodesic_distances(sphere, float64=True, jobs=2)

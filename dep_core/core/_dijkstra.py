@@ -1,8 +1,9 @@
 """Multi-source Dijkstra on a CSR graph, compiled with numba and run on all cores.
 
-One single-source kernel (:func:`_sssp`) serves every caller: all-pairs rows, the entries of
-a few pairs (stopped once the targets are settled) and truncated runs (stopped at a radius,
-for geodesic balls). It keeps float64 accumulation and an indexed 4-ary heap with
+One single-source kernel (:func:`_sssp`) serves all-pairs rows and the entries of a few
+pairs (stopped once the targets are settled); the sparse path's geodesic balls have their own
+kernel (:mod:`dep_core.core._balls`), whose heap needs no reset of all N entries per run. It
+keeps float64 accumulation and an indexed 4-ary heap with
 decrease-key; rows are written straight into the (N, N) output (float32 by default). Sources
 are handed out in chunks so progress and cancellation are checked every few hundred
 milliseconds; the kernels release the GIL, so a GUI thread keeps running while they work.
@@ -244,86 +245,3 @@ def dijkstra_pairs(graph: sp.csr_matrix, rows: np.ndarray, cols: np.ndarray,
            min(jobs, len(sources)))
     out[order] = res
     return out
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _balls(indptr, indices, weights, sources, radius, cap, counts, cols, dists, n_parts):
-    """Row s: the vertices within ``radius`` of sources[s] in the order settled (so by
-    distance), at most ``cap`` of them in cols[s], dists[s]; counts[s] = how many there are."""
-    n = indptr.shape[0] - 1
-    m = sources.shape[0]
-    for p in prange(n_parts):
-        lo = (m * p) // n_parts
-        hi = (m * (p + 1)) // n_parts
-        dist, hk, hv, pos, order, want = _workspace(n)
-        for s in range(lo, hi):
-            cnt, _ = _sssp(indptr, indices, weights, sources[s], dist, hk, hv, pos, order,
-                           radius, want, 0)
-            counts[s] = cnt
-            for t in range(min(cnt, cap)):
-                v = order[t]
-                cols[s, t] = v
-                dists[s, t] = dist[v]
-
-
-#: bytes of one chunk's buffers in :func:`dijkstra_balls`
-BALL_CHUNK_BYTES = 64 * 1024**2
-
-
-def dijkstra_balls(graph: sp.csr_matrix, radius: float, *, sources: np.ndarray | None = None,
-                   jobs: int | None = None, report: Reporter | None = None,
-                   chunk_seconds: float = 0.25):
-    """Truncated Dijkstra: for each source, every vertex at distance <= ``radius`` (the source
-    included) and that distance, as CSR arrays ``(indptr, indices, distances)`` with row s
-    the ball of ``sources[s]`` (default: every vertex) in increasing distance.
-
-    The distances are bit for bit :func:`all_pairs_dijkstra`'s float64 ones (the same kernel,
-    stopped before the first vertex beyond the radius).
-
-    Examples
-    --------
-    >>> import scipy.sparse as sp
-    >>> path = sp.csr_matrix(([1.0, 1.0, 2.0, 2.0], ([0, 1, 1, 2], [1, 0, 2, 1])), (3, 3))
-    >>> indptr, cols, d = dijkstra_balls(path, 1.5)
-    >>> indptr.tolist(), cols.tolist(), d.tolist()
-    ([0, 2, 4, 5], [0, 1, 1, 0, 2], [0.0, 1.0, 0.0, 1.0, 0.0])
-    """
-    report = report or Reporter()
-    indptr, indices, weights, n = _csr32(graph)
-    jobs = default_jobs() if jobs is None else max(1, int(jobs))
-    sources = np.arange(n, dtype=np.int64) if sources is None else \
-        np.asarray(sources, dtype=np.int64)
-    m = sources.shape[0]
-    counts = np.zeros(m, dtype=np.int64)
-    parts_c, parts_d = [], []
-    cap = min(n, 64)
-    old_threads = numba.get_num_threads()
-    numba.set_num_threads(min(jobs, numba.config.NUMBA_NUM_THREADS))
-    try:
-        start, chunk = 0, max(jobs, 8)
-        report(0.0, "geodesic balls")
-        while start < m:
-            stop = min(m, start + max(1, min(chunk, BALL_CHUNK_BYTES // (12 * cap))))
-            t0 = time.perf_counter()
-            c = np.empty((stop - start, cap), dtype=np.int32)
-            d = np.empty((stop - start, cap), dtype=np.float64)
-            _balls(indptr, indices, weights, sources[start:stop], float(radius), cap,
-                   counts[start:stop], c, d, min(jobs, stop - start))
-            need = int(counts[start:stop].max())
-            if need > cap:  # a ball larger than the buffers: again with room for it
-                cap = min(n, 2 * need)
-                continue
-            keep = np.arange(cap)[None, :] < counts[start:stop, None]
-            parts_c.append(c[keep])
-            parts_d.append(d[keep])
-            dt = time.perf_counter() - t0
-            chunk = int(min(max(jobs, (stop - start) / max(dt, 1e-6) * chunk_seconds), 4096))
-            start = stop
-            report(start / m, "geodesic balls")
-    finally:
-        numba.set_num_threads(old_threads)
-    out_ptr = np.zeros(m + 1, dtype=np.int64)
-    np.cumsum(counts, out=out_ptr[1:])
-    cols = np.concatenate(parts_c) if parts_c else np.zeros(0, dtype=np.int32)
-    dists = np.concatenate(parts_d) if parts_d else np.zeros(0)
-    return out_ptr, cols, dists
