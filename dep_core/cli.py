@@ -280,8 +280,8 @@ class _Progress:
 
 
 def _announce(mesh, spec, n: int | None = None, plan=None) -> None:
-    from .core.descriptors import estimate_seconds
     from .core.geodesics import estimate_bytes, format_size
+    from .core.paths import estimate_seconds
 
     if plan is not None and plan.path in ("sparse", "hybrid"):
         if not plan.seconds:  # a plan from the cache: no estimates
@@ -546,9 +546,10 @@ def cmd_batch(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .core.descriptors import DescriptorSpec, estimate_seconds
+    from .core.descriptors import DescriptorSpec
     from .core.errors import MemoryBudgetError
     from .core.geodesics import estimate_bytes, format_size, memory_budget
+    from .core.paths import estimate_seconds
     from .io.meshes import load_mesh
 
     mesh = load_mesh(args.mesh)

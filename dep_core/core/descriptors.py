@@ -16,7 +16,7 @@ import numpy as np
 from . import dep as _dep
 from .errors import ParameterError
 from .mesh import Mesh
-from .paths import PROXY_BYTES_PER_VERTEX, PROXY_SECONDS_PER_VERTEX, estimate_seconds
+from .paths import estimate_seconds as estimate_seconds  # dep_core.estimate_seconds (the .pyi)
 from .progress import CancelCheck, ProgressCallback, Reporter
 
 if TYPE_CHECKING:
@@ -305,41 +305,6 @@ def warm_up(float64: bool = False, spectral: bool = True) -> float:
     for spec in specs:
         compute_descriptor(mesh, spec, cache=None)
     return time.perf_counter() - t0
-
-
-def estimate_path(n_vertices: int, spec=None, *, exact: bool = False,
-                  proxy: int | None = None, budget: int | None = None) -> dict:
-    """Which path ``dep compute`` takes on a mesh of N vertices, and its rough time and memory.
-
-    Returns ``{"path": "exact" | "proxy", "proxy_size": K or None, "seconds": s, "bytes": b}``
-    for the descriptor ``spec`` (default DEP16) with the same ``exact`` / ``proxy`` choices as
-    :func:`choose_proxy` (which raises :class:`MemoryBudgetError` when no path fits). Exact:
-    the estimates of ``estimate_seconds`` and ``estimate_bytes`` at N. Proxy: those at K plus
-    the decimation and interpolation, linear in N.
-
-    Examples
-    --------
-    >>> estimate_path(5000)["path"]
-    'exact'
-    >>> p = estimate_path(200_000)
-    >>> p["path"], p["proxy_size"], p["seconds"] < 60
-    ('proxy', 8000, True)
-    """
-    from .geodesics import estimate_bytes
-    from .proxy import choose_proxy
-
-    spec = DescriptorSpec() if spec is None else spec
-    n = int(n_vertices)
-    k = choose_proxy(n, distance_based=spec.needs_geodesics, float64=spec.float64,
-                     exact=exact, proxy=proxy, budget=budget)
-    size = n if k is None else k
-    seconds = estimate_seconds(size, spec)
-    need = estimate_bytes(size, spec.float64) if spec.needs_geodesics else 0
-    if k is not None:
-        seconds += PROXY_SECONDS_PER_VERTEX * n
-        need += PROXY_BYTES_PER_VERTEX * n
-    return {"path": "exact" if k is None else "proxy", "proxy_size": k, "seconds": seconds,
-            "bytes": int(need)}
 
 
 #: The numerics version of the float32 DEP values, in their cache key only: bump it when a
