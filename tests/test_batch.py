@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from meshgen import bumpy_sphere, icosphere, write_off
+from meshgen import bumpy_sphere, human, icosphere, write_off
 
 import dep_core
 from dep_core.batch import engine
@@ -225,6 +225,24 @@ def test_npz_format_and_a_proxy(tmp_path, quiet_cache, capsys, monkeypatch):
         assert json.loads(got.with_suffix(".json").read_text())["proxy_size"] is not None
     rows = read_manifest(out / "manifest.csv")
     assert all("computed on a proxy of" in r["message"] for r in rows)
+
+
+def test_over_the_budget_dep_is_the_hybrid_of_dep_compute(tmp_path, quiet_cache, monkeypatch):
+    """Over the memory budget, DEP's small scales are exact in a batch too (the hybrid of
+    ``dep compute``, docs/SPEC.md §5.11), and WKS of the same task stays on the proxy."""
+    monkeypatch.setenv("DEP_MEMORY_BUDGET", "24M")   # 2316 vertices: the dense path needs 30.7 MiB
+    (tmp_path / "in").mkdir()
+    mesh = write_off(tmp_path / "in" / "man.off", *human(8))
+    out = tmp_path / "out"
+    assert dep_main(["batch", str(mesh), "-o", str(out), "--format", "npz", "--workers", "1",
+                     "--descriptor", "dep,wks"]) == 0
+    got = out / "man.dep.npz"
+    _same_output(got, _reference(mesh, "dep", "npz", tmp_path))
+    meta = json.loads(got.with_suffix(".json").read_text())
+    assert meta["path"] == "hybrid" and 0.01 <= meta["delta_star"] < 1.0
+    rows = {r["kind"]: r["message"] for r in read_manifest(out / "manifest.csv")}
+    assert rows["dep"].startswith(f"δ <= {meta['delta_star']:g} exact, the other ")
+    assert rows["wks"].startswith("computed on a proxy of ")
 
 
 def test_unreachable_scheduler_exits_2_naming_it(tmp_path, capsys, monkeypatch):

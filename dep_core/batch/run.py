@@ -252,7 +252,11 @@ def _collect(job: _Job, future, options: BatchOptions) -> None:
         row.status, row.output = "ok", str(out)
         row.seconds = float(outcome.seconds.get(kind, 0.0))
         notes = list(outcome.warnings)
-        if res.proxy_size is not None:
+        if res.path == "hybrid":
+            notes.insert(0, f"δ <= {res.delta_star:g} exact, the other "
+                         f"{int((~res.exact_columns).sum())} scales on a proxy of "
+                         f"{res.proxy_size} vertices")
+        elif res.proxy_size is not None:
             notes.insert(0, f"computed on a proxy of {res.proxy_size} vertices")
         row.message = "; ".join(notes)[:500]
 

@@ -93,13 +93,19 @@ def _compute_all(mesh, task: MeshTask, outcome: MeshOutcome) -> None:
     k = choose_proxy(mesh.n_vertices, distance_based=bool(distance_specs),
                      float64=any(s.float64 for s in distance_specs), exact=task.exact,
                      proxy=task.proxy)
-    px = build_proxy(mesh, k) if k is not None else None
+    proxies: list = []  # built once, on first need: the hybrid may need none
     shared: dict = {}  # (geodesic, float64) -> (distances, diameter): the DEP family shares them
     for spec in task.specs:
         t0 = time.perf_counter()
-        kwargs: dict = {"jobs": jobs, "cache": cache, "cache_geodesics": task.cache_geodesics,
-                        "proxy": px}
-        if spec.needs_geodesics and px is None and not _cached(cache, mesh, spec):
+        kwargs: dict = {"jobs": jobs, "cache": cache, "cache_geodesics": task.cache_geodesics}
+        plan = _hybrid_plan(mesh, spec, task, cache, jobs) if k is not None else None
+        if plan is not None:
+            kwargs["plan"] = plan
+        elif k is not None:
+            if not proxies:
+                proxies.append(build_proxy(mesh, k))
+            kwargs["proxy"] = proxies[0]
+        elif spec.needs_geodesics and not _cached(cache, mesh, spec):
             key = (spec.geodesic, spec.float64)
             if key not in shared:
                 shared[key] = geodesic_distances(mesh, spec.geodesic, float64=spec.float64,
@@ -107,6 +113,18 @@ def _compute_all(mesh, task: MeshTask, outcome: MeshOutcome) -> None:
             kwargs["distances"], kwargs["diameter"] = shared[key]
         outcome.results[spec.kind] = compute_descriptor(mesh, spec, **kwargs)
         outcome.seconds[spec.kind] = time.perf_counter() - t0
+
+
+def _hybrid_plan(mesh, spec: DescriptorSpec, task: MeshTask, cache, jobs: int):
+    """The plan of ``dep compute`` for a mesh over the budget when it is not the plain proxy
+    (DEP's small scales exact on the sparse path, docs/SPEC.md §5.11), else None: the proxy,
+    shared by every kind of the task. ``--proxy K`` keeps every scale on the proxy."""
+    if task.proxy is not None:
+        return None
+    from ..core.descriptors import cached_plan
+
+    plan = cached_plan(mesh, spec, cache, jobs=jobs)
+    return plan if plan.path in ("sparse", "hybrid") else None
 
 
 def _cached(cache, mesh, spec) -> bool:
