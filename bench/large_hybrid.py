@@ -1,6 +1,8 @@
 """The hybrid path's targets (issue 18), run by ``bench/bench_large.py --hybrid``.
 
     python bench/bench_large.py --hybrid [--data DIR] [--scan igea.ply] [--runs 1] [--json OUT]
+    python bench/large_hybrid.py --only scan --scan igea.ply --scan-exact-up-to 0.02 \
+        --reference-up-to 0.02
     python bench/large_hybrid.py --sparse-vs-dense [--data DIR]
 
 * FAUST ``tr_reg_000`` midpoint-subdivided once (27,554 vertices) and twice (110,210; vertex
@@ -104,12 +106,16 @@ def npz_values(path: Path, columns: list[str]) -> np.ndarray:
 
 
 def one_target(name: str, mesh_path: Path, goal_delta: float, goal_s: float, tmp: Path,
-               runs: int, reference: bool = True) -> dict:
+               runs: int, reference: bool = True, extra: list[str] | None = None,
+               reference_up_to: float | None = None) -> dict:
+    """One mesh's targets; ``extra``: more ``dep compute`` options (e.g. ``--exact-up-to``),
+    ``reference_up_to``: the float64 reference (and the table) only on the exact scales up to
+    it (the reference's balls grow with δ: a large δ* makes it slow and big)."""
     import dep_core
 
-    print(f"\n== {name}: {mesh_path.name}", flush=True)
+    print(f"\n== {name}: {mesh_path.name} {' '.join(extra or [])}", flush=True)
     out = tmp / f"{name}.npz"
-    results = [run_compute(mesh_path, out, []) for _ in range(runs)]
+    results = [run_compute(mesh_path, out, list(extra or [])) for _ in range(runs)]
     r = results[0]
     wall = float(np.median([x["wall_s"] for x in results]))
     cpu = float(np.median([x["cpu_s"] for x in results]))
@@ -125,7 +131,8 @@ def one_target(name: str, mesh_path: Path, goal_delta: float, goal_s: float, tmp
                                    if isinstance(v, float) and not k.endswith("bytes")),
           flush=True)
     mesh = dep_core.load_mesh(mesh_path)
-    exact_scales = [s for s in dep_core.PAPER_SCALES if f"dep_{s:g}" in r["exact_columns"]]
+    exact_scales = [s for s in dep_core.PAPER_SCALES if f"dep_{s:g}" in r["exact_columns"]
+                    and (reference_up_to is None or s <= reference_up_to)]
     table = [s for s in TABLE_SCALES if s in exact_scales]
     got = npz_values(out, [f"dep_{s:g}" for s in exact_scales])
     acc = None
@@ -155,7 +162,8 @@ def one_target(name: str, mesh_path: Path, goal_delta: float, goal_s: float, tmp
 
 
 def hybrid_targets(data: Path, scan: Path | None, runs: int, only=None,
-                   reference: bool = True) -> list[dict]:
+                   reference: bool = True, scan_extra: list[str] | None = None,
+                   reference_up_to: float | None = None) -> list[dict]:
     from make_large import midpoint_subdivide, write_ply
 
     import dep_core
@@ -166,16 +174,18 @@ def hybrid_targets(data: Path, scan: Path | None, runs: int, only=None,
         tmp = Path(tmp)
         targets = []
         for times, goal_delta, goal_s in ((1, 0.05, 30.0), (2, 0.03, 90.0)):
+            name = f"faust_{(27554, 110210)[times - 1]}"
+            if only and name not in only:
+                continue
             V, F = midpoint_subdivide(src.vertices, src.faces, times)
             path = tmp / f"faust_x{times}.ply"
             write_ply(path, V, F)
-            targets.append((f"faust_{len(V)}", path, goal_delta, goal_s))
-        if scan is not None:
-            targets.append(("scan", scan, 0.02, 90.0))
-        for name, path, goal_delta, goal_s in targets:
-            if only and name not in only:
-                continue
-            out.append(one_target(name, path, goal_delta, goal_s, tmp, runs, reference))
+            targets.append((name, path, goal_delta, goal_s, []))
+        if scan is not None and not (only and "scan" not in only):
+            targets.append(("scan", scan, 0.02, 90.0, list(scan_extra or [])))
+        for name, path, goal_delta, goal_s, extra in targets:
+            out.append(one_target(name, path, goal_delta, goal_s, tmp, runs, reference, extra,
+                                  reference_up_to))
     return out
 
 
@@ -220,13 +230,20 @@ def main(argv=None) -> int:
                     "(faust_27554, faust_110210, scan)")
     ap.add_argument("--no-reference", action="store_true",
                     help="skip the float64 sparse reference (slow on 100K+ vertices)")
+    ap.add_argument("--reference-up-to", type=float, default=None, metavar="DELTA",
+                    help="the float64 reference only on the exact scales <= DELTA")
+    ap.add_argument("--scan-exact-up-to", type=float, default=None, metavar="DELTA",
+                    help="run the scan's dep compute with --exact-up-to DELTA")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
+    scan_extra = ([] if args.scan_exact_up_to is None
+                  else ["--exact-up-to", f"{args.scan_exact_up_to:g}"])
     data = data_dir(args.data)
     summary = ({"sparse_vs_dense": sparse_vs_dense(data)} if args.sparse_vs_dense else
                {"targets": hybrid_targets(data, args.scan, args.runs,
                                           args.only.split(",") if args.only else None,
-                                          not args.no_reference)})
+                                          not args.no_reference, scan_extra,
+                                          args.reference_up_to)})
     if args.json:
         Path(args.json).write_text(json.dumps(summary, indent=2, default=str))
     return 0
