@@ -110,7 +110,8 @@ class Row:
 
         self.stats = Stats()
 
-    def add(self, fa: np.ndarray, fb: np.ndarray, truth) -> None:
+    def add(self, fa: np.ndarray, fb: np.ndarray, truth) -> float:
+        """Add one pair; returns its own AUC."""
         from dep_core.core.matching import nearest_neighbours
         from dep_core.evaluation.metrics import auc_wins, sample_auc
 
@@ -118,6 +119,7 @@ class Row:
         wins2, d_pos, d_neg = auc_wins(fa, fb, sources, sources, negatives)
         self.stats.add_auc(wins2, d_pos, d_neg)
         self.stats.add_errors(truth.errors(nearest_neighbours(fa, fb)[0]))
+        return float(wins2.sum() / (2.0 * wins2.size * negatives.shape[1]))
 
     def summary(self) -> dict:
         s = self.stats.summary()
@@ -143,6 +145,7 @@ def evaluate(data: Path, work: Path, shapes, times_list) -> dict:
             desc[label, s] = v[:N_ORIGINAL]
             runs[f"{label} tr_reg_{s}"] = info
     truths = {}
+    per_pair: dict = {}
     rows = {(label, g): Row() for label, *_ in settings for g in ("intra", "inter", "all")}
     for a, b in shape_pairs(shapes):
         if b not in truths:
@@ -151,10 +154,12 @@ def evaluate(data: Path, work: Path, shapes, times_list) -> dict:
         group = "intra" if subject(a) == subject(b) else "inter"
         for label, *_ in settings:
             fa, fb = pair_features(variant, {"dep16": desc[label, a]}, {"dep16": desc[label, b]})
-            for g in (group, "all"):
-                rows[label, g].add(fa, fb, truths[b])
+            rows[label, group].add(fa, fb, truths[b])
+            per_pair[f"{label} | tr_reg_{a} -> tr_reg_{b}"] = rows[label, "all"].add(
+                fa, fb, truths[b])
     table = {f"{label} | {g}": r.summary() for (label, g), r in rows.items()}
-    return {"table": table, "runs": runs, "settings": [s[0] for s in settings]}
+    return {"table": table, "pairs": per_pair, "runs": runs,
+            "settings": [s[0] for s in settings]}
 
 
 def print_results(res: dict, shapes) -> None:
@@ -175,14 +180,20 @@ def print_results(res: dict, shapes) -> None:
               f"{a['frac_le_0.05']:7.3f} {a['frac_le_0.10']:7.3f} {a['curve_area']:6.3f}  "
               f"{np.median([x['wall_s'] for x in w]):.0f} s, "
               f"{np.median([x['cpu_s'] for x in w]):.0f} s")
-    base = res["table"]["original | all"]["auc"]
+    t = res["table"]
     for label in res["settings"]:
-        if label.endswith(" hybrid"):
-            px = res["table"][f"{label[:-7]} proxy | all"]["auc"]
-            hy = res["table"][f"{label} | all"]["auc"]
+        if not label.endswith(" hybrid"):
+            continue
+        sub = label[:-len(" hybrid")]
+        parts = []
+        for key, name in (("auc", "AUC"), ("mean_error", "mean error"),
+                          ("frac_le_0.05", "share <= 0.05"), ("curve_area", "curve area")):
+            base, px, hy = (t[f"{x} | all"][key] for x in ("original", f"{sub} proxy", label))
             gap = (hy - px) / (base - px) if base != px else float("nan")
-            print(f"{label[:-7]}: the hybrid closes {100 * gap:.0f} % of the AUC gap between the "
-                  f"proxy ({px:.4f}) and the originals ({base:.4f})")
+            parts.append(f"{name} {100 * gap:.0f} %")
+        print(f"{sub}: share of the proxy-to-originals gap the hybrid closes (over 100 %: "
+              f"better than the originals): " + ", ".join(parts))
+    print("per pair AUC: " + "; ".join(f"{k} {v:.4f}" for k, v in res["pairs"].items()))
 
 
 def main(argv=None) -> int:
