@@ -45,7 +45,14 @@ sys.path.insert(0, str(ROOT / "bench"))
 #: FAUST registrations: same template, subjects 0 and 8 (tr_reg_(10 s + p): subject s, pose p).
 DEFAULT_SHAPES = ("000", "001", "002", "080", "081", "082")
 N_ORIGINAL = 6890
-MODES = {"hybrid": [], "proxy": ["--exact-up-to", "0"]}
+#: dep compute options of each setting on the subdivided meshes; "exact" (the dense path at
+#: full resolution, every scale exact: ~4.2 GiB at 27.5K vertices, out of reach at 110K) is
+#: the ceiling the hybrid is measured against, asked for with --modes.
+MODES = {"hybrid": [], "proxy": ["--exact-up-to", "0"], "exact": ["--exact"]}
+DEFAULT_MODES = ("hybrid", "proxy")
+EXACT_MAX_TIMES = 1
+GAP_METRICS = (("auc", "AUC"), ("mean_error", "mean error"), ("frac_le_0.05", "share <= 0.05"),
+               ("curve_area", "curve area"))
 
 
 def subject(shape: str) -> int:
@@ -127,7 +134,7 @@ class Row:
         return s
 
 
-def evaluate(data: Path, work: Path, shapes, times_list) -> dict:
+def evaluate(data: Path, work: Path, shapes, times_list, modes=DEFAULT_MODES) -> dict:
     """Per setting and group: the pooled AUC and the geodesic errors on the original vertices."""
     import dep_core
     from dep_core.correspondence.ground_truth import TruthDistances
@@ -135,7 +142,8 @@ def evaluate(data: Path, work: Path, shapes, times_list) -> dict:
     from dep_core.evaluation.protocol import MAIN_VARIANTS
 
     variant = MAIN_VARIANTS[0]  # DEP16, as `dep evaluate` normalises it
-    settings = [("original", 0, "")] + [(f"x{t} {m}", t, m) for t in times_list for m in MODES]
+    settings = [("original", 0, "")] + [(f"x{t} {m}", t, m) for t in times_list for m in modes
+                                        if m != "exact" or t <= EXACT_MAX_TIMES]
     desc = {}
     runs = {}
     for label, t, mode in settings:
@@ -181,18 +189,18 @@ def print_results(res: dict, shapes) -> None:
               f"{np.median([x['wall_s'] for x in w]):.0f} s, "
               f"{np.median([x['cpu_s'] for x in w]):.0f} s")
     t = res["table"]
-    for label in res["settings"]:
-        if not label.endswith(" hybrid"):
-            continue
-        sub = label[:-len(" hybrid")]
-        parts = []
-        for key, name in (("auc", "AUC"), ("mean_error", "mean error"),
-                          ("frac_le_0.05", "share <= 0.05"), ("curve_area", "curve area")):
-            base, px, hy = (t[f"{x} | all"][key] for x in ("original", f"{sub} proxy", label))
-            gap = (hy - px) / (base - px) if base != px else float("nan")
-            parts.append(f"{name} {100 * gap:.0f} %")
-        print(f"{sub}: share of the proxy-to-originals gap the hybrid closes (over 100 %: "
-              f"better than the originals): " + ", ".join(parts))
+    for sub in sorted({lb.split()[0] for lb in res["settings"] if lb != "original"}):
+        for ceiling in ("original", f"{sub} exact"):
+            need = (f"{sub} hybrid", f"{sub} proxy", ceiling)
+            if not all(f"{x} | all" in t for x in need):
+                continue
+            parts = []
+            for key, name in GAP_METRICS:
+                hy, px, top = (t[f"{x} | all"][key] for x in need)
+                gap = (hy - px) / (top - px) if top != px else float("nan")
+                parts.append(f"{name} {100 * gap:.0f} %")
+            print(f"{sub}: share of the gap from the proxy to '{ceiling}' the hybrid closes "
+                  f"(over 100 %: better than it): " + ", ".join(parts))
     print("per pair AUC: " + "; ".join(f"{k} {v:.4f}" for k, v in res["pairs"].items()))
 
 
@@ -207,12 +215,18 @@ def main(argv=None) -> int:
                     help="FAUST registration numbers (tr_reg_XXX), comma-separated")
     ap.add_argument("--work", type=Path, default=Path("/tmp/large-auc"),
                     help="meshes and dep compute outputs, reused when present")
+    ap.add_argument("--modes", default=",".join(DEFAULT_MODES),
+                    help=f"settings on the subdivided meshes, of {', '.join(MODES)} "
+                    f"(exact: the dense path, only up to --times {EXACT_MAX_TIMES})")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
+    modes = [m for m in args.modes.split(",") if m]
+    if set(modes) - set(MODES):
+        ap.error(f"--modes: unknown {sorted(set(modes) - set(MODES))}")
     shapes = [s.strip().zfill(3) for s in args.shapes.split(",") if s.strip()]
     times = [int(t) for t in args.times.split(",") if t.strip()]
     print(f"load average {', '.join(f'{x:.2f}' for x in os.getloadavg())}", flush=True)
-    res = evaluate(data_dir(args.data), args.work, shapes, times)
+    res = evaluate(data_dir(args.data), args.work, shapes, times, modes)
     print_results(res, shapes)
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2, default=str))
