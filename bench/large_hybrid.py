@@ -42,9 +42,12 @@ def load() -> str:
     return "load average " + ", ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
-def run_compute(mesh: Path, out: Path, extra: list[str]) -> dict:
-    """One cold-cache ``dep compute`` under GNU time: wall, peak, CPU, the JSON, load."""
-    cache = out.parent / "cache"
+def run_compute(mesh: Path, out: Path, extra: list[str], cache: Path | None = None) -> dict:
+    """One cold-cache ``dep compute`` under GNU time: wall, peak, CPU, the JSON, load.
+
+    ``cache``: its descriptor cache folder, emptied first (default ``out.parent / "cache"``;
+    runs at the same time need their own)."""
+    cache = cache if cache is not None else out.parent / "cache"
     shutil.rmtree(cache, ignore_errors=True)
     env = dict(os.environ, DEP_CACHE_DIR=str(cache))
     env.pop("DEP_MEMORY_BUDGET", None)

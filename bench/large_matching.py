@@ -98,7 +98,9 @@ def descriptor(data: Path, work: Path, shape: str, times: int, mode: str) -> tup
     if not (out.exists() and info_path.exists()):
         out.parent.mkdir(parents=True, exist_ok=True)
         mesh = mesh_file(data, work, shape, times)
-        info = run_compute(mesh, out, [] if times == 0 else MODES[mode])
+        # a cache folder of its own, so runs of other settings may go on at the same time
+        info = run_compute(mesh, out, [] if times == 0 else MODES[mode],
+                           cache=work / "cache" / out.stem)
         info.pop("stderr", None)
         info_path.write_text(json.dumps(info, default=str))
         print(f"  tr_reg_{shape} {tag}: path {info['path']}, δ* {info['delta_star']}, wall "
