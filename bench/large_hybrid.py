@@ -42,15 +42,19 @@ def load() -> str:
     return "load average " + ", ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
-def run_compute(mesh: Path, out: Path, extra: list[str], cache: Path | None = None) -> dict:
+def run_compute(mesh: Path, out: Path, extra: list[str], cache: Path | None = None,
+                budget: str | None = None) -> dict:
     """One cold-cache ``dep compute`` under GNU time: wall, peak, CPU, the JSON, load.
 
     ``cache``: its descriptor cache folder, emptied first (default ``out.parent / "cache"``;
-    runs at the same time need their own)."""
+    runs at the same time need their own). ``budget``: a ``DEP_MEMORY_BUDGET`` (default:
+    none, the 4 GiB a user has)."""
     cache = cache if cache is not None else out.parent / "cache"
     shutil.rmtree(cache, ignore_errors=True)
     env = dict(os.environ, DEP_CACHE_DIR=str(cache))
     env.pop("DEP_MEMORY_BUDGET", None)
+    if budget is not None:
+        env["DEP_MEMORY_BUDGET"] = budget
     tfile = out.with_suffix(".time")
     cmd = ["/usr/bin/time", "-f", "%M %U %S", "-o", str(tfile), sys.executable, "-m",
            "dep_core", "compute", str(mesh), "-o", str(out)] + extra

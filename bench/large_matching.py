@@ -49,6 +49,8 @@ N_ORIGINAL = 6890
 #: full resolution, every scale exact: ~4.2 GiB at 27.5K vertices, out of reach at 110K) is
 #: the ceiling the hybrid is measured against, asked for with --modes.
 MODES = {"hybrid": [], "proxy": ["--exact-up-to", "0"], "exact": ["--exact"]}
+#: the memory budget of the "exact" setting (27,554 vertices need ~4.2 GiB)
+EXACT_BUDGET = "8G"
 DEFAULT_MODES = ("hybrid", "proxy")
 EXACT_MAX_TIMES = 1
 GAP_METRICS = (("auc", "AUC"), ("mean_error", "mean error"), ("frac_le_0.05", "share <= 0.05"),
@@ -100,7 +102,8 @@ def descriptor(data: Path, work: Path, shape: str, times: int, mode: str) -> tup
         mesh = mesh_file(data, work, shape, times)
         # a cache folder of its own, so runs of other settings may go on at the same time
         info = run_compute(mesh, out, [] if times == 0 else MODES[mode],
-                           cache=work / "cache" / out.stem)
+                           cache=work / "cache" / out.stem,
+                           budget=EXACT_BUDGET if mode == "exact" else None)
         info.pop("stderr", None)
         info_path.write_text(json.dumps(info, default=str))
         print(f"  tr_reg_{shape} {tag}: path {info['path']}, δ* {info['delta_star']}, wall "
