@@ -1,7 +1,8 @@
 """FAUST matching on subdivided meshes: the hybrid against the proxy and the originals (issue 18).
 
     python bench/large_matching.py [--data DIR] [--times 1,2] [--shapes 000,001,...]
-                                   [--work /tmp/large-auc] [--json OUT]
+                                   [--modes hybrid,proxy[,exact]] [--work /tmp/large-auc]
+                                   [--json OUT]
 
 For every FAUST registration of ``--shapes`` (``tr_reg_XXX`` of ``FAUST_orig_6890``; same
 template, identity ground truth) DEP16 is computed by ``dep compute`` (NPZ, a fresh process,
@@ -13,6 +14,8 @@ a cold descriptor cache, GNU time) in these settings:
   is the same), the default path (δ ≤ δ* exact at full resolution, the rest on the proxy);
 * **proxy** ``xT``: the same mesh with ``--exact-up-to 0`` (every scale on the 8000-vertex
   proxy, the path of before).
+* **exact** ``x1`` (``--modes ...,exact``): the dense path at full resolution (``--exact``,
+  an 8G budget: ~4.2 GiB at 27,554 vertices; out of reach at 110K), the ceiling.
 
 Each output is kept under ``--work`` (``meshes/``, ``npz/``, with a ``.run.json`` of its time
 and peak memory) and reused by later runs, so every mesh is computed once per setting.
