@@ -38,6 +38,7 @@ import argparse
 import itertools
 import json
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -104,9 +105,10 @@ def descriptor(data: Path, work: Path, shape: str, times: int, mode: str) -> tup
         out.parent.mkdir(parents=True, exist_ok=True)
         mesh = mesh_file(data, work, shape, times)
         # a cache folder of its own, so runs of other settings may go on at the same time
-        info = run_compute(mesh, out, [] if times == 0 else MODES[mode],
-                           cache=work / "cache" / out.stem,
+        cache = work / "cache" / out.stem
+        info = run_compute(mesh, out, [] if times == 0 else MODES[mode], cache=cache,
                            budget=EXACT_BUDGET if mode == "exact" else None)
+        shutil.rmtree(cache, ignore_errors=True)  # the NPZ is what is kept
         info.pop("stderr", None)
         info_path.write_text(json.dumps(info, default=str))
         print(f"  tr_reg_{shape} {tag}: path {info['path']}, δ* {info['delta_star']}, wall "
@@ -138,7 +140,8 @@ class Row:
 
     def summary(self) -> dict:
         s = self.stats.summary()
-        s["curve_area"] = float(np.mean(s.pop("curve")))  # area / 0.25 of the τ grid
+        if "curve" in s:  # a group without pairs (e.g. no intra-subject pair) has none
+            s["curve_area"] = float(np.mean(s.pop("curve")))  # area / 0.25 of the τ grid
         return s
 
 
@@ -191,7 +194,7 @@ def print_results(res: dict, shapes) -> None:
         t = res["table"]
         w = [v for k, v in runs.items() if k.startswith(label + " ")]
         a = t[f"{label} | all"]
-        print(f"{label:<12} {t[f'{label} | intra']['auc']:9.4f} "
+        print(f"{label:<12} {t[f'{label} | intra']['auc']:9.4f} "  # nan: no such pair
               f"{t[f'{label} | inter']['auc']:9.4f} {a['auc']:8.4f} {a['mean_error']:8.4f} "
               f"{a['frac_le_0.05']:7.3f} {a['frac_le_0.10']:7.3f} {a['curve_area']:6.3f}  "
               f"{np.median([x['wall_s'] for x in w]):.0f} s, "
