@@ -132,21 +132,124 @@ def _workspace(n):
             np.empty(n, dtype=np.int32), np.zeros(n, dtype=np.bool_))
 
 
+# Full rows use buckets instead (Δ-stepping, Meyer & Sanders 2003): vertex u is in bucket
+# floor(d(u) / Δ), each bucket a doubly linked list in a ring of ``mask + 1`` slots (enough for
+# the longest edge), and the lowest non-empty bucket is emptied in any order. A vertex improved
+# after it left the bucket goes back in (label correcting), so the order only changes how often
+# that happens, never a result: every distance is still the minimum over the neighbours of
+# fl(d(u) + w(u, v)), bit for bit the heap's. With Δ the 5th percentile of the edge lengths,
+# under 1 % of the vertices leave a bucket twice (FAUST, TOSCA) and a push or a move is a few
+# stores instead of a sift: 0.69x the heap's time per source on FAUST (one thread, CPU time,
+# interleaved; README "Geodesics"). Truncated runs keep the heap (settling order matters there).
+
+#: Δ is this percentile of the positive edge lengths (fewer re-visits below, emptier buckets
+#: above: 2-10 measured alike on FAUST, 0 (the shortest edge) 1.25x slower)
+BUCKET_PERCENTILE = 5
+#: ring slots at most (a longer edge than this many Δ widens Δ)
+MAX_SLOTS = 2**20
+
+
+@njit(cache=True, nogil=True)
+def _sssp_buckets(indptr, indices, weights, src, dist, slot_of, nxt, prv, head, inv_width,
+                  mask):
+    """Dijkstra from ``src`` by buckets of width 1 / inv_width: ``dist`` holds the final
+    distances on return (it must be all inf on entry). ``slot_of`` (each vertex's ring slot,
+    -1: in no bucket) and ``head`` (each slot's first vertex, -1: empty) must be all -1 on
+    entry and are left so."""
+    dist[src] = 0.0
+    head[0] = src
+    nxt[src] = -1
+    prv[src] = -1
+    slot_of[src] = 0
+    count = 1  # vertices in buckets
+    cur = 0  # the lowest bucket that may be non-empty
+    while count > 0:
+        slot = cur & mask
+        u = head[slot]
+        if u < 0:
+            cur += 1
+            continue
+        nu = nxt[u]  # take u off the bucket's list
+        head[slot] = nu
+        if nu >= 0:
+            prv[nu] = -1
+        slot_of[u] = -1
+        count -= 1
+        d = dist[u]
+        for k in range(indptr[u], indptr[u + 1]):
+            v = indices[k]
+            nd = d + weights[k]
+            if nd < dist[v]:
+                dist[v] = nd
+                ns = np.int64(nd * inv_width) & mask  # its bucket is >= cur, within the ring
+                os_ = slot_of[v]
+                if os_ == ns:
+                    continue
+                if os_ >= 0:  # unlink v from its old bucket
+                    p = prv[v]
+                    q = nxt[v]
+                    if p >= 0:
+                        nxt[p] = q
+                    else:
+                        head[os_] = q
+                    if q >= 0:
+                        prv[q] = p
+                else:
+                    count += 1
+                h = head[ns]
+                nxt[v] = h
+                prv[v] = -1
+                if h >= 0:
+                    prv[h] = v
+                head[ns] = v
+                slot_of[v] = ns
+
+
 @njit(cache=True, nogil=True, parallel=True)
-def _rows(indptr, indices, weights, sources, out, out_offset, n_parts, row_max):
+def _rows(indptr, indices, weights, sources, out, out_offset, n_parts, row_max, inv_width,
+          mask):
+    """out[out_offset + s] = the distances from sources[s] (by buckets if inv_width > 0, else
+    by the heap); row_max the largest finite one of each row."""
     n = indptr.shape[0] - 1
     m = sources.shape[0]
     for p in prange(n_parts):
         lo = (m * p) // n_parts
         hi = (m * (p + 1)) // n_parts
         dist, hk, hv, pos, order, want = _workspace(n)
+        slot_of = np.full(n, -1, dtype=np.int32)
+        head = np.full(mask + 1, -1, dtype=np.int32)
+        for j in range(n):
+            dist[j] = np.inf
         for s in range(lo, hi):
-            _, last = _sssp(indptr, indices, weights, sources[s], dist, hk, hv, pos, order,
-                            np.inf, want, 0)
+            if inv_width > 0.0:
+                _sssp_buckets(indptr, indices, weights, sources[s], dist, slot_of, hv, pos,
+                              head, inv_width, mask)
+            else:
+                _sssp(indptr, indices, weights, sources[s], dist, hk, hv, pos, order, np.inf,
+                      want, 0)
             row = out[out_offset + s]
+            top = 0.0
             for j in range(n):
-                row[j] = dist[j]
-            row_max[out_offset + s] = last
+                x = dist[j]
+                row[j] = x
+                if x > top and x < np.inf:
+                    top = x
+                dist[j] = np.inf
+            row_max[out_offset + s] = top
+
+
+def bucket_width(weights: np.ndarray, n: int) -> tuple[float, int]:
+    """(1 / Δ, ring mask) for :func:`_sssp_buckets` on these edge lengths, or (0, 0) where the
+    heap must do (no positive finite length, or a bucket number that could overflow)."""
+    w = weights[np.isfinite(weights) & (weights > 0)]
+    if w.size == 0:
+        return 0.0, 0
+    top = float(w.max())
+    width = max(float(np.percentile(w, BUCKET_PERCENTILE)), top / (MAX_SLOTS - 4))
+    if top * n / width >= 2.0**62:  # a path's length in buckets must fit an int64
+        return 0.0, 0
+    slots = 1 << int(np.ceil(np.log2(top / width + 4)))
+    return 1.0 / width, slots - 1
 
 
 def _csr32(graph):
@@ -178,6 +281,7 @@ def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: int | No
     m = sources.shape[0]
     out = np.empty((m, n), dtype=dtype)
     row_max = np.zeros(m, dtype=np.float64)
+    inv_width, mask = bucket_width(weights, n)
     old_threads = numba.get_num_threads()
     numba.set_num_threads(min(jobs, numba.config.NUMBA_NUM_THREADS))
     try:
@@ -188,7 +292,7 @@ def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: int | No
             stop = min(m, start + chunk)
             t0 = time.perf_counter()
             _rows(indptr, indices, weights, sources[start:stop], out, start,
-                  min(jobs, stop - start), row_max)
+                  min(jobs, stop - start), row_max, inv_width, mask)
             dt = time.perf_counter() - t0
             start = stop
             report(start / m, "geodesics")
