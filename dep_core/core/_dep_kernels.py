@@ -125,6 +125,11 @@ def masked_product_blocked(g, inv_diam, thr, x, y):
     and DEP100: the largest error against the float64 reference fell from 5e-8 to 1e-8) at
     the cost of one horizontal add per block, within the run-to-run noise. (Float64 lanes
     throughout reach 6e-9 but took 25-85% longer on DEP100.)
+
+    The blocks are the outer loop and the scales the inner one: each block of the four rows
+    (their distances and weights, 16 KiB) is read from L1 by every scale rather than streamed
+    from L2 once per scale. The same sums in the same order, so the same bits as scales
+    outer, in 0.7x the time on FAUST with 88 scales (CPU time, interleaved).
     """
     n = g.shape[0]
     width = x.shape[0]
@@ -148,16 +153,13 @@ def masked_product_blocked(g, inv_diam, thr, x, y):
                 w1[j] = one - r1[j] * idf
                 w2[j] = one - r2[j] * idf
                 w3[j] = one - r3[j] * idf
-            for q in range(width):
-                t = thr[q]
-                xq = x[q]
-                s0 = 0.0
-                s1 = 0.0
-                s2 = 0.0
-                s3 = 0.0
-                for blk in range(nb + 1):
-                    j0 = blk * SUM_BLOCK
-                    m = SUM_BLOCK if blk < nb else n - j0  # a constant trip count but the last
+            acc = np.zeros((width, 4))  # the float64 sums across blocks, per scale and row
+            for blk in range(nb + 1):  # blocks outer: the four rows' block stays in L1
+                j0 = blk * SUM_BLOCK
+                m = SUM_BLOCK if blk < nb else n - j0  # a constant trip count but the last
+                for q in range(width):
+                    t = thr[q]
+                    xq = x[q]
                     p0 = zero
                     p1 = zero
                     p2 = zero
@@ -169,14 +171,15 @@ def masked_product_blocked(g, inv_diam, thr, x, y):
                         p1 += (w1[j] if r1[j] <= t else zero) * xj
                         p2 += (w2[j] if r2[j] <= t else zero) * xj
                         p3 += (w3[j] if r3[j] <= t else zero) * xj
-                    s0 += np.float64(p0)
-                    s1 += np.float64(p1)
-                    s2 += np.float64(p2)
-                    s3 += np.float64(p3)
-                y[q, i0] = s0
-                y[q, i0 + 1] = s1
-                y[q, i0 + 2] = s2
-                y[q, i0 + 3] = s3
+                    acc[q, 0] += np.float64(p0)
+                    acc[q, 1] += np.float64(p1)
+                    acc[q, 2] += np.float64(p2)
+                    acc[q, 3] += np.float64(p3)
+            for q in range(width):
+                y[q, i0] = acc[q, 0]
+                y[q, i0 + 1] = acc[q, 1]
+                y[q, i0 + 2] = acc[q, 2]
+                y[q, i0 + 3] = acc[q, 3]
         else:  # the last n % 4 rows: float64 sums of float32 products
             for i in range(i0, n):
                 row = g[i]
@@ -377,8 +380,7 @@ def threshold_ties(g, rows, offsets, thr32, per_step, step, cols):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def sample_fractions(g, rows, thr_abs):
-    """Fraction of the entries of the sampled rows within each absolute threshold."""
+def _sample_counts(g, rows, thr_abs):
     n = g.shape[1]
     m = rows.shape[0]
     nq = thr_abs.shape[0]
@@ -390,10 +392,16 @@ def sample_fractions(g, rows, thr_abs):
             for q in range(nq):
                 if x <= thr_abs[q]:
                     counts[a, q] += 1
-    out = np.empty(nq, dtype=np.float64)
-    for q in range(nq):
-        out[q] = counts[:, q].sum() / (m * n)
-    return out
+    return counts
+
+
+def sample_fractions(g, rows, thr_abs):
+    """Fraction of the entries of the sampled rows within each absolute threshold.
+
+    The sums over the rows are numpy's: inside the kernel each scale's sum became a parallel
+    region of its own, about 9 ms apiece on two threads (0.14 s for 16 scales, any N)."""
+    counts = _sample_counts(g, rows, thr_abs)
+    return counts.sum(axis=0) / (rows.shape[0] * g.shape[1])
 
 
 @njit(cache=True, nogil=True, parallel=True)
