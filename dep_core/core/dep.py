@@ -219,8 +219,10 @@ class _DenseProduct:
         self.thr = np.asarray(thr_abs, dtype=self.dtype)
         # float32 DEP: float64 sums across blocks of columns (the score operator keeps the
         # plain float32 sums)
-        self._f = (_dep_kernels.masked_product_blocked if blocked and not float64
-                   else _dep_kernels.masked_product)
+        self._f = _dep_kernels.masked_product
+        if blocked and not float64:
+            minima = _dep_kernels.block_minima(g)
+            self._f = lambda *args: _dep_kernels.masked_product_blocked(*args, minima)
         self.width = len(self.thr)
         self.exclude = None
         if exclude is not None and len(exclude[0]):
