@@ -1,16 +1,19 @@
 """Multi-source Dijkstra on a CSR graph, compiled with numba and run on all cores.
 
-One single-source kernel (:func:`_sssp`) serves all-pairs rows and the entries of a few
-pairs (stopped once the targets are settled); the sparse path's geodesic balls have their own
-kernel (:mod:`dep_core.core._balls`), whose heap needs no reset of all N entries per run. It
-keeps float64 accumulation and an indexed 4-ary heap with
-decrease-key; rows are written straight into the (N, N) output (float32 by default). Sources
-are handed out in chunks so progress and cancellation are checked every few hundred
-milliseconds; the kernels release the GIL, so a GUI thread keeps running while they work.
+Full rows (all pairs, :func:`all_pairs_dijkstra`) come from a bucket queue
+(:func:`_sssp_buckets`, Δ-stepping); the entries of a few pairs, whose runs stop once their
+targets are settled, from an indexed 4-ary heap with decrease-key (:func:`_sssp`, also the
+fallback of full rows where buckets cannot be sized); the sparse path's geodesic balls have
+their own kernel (:mod:`dep_core.core._balls`), whose heap needs no reset of all N entries per
+run. All keep float64 accumulation; rows are written straight into the (N, N) output (float32
+by default). Sources are handed out in chunks so progress and cancellation are checked every
+few hundred milliseconds; the kernels release the GIL, so a GUI thread keeps running while
+they work.
 
-Every distance is min over the settled neighbours u of fl(d(u) + w(u, v)), whichever exact
-priority queue orders the pops, so the distances are bit for bit those of the earlier lazy
-heap (tests/test_geodesics.py checks them against scipy's too).
+Every distance is min over the neighbours u of fl(d(u) + w(u, v)), whichever exact priority
+queue orders the pops (or, for the buckets, whatever order, as long as a vertex improved after
+its visit is visited again), so the distances are bit for bit those of the earlier lazy heap
+(tests/test_geodesics.py checks them against scipy's and the heap's).
 """
 from __future__ import annotations
 
