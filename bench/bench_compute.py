@@ -50,13 +50,15 @@ def dijkstra_baseline(mesh_path: Path) -> tuple[float, int]:
     return time.perf_counter() - t0, mesh.n_vertices
 
 
-def timed_command(args: list[str], env: dict) -> tuple[float, int, float]:
-    """Wall seconds, peak RSS (KiB) and CPU seconds (user + sys) of a command, via GNU time."""
+def timed_command(args: list[str], env: dict, cwd: Path) -> tuple[float, int, float]:
+    """Wall seconds, peak RSS (KiB) and CPU seconds (user + sys) of a command, via GNU time.
+    ``cwd``: a folder without the package (``python -m`` looks there before PYTHONPATH)."""
     gnu_time = shutil.which("time") or "/usr/bin/time"
     with tempfile.NamedTemporaryFile("r", suffix=".time") as tf:
         t0 = time.perf_counter()
         proc = subprocess.run([gnu_time, "-f", "%M %U %S", "-o", tf.name, *args], env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                              cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              text=True)
         wall = time.perf_counter() - t0
         if proc.returncode != 0:
             sys.exit(f"command failed ({proc.returncode}): {' '.join(args)}\n{proc.stderr}")
@@ -75,6 +77,15 @@ def tree_env(env: dict, tree: Path | None) -> dict:
     out["PYTHONPATH"] = os.pathsep.join([str(root)] + ([env["PYTHONPATH"]]
                                                       if env.get("PYTHONPATH") else []))
     return out
+
+
+def check_tree(env: dict, cwd: Path, tree: Path | None) -> None:
+    """Exit unless ``python -m dep_core`` under ``env`` runs the code of ``tree``."""
+    root = (tree or Path(__file__).resolve().parents[1]).resolve()
+    got = subprocess.run([sys.executable, "-c", "import dep_core; print(dep_core.__file__)"],
+                         env=env, cwd=cwd, capture_output=True, text=True).stdout.strip()
+    if not got or Path(got).resolve().parent.parent != root:
+        sys.exit(f"dep_core comes from {got or 'nowhere'}, not from {root}")
 
 
 def main() -> None:
@@ -98,8 +109,9 @@ def main() -> None:
         rows: dict[str, list[tuple[float, int, float]]] = {"baseline": []}
         for tag, tree in trees.items():
             env = tree_env(os.environ, tree)
+            check_tree(env, work, tree)
             env["DEP_CACHE_DIR"] = str(work / f"warm{len(tag)}")
-            timed_command(dep_command(mesh, work / "warm.csv", []), env)  # JIT warm-up
+            timed_command(dep_command(mesh, work / "warm.csv", []), env, work)  # JIT warm-up
             rows.update({f"{tag}dep16": [], f"{tag}dep100": []})
         n = 0
         for r in range(args.runs):  # interleave, so load changes hit all alike
@@ -110,7 +122,7 @@ def main() -> None:
                 for name, extra in (("dep16", []), ("dep100", ["--num-scales", "100"])):
                     env["DEP_CACHE_DIR"] = str(work / f"cache-{tag}{name}-{r}")  # cold cache
                     rows[tag + name].append(timed_command(
-                        dep_command(mesh, work / f"{name}.csv", extra), env))
+                        dep_command(mesh, work / f"{name}.csv", extra), env, work))
         report(rows, trees, mesh, n, args.runs)
     finally:
         shutil.rmtree(work, ignore_errors=True)
