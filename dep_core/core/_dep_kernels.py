@@ -115,30 +115,8 @@ def masked_product(g, inv_diam, thr, x, y):
 SUM_BLOCK = 512
 
 
-@njit(cache=True, nogil=True, parallel=True, boundscheck=False)
-def block_minima(g):
-    """The smallest entry of each block of 4 rows x SUM_BLOCK columns of g (the last, partial
-    column block included; the last n % 4 rows have none), for :func:`masked_product_blocked`
-    to skip the blocks that lie outside a scale's balls."""
-    n = g.shape[0]
-    nb = n // SUM_BLOCK + 1
-    out = np.empty(((n // 4), nb), dtype=g.dtype)
-    for b in prange(n // 4):
-        for blk in range(nb):
-            lo = blk * SUM_BLOCK
-            hi = min(n, lo + SUM_BLOCK)
-            m = np.inf
-            for r in range(4 * b, 4 * b + 4):
-                row = g[r]
-                for j in range(lo, hi):
-                    if row[j] < m:
-                        m = row[j]
-            out[b, blk] = m
-    return out
-
-
 @njit(cache=True, nogil=True, parallel=True, boundscheck=False, fastmath=_FAST)
-def masked_product_blocked(g, inv_diam, thr, x, y, block_min):
+def masked_product_blocked(g, inv_diam, thr, x, y, block_min, fill):
     """:func:`masked_product` for float32 ``g``, ``inv_diam``, ``thr`` and ``x``, with the sum
     over j split in blocks of SUM_BLOCK columns: float32 products and partial sums within a
     block (vectorised as before), float64 across blocks.
@@ -153,10 +131,12 @@ def masked_product_blocked(g, inv_diam, thr, x, y, block_min):
     from L2 once per scale. The same sums in the same order, so the same bits as scales
     outer, in 0.7x the time on FAUST with 88 scales (CPU time, interleaved).
 
-    ``block_min`` (:func:`block_minima`): a block whose four rows are all farther than the
-    scale's threshold is skipped. Its partial sums would be +0.0 (the masked products are +0.0
-    times finite x: +0.0 or -0.0, and +0.0 + -0.0 = +0.0), and adding +0.0 leaves every sum
-    as it was, so the result is bit for bit the full loop's.
+    ``block_min`` ((n // 4, n // SUM_BLOCK + 1), g's dtype): the smallest distance of each
+    block of four rows x SUM_BLOCK columns, found on the call with ``fill`` (the blocks are in
+    L1 then) and used on every call: a block whose four rows are all farther than the scale's
+    threshold is skipped. Its partial sums would be +0.0 (the masked products are +0.0 times
+    finite x: +0.0 or -0.0, and +0.0 + -0.0 = +0.0), and adding +0.0 leaves every sum as it
+    was, so the result is bit for bit the full loop's.
     """
     n = g.shape[0]
     width = x.shape[0]
@@ -184,6 +164,11 @@ def masked_product_blocked(g, inv_diam, thr, x, y, block_min):
             for blk in range(nb + 1):  # blocks outer: the four rows' block stays in L1
                 j0 = blk * SUM_BLOCK
                 m = SUM_BLOCK if blk < nb else n - j0  # a constant trip count but the last
+                if fill:
+                    low = r0[j0] if m > 0 else np.inf
+                    for j in range(j0, j0 + m):
+                        low = min(low, r0[j], r1[j], r2[j], r3[j])
+                    block_min[b, blk] = low
                 bmin = block_min[b, blk]
                 for q in range(width):
                     t = thr[q]

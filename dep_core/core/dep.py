@@ -221,14 +221,23 @@ class _DenseProduct:
         # plain float32 sums)
         self._f = _dep_kernels.masked_product
         if blocked and not float64:
-            minima = _dep_kernels.block_minima(g)
-            self._f = lambda *args: _dep_kernels.masked_product_blocked(*args, minima)
+            n = g.shape[0]
+            self._block_min = np.empty((n // 4, n // _dep_kernels.SUM_BLOCK + 1), dtype=g.dtype)
+            self._filled = False
+            self._f = self._blocked
         self.width = len(self.thr)
         self.exclude = None
         if exclude is not None and len(exclude[0]):
             k, i, j = exclude  # the kernel's weight: 1 − G·(1/diam) in the matrix's dtype
             wgt = (self.dtype(1) - g[i, j] * self.inv_diam[0]).astype(np.float64)
             self.exclude = _Exclusions(k, i, j, wgt, self.width)
+
+    def _blocked(self, g, inv_diam, thr, x, y):
+        from . import _dep_kernels
+
+        _dep_kernels.masked_product_blocked(g, inv_diam, thr, x, y, self._block_min,
+                                            not self._filled)
+        self._filled = True
 
     def __call__(self, x, active):
         thr = np.ascontiguousarray(self.thr[active])

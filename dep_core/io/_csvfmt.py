@@ -204,10 +204,13 @@ def _put_g17(out, k, x, bits, pow5, dg):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _format_rows(data, bits, int_first, pow5, buf, lengths, bad):
-    """Row i's text (cells joined by commas, a newline) at buf[i]; its length; bad[i] if some
-    value must be formatted by Python."""
+def _format_rows(data, bits, int_first, pow5, bad):
+    """The text of the rows (cells joined by commas, each row ended by a newline) as ASCII
+    bytes; bad[i] if some value of row i must be formatted by Python (its text is then
+    partial). Each row is written into a scratch row of its own, then all are packed."""
     n, m = data.shape
+    buf = np.empty((n, CELL * m + 1), dtype=np.uint8)
+    lengths = np.empty(n, dtype=np.int64)
     for i in prange(n):
         row = buf[i]
         scratch = np.empty(20, dtype=np.uint8)
@@ -231,33 +234,29 @@ def _format_rows(data, bits, int_first, pow5, buf, lengths, bad):
         row[k] = 10
         lengths[i] = k + 1
         bad[i] = not ok_row
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _pack(buf, lengths, starts, out):
-    for i in prange(buf.shape[0]):
+    starts = np.empty(n, dtype=np.int64)
+    total = 0
+    for i in range(n):
+        starts[i] = total
+        total += lengths[i]
+    out = np.empty(total, dtype=np.uint8)
+    for i in prange(n):
         s = starts[i]
         row = buf[i]
         for a in range(lengths[i]):
             out[s + a] = row[a]
+    return out
 
 
 def format_table(data: np.ndarray, int_first: bool, row_format: str) -> bytes:
     """The CSV lines of the rows of ``data`` (float64, 2-D), ASCII: exactly ``row_format % row``
     for each row (``row_format``: ``'%d,%.17g,...\\n'`` or all ``%.17g``), joined."""
     data = np.ascontiguousarray(data, dtype=np.float64)
-    n, m = data.shape
+    n = data.shape[0]
     if n == 0:
         return b""
-    buf = np.empty((n, CELL * m + 1), dtype=np.uint8)
-    lengths = np.empty(n, dtype=np.int64)
     bad = np.empty(n, dtype=np.bool_)
-    _format_rows(data, data.view(np.uint64), bool(int_first), _POW5, buf, lengths, bad)
-    starts = np.zeros(n, dtype=np.int64)
-    np.cumsum(lengths[:-1], out=starts[1:])
-    out = np.empty(int(lengths.sum()), dtype=np.uint8)
-    _pack(buf, lengths, starts, out)
-    text = out.tobytes()
+    text = _format_rows(data, data.view(np.uint64), bool(int_first), _POW5, bad).tobytes()
     if not bad.any():
         return text
     lines = text.split(b"\n")  # the rare rows Python formats, in place of theirs
