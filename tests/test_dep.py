@@ -338,3 +338,30 @@ def test_bad_shapes_are_rejected():
         D.dep_descriptor(np.zeros((3, 3)) + np.eye(3), np.ones(2))
     with pytest.raises(ParameterError, match="diameter"):
         D.dep_descriptor(np.zeros((3, 3)), np.ones(3))
+
+
+def test_dense_product_skips_far_blocks_without_changing_a_bit():
+    """The blocked float32 product skips a block of 4 rows x 512 columns whose distances all
+    exceed a scale's threshold; the sums are those of the full loop, bit for bit."""
+    from dep_core.core import _dep_kernels as K
+
+    rng = np.random.default_rng(5)
+    n = 1500  # three column blocks, the last partial, and n % 4 = 0
+    pts = np.sort(rng.random(n)) * 10.0  # sorted points: far blocks exist for small scales
+    g = np.abs(pts[:, None] - pts[None, :]).astype(np.float32)
+    thr = np.array([0.3, 2.0, 9.0, 11.0], dtype=np.float32)
+    x = rng.normal(size=(4, n)).astype(np.float32)
+    inv = np.array([1 / 10.0], dtype=np.float32)
+    shape = (n // 4, n // K.SUM_BLOCK + 1)
+    full = np.empty((4, n))
+    K.masked_product_blocked(g, inv, thr, x, full, np.full(shape, -np.inf, np.float32), False)
+    minima = np.empty(shape, np.float32)
+    skipped = np.empty((4, n))
+    K.masked_product_blocked(g, inv, thr, x, skipped, minima, True)  # finds the minima
+    again = np.empty((4, n))
+    K.masked_product_blocked(g, inv, thr, x, again, minima, False)
+    assert (minima > thr[0]).mean() > 0.3  # the smallest scale skips most blocks
+    assert np.array_equal(skipped, full) and np.array_equal(again, full)
+    relation = np.where(g[None] <= thr[:, None, None], 1 - g[None] / 10.0, 0.0)  # float64
+    np.testing.assert_allclose(full, np.einsum("qij,qj->qi", relation, x), rtol=1e-5,
+                               atol=1e-4)

@@ -87,10 +87,12 @@ def test_any_bucket_width_gives_the_same_bits(scale):
 
 
 def test_all_pairs_uses_buckets_and_agrees_with_itself_per_row():
+    """All rows by buckets, three (a pick) by the heap: the same bits."""
     graph = wide_lengths().edge_graph
     full, diam = _dijkstra.all_pairs_dijkstra(graph, dtype=np.float64)
     some, _ = _dijkstra.all_pairs_dijkstra(graph, dtype=np.float64, sources=[5, 0, 5])
     assert np.array_equal(some, full[[5, 0, 5]])
+    assert graph.shape[0] >= _dijkstra.BUCKET_ROWS
     assert diam == full[np.isfinite(full)].max()
     assert _dijkstra.bucket_width(graph.data, graph.shape[0])[0] > 0
 

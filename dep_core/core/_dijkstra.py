@@ -150,6 +150,8 @@ def _workspace(n):
 BUCKET_PERCENTILE = 5
 #: ring slots at most (a longer edge than this many Δ widens Δ)
 MAX_SLOTS = 2**20
+#: rows from which all_pairs_dijkstra uses the buckets
+BUCKET_ROWS = 64
 
 
 @njit(cache=True, nogil=True)
@@ -284,7 +286,9 @@ def all_pairs_dijkstra(graph: sp.csr_matrix, *, dtype=np.float32, jobs: int | No
     m = sources.shape[0]
     out = np.empty((m, n), dtype=dtype)
     row_max = np.zeros(m, dtype=np.float64)
-    inv_width, mask = bucket_width(weights, n)
+    # a few rows (a viewer's pick) keep the heap: sizing the buckets costs a percentile of
+    # every edge length, more than it saves on them
+    inv_width, mask = bucket_width(weights, n) if m >= BUCKET_ROWS else (0.0, 0)
     old_threads = numba.get_num_threads()
     numba.set_num_threads(min(jobs, numba.config.NUMBA_NUM_THREADS))
     try:
