@@ -142,8 +142,9 @@ def _workspace(n):
 # that happens, never a result: every distance is still the minimum over the neighbours of
 # fl(d(u) + w(u, v)), bit for bit the heap's. With Δ the 5th percentile of the edge lengths,
 # under 1 % of the vertices leave a bucket twice (FAUST, TOSCA) and a push or a move is a few
-# stores instead of a sift: 0.69x the heap's time per source on FAUST (one thread, CPU time,
-# interleaved; README "Geodesics"). Truncated runs keep the heap (settling order matters there).
+# stores instead of a sift: about 0.7x the heap's CPU time for FAUST's all pairs (one thread,
+# interleaved; README "Geodesics"). Runs stopped at their targets keep the heap: they stop by
+# the order in which vertices settle.
 
 #: Δ is this percentile of the positive edge lengths (fewer re-visits below, emptier buckets
 #: above: 2-10 measured alike on FAUST, 0 (the shortest edge) 1.25x slower)
@@ -174,40 +175,43 @@ def _sssp_buckets(indptr, indices, weights, src, dist, slot_of, nxt, prv, head, 
         if u < 0:
             cur += 1
             continue
-        nu = nxt[u]  # take u off the bucket's list
-        head[slot] = nu
-        if nu >= 0:
-            prv[nu] = -1
-        slot_of[u] = -1
-        count -= 1
-        d = dist[u]
-        for k in range(indptr[u], indptr[u + 1]):
-            v = indices[k]
-            nd = d + weights[k]
-            if nd < dist[v]:
-                dist[v] = nd
-                ns = np.int64(nd * inv_width) & mask  # its bucket is >= cur, within the ring
-                os_ = slot_of[v]
-                if os_ == ns:
-                    continue
-                if os_ >= 0:  # unlink v from its old bucket
-                    p = prv[v]
-                    q = nxt[v]
-                    if p >= 0:
-                        nxt[p] = q
+        # take the whole list off the bucket and visit it: an improvement of one of its
+        # vertices keeps it in this bucket (it is below its old distance and not below d(u)),
+        # so it stays in the list; a vertex visited already goes into the bucket's new list
+        head[slot] = -1
+        while u >= 0:
+            nu = nxt[u]
+            slot_of[u] = -1
+            count -= 1
+            d = dist[u]
+            for k in range(indptr[u], indptr[u + 1]):
+                v = indices[k]
+                nd = d + weights[k]
+                if nd < dist[v]:
+                    dist[v] = nd
+                    ns = np.int64(nd * inv_width) & mask  # its bucket: >= cur, in the ring
+                    os_ = slot_of[v]
+                    if os_ == ns:
+                        continue
+                    if os_ >= 0:  # unlink v from its old bucket
+                        p = prv[v]
+                        q = nxt[v]
+                        if p >= 0:
+                            nxt[p] = q
+                        else:
+                            head[os_] = q
+                        if q >= 0:
+                            prv[q] = p
                     else:
-                        head[os_] = q
-                    if q >= 0:
-                        prv[q] = p
-                else:
-                    count += 1
-                h = head[ns]
-                nxt[v] = h
-                prv[v] = -1
-                if h >= 0:
-                    prv[h] = v
-                head[ns] = v
-                slot_of[v] = ns
+                        count += 1
+                    h = head[ns]
+                    nxt[v] = h
+                    prv[v] = -1
+                    if h >= 0:
+                        prv[h] = v
+                    head[ns] = v
+                    slot_of[v] = ns
+            u = nu
 
 
 @njit(cache=True, nogil=True, parallel=True)
