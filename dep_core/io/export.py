@@ -122,13 +122,11 @@ def _version() -> str:
 
 def _csv_writer(header: Sequence[str], columns: Sequence[np.ndarray], int_first: bool = True
                 ) -> Callable[[IO], None]:
-    """A ``write_fn`` (for a file opened ``"wb"``) for a CSV with a 0-based integer first
-    column and ``%.17g`` floats.
+    """A ``write_fn`` for a CSV with a 0-based integer first column and ``%.17g`` floats.
 
     Why this way: per-float ``%`` formatting is the whole cost (``%.17g`` is needed for exact
-    float64 round trips), so a compiled formatter (:mod:`._csvfmt`) writes the same text on all
-    cores, a block of rows at a time; the few rows it leaves (magnitudes below 1e-11 or from
-    1e17 up) take one ``%`` operation each, on the row's format string.
+    float64 round trips). One ``%`` operation per block of rows, on a format string repeated
+    for every row, is ~1.7x faster than ``np.savetxt`` and ~2x faster than ``np.char.mod``.
     """
     data = np.column_stack([np.asarray(c, dtype=np.float64) for c in columns])
     n, k = data.shape
@@ -136,12 +134,11 @@ def _csv_writer(header: Sequence[str], columns: Sequence[np.ndarray], int_first:
     row_fmt = ",".join([first] + ["%.17g"] * (k - 1)) + "\n"
 
     def write(fh: IO) -> None:
-        from ._csvfmt import format_table
-
-        fh.write((",".join(header) + "\n").encode("utf-8"))  # a binary file: no re-encoding
+        fh.write(",".join(header) + "\n")
         for start in range(0, n, _CSV_BLOCK):
+            block = data[start:start + _CSV_BLOCK]
             # '%d' of a float64 index is exact below 2**53 vertices
-            fh.write(format_table(data[start:start + _CSV_BLOCK], int_first, row_fmt))
+            fh.write((row_fmt * block.shape[0]) % tuple(block.ravel().tolist()))
 
     return write
 
@@ -326,7 +323,8 @@ def export_descriptors(path: PathLike, mesh, result, extra: dict | None = None) 
     else:
         writer = _ply_writer(mesh, values, columns)
     doc = _json_bytes(meta)
-    return write_group([(path, writer, "wb"), (sidecar_path(path), lambda fh: fh.write(doc), "wb")])
+    return write_group([(path, writer, "w" if ext == ".csv" else "wb"),
+                         (sidecar_path(path), lambda fh: fh.write(doc), "wb")])
 
 
 def _check_csv_target(path: Path) -> None:
@@ -427,8 +425,7 @@ def export_scalar_map(path: PathLike, mesh, values, name: str, extra: dict | Non
             "created": _now(), "columns": [name], "mesh": _mesh_meta(mesh),
             "extra": dict(extra or {})}
     doc = _json_bytes(meta)
-    return write_group([(path, writer, "wb"),
-                        (sidecar_path(path), lambda fh: fh.write(doc), "wb")])
+    return write_group([(path, writer, "w"), (sidecar_path(path), lambda fh: fh.write(doc), "wb")])
 
 
 # --------------------------------------------------------------------------- reading back
