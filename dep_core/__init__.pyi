@@ -81,6 +81,7 @@ from .correspondence.options import CorrespondenceOptions as CorrespondenceOptio
 from .correspondence.pipeline import Correspondence as Correspondence
 from .correspondence.pipeline import choose_operator as choose_operator
 from .correspondence.pipeline import compute_correspondence as compute_correspondence
+from .correspondence.pipeline import correspondence_basis as correspondence_basis
 from .correspondence.pipeline import fits_exact_path as fits_exact_path
 
 # files: exports and the cache

@@ -300,7 +300,9 @@ def _announce(mesh, spec, n: int | None = None, plan=None) -> None:
           + (f" and {format_size(mem)}" if mem else ""))
 
 
-def _compute(mesh, spec, args, label: str):
+def _compute(mesh, spec, args, label: str, progress=None):
+    """One descriptor by the path docs/SPEC.md §5 picks, with its own progress bar (or
+    ``progress(fraction, stage)``: a part of the caller's)."""
     from .core.descriptors import cached_plan, compute_descriptor
     from .core.proxy import build_proxy
     from .io.cache import default_cache
@@ -313,7 +315,7 @@ def _compute(mesh, spec, args, label: str):
                        exact_up_to=up_to, jobs=args.jobs)
     for w in mesh.warnings:
         _note(f"{mesh.name}: warning: {w}")
-    bar = _Progress(label)
+    bar = _Progress(label) if progress is None else progress
     try:
         px = None
         if plan.path == "proxy":
@@ -325,7 +327,8 @@ def _compute(mesh, spec, args, label: str):
         return compute_descriptor(mesh, spec, jobs=args.jobs, cache=cache, progress=bar,
                                   cache_geodesics=args.cache_geodesics, proxy=px, plan=plan)
     finally:
-        bar.close()
+        if progress is None:
+            bar.close()
 
 
 def _sparse_note(mesh, spec, plan, forced: bool) -> None:
@@ -411,12 +414,19 @@ def _fmap_options(args):
                                  exact=args.exact, proxy=args.proxy, landmarks=landmarks)
 
 
-def _fmap_side(path: str, kinds, args, options, label: str):
-    """(mesh, descriptor columns side by side, geodesic distances or None) for one shape."""
+#: Of one shape's side of ``dep match --method fmap`` at 12,500 vertices, the share of its time
+#: the geodesics take (the DEP descriptor most of the rest, WKS about a twentieth).
+_GEODESIC_SHARE = 0.45
+
+
+def _fmap_side(path: str, kinds, args, options, label: str, progress=None):
+    """(mesh, descriptor columns side by side, geodesic distances or None) for one shape;
+    ``progress(fraction, stage)`` told the geodesics and each descriptor."""
     import numpy as np
 
     from .core.errors import DepError
     from .core.mesh import mesh_from_arrays
+    from .core.progress import Reporter
     from .correspondence.pipeline import fits_exact_path
     from .io.export import read_descriptor_file
     from .io.meshes import load_mesh
@@ -428,27 +438,44 @@ def _fmap_side(path: str, kinds, args, options, label: str):
             raise DepError(f"{path}: holds no faces; --method fmap needs the mesh")
         return mesh_from_arrays(meta["vertices"], meta["faces"], str(p)), values, None
     mesh = load_mesh(path)
+    rep = Reporter(progress)
     distances = diameter = None
+    start = 0.0
     if fits_exact_path(mesh, options):
         from .core.geodesics import geodesic_distances
 
         # computed once: the DEP descriptor and the DEP commutativity operator share them
-        distances, diameter = geodesic_distances(mesh, args.geodesic, float64=args.float64,
-                                                 jobs=args.jobs, return_diameter=True)
+        start = _GEODESIC_SHARE
+        part = rep.sub(0.0, start)
+        distances, diameter = geodesic_distances(
+            mesh, args.geodesic, float64=args.float64, jobs=args.jobs, return_diameter=True,
+            progress=lambda f, _s: part(f, f"{label}: geodesics"))
     blocks = []
-    for kind in kinds:
+    # the distance kinds take the time, the spectral ones about a twentieth each
+    weights = [1.0 if _spec_from_args(args, kind).needs_geodesics else 0.1 for kind in kinds]
+    ends = start + (1.0 - start) * np.cumsum(weights) / sum(weights)
+    for kind, lo, hi in zip(kinds, np.r_[start, ends[:-1]], ends):
         spec = _spec_from_args(args, kind)
+        part = rep.sub(float(lo), float(hi))
+        sub = None if progress is None else (
+            lambda f, _s, part=part, kind=kind: part(f, f"{label}: {kind.upper()}"))
         if distances is not None and spec.needs_geodesics:
             from .core.descriptors import compute_descriptor
             from .io.cache import default_cache
 
             res = compute_descriptor(mesh, spec, distances=distances, diameter=diameter,
-                                     jobs=args.jobs,
+                                     jobs=args.jobs, progress=sub,
                                      cache=None if args.no_cache else default_cache())
         else:
-            res = _compute(mesh, spec, args, f"{label} {kind}")
+            res = _compute(mesh, spec, args, f"{label} {kind}", progress=sub)
         blocks.append(res.values)
+    rep(1.0, f"{label}: descriptors")
     return mesh, np.hstack(blocks), distances
+
+
+#: Of ``dep match --method fmap``'s progress bar, the share each shape's geodesics and
+#: descriptors take (the map the rest).
+_SIDE_SHARE = 0.25
 
 
 def _match_fmap(args, out: Path) -> int:
@@ -460,21 +487,27 @@ def _match_fmap(args, out: Path) -> int:
 
     kinds = (args.descriptor,) if args.descriptor else DEFAULT_DESCRIPTORS
     options = _fmap_options(args)
-    ma, da, ga = _fmap_side(args.a, kinds, args, options, "A")
-    mb, db, gb = _fmap_side(args.b, kinds, args, options, "B")
-    if da.shape[1] != db.shape[1]:
-        raise DepError(f"{args.b}: its descriptor has {db.shape[1]} dimensions but "
-                       f"{args.a}'s has {da.shape[1]}")
-    if options.landmarks:
-        from .correspondence.landmarks import check_landmarks
-
-        check_landmarks(options.landmarks, ma.n_vertices, mb.n_vertices, args.landmarks)
-    # both sides' distances, when both were computed; otherwise the pipeline decides
-    distances = (ga, gb) if ga is not None and gb is not None else None
+    # one bar for the whole command, each part's share of it about its share of the time
+    # (at 12,500 vertices: each shape's geodesics and descriptors a quarter, the map a half)
     bar = _Progress("A -> B functional map")
     try:
-        res = compute_correspondence(ma, mb, da, db, options, distances=distances,
-                                     progress=bar)
+        ma, da, ga = _fmap_side(args.a, kinds, args, options, "A",
+                                progress=lambda f, s: bar(_SIDE_SHARE * f, s))
+        mb, db, gb = _fmap_side(args.b, kinds, args, options, "B",
+                                progress=lambda f, s: bar(_SIDE_SHARE * (1 + f), s))
+        if da.shape[1] != db.shape[1]:
+            raise DepError(f"{args.b}: its descriptor has {db.shape[1]} dimensions but "
+                           f"{args.a}'s has {da.shape[1]}")
+        if options.landmarks:
+            from .correspondence.landmarks import check_landmarks
+
+            check_landmarks(options.landmarks, ma.n_vertices, mb.n_vertices, args.landmarks)
+        # both sides' distances, when both were computed; otherwise the pipeline decides
+        distances = (ga, gb) if ga is not None and gb is not None else None
+        start = 2 * _SIDE_SHARE
+        res = compute_correspondence(
+            ma, mb, da, db, options, distances=distances,
+            progress=lambda f, s: bar(start + (1 - start) * f, s))
     finally:
         bar.close()
     export_matches(out, np.arange(len(res.target)), res.target, res.distance,

@@ -250,10 +250,14 @@ class ViewerController:
         if not todo:
             return
         self.say(self._cost_message(kind, todo))
+        # with both meshes in, DEP's geodesics also make each mesh's basis for the map
+        both = all(m.meshes[s] is not None for s in SLOTS)
         for s in todo:
             m.begin_columns(s, kind, len(spec.column_names()))
-            self.runner.submit(descriptor_job(s, m.meshes[s], spec, cache=self.cache,
-                                              jobs=self.jobs))
+            self.runner.submit(descriptor_job(
+                s, m.meshes[s], spec, cache=self.cache, jobs=self.jobs,
+                map_options=(self.map_options or dep_core.CorrespondenceOptions())
+                if both else None))
 
     def _cost_message(self, kind: str, todo: list[str]) -> str:
         n = [self.model.meshes[s].n_vertices for s in todo]
@@ -304,6 +308,8 @@ class ViewerController:
         slot, kind = job.slot, job.kind
         if not self.model.set_result(slot, kind, result, job.inputs):
             return  # for a mesh or parameters replaced meanwhile
+        if job.map_basis is not None:
+            self.model.set_map_basis(slot, job.map_basis)
         self._apply_demo_pick()
         src = "from the cache" if result.from_cache else \
             f"in {format_seconds(sum(result.timings.values()))}"
@@ -407,8 +413,9 @@ class ViewerController:
             self._set_progress(self._map_last)
         self.events.busy.emit()
 
-    def _map_progress(self, _job, fraction: float, stage: str, _left: float) -> None:
-        self._map_last = Progress(fraction, "correspondence", f"correspondence: {stage}")
+    def _map_progress(self, _job, fraction: float, stage: str, left: float) -> None:
+        eta = f" — {format_seconds(left)} left" if left >= 0 else ""
+        self._map_last = Progress(fraction, "correspondence", f"correspondence: {stage}{eta}")
         if not self.runner.busy:     # else a descriptor job owns the bar
             self._set_progress(self._map_last)
 

@@ -67,6 +67,9 @@ class Job:
     n_vertices: int = 0
     stop: threading.Event = field(default_factory=threading.Event, repr=False)
     done: threading.Event = field(default_factory=threading.Event, repr=False)
+    #: A descriptor job's by-product for the map: the mesh's
+    #: :func:`dep_core.correspondence_basis`, made from the geodesics the descriptor used.
+    map_basis: Any = field(default=None, repr=False)
 
     def cancel(self) -> None:
         self.stop.set()
@@ -81,18 +84,45 @@ class Job:
             self.inputs is other.inputs
 
 
+#: Of a descriptor job that also makes the map's basis, the share of the progress range the
+#: descriptor takes (at 12,500 vertices the basis and the DEP operator are about a fifth).
+DESCRIPTOR_SHARE = 0.8
+
+
 def descriptor_job(slot: str, mesh: dep_core.Mesh, spec: dep_core.DescriptorSpec, *,
-                   cache=None, jobs: int | None = None) -> Job:
-    """``dep_core.compute_descriptor(mesh, spec, proxy="auto")`` for one mesh slot."""
+                   cache=None, jobs: int | None = None,
+                   map_options: dep_core.CorrespondenceOptions | None = None) -> Job:
+    """``dep_core.compute_descriptor(mesh, spec, proxy="auto")`` for one mesh slot.
+
+    With ``map_options``, a descriptor computed from the full geodesic distances (DEP on the
+    dense path) also makes the mesh's :func:`dep_core.correspondence_basis` from them
+    (``job.map_basis``), so the correspondence job computes neither the geodesics nor the
+    DEP operator again; the distances are dropped when the job ends."""
+    reuse = map_options is not None and spec.needs_geodesics and \
+        (spec.geodesic, spec.float64) == (map_options.geodesic, map_options.float64) and \
+        bool(map_options.operator_parts) and dep_core.fits_exact_path(mesh, map_options)
 
     def run(progress, cancel, on_column):
-        return dep_core.compute_descriptor(mesh, spec, jobs=jobs, cache=cache,
-                                           progress=progress, cancel=cancel,
-                                           on_column=on_column, proxy="auto")
+        kept = []
+        share = DESCRIPTOR_SHARE if reuse else 1.0
+        part = (lambda f, stage: progress(share * f, stage)) if progress else None
+        res = dep_core.compute_descriptor(mesh, spec, jobs=jobs, cache=cache,
+                                          progress=part, cancel=cancel,
+                                          on_column=on_column, proxy="auto",
+                                          on_distances=(lambda g, _d: kept.append(g))
+                                          if reuse else None)
+        if kept:
+            rest = (lambda f, stage: progress(share + (1 - share) * f,
+                                              f"for the map: {stage}")) if progress else None
+            job.map_basis = dep_core.correspondence_basis(mesh, map_options,
+                                                          distances=kept.pop(),
+                                                          progress=rest, cancel=cancel)
+        return res
 
-    return Job(kind=spec.kind, what=spec.kind.upper(), run=run, slot=slot, inputs=mesh,
-               spec=spec, subject=f"{mesh.name}: " if mesh.name else "",
-               n_vertices=mesh.n_vertices)
+    job = Job(kind=spec.kind, what=spec.kind.upper(), run=run, slot=slot, inputs=mesh,
+              spec=spec, subject=f"{mesh.name}: " if mesh.name else "",
+              n_vertices=mesh.n_vertices)
+    return job
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,8 +151,8 @@ def correspondence_job(inputs: MapInputs,
     def run(progress, cancel, _on_column):
         part = (lambda f, stage: progress(share * f, stage)) if progress else None
         corr = dep_core.compute_correspondence(inputs.mesh_a, inputs.mesh_b, inputs.desc_a,
-                                               inputs.desc_b, options, progress=part,
-                                               cancel=cancel)
+                                               inputs.desc_b, options, bases=inputs.bases,
+                                               progress=part, cancel=cancel)
         if truth is None:
             return MapOutcome(corr)
         return MapOutcome(corr, _map_error(corr, inputs.mesh_b, truth, progress, cancel,

@@ -72,7 +72,8 @@ class MapInputs:
 
     ``desc_a`` / ``desc_b`` are the raw descriptors of ``kinds`` side by side (DEP, HKS, WKS in
     that order, each kind computed on both meshes with the same columns); ``sources`` are the
-    ``(result on A, result on B)`` pairs they were stacked from.
+    ``(result on A, result on B)`` pairs they were stacked from; ``bases`` what the
+    descriptor jobs made for the map from their geodesics (the map job reuses them).
     """
 
     mesh_a: dep_core.Mesh
@@ -81,6 +82,8 @@ class MapInputs:
     desc_b: np.ndarray
     kinds: tuple[str, ...]
     sources: tuple[tuple[dep_core.DescriptorResult, dep_core.DescriptorResult], ...]
+    #: Each mesh's :func:`dep_core.correspondence_basis` made by its DEP job, or None.
+    bases: tuple = (None, None)
 
     @property
     def label(self) -> str:

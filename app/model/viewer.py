@@ -114,6 +114,8 @@ class ViewerModel(LandmarksMixin):
         self._meshes: dict[str, dep_core.Mesh | None] = dict.fromkeys(SLOTS)
         self._paths: dict[str, str | None] = dict.fromkeys(SLOTS)
         self._results: dict[tuple[str, str], dep_core.DescriptorResult] = {}
+        #: per slot, the map's basis its DEP job made (dep_core.correspondence_basis)
+        self._map_bases: dict[str, object] = {}
         self._partial: dict[tuple[str, str], np.ndarray] = {}
         self._params = params or Parameters()
         self._kind = "dep"
@@ -234,6 +236,7 @@ class ViewerModel(LandmarksMixin):
         check_slot(slot)
         self._meshes[slot] = mesh
         self._paths[slot] = None if path is None else str(path)
+        self._map_bases.pop(slot, None)
         for store in (self._results, self._partial):
             for key in [k for k in store if k[0] == slot]:
                 del store[key]
@@ -594,9 +597,18 @@ class ViewerModel(LandmarksMixin):
         kinds, sources = self._map_kinds()
         if not kinds:
             return None
+        bases = tuple(self._map_bases.get(s) if getattr(self._map_bases.get(s), "mesh", None)
+                      is m else None for s, m in (("A", ma), ("B", mb)))
         return MapInputs(ma, mb, np.hstack([ra.values for ra, _ in sources]),
                          np.hstack([rb.values for _, rb in sources]), tuple(kinds),
-                         tuple(sources))
+                         tuple(sources), bases)
+
+    def set_map_basis(self, slot: str, basis) -> None:
+        """The map's basis of the slot's mesh (:func:`dep_core.correspondence_basis`), made
+        by its DEP job from the geodesics it computed; the next map reuses it (until the
+        mesh is replaced)."""
+        if getattr(basis, "mesh", None) is self._meshes[slot]:
+            self._map_bases[slot] = basis
 
     def can_compute_correspondence(self) -> bool:
         """Whether :meth:`correspondence_inputs` has something (without stacking anything)."""

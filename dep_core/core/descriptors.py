@@ -133,6 +133,9 @@ class DescriptorResult:
 
 
 ColumnCallback = Callable[[int, np.ndarray], None]
+#: ``on_distances(distances, diameter)``: the N x N geodesic distances a descriptor was computed
+#: from, for a caller that reuses them before they are dropped.
+DistancesCallback = Callable[[np.ndarray, float | None], None]
 
 
 def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
@@ -144,6 +147,7 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
                        progress: ProgressCallback | None = None,
                        cancel: CancelCheck | None = None,
                        on_column: ColumnCallback | None = None,
+                       on_distances: DistancesCallback | None = None,
                        proxy: int | str | Proxy | None = None,
                        exact_up_to: float | None = None,
                        plan: PathPlan | None = None) -> DescriptorResult:
@@ -173,6 +177,12 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
         ``cancel() -> bool``; True stops the work with :class:`dep_core.Cancelled`.
     on_column : callable, optional
         ``on_column(q, values)`` as soon as column ``q`` is final (scale by scale).
+    on_distances : callable, optional
+        ``on_distances(distances, diameter)`` once the mesh's full N x N geodesic distances
+        are in hand (computed, read from the cache or given; not on the sparse, hybrid or proxy
+        paths, nor for a cached descriptor), so that a caller can reuse them, e.g. for the DEP
+        operator of a functional map (:func:`dep_core.correspondence_basis`), without
+        computing them again.
     proxy : int, 'auto', Proxy or None
         ``None`` (default): the exact path. ``K``: compute on a proxy of about K vertices and
         interpolate to every vertex (the exact path if K >= N). ``'auto'``: the exact path if its
@@ -236,7 +246,7 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
             distances, diameter = _cached_geodesics(mesh, spec, cache, jobs, rep.sub(0.0, 0.6),
                                                     timings)
         values = _distance_descriptor(mesh, spec, distances, diameter, jobs, rep, on_column,
-                                      timings)
+                                      timings, on_distances)
         scales = _known_scales(spec)
     else:
         t0 = time.perf_counter()
@@ -485,7 +495,8 @@ def _cached_geodesics(mesh, spec, cache, jobs, rep, timings):
     return g, d
 
 
-def _distance_descriptor(mesh, spec, distances, diameter, jobs, rep, on_column, timings):
+def _distance_descriptor(mesh, spec, distances, diameter, jobs, rep, on_column, timings,
+                         on_distances=None):
     from .geodesics import exact_distances, geodesic_distances
 
     if distances is None:
@@ -494,6 +505,8 @@ def _distance_descriptor(mesh, spec, distances, diameter, jobs, rep, on_column, 
                                                  jobs=jobs, progress=rep.sub(0.0, 0.6),
                                                  return_diameter=True)
         timings["geodesics"] = time.perf_counter() - t0
+    if on_distances is not None:
+        on_distances(distances, diameter)
     t0 = time.perf_counter()
     sub = rep.sub(0.6, 1.0)
     if spec.kind == "dep":

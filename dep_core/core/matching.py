@@ -200,18 +200,19 @@ def _nearest_by_products(a: np.ndarray, b: np.ndarray, block: int) -> np.ndarray
     """Exact nearest row of ``b`` for every row of ``a`` by float32 products, float64 checks."""
     centre = b.mean(axis=0)
     a0, b0 = a - centre, b - centre
-    a32 = (-2.0 * a0).astype(np.float32)    # the product then gives -2 a.b: one pass fewer
     b32 = b0.astype(np.float32)
     bn = np.einsum("ij,ij->i", b32, b32)
+    # [-2a, 1] . [b, ||b||^2] = ||b||^2 - 2 a.b in one product: no pass adding ||b||^2
+    a32 = np.hstack([-2.0 * a0, np.ones((a0.shape[0], 1))]).astype(np.float32)
+    b32 = np.hstack([b32, bn[:, None]])
     an = np.einsum("ij,ij->i", a0, a0)
     bmax = float(np.sqrt(np.einsum("ij,ij->i", b0, b0).max()))
     eps = float(np.finfo(np.float32).eps)
-    dim = a.shape[1]
+    dim = a.shape[1] + 1                    # terms of each product
     out = np.empty(a.shape[0], dtype=np.int64)
     for start in range(0, a.shape[0], max(1, block)):
         rows = slice(start, start + block)
         d = a32[rows] @ b32.T
-        d += bn[None, :]
         best = d.argmin(axis=1)
         r = np.arange(d.shape[0])
         dmin = d[r, best]

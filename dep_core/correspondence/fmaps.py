@@ -377,15 +377,58 @@ def _kept(b: Basis, part: str, k: int, delta: float, c: float) -> np.ndarray:
     return hit[:k, :k]
 
 
+@dataclass
+class ReducedDescriptors:
+    """One mesh's descriptors reduced onto its basis at size k (:func:`reduce_descriptors`):
+    what :func:`fmap_problem` needs of them, once for every map size up to k.
+
+    Every reduction's row and column i belong to eigenfunction i alone, so the reduction at a
+    smaller size is the top-left block (:meth:`block`): several map sizes share one.
+    """
+
+    k: int
+    coefficients: np.ndarray               # (k, p)  Φ⁺ d
+    products: np.ndarray | None            # (p, k, k)  Φ⁺ diag(d) Φ
+    orientation: np.ndarray | None         # (p, k, k)  Φ⁺ O_d Φ
+
+    def block(self, k: int) -> ReducedDescriptors:
+        """The reductions at size ``k`` <= :attr:`k` (views, no copies)."""
+        if k > self.k:
+            raise ParameterError(f"descriptors reduced at size {self.k}, not {k}")
+        return ReducedDescriptors(
+            k, self.coefficients[:k],
+            None if self.products is None else self.products[:, :k, :k],
+            None if self.orientation is None else self.orientation[:, :k, :k])
+
+
+def reduce_descriptors(b: Basis, desc: np.ndarray, k: int,
+                       options: CorrespondenceOptions = _DEFAULTS) -> ReducedDescriptors:
+    """The descriptors' coefficients and, when ``options`` weigh them, their product and
+    orientation operators at size ``k`` (:func:`descriptor_operators`,
+    :func:`orientation_operators`): reduce once at the largest map size and pass the result
+    to every :func:`fmap_problem` (the orientation operators' gradients, per face and
+    descriptor, are most of a map's assembly at 12,500 vertices)."""
+    k = min(int(k), b.k)
+    desc = np.asarray(desc, dtype=np.float64)
+    return ReducedDescriptors(
+        k, b.project(desc, k),
+        descriptor_operators(b, desc, k) if options.w_dcomm > 0 else None,
+        orientation_operators(b, desc, k)
+        if options.orientation != "none" and options.w_orient > 0 else None)
+
+
 def fmap_problem(basis_a: Basis, basis_b: Basis, desc_a: np.ndarray, desc_b: np.ndarray,
-                 options: CorrespondenceOptions, k: int | tuple[int, int] | None = None
+                 options: CorrespondenceOptions, k: int | tuple[int, int] | None = None, *,
+                 reduced: tuple[ReducedDescriptors, ReducedDescriptors] | None = None
                  ) -> FmapProblem:
     """Assemble the quadratic energy of C (k_B x k_A) for descriptors already normalised.
 
     ``options`` give the terms and weights (their operator must be concrete, not 'auto':
     :meth:`CorrespondenceOptions.resolved`); the 'dep' / 'dis' operators are read from the
     bases' kept reductions (:func:`reduce_operators`). ``k``: the map size (or (k_A, k_B)),
-    by default the options' first.
+    by default the options' first. ``reduced``: both meshes' descriptors already reduced at
+    this size or larger (:func:`reduce_descriptors`, same options), instead of reducing
+    ``desc_a`` / ``desc_b`` here.
     """
     o = options
     if o.operator == "auto":
@@ -394,15 +437,18 @@ def fmap_problem(basis_a: Basis, basis_b: Basis, desc_a: np.ndarray, desc_b: np.
     k = o.k[0] if k is None else k
     ka, kb = (k, k) if np.isscalar(k) else k
     ka, kb = min(int(ka), basis_a.k), min(int(kb), basis_b.k)
-    F_a, F_b = basis_a.project(desc_a, ka), basis_b.project(desc_b, kb)
+    if reduced is None:
+        reduced = (reduce_descriptors(basis_a, desc_a, ka, o),
+                   reduce_descriptors(basis_b, desc_b, kb, o))
+    ra, rb = reduced[0].block(ka), reduced[1].block(kb)
+    F_a, F_b = ra.coefficients, rb.coefficients
     terms = {}
     H_d, lin = _normalised(*_hess_descr(F_a, F_b))
     H = o.w_descr * H_d
     lin = o.w_descr * lin
     terms["descr"] = o.w_descr
     if o.w_dcomm > 0:
-        H += o.w_dcomm * _normalised(_hess_comm(descriptor_operators(basis_a, desc_a, ka),
-                                                descriptor_operators(basis_b, desc_b, kb)))[0]
+        H += o.w_dcomm * _normalised(_hess_comm(ra.products, rb.products))[0]
         terms["dcomm"] = o.w_dcomm
     parts = o.operator.split("+")
     if "lbo" in parts and o.w_lap > 0:
@@ -415,8 +461,7 @@ def fmap_problem(basis_a: Basis, basis_b: Basis, desc_a: np.ndarray, desc_b: np.
         H += o.w_op * _normalised(_hess_comm(oa[None], ob[None]))[0]
         terms[part] = o.w_op
     if o.orientation != "none" and o.w_orient > 0:
-        wa = orientation_operators(basis_a, desc_a, ka)
-        wb = orientation_operators(basis_b, desc_b, kb)
+        wa, wb = ra.orientation, rb.orientation
         if o.orientation == "reversing":
             wb = -wb
         H += o.w_orient * _normalised(_hess_comm(wa, wb))[0]
@@ -503,7 +548,7 @@ def fmap_from_p2p(target_idx: np.ndarray, basis_a: Basis, basis_b: Basis, ka: in
 
 def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, step: int = 5,
                    subsample: int | None = None, seed: int = 0, report=None,
-                   landmarks: np.ndarray | None = None
+                   landmarks: np.ndarray | None = None, start: np.ndarray | None = None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ZoomOut (Melzi et al. 2019): p2p ↔ C at sizes growing by ``step`` up to ``k_final``.
 
@@ -513,7 +558,9 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
 
     ``report``: a :class:`dep_core.core.progress.Reporter` told each step (and checked for cancel).
     ``landmarks``: (L, 2) pairs ``a -> b`` every point map of the refinement keeps
-    (:func:`dep_core.correspondence.landmarks.pin`).
+    (:func:`dep_core.correspondence.landmarks.pin`). ``start``: the point map of C itself
+    (:func:`fmap_to_p2p`, landmarks pinned), if the caller has it (one conversion fewer;
+    without subsampling only).
 
     Returns ``(C, target_idx, distance)`` at the final size.
     """
@@ -527,13 +574,20 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
             report((k - k0) / max(k_final - k0, 1), f"ZoomOut k = {k}")
 
     if subsample is None or subsample >= n_a:
-        tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
-        pin(tgt, landmarks)
+        if start is None:
+            tgt, _ = fmap_to_p2p(C, basis_a, basis_b)
+            pin(tgt, landmarks)
+        else:
+            tgt = np.asarray(start)
+        dist = None
         k = min(ka, kb)
         while k < k_final:
             step_done(k)
             k = min(k + step, k_final)
             C = fmap_from_p2p(tgt, basis_a, basis_b, k, k)
+            tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
+            pin(tgt, landmarks)
+        if dist is None:   # no step: the distances of C's own map
             tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
             pin(tgt, landmarks)
         return C, tgt, dist
@@ -608,12 +662,13 @@ def _with_landmarks(mesh_a: Mesh, mesh_b: Mesh, da, db, landmarks, distances_a, 
 
 
 def _solve_and_refine(ba, bb, da, db, options: CorrespondenceOptions, k: int, k_final: int,
-                      t: dict, report, landmarks: np.ndarray | None = None):
+                      t: dict, report, landmarks: np.ndarray | None = None, reduced=None):
     """One candidate: the map of size k, then spectral ICP and/or ZoomOut to k_final (every
-    point map keeping the landmarks)."""
+    point map keeping the landmarks); ``reduced``: the descriptors reduced for every size
+    (:func:`reduce_descriptors`)."""
     o = options
     t0 = time.perf_counter()
-    prob = fmap_problem(ba, bb, da, db, o, k)
+    prob = fmap_problem(ba, bb, da, db, o, k, reduced=reduced)
     t["assemble"] = t.get("assemble", 0.0) + time.perf_counter() - t0
     t0 = time.perf_counter()
     C = solve_fmap(prob)
@@ -731,10 +786,15 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
     cands, tried = [], []
     # several sizes: each is refined to k_select only, the best one then to k_final
     k_sel = min(k_final, max(max(ks), K_SELECT)) if len(ks) > 1 else k_final
+    t0 = time.perf_counter()
+    # once, at the largest size: every size's terms are its top-left blocks
+    reduced = (reduce_descriptors(ba, da, max(ks), o), reduce_descriptors(bb, db, max(ks), o))
+    t["assemble"] = time.perf_counter() - t0
     for i, size in enumerate(ks):
         C, tgt, dist, prob = _solve_and_refine(
             ba, bb, da, db, o, size, k_sel, t,
-            report=rep.sub(0.1 + i * span, 0.1 + (i + 1) * span), landmarks=lm)
+            report=rep.sub(0.1 + i * span, 0.1 + (i + 1) * span), landmarks=lm,
+            reduced=reduced)
         cands.append(Candidate(f"k={size}", size, C, tgt, dist))
         if len(ks) == 1:
             break
@@ -766,7 +826,7 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
         t0 = time.perf_counter()
         C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.zoomout_step,
                                       report=rep.sub(0.8 if decide else end, 1.0),
-                                      landmarks=lm)
+                                      landmarks=lm, start=tgt)
         t["refine"] = t.get("refine", 0.0) + time.perf_counter() - t0
     rep(1.0, "done")
     if info is not None:

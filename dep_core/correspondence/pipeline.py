@@ -116,9 +116,52 @@ def choose_operator(mesh_a: Mesh, mesh_b: Mesh,
                             and fits_exact_path(mesh_b, options)).operator
 
 
+def correspondence_basis(mesh: Mesh, options: CorrespondenceOptions = _DEFAULT_OPTIONS, *,
+                         distances: np.ndarray | None = None,
+                         progress: ProgressCallback | None = None,
+                         cancel: CancelCheck | None = None) -> fmaps.Basis:
+    """What :func:`compute_correspondence` needs of one mesh besides its descriptors: its
+    Laplace–Beltrami basis with, when the mesh fits the exact path, the 'dep' / 'dis'
+    operators of ``options`` reduced onto it.
+
+    ``distances``: the mesh's geodesic distances (those of ``options.geodesic`` and
+    ``options.float64``) if the caller has them, e.g. from its DEP descriptor
+    (``compute_descriptor(..., on_distances=...)``); otherwise they are computed (when an
+    operator needs them) and dropped. Keep the small result instead of the N x N matrix and
+    pass two in ``compute_correspondence(..., bases=...)``.
+
+    Examples
+    --------
+    >>> import dep_core
+    >>> m = dep_core.mesh_from_arrays(*dep_core.icosphere(2))
+    >>> b = dep_core.correspondence_basis(m, dep_core.CorrespondenceOptions(k=10, k_final=20))
+    >>> b.evecs.shape, b.kept_operator("dep").shape
+    ((162, 20), (10, 10))
+    """
+    parts = options.operator_parts if fits_exact_path(mesh, options) else ()
+    return fmaps.basis_with_operators(mesh, options, parts=parts, distances=distances,
+                                      progress=progress, cancel=cancel)
+
+
+def _serves(b: fmaps.Basis | None, mesh: Mesh, options: CorrespondenceOptions,
+            parts: tuple[str, ...]) -> bool:
+    """Whether a basis given to :func:`compute_correspondence` is this mesh's and has what
+    ``options`` need (the basis size, the operators' reductions at their size)."""
+    if b is None or (b.mesh is not mesh and b.mesh.content_hash() != mesh.content_hash()):
+        return False
+    if b.k < min(options.basis_size, mesh.n_vertices - 1):
+        return False
+    for part in parts:
+        kept = b.kept_operator(part, options.delta, options.c)
+        if kept is None or kept.shape[0] < min(options.operator_size, b.k):
+            return False
+    return True
+
+
 def compute_correspondence(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
                            options: CorrespondenceOptions = _DEFAULT_OPTIONS, *,
                            distances: tuple[np.ndarray, np.ndarray] | None = None,
+                           bases: tuple[fmaps.Basis | None, fmaps.Basis | None] | None = None,
                            progress: ProgressCallback | None = None,
                            cancel: CancelCheck | None = None) -> Correspondence:
     """A dense map A → B by a functional map from descriptors (the whole pipeline).
@@ -132,6 +175,11 @@ def compute_correspondence(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
     distances : (G_A, G_B), optional
         Both meshes' geodesic distances, if the caller already has them; used by the 'dep' and
         'dis' operators instead of computing them again.
+    bases : (Basis or None, Basis or None), optional
+        Either mesh's :func:`correspondence_basis` for these options, if the caller made it
+        earlier (the viewer, from its DEP descriptor's distances): used as it is, so neither
+        that mesh's spectrum nor its operators (nor its geodesics) are computed again; one
+        that does not fit (another mesh, too small, an operator missing) is ignored.
     progress, cancel : callables, optional
         ``progress(fraction, stage)`` and ``cancel() -> bool`` as in
         :func:`dep_core.compute_descriptor`; a cancel raises :class:`dep_core.Cancelled`
@@ -156,21 +204,26 @@ def compute_correspondence(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
     concrete = replace(options, operator=choose_operator(mesh_a, mesh_b, options))
     parts = concrete.operator_parts
     ga, gb = distances if distances is not None else (None, None)
-    bases = None
+    meshes = (mesh_a, mesh_b)
+    given = [b if _serves(b, m, concrete, parts) else None
+             for b, m in zip(bases or (None, None), meshes)]
     share = 0.0  # of the progress range taken by the operators' geodesics
     timings: dict = {}
-    if parts and distances is None:
+    if distances is not None and not all(given):
+        given = [None, None]   # the distances given make both (fmap_match)
+    elif any(given) or (parts and distances is None):
+        # each missing basis built here, its geodesics (if an operator needs them) dropped
         t1 = time.perf_counter()
-        share = 0.5
-        built = []
-        for i, (slot, mesh) in enumerate((("A", mesh_a), ("B", mesh_b))):
-            part = rep.sub(0.25 * i, 0.25 * (i + 1))
-            built.append(fmaps.basis_with_operators(
-                mesh, concrete,
+        todo = [i for i in range(2) if given[i] is None]
+        share = (0.5 if parts else 0.1) * len(todo) / 2
+        for n, i in enumerate(todo):
+            part, slot = rep.sub(share * n / len(todo), share * (n + 1) / len(todo)), "AB"[i]
+            given[i] = fmaps.basis_with_operators(
+                meshes[i], concrete, parts=parts,
                 progress=lambda f, stage, part=part, slot=slot: part(f, f"{slot}: {stage}"),
-                cancel=cancel))
-        bases = tuple(built)
+                cancel=cancel)
         timings["operators"] = time.perf_counter() - t1
+    bases = tuple(given) if all(given) else None
     info: dict = {}
     target, distance = fmaps.fmap_match(mesh_a, mesh_b, desc_a, desc_b, concrete,
                                         distances_a=ga, distances_b=gb, bases=bases, info=info,
