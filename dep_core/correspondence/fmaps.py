@@ -687,6 +687,32 @@ def _solve_and_refine(ba, bb, da, db, options: CorrespondenceOptions, k: int, k_
     return C, tgt, dist, prob
 
 
+#: Shares of :func:`fmap_match`'s progress range, about those of its time on two 12,500-vertex
+#: shapes (``dep match --method fmap``, measured): the bases and the DEP operator's
+#: reductions, the descriptor terms, the sizes' maps and their ZoomOut to :data:`K_SELECT`, the
+#: orientation decision, the final ZoomOut.
+PROGRESS_SHARES = {"bases": 0.25, "terms": 0.1, "sizes": 0.25, "decide": 0.2, "final": 0.2}
+
+
+def _progress_ranges(bases: bool, decide: bool, final: bool) -> dict[str, tuple[float, float]]:
+    """Each stage's (start, end) in [0, 1]: the :data:`PROGRESS_SHARES` of the stages that run
+    (``bases``: computed here; ``decide``; ``final``: a ZoomOut after the choice), scaled to
+    fill the range (a stage that does not run gets an empty range at its place).
+
+    >>> r = _progress_ranges(False, True, True)
+    >>> r["bases"], r["terms"][0], r["final"][1]
+    ((0.0, 0.0), 0.0, 1.0)
+    """
+    run = {"bases": bases, "terms": True, "sizes": True, "decide": decide, "final": final}
+    total = sum(PROGRESS_SHARES[k] for k in run if run[k])
+    out, at = {}, 0.0
+    for k in PROGRESS_SHARES:
+        width = PROGRESS_SHARES[k] / total if run[k] else 0.0
+        out[k] = (at, min(at + width, 1.0))
+        at += width
+    return out
+
+
 def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
                options: CorrespondenceOptions = _DEFAULTS, *,
                distances_a: np.ndarray | None = None,
@@ -757,17 +783,22 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
     ks = list(o.k)
     k_final, zoomout, orientation = o.k_final, o.zoomout, o.orientation
     rep = Reporter(progress, cancel)
+    given = distances_a is not None and distances_b is not None
+    decide = orientation == "preserving" and o.decide_orientation and len(ks) > 1
+    # several sizes: each is refined to k_select only, the best one then to k_final
+    k_sel = min(k_final, max(max(ks), K_SELECT)) if len(ks) > 1 else k_final
+    span = _progress_ranges(bases is None or given, decide, zoomout and k_final > k_sel)
     if bases is None:
         rep(0.0, "bases")
         bases = (basis(mesh_a, o.basis_size), basis(mesh_b, o.basis_size))
     ba, bb = bases
-    given = distances_a is not None and distances_b is not None
     # 'auto': what the inputs allow (the memory policy is the pipeline's, which passes it resolved)
     o = o.resolved(given or all(b.kept_operator("dep", o.delta, o.c) is not None
                                 for b in bases))
     operator = o.operator
     parts = [p for p in operator.split("+") if p in ("dep", "dis")]
     if given and parts:   # the operators from these distances, kept on the bases
+        rep(0.3 * span["bases"][1], "DEP operator")   # after the bases: 0.3 of the time
         for b, g in ((ba, distances_a), (bb, distances_b)):
             reduce_operators(b, g, min(o.operator_size, b.k), parts, o.delta, o.c)
     t["basis"] = time.perf_counter() - t0
@@ -777,24 +808,19 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
 
         lm = check_landmarks(o.landmarks, mesh_a.n_vertices, mesh_b.n_vertices)
         da, db = _with_landmarks(mesh_a, mesh_b, da, db, lm, distances_a, distances_b)
-    rep(0.1, "functional map")
-    decide = orientation == "preserving" and o.decide_orientation and len(ks) > 1
-    # the sizes share 0.1-0.6 (0.1-0.7 without the decision) of the range, the decision
-    # 0.6-0.8, the final ZoomOut (if any) the rest
-    end = 0.6 if decide else 0.7
-    span = (end - 0.1) / len(ks) if (zoomout and len(ks) > 1) else 0.9 / len(ks)
+    rep(span["terms"][0], "descriptor terms")
     cands, tried = [], []
-    # several sizes: each is refined to k_select only, the best one then to k_final
-    k_sel = min(k_final, max(max(ks), K_SELECT)) if len(ks) > 1 else k_final
     t0 = time.perf_counter()
     # once, at the largest size: every size's terms are its top-left blocks
     reduced = (reduce_descriptors(ba, da, max(ks), o), reduce_descriptors(bb, db, max(ks), o))
     t["assemble"] = time.perf_counter() - t0
+    lo, hi = span["sizes"]
+    rep(lo, "functional map")
     for i, size in enumerate(ks):
         C, tgt, dist, prob = _solve_and_refine(
             ba, bb, da, db, o, size, k_sel, t,
-            report=rep.sub(0.1 + i * span, 0.1 + (i + 1) * span), landmarks=lm,
-            reduced=reduced)
+            report=rep.sub(lo + i * (hi - lo) / len(ks), lo + (i + 1) * (hi - lo) / len(ks)),
+            landmarks=lm, reduced=reduced)
         cands.append(Candidate(f"k={size}", size, C, tgt, dist))
         if len(ks) == 1:
             break
@@ -816,7 +842,7 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
                                   o.zoomout_step, subsample=REPAIR_SUBSAMPLE, landmarks=lm)
 
         best = decide_orientation(cands, ba, bb, refine, distances_a, distances_b, lm,
-                                  rep.sub(end, 0.8))
+                                  rep.sub(*span["decide"]))
         t["decide"] = time.perf_counter() - t0
         tried = [(c.k, c.consistency) for c in cands]
     else:
@@ -825,7 +851,7 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
     if zoomout and k_final > min(C.shape):
         t0 = time.perf_counter()
         C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.zoomout_step,
-                                      report=rep.sub(0.8 if decide else end, 1.0),
+                                      report=rep.sub(*span["final"]),
                                       landmarks=lm, start=tgt)
         t["refine"] = t.get("refine", 0.0) + time.perf_counter() - t0
     rep(1.0, "done")
