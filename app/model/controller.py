@@ -250,14 +250,14 @@ class ViewerController:
         if not todo:
             return
         self.say(self._cost_message(kind, todo))
-        # with both meshes in, DEP's geodesics also make each mesh's basis for the map
-        both = all(m.meshes[s] is not None for s in SLOTS)
+        # DEP's geodesics also make the mesh's basis for the map (its spectrum and DEP
+        # operator), so that the map job computes neither again: a fifth more for DEP, the
+        # geodesics saved (docs/SPEC.md §5); the first mesh's DEP runs before the second is in
         for s in todo:
             m.begin_columns(s, kind, len(spec.column_names()))
             self.runner.submit(descriptor_job(
                 s, m.meshes[s], spec, cache=self.cache, jobs=self.jobs,
-                map_options=(self.map_options or dep_core.CorrespondenceOptions())
-                if both else None))
+                map_options=self.map_options or dep_core.CorrespondenceOptions()))
 
     def _cost_message(self, kind: str, todo: list[str]) -> str:
         n = [self.model.meshes[s].n_vertices for s in todo]

@@ -1,0 +1,200 @@
+"""Issue 19 item 2: the map computes each thing once (geodesics, spectra, the descriptor
+terms, the first point map of the final ZoomOut), and the results equal the ones computed the
+long way."""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from test_fmaps import _copy, bumpy
+
+import dep_core
+from dep_core.core import geodesics
+from dep_core.correspondence import fmaps
+from dep_core.correspondence.options import CorrespondenceOptions as O
+
+OPTS = O(k=(8, 10), k_final=20)
+
+
+@pytest.fixture(scope="module")
+def shape():
+    V, F = bumpy(2)
+    mesh = dep_core.mesh_from_arrays(V, F, name="bumpy")
+    return V, F, mesh, dep_core.wks(mesh, n=30, k=40)
+
+
+@pytest.fixture
+def counted(monkeypatch):
+    """Calls of the geodesics, the eigensolver and the descriptor terms, by function."""
+    calls: dict[str, int] = {}
+
+    def count(module, name):
+        real = getattr(module, name)
+
+        def spy(*a, **k):
+            calls[name] = calls.get(name, 0) + 1
+            return real(*a, **k)
+        monkeypatch.setattr(module, name, spy)
+
+    from dep_core.core import spectral
+    count(geodesics, "geodesic_distances")
+    count(spectral, "eigenpairs")
+    count(fmaps, "orientation_operators")
+    count(fmaps, "descriptor_operators")
+    count(fmaps, "fmap_to_p2p")
+    return calls
+
+
+def test_reduced_terms_are_blocks_of_the_largest(shape):
+    """fmap_problem from descriptors reduced once at the largest size equals the one that
+    reduces at its own size."""
+    _, _, mesh, desc = shape
+    mesh_b, desc_b, _ = _copy(shape, seed=3, rotate=True)
+    ba, bb = fmaps.basis(mesh, 20), fmaps.basis(mesh_b, 20)
+    da, db = fmaps._prepare_descriptors(desc, desc_b, 16)
+    o = O(k=12).resolved(False)
+    reduced = (fmaps.reduce_descriptors(ba, da, 12, o), fmaps.reduce_descriptors(bb, db, 12, o))
+    for k in (6, 9, 12):
+        own = fmaps.fmap_problem(ba, bb, da, db, o, k)
+        shared = fmaps.fmap_problem(ba, bb, da, db, o, k, reduced=reduced)
+        np.testing.assert_allclose(shared.H, own.H, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(shared.lin, own.lin, rtol=1e-12, atol=1e-12)
+    with pytest.raises(dep_core.ParameterError, match="reduced at size 12"):
+        reduced[0].block(13)
+
+
+def test_a_map_reduces_each_meshs_descriptors_once(shape, counted, monkeypatch):
+    """Three map sizes, one orientation and one product reduction per mesh (six of each
+    before), and the final ZoomOut starts from the chosen map's point map."""
+    _, _, mesh, desc = shape
+    mesh_b, desc_b, _ = _copy(shape, seed=4, rotate=True)
+    monkeypatch.setattr(fmaps, "K_SELECT", 15)   # the sizes to 15, the final ZoomOut to 30
+    opts = O(operator="lbo", k=(6, 8, 10), k_final=30)
+    info = {}
+    fmaps.fmap_match(mesh, mesh_b, desc, desc_b, opts, info=info)
+    assert counted["orientation_operators"] == 2 and counted["descriptor_operators"] == 2
+    # point-map conversions: each size's first and its ZoomOut steps to 15, each repair's
+    # last one (its steps are subsampled), the final ZoomOut's steps 20, 25, 30 only
+    sizes = sum(len(range(k, 15, 5)) + 1 for k in opts.k)
+    repaired = sum(1 for c in info["orientation"]["candidates"] if "repaired" in c["name"])
+    assert counted["fmap_to_p2p"] == sizes + repaired + 3
+
+
+def test_the_final_zoomout_starts_from_the_given_point_map(shape):
+    _, _, mesh, desc = shape
+    mesh_b, desc_b, _ = _copy(shape, seed=5, rotate=True)
+    ba, bb = fmaps.basis(mesh, 30), fmaps.basis(mesh_b, 30)
+    da, db = fmaps._prepare_descriptors(desc, desc_b, 16)
+    C = fmaps.functional_map(ba, bb, da, db, O(k=10, operator="lbo"))
+    start, _ = fmaps.fmap_to_p2p(C, ba, bb)
+    plain = fmaps.zoomout_refine(C, ba, bb, 30)
+    given = fmaps.zoomout_refine(C, ba, bb, 30, start=start)
+    for x, y in zip(plain, given):
+        np.testing.assert_array_equal(x, y)
+    # no step left: the distances are still C's own map's
+    same = fmaps.zoomout_refine(C, ba, bb, 10, start=start)
+    np.testing.assert_array_equal(same[1], start)
+    np.testing.assert_array_equal(same[2], fmaps.fmap_to_p2p(C, ba, bb)[1])
+
+
+def test_bases_given_skip_the_geodesics_and_the_spectra(shape, counted):
+    """compute_correspondence with each mesh's correspondence_basis (as the viewer's DEP jobs
+    make them from their distances) computes no geodesics and no eigenpairs, and the map is
+    the one computed from scratch."""
+    _, _, mesh, desc = shape
+    mesh_b, desc_b, _ = _copy(shape, seed=6, rotate=True)
+    scratch = dep_core.compute_correspondence(mesh, mesh_b, desc, desc_b, OPTS)
+    assert counted["geodesic_distances"] == 2 and counted["eigenpairs"] == 2
+    g = {m: geodesics.geodesic_distances(m) for m in (mesh, mesh_b)}
+    bases = tuple(dep_core.correspondence_basis(m, OPTS, distances=g[m]) for m in (mesh, mesh_b))
+    counted.clear()
+    reused = dep_core.compute_correspondence(mesh, mesh_b, desc, desc_b, OPTS, bases=bases)
+    assert "geodesic_distances" not in counted and "eigenpairs" not in counted
+    assert reused.operator == scratch.operator == "lbo+dep"
+    np.testing.assert_array_equal(reused.target, scratch.target)
+    np.testing.assert_allclose(reused.fmap, scratch.fmap, atol=1e-9)
+    # one basis given: only the other mesh's geodesics and spectrum
+    counted.clear()
+    half = dep_core.compute_correspondence(mesh, mesh_b, desc, desc_b, OPTS,
+                                           bases=(bases[0], None))
+    assert counted["geodesic_distances"] == 1 and counted["eigenpairs"] == 1
+    np.testing.assert_array_equal(half.target, scratch.target)
+    # a basis too small for the options, or of another mesh, is not used
+    counted.clear()
+    dep_core.compute_correspondence(mesh, mesh_b, desc, desc_b, replace(OPTS, k_final=30),
+                                    bases=(bases[1], bases[0]))
+    assert counted["geodesic_distances"] == 2 and counted["eigenpairs"] == 2
+
+
+def test_the_viewer_computes_each_meshs_geodesics_once(shape, counted):
+    """The DEP job of each mesh also makes its map basis from the geodesics it computed; the
+    map job then computes neither geodesics nor spectra for the operator, and its map is the
+    one the pipeline makes from scratch; its progress says the time left."""
+    from app.model import jobs
+    from app.model.map_state import MapInputs
+
+    _, _, mesh, _ = shape
+    mesh_b, _, _ = _copy(shape, seed=7, rotate=True)
+    spec = dep_core.DescriptorSpec(kind="dep")
+    made = {}
+    for slot, m in (("A", mesh), ("B", mesh_b)):
+        job = jobs.descriptor_job(slot, m, spec, map_options=OPTS)
+        seen = []
+        made[slot] = (job.run(lambda f, s, seen=seen: seen.append((f, s)), None, None),
+                      job.map_basis)
+        fractions = [f for f, _ in seen]
+        assert fractions == sorted(fractions) and fractions[-1] == 1.0
+        assert any(s.startswith("for the map") for _, s in seen)
+    assert counted["geodesic_distances"] == 2
+    (res_a, basis_a), (res_b, basis_b) = made["A"], made["B"]
+    assert basis_a.mesh is mesh and basis_a.kept_operator("dep").shape == (10, 10)
+    counted.clear()
+    inputs = MapInputs(mesh, mesh_b, res_a.values, res_b.values, ("dep",),
+                       ((res_a, res_b),), (basis_a, basis_b))
+    out = jobs.correspondence_job(inputs, OPTS).run(None, None, None)
+    assert "geodesic_distances" not in counted and "eigenpairs" not in counted
+    scratch = dep_core.compute_correspondence(mesh, mesh_b, res_a.values, res_b.values, OPTS)
+    np.testing.assert_array_equal(out.correspondence.target, scratch.target)
+    # without map options (one mesh loaded, or a cached descriptor): no basis
+    job = jobs.descriptor_job("A", mesh, spec)
+    job.run(None, None, None)
+    assert job.map_basis is None
+
+
+def test_dep_match_fmap_has_one_progress_bar_to_the_end(tmp_path, monkeypatch, counted):
+    """`dep match --method fmap`: each shape's geodesics computed once (the DEP descriptor
+    and the DEP operator share them), and one progress bar from the first shape's geodesics
+    to the map's end, never going back."""
+    from meshgen import write_off
+
+    from dep_core import cli
+
+    V, F = bumpy(2)
+    a = write_off(tmp_path / "a.off", V, F)
+    b = write_off(tmp_path / "b.off", V * 1.1, F)
+    seen = []
+
+    class Bar:
+        def __init__(self, label):
+            seen.append((label, None))
+
+        def __call__(self, fraction, stage):
+            seen.append((fraction, stage))
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(cli, "_Progress", Bar)
+    monkeypatch.setenv("DEP_CACHE_DIR", str(tmp_path / "cache"))
+    assert cli.main(["match", str(a), str(b), "--method", "fmap", "-o", str(tmp_path / "m.csv")]) == 0
+    assert [label for label, s in seen if s is None] == ["A -> B functional map"]
+    steps = [(f, s) for f, s in seen if s is not None]
+    fractions = [f for f, _ in steps]
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0
+    stages = [s for _, s in steps]
+    for want in ("A: geodesics", "A: DEP", "B: WKS", "DEP operator", "ZoomOut k = 60"):
+        assert any(s.startswith(want) for s in stages), want
+    # the shapes' parts take half of the bar, the map the other half
+    assert fractions[stages.index("B: descriptors")] == pytest.approx(0.5)
+    assert counted["geodesic_distances"] == 2
