@@ -1,0 +1,76 @@
+"""The viewer's dense correspondence through its controller, without Qt (issue 19 item 2).
+
+    python bench/bench_fmap_viewer.py A.ply B.ply [--save TARGET.npy]
+
+Opens A then B (each mesh's DEP job runs as it opens, as in the window), computes WKS on both,
+then Tools ▸ Compute correspondence, all on the synchronous runner
+(:class:`app.model.runner.SyncRunner`) with a fresh descriptor cache: the wall and CPU seconds of
+each step, the map's mean geodesic error against the identity (A's vertex i is B's vertex i, as
+for ``bench/make_large.py --split``'s pairs), and when each progress stage of the map job began.
+Compare with ``DEP_CACHE_DIR=$(mktemp -d) /usr/bin/time python -m dep_core match A B --method
+fmap -o /tmp/m.csv`` in the same run (the viewer stacks DEP before WKS, the command line WKS
+before DEP, so their maps may differ a little).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import dep_core  # noqa: E402
+from app.model.controller import ViewerController  # noqa: E402
+from app.model.runner import SyncRunner  # noqa: E402
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("a")
+    p.add_argument("b")
+    p.add_argument("--save", help="write the map's targets here (.npy)")
+    args = p.parse_args(argv)
+    c = ViewerController(SyncRunner(), SyncRunner(),
+                         cache=dep_core.DescriptorCache(tempfile.mkdtemp()))
+    progress = []
+    c.events.progress.connect(lambda pr: progress.append((time.perf_counter(), pr)))
+    steps = {}
+
+    def step(label, fn):
+        wall, cpu = time.perf_counter(), time.process_time()
+        out = fn()
+        steps[label] = (time.perf_counter() - wall, time.process_time() - cpu)
+        return out
+
+    step("open A + DEP A", lambda: c.open_mesh("A", args.a))
+    step("open B + DEP B", lambda: c.open_mesh("B", args.b))
+    step("WKS A + B", lambda: c.set_kind("wks"))
+    first = len(progress)
+    start = time.perf_counter()
+    if not step("map job", c.compute_correspondence):
+        raise SystemExit("the correspondence could not be computed")
+    m = c.model.correspondence
+    err = dep_core.geodesic_error(c.model.meshes["B"], m.target, np.arange(len(m.target)))
+    for label, (wall, cpu) in steps.items():
+        print(f"{label:16s} wall {wall:7.2f} s  cpu {cpu:7.2f} s")
+    print(f"{'total':16s} wall {sum(w for w, _ in steps.values()):7.2f} s  "
+          f"cpu {sum(c for _, c in steps.values()):7.2f} s")
+    print(f"map from {' + '.join(m.kinds)}, operator {m.correspondence.operator}, "
+          f"mean error {err.mean():.6f}")
+    last = None
+    for t, pr in progress[first:]:
+        stage = None if pr is None else pr.stage.split(" k = ")[0]
+        if stage is not None and stage != last:
+            print(f"  {t - start:7.2f} s  {pr.fraction:5.3f}  {pr.stage}")
+            last = stage
+    if args.save:
+        np.save(args.save, m.target)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
