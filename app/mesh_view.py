@@ -186,6 +186,7 @@ class MeshView(QWidget):
         self._marker_at: dict[str, int | None] = {"pick": None, "best": None, "truth": None}
         self._hidden: list[str] = []
         self._cue_key: tuple | None = None
+        self._moved_key: tuple | None = None   # the camera at the last cameraMoved
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.setSpacing(2)
@@ -300,7 +301,7 @@ class MeshView(QWidget):
         self._make_markers()
         note = f" — <i>{self.display_note}</i>" if self.display_note else ""
         self.title.setText((label or f"<b>{self.slot}</b>") + note)
-        self._cue_key = None
+        self._cue_key = self._moved_key = None   # a new mesh: its framing is news
         self.reset_view(render=False)
         self.render()
 
@@ -426,8 +427,13 @@ class MeshView(QWidget):
 
     def set_landmarks(self, own=(), matched=()) -> None:
         """Landmarks of this mesh (yellow) and the best matches of the other mesh's landmarks
-        (cyan), as round points."""
-        self._landmarks = ([int(i) for i in own], [int(i) for i in matched])
+        (cyan), as round points. Nothing is redone (no frame) when they did not change: the
+        window calls it at every refresh, and an idle frame there cost a click a second frame
+        and a second composition of the window."""
+        landmarks = ([int(i) for i in own], [int(i) for i in matched])
+        if self.mesh is not None and landmarks == getattr(self, "_landmarks", None):
+            return
+        self._landmarks = landmarks
         for name in ("landmarks", "landmark-matches"):
             self.plotter.remove_actor(name, render=False)
         if self.mesh is None:
@@ -634,7 +640,20 @@ class MeshView(QWidget):
     def _cue_later(self) -> None:
         self._cue_timer.start()
 
+    def _camera_key(self) -> tuple:
+        c = self.plotter.camera
+        return (c.GetPosition(), c.GetFocalPoint(), c.GetViewUp(), c.GetWindowCenter(),
+                c.GetViewAngle(), c.GetParallelScale())
+
     def _after_camera_move(self, render: bool = True) -> None:
+        """The camera may have moved (an interaction ended, a wheel zoom, a camera set):
+        ``cameraMoved`` only when it did. VTK ends an "interaction" at every click's button
+        release; the signal then restarted the window's status timer, whose text repainted the
+        window once more, 60 ms after the click."""
+        key = self._camera_key()
+        if key == self._moved_key:
+            return
+        self._moved_key = key
         was = list(self._hidden)
         self.update_cue()
         self.cameraMoved.emit()

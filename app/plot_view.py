@@ -16,8 +16,9 @@ from collections.abc import Sequence
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import QSize, Qt
-from PySide6.QtWidgets import QWidget
+from PySide6.QtCore import QCoreApplication, QEvent, QSize, Qt
+from PySide6.QtGui import QImage, QPainter
+from PySide6.QtWidgets import QGraphicsWidget, QWidget
 
 from .model.texts import ERROR_UNIT
 
@@ -200,6 +201,33 @@ class FastPlot(pg.PlotWidget):
             item.disableAutoRange()
             pad = 0.05 * max(yr[1] - yr[0], 1e-12)
             item.setRange(xRange=xr, yRange=(yr[0] - pad, yr[1] + pad), padding=0.02)
+
+    def settle(self) -> None:
+        """Do now what pyqtgraph leaves to the paint and to later turns of the event loop, so
+        that the plot is painted once, in the window's next composition with the views.
+
+        pyqtgraph posts a layout request to each graphics widget whose size may change (a
+        legend row's new text), sets the view's transform and sizes an axis to its tick
+        labels only while painting (either change repaints it at the next turn), and
+        repaints dirty items from a queued call: a click composed the window without the new
+        plot, then up to three times more for it (10-20 ms each with a software OpenGL).
+        """
+        scene = self.scene()
+        widgets = [it for it in scene.items() if isinstance(it, QGraphicsWidget)]
+        axes = [w for w in widgets if isinstance(w, pg.AxisItem) and w.isVisible()]
+        scratch = QImage(1, 1, QImage.Format_ARGB32)
+        for _ in range(3):   # an axis resized to its labels lays the plot out again
+            for w in widgets:
+                QCoreApplication.sendPostedEvents(w, QEvent.LayoutRequest)
+            scene.prepareForPaint()    # the view box's transform, which the paint would set
+            stale = [a for a in axes if getattr(a, "picture", None) is None]
+            if not stale:
+                break
+            painter = QPainter(scratch)
+            for axis in stale:         # draws its cached picture; resizes it to its labels
+                axis.paint(painter, None, None)
+            painter.end()
+        QCoreApplication.sendPostedEvents(scene, QEvent.MetaCall)   # the dirty items' repaint
 
     def set_ylabel(self, text: str) -> None:
         self._ylabel = str(text)

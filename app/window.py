@@ -27,7 +27,6 @@ from PySide6.QtWidgets import (
     QPlainTextEdit,
     QProgressBar,
     QPushButton,
-    QSizePolicy,
     QSlider,
     QTextEdit,
 )
@@ -47,7 +46,7 @@ from .truth_marks import TruthMarks
 from .view_pair import ViewPair
 from .window_figures import FiguresMixin
 from .window_files import FilesMixin
-from .window_layout import LayoutMixin
+from .window_layout import LayoutMixin, StatusLabel, StatusLine
 from .worker import JobQueue
 
 #: Every extension dep_core reads (from the library, so the dialog never offers what it cannot read)
@@ -130,14 +129,13 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
     # ================================================================= layout
     def _build_status(self) -> None:
         sb = self.statusBar()
-        self.info = QLabel("")
+        self.info = StatusLabel("")
         self.info.setTextInteractionFlags(Qt.TextSelectableByMouse)
-        # a long line wraps onto a second one (it was cut at the window's width); the height is
-        # fixed, so a new text never lays the window out again (a δ step stays one frame)
+        # a long line wraps onto a second one (it was cut at the window's width); two lines
+        # high, outside any layout (StatusLine), so a new text never lays the window out again
         self.info.setWordWrap(True)
-        self.info.setSizePolicy(QSizePolicy.Ignored, QSizePolicy.Fixed)
-        self.info.setFixedHeight(2 * QFontMetrics(self.info.font()).lineSpacing() + 2)
-        sb.addWidget(self.info, 1)
+        sb.addWidget(StatusLine(self.info, 2 * QFontMetrics(self.info.font()).lineSpacing()
+                                + 2), 1)
         self.stage = QLabel("")
         self.progress = QProgressBar()
         self.progress.setRange(0, 1000)
@@ -385,14 +383,15 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
         self.range_split.setToolTip(note)
 
     def _on_scale_changed(self, _index: int) -> None:
-        """A δ step: the colours and both frames now, the plot's marker line a little later.
+        """A δ step: the colours, both frames and the plot's marker line, all now.
 
-        A single step draws both views before Qt repaints the slider, so the window is
-        composed once with everything new: with a software OpenGL each composition of the
-        window costs 10-15 ms, and drawing after the slider's repaint cost a second one. A
-        step of a burst (within ``STEP_BURST_S`` of the previous) only sets the colours; its
-        frames wait for the event loop, so a burst draws only the latest δ. No action's state
-        depends on the scale: the action table is not evaluated here.
+        A single step draws both views and sets the plot before Qt repaints the slider, so the
+        window is composed once with everything new: with a software OpenGL each composition
+        of the window costs 10-15 ms, and a plot set after the slider's repaint (a timer) cost
+        a second one. A step of a burst (within ``STEP_BURST_S`` of the previous) only sets
+        the colours; its frames and its plot wait for the event loop, so a burst draws only
+        the latest δ. No action's state depends on the scale: the action table is not
+        evaluated here.
         """
         now = time.perf_counter()
         burst = now - self._last_step < STEP_BURST_S
@@ -404,12 +403,17 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
                 view = self.views[slot]
                 view.render_soon() if burst else view.render()
         self._update_status()
-        self._plot_timer.start()
+        if burst:
+            self._plot_timer.start()
+        else:
+            self._plot_timer.stop()
+            self._deferred_plot()
 
     def _deferred_plot(self) -> None:
         """The descriptor plot of the current pick (matplotlib: after the heatmap's frame)."""
         self._plot_pending = False
         panels.show_content(self.plot, texts.plot_content(self.model, self.queue.busy))
+        self.plot.settle()   # in the window's next composition, with the views' frames
 
     def _sync_scale(self) -> None:
         m = self.model

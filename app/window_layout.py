@@ -26,6 +26,40 @@ from .model import COLORMAPS, KIND_LABELS, KINDS, SLOTS
 from .plot_view import FastPlot
 
 
+class StatusLabel(QLabel):
+    """The status line's text, laid out when it is set (not while it is painted).
+
+    A rich text laid out for the first time inside the label's paint asks for a repaint from
+    there, which Qt defers to the next turn of the event loop: every new status text (a
+    click, a δ step) composed the window a second time (10-20 ms with a software OpenGL).
+    """
+
+    def setText(self, text: str) -> None:  # noqa: N802 - Qt API
+        super().setText(text)
+        self.sizeHint()     # lays the text out now
+
+
+class StatusLine(QWidget):
+    """The status line's label at the size the status bar gives it, outside any layout.
+
+    A label in a layout lays its window out again at every new text (``QLabel.setText`` asks
+    its parent's layout, which then asks the window's): that relayout came after the window
+    was composed and repainted the status bar, a second composition. Here the label's parent
+    has no layout: a new text only repaints the label, in the same composition as the views.
+    """
+
+    def __init__(self, label: QLabel, height: int):
+        super().__init__()
+        self.label = label
+        label.setParent(self)
+        self.setFixedHeight(height)
+        self.setSizePolicy(QSizePolicy.Ignored, QSizePolicy.Fixed)
+
+    def resizeEvent(self, event) -> None:  # noqa: N802 - Qt API
+        self.label.setGeometry(self.rect())
+        super().resizeEvent(event)
+
+
 class LayoutMixin:
     """Builds the central widget; the window wires it (app.window)."""
 
