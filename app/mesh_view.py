@@ -594,7 +594,7 @@ class MeshView(QWidget):
         up = getattr(self, "_up", np.array([0.0, 1.0, 0.0]))
         DV, DF = self._draw_points()
         c = cam.turn_to_show(DV, DF, V[idx], up, prefer, self.aspect(),
-                             tolerance=self._radius * 1.5)
+                             tolerance=self._radius * 1.5, surface=self._occluder())
         # framed on the mesh itself (the display mesh is for drawing only)
         self.apply_camera(cam.frame(V, c.direction, up, self.aspect()), render)
 
@@ -613,11 +613,18 @@ class MeshView(QWidget):
         names = [n for n, i in self._marker_at.items() if i is not None]
         if not names:
             return []
-        DV, DF = self._draw_points()
         pts = self.mesh.vertices[[self._marker_at[n] for n in names]]
-        hidden = cam.occluded(DV, DF, self.plotter.camera.GetPosition(), pts,
-                              tolerance=self._radius * 1.5)
+        hidden = self._occluder().occluded(self.plotter.camera.GetPosition(), pts,
+                                           tolerance=self._radius * 1.5)
         return [n for n, h in zip(names, hidden) if h]
+
+    def _occluder(self) -> cam.Occluder:
+        """The drawn surface's occlusion tests (its faces' edges computed once per mesh)."""
+        DV, DF = self._draw_points()
+        key = (id(self.mesh), id(DV), id(DF))
+        if getattr(self, "_occluder_key", None) != key:
+            self._occluder_cache, self._occluder_key = cam.Occluder(DV, DF), key
+        return self._occluder_cache
 
     def update_cue(self) -> None:
         """Say which markers are behind the surface (checked when markers or camera change)."""

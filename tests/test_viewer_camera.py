@@ -109,3 +109,38 @@ def test_occlusion_and_turning():
     assert float(turned.direction @ [0, 0, 1]) < 0.5   # it had to turn
     with pytest.raises(ValueError):
         cam.axis_vector("up")
+
+
+def _hidden_by_loop(V, F, eye, p, tolerance):
+    """Reference: the segment eye -> p against each triangle in turn (plain Möller–Trumbore)."""
+    seg = p - eye
+    length = np.linalg.norm(seg)
+    d = seg / length
+    for f in F:
+        v0, e1, e2 = V[f[0]], V[f[1]] - V[f[0]], V[f[2]] - V[f[0]]
+        h = np.cross(d, e2)
+        a = e1 @ h
+        if abs(a) <= 1e-14:
+            continue
+        s = eye - v0
+        u, q = (s @ h) / a, np.cross(s, e1)
+        v, t = (d @ q) / a, (e2 @ q) / a
+        if u >= 0 and v >= 0 and u + v <= 1 and 1e-9 * length < t < length - tolerance:
+            return True
+    return False
+
+
+def test_occluder_kept_for_one_surface_agrees_with_a_per_triangle_loop():
+    V, F = meshgen.box(size=(1, 1, 1), n=3)
+    rng = np.random.default_rng(5)
+    surface = cam.Occluder(V, F)
+    seen = []
+    for _ in range(40):
+        eye = rng.normal(size=3) * 3
+        pts = V[rng.integers(0, len(V), 3)]
+        got = surface.occluded(eye, pts, tolerance=1e-6)
+        want = [_hidden_by_loop(V, F, eye, p, 1e-6) for p in pts]
+        assert got.tolist() == want
+        assert cam.occluded(V, F, eye, pts, tolerance=1e-6).tolist() == want
+        seen += want
+    assert 0 < sum(seen) < len(seen)     # both hidden and visible points were tested

@@ -321,10 +321,64 @@ def project(points: np.ndarray, cam: Camera, aspect: float,
                     axis=1)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (N, 3) arrays (``np.cross`` is ~2x slower at this size)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
+class Occluder:
+    """:func:`occluded` on one surface, its per-face edges and normals computed once (a view
+    tests its markers at every pick, :func:`turn_to_show` tens of eyes).
+
+    Möller–Trumbore with the products that depend only on the surface or only on the eye
+    taken out of the per-point loop: for the segment direction ``d``,
+    ``e1·(d×e2) = -d·(e1×e2)`` and ``s·(d×e2) = d·(e2×s)``.
+    """
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray):
+        V = np.asarray(vertices, dtype=np.float64)
+        F = np.asarray(faces, dtype=np.int64)
+        self.v0 = V[F[:, 0]]
+        self.e1 = V[F[:, 1]] - self.v0
+        self.e2 = V[F[:, 2]] - self.v0
+        self.normal = _cross(self.e1, self.e2)
+
+    def occluded(self, eye, points, tolerance: float = 0.0) -> np.ndarray:
+        """Whether each point is hidden from ``eye`` (see :func:`occluded`)."""
+        eye = np.asarray(eye, dtype=np.float64)
+        s = eye - self.v0
+        q = _cross(s, self.e1)
+        w = _cross(self.e2, s)
+        t_num = np.einsum("ij,ij->i", self.e2, q)
+        out = []
+        for p in np.atleast_2d(np.asarray(points, dtype=np.float64)):
+            seg = p - eye
+            length = float(np.linalg.norm(seg))
+            if length == 0:
+                out.append(False)
+                continue
+            d = seg / length
+            a = -(self.normal @ d)
+            ok = np.abs(a) > 1e-14
+            inv = np.divide(1.0, a, out=np.zeros_like(a), where=ok)
+            uu = (w @ d) * inv
+            vv = (q @ d) * inv
+            tt = t_num * inv
+            hit = ok & (uu >= 0) & (vv >= 0) & (uu + vv <= 1) & (tt > 1e-9 * length) & \
+                (tt < length - max(tolerance, 1e-9 * length))
+            out.append(bool(hit.any()))
+        return np.array(out, dtype=bool)
+
+
 def occluded(vertices: np.ndarray, faces: np.ndarray, eye, points,
              tolerance: float = 0.0) -> np.ndarray:
     """Whether each point is hidden from ``eye``: the segment eye → point crosses a triangle
-    more than ``tolerance`` (a length) before the point (Möller–Trumbore on every face).
+    more than ``tolerance`` (a length) before the point (Möller–Trumbore on every face;
+    :class:`Occluder` keeps the surface's part for many tests).
 
     Examples
     --------
@@ -332,32 +386,7 @@ def occluded(vertices: np.ndarray, faces: np.ndarray, eye, points,
     >>> occluded(V, np.array([[0, 1, 2]]), [0, 0, 5], [[0, 0, -1], [0, 0, 1]]).tolist()
     [True, False]
     """
-    V = np.asarray(vertices, dtype=np.float64)
-    F = np.asarray(faces, dtype=np.int64)
-    eye = np.asarray(eye, dtype=np.float64)
-    v0 = V[F[:, 0]]
-    e1, e2 = V[F[:, 1]] - v0, V[F[:, 2]] - v0
-    s = eye - v0
-    q_cross = np.cross(s, e1)
-    out = []
-    for p in np.atleast_2d(np.asarray(points, dtype=np.float64)):
-        seg = p - eye
-        length = float(np.linalg.norm(seg))
-        if length == 0:
-            out.append(False)
-            continue
-        dvec = seg / length
-        h = np.cross(dvec, e2)
-        a = np.einsum("ij,ij->i", e1, h)
-        ok = np.abs(a) > 1e-14
-        inv = np.divide(1.0, a, out=np.zeros_like(a), where=ok)
-        uu = np.einsum("ij,ij->i", s, h) * inv
-        vv = (q_cross @ dvec) * inv
-        tt = np.einsum("ij,ij->i", e2, q_cross) * inv
-        hit = ok & (uu >= 0) & (vv >= 0) & (uu + vv <= 1) & (tt > 1e-9 * length) & \
-            (tt < length - max(tolerance, 1e-9 * length))
-        out.append(bool(hit.any()))
-    return np.array(out, dtype=bool)
+    return Occluder(vertices, faces).occluded(eye, points, tolerance)
 
 
 def candidate_directions(prefer, up, steps: int = 12) -> list[np.ndarray]:
@@ -378,15 +407,17 @@ def candidate_directions(prefer, up, steps: int = 12) -> list[np.ndarray]:
 
 
 def turn_to_show(vertices: np.ndarray, faces: np.ndarray, points, up, prefer,
-                 aspect: float = 1.0, tolerance: float = 0.0) -> Camera:
+                 aspect: float = 1.0, tolerance: float = 0.0,
+                 surface: Occluder | None = None) -> Camera:
     """The framed camera (:func:`frame`) nearest to direction ``prefer`` from which every one
     of ``points`` is visible; when none shows them all, the one showing the most (the first
-    point counting most)."""
+    point counting most). ``surface``: the :class:`Occluder` of (vertices, faces), if kept."""
     pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    surface = surface or Occluder(vertices, faces)
     best, best_score = None, None
     for d in candidate_directions(prefer, up):
         cam = frame(vertices, d, up, aspect)
-        hidden = occluded(vertices, faces, cam.position, pts, tolerance)
+        hidden = surface.occluded(cam.position, pts, tolerance)
         if not hidden.any():
             return cam
         score = tuple(not h for h in hidden)
@@ -402,6 +433,7 @@ __all__ = [
     "UP_CHOICES",
     "VIEW_ANGLE",
     "Camera",
+    "Occluder",
     "axis_name",
     "axis_vector",
     "broad_side",
