@@ -25,7 +25,7 @@ from pyvistaqt import QtInteractor
 from vtkmodules.vtkCommonDataModel import vtkStaticCellLocator
 from vtkmodules.vtkFiltersCore import vtkQuadricClustering
 from vtkmodules.vtkRenderingAnnotation import vtkScalarBarActor
-from vtkmodules.vtkRenderingCore import vtkCellPicker
+from vtkmodules.vtkRenderingCore import vtkCellPicker, vtkTextRenderer
 
 from .model import camera as cam
 from .model.colour import tick_format
@@ -49,6 +49,9 @@ TRUTH_POINT_SIZE = 5
 MARKER_NAMES = {"pick": "picked vertex", "best": "best match", "truth": "true match"}
 MARKER_KEYS = {"pick": "P", "best": "B", "truth": "T"}
 CLICK_SLOP = 4  # pixels a click may move and still count as a click
+#: The colour bar's left edge and width (normalised viewport); the pixels its title keeps
+#: from the view's right edge (the bar moves left when a narrow view would cut the title).
+BAR_X, BAR_WIDTH, BAR_MARGIN = 0.86, 0.12, 4
 #: Above this many triangles a software OpenGL draws a display mesh instead of the mesh itself
 #: (llvmpipe, 2 cores: 327,680 triangles take 0.2-0.3 s a frame, 40K about 0.05 s).
 DISPLAY_MAX_FACES = 100_000
@@ -207,6 +210,7 @@ class MeshView(QWidget):
         self._render_timer = QTimer(self, singleShot=True, interval=0)
         self._render_timer.timeout.connect(self.render)
         self.plotter.render_window.AddObserver("EndEvent", lambda *_a: self._render_timer.stop())
+        self.plotter.render_window.AddObserver("StartEvent", lambda *_a: self._place_bar())
         # the occlusion cue follows the camera: checked when a rotation or zoom ends
         self.plotter.iren.interactor.AddObserver("EndInteractionEvent",
                                                  lambda *_a: self._after_camera_move())
@@ -235,8 +239,8 @@ class MeshView(QWidget):
         bar.SetVerticalTitleSeparation(10)  # two-line titles clear the top label
         pos = bar.GetPositionCoordinate()
         pos.SetCoordinateSystemToNormalizedViewport()
-        pos.SetValue(0.86, 0.08)
-        bar.SetWidth(0.12)
+        pos.SetValue(BAR_X, 0.08)
+        bar.SetWidth(BAR_WIDTH)
         bar.SetHeight(0.8)
         for prop in (bar.GetTitleTextProperty(), bar.GetLabelTextProperty()):
             prop.SetColor(1, 1, 1)
@@ -399,6 +403,24 @@ class MeshView(QWidget):
         self.bar.SetTitle(title)
         self.bar.SetVisibility(coloured)
         self._shown_key = key
+
+    def _place_bar(self) -> None:
+        """The colour bar at its place, moved left on a narrow view so that its title (centred
+        over the bar and its labels) stays inside: "distance to" ran past a 900-pixel window's
+        right edge. Checked before each frame, measured only when the title or the view's width
+        changed."""
+        rw = self.plotter.render_window
+        width, title = rw.GetSize()[0], self.bar.GetTitle() or ""
+        if (width, title) == getattr(self, "_bar_key", None) or width <= 0:
+            return
+        self._bar_key = (width, title)
+        box = [0, 0, 0, 0]
+        prop = self.bar.GetTitleTextProperty()
+        text_w = max((vtkTextRenderer().GetBoundingBox(prop, line, box, rw.GetDPI()) and
+                      box[1] - box[0]) or 0 for line in title.split("\n"))
+        frame = min(BAR_WIDTH * width, self.bar.GetMaximumWidthInPixels())
+        x = (width - BAR_MARGIN - text_w / 2 - frame / 2) / width
+        self.bar.GetPositionCoordinate().SetValue(min(BAR_X, x), 0.08)
 
     def displayed_values(self) -> np.ndarray | None:
         """The scalars on the surface now (for tests and exports)."""

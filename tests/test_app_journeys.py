@@ -311,3 +311,68 @@ def test_colour_dialog_message_wraps_and_goes_once_fixed(qtbot):
     assert dlg.error.height() >= dlg.error.heightForWidth(dlg.error.width())
     dlg.vmin.setText("0")
     assert not dlg.error.isVisible() and dlg.last_error == ""
+
+
+def compositions_after(qtbot, viewer, act, settle_ms: int = 400) -> tuple[int, int]:
+    """(window compositions, plot paints) from ``act()`` until ``settle_ms`` later: every
+    QOpenGLWidget of the window reports each composition of the window (frameSwapped)."""
+    from PySide6.QtCore import QEvent, QObject
+
+    swaps, paints = [], []
+
+    class Paints(QObject):
+        def eventFilter(self, _obj, event):  # noqa: N802 - Qt API
+            if event.type() == QEvent.Paint:
+                paints.append(1)
+            return False
+
+    watcher = Paints()
+    viewer.plot.viewport().installEventFilter(watcher)
+    widget = viewer.views["A"].plotter.interactor
+    widget.frameSwapped.connect(lambda: swaps.append(1))
+    qtbot.wait(settle_ms)            # what was queued before is done
+    swaps.clear()
+    paints.clear()
+    act()
+    qtbot.wait(settle_ms)
+    viewer.plot.viewport().removeEventFilter(watcher)
+    return len(swaps), len(paints)
+
+
+def test_a_click_and_a_step_compose_the_window_once_with_the_plot(qtbot, viewer, sphere_files):
+    """Click a vertex, step δ with the vertex picked: each is drawn in one composition of the
+    window, the plot painted in it once (issue 17 item 5). Before, the plot came a composition
+    later (pyqtgraph's deferred layout and repaint, a timer after a step), the status text
+    laid the window out again, an unchanged landmark list drew a frame, and the click's
+    camera "move" repainted the status line 60 ms later: 3-4 compositions a click, 2 a step."""
+    load_pair(qtbot, viewer, sphere_files)
+    m = viewer.model
+    va = viewer.views["A"]
+    i = front_vertex(va)
+    swaps, paints = compositions_after(qtbot, viewer, lambda: click_vertex(qtbot, va, i))
+    assert m.pick == ("A", i)
+    assert (swaps, paints) == (1, 1)
+    assert plotted(viewer) is not None and np.allclose(plotted(viewer), m.values("A")[i])
+    viewer.slider.setFocus()
+    swaps, paints = compositions_after(qtbot, viewer,
+                                       lambda: QTest.keyClick(viewer.slider, Qt.Key_Right))
+    assert m.scale_index == 1
+    assert (swaps, paints) == (1, 1)
+    assert viewer.plot.current.value() == pytest.approx(np.log10(m.scales()[1]))
+
+
+def test_colour_bar_title_inside_a_900_by_600_window(qtbot, viewer, sphere_files):
+    """At the smallest window (900 × 600) the other view's colour-bar title ("distance to")
+    stays inside the view: it ran past the right edge, cut."""
+    viewer.resize(900, 600)
+    load_pair(qtbot, viewer, sphere_files)
+    va, vb = viewer.views["A"], viewer.views["B"]
+    click_vertex(qtbot, va, front_vertex(va))
+    qtbot.waitUntil(lambda: viewer.model.pick is not None, timeout=5000)
+    assert vb.bar.GetTitle().startswith("distance to")
+    img = vb.image().astype(int)
+    h = img.shape[0]
+    title_rows = img[: int(0.13 * h)]               # above the bar (which starts at 0.88 h)
+    bright = title_rows[..., :3].min(axis=-1) > 200  # the white title text
+    assert bright.any()                              # the title is drawn
+    assert not bright[:, -3:].any()                  # and clear of the view's right edge
