@@ -391,3 +391,51 @@ def test_progress_reaches_the_window_as_values(cache, files):
     assert c.open_mesh("A", files[0])
     fractions = [p.fraction for p in told.progress if isinstance(p, Progress)]
     assert fractions[0] == 0.0 and fractions == sorted(fractions) and told.progress[-1] is None
+
+
+def test_session_keeps_the_map_options(cache, files, tmp_path):
+    """Compute the map with options of one's own, save the session -> reopen it in a viewer
+    with other options: the map is computed again with the session's options (a reopened map
+    used the viewer's defaults plus the session's landmarks), and the landmarks stay the
+    session's own list. A version 2 session (no options) opens with the viewer's options."""
+    c, told = make(cache)
+    c.map_options = dep_core.CorrespondenceOptions(k=(12,), k_final=16, zoomout_step=2,
+                                                   orientation="none", w_lap=0.3)
+    open_pair(c, files)
+    c.model.add_landmark("A", 4)
+    c.model.add_landmark("B", 4)
+    assert c.compute_correspondence() and not told.errors
+    path = tmp_path / "s.dep.json"
+    assert c.save_session(str(path))
+    d = json.loads(path.read_text())
+    assert d["version"] == 3 and d["map_options"]["k"] == [12] and \
+        d["map_options"]["w_lap"] == 0.3 and "landmarks" not in d["map_options"]
+    c2, told2 = make(cache)
+    assert c2.map_options == MAP_OPTIONS
+    assert c2.open_session(str(path)) and not told2.errors
+    assert c2.map_options == c.map_options
+    np.testing.assert_array_equal(c2.model.correspondence.target,
+                                  c.model.correspondence.target)
+    assert c2.model.landmark_pairs() == c.model.landmark_pairs() == ((4, 4),)
+    del d["map_options"]
+    d["version"] = 2
+    old = tmp_path / "v2.json"
+    old.write_text(json.dumps(d))
+    c3, told3 = make(cache)
+    assert c3.open_session(str(old)) and not told3.errors
+    assert c3.map_options == MAP_OPTIONS
+
+
+def test_session_with_bad_map_options_is_one_error_naming_the_file(cache, files, tmp_path):
+    c, _ = make(cache)
+    open_pair(c, files)
+    path = tmp_path / "s.json"
+    assert c.save_session(str(path))
+    d = json.loads(path.read_text())
+    d["map_options"]["orientation"] = "sideways"
+    path.write_text(json.dumps(d))
+    c2, told = make(cache)
+    assert not c2.open_session(str(path))
+    assert len(told.errors) == 1 and str(path) in told.errors[0][1] and \
+        "sideways" in told.errors[0][1]
+    assert c2.model.meshes["A"] is None

@@ -613,6 +613,7 @@ class ViewerController:
             self_dissimilarity=m.self_dissimilarity, up=m.up, colour=m.colour,
             style=r.style, flat=r.flat, backface=r.backface, show_map=m.show_map,
             map_view=m.map_view, correspondence=m.correspondence is not None,
+            map_options=self.map_options or dep_core.CorrespondenceOptions(),
             cameras={s: c for s, c in cams.items() if c is not None})
 
     def save_session(self, path: str | None = None) -> bool:
@@ -676,6 +677,8 @@ class ViewerController:
         m.set_self_dissimilarity(sess.self_dissimilarity)
         m.set_colour(sess.colour)
         m.set_map_view(sess.map_view)
+        if sess.map_options is not None:     # a version 2 session: the options we have
+            self.map_options = sess.map_options
         self.set_rendering(sess.style, sess.flat, sess.backface)
         m.set_scale_index(sess.scale_index)
         m.set_landmarks([lm for lm in sess.landmarks if m.meshes[lm[0]] is not None])

@@ -7,7 +7,7 @@ file is good.
 
 Sessions (File ▸ Save / Open session, ``--session``): a small JSON object::
 
-    {"format": "dep-viewer-session", "version": 2,
+    {"format": "dep-viewer-session", "version": 3,
      "meshes": {"A": "/path/a.off", "B": "/path/b.off"},
      "ground_truth": null | {"kind": "identity" | "vts" | "map", "paths": [...]},
      "parameters": {"scales": null | [...], "num_scales": 0, "c": 0.1,
@@ -18,6 +18,7 @@ Sessions (File ▸ Save / Open session, ``--session``): a small JSON object::
                  "up": "auto", "colour": {...}, "style": "surface", "flat": false,
                  "backface": true, "show_map": false, "map_view": "pattern"},
      "correspondence": false,
+     "map_options": null | {"k": [30, 40, 50], "k_final": 110, ...},
      "cameras": {"A": {"position": [...], "focal_point": [...], "view_up": [...],
                        "window_center": [x, y]}, "B": {...}}}
 
@@ -27,8 +28,11 @@ Mesh paths are stored absolute and, when the session file sits beside them, rela
 
 ``correspondence`` (version 2) says a map was computed: opening the session computes it again
 from the same meshes, descriptors and parameters (the map is deterministic) and shows it as it was
-(``show_map``, ``map_view``: its pattern or its error). Version 1 files still open; a map shown in
-one is restored too.
+(``show_map``, ``map_view``: its pattern or its error). ``map_options`` (version 3) are the
+options it was computed with (:class:`dep_core.CorrespondenceOptions`, every field but the
+landmarks, which are the session's own list); null: the viewer's defaults. Versions 1 and 2 still
+open (a map shown in a version 1 file is restored too; without ``map_options`` the map is
+computed with the options the viewer has).
 """
 from __future__ import annotations
 
@@ -37,7 +41,7 @@ import io
 import json
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import dep_core
@@ -47,9 +51,12 @@ from .colour import ColourSettings
 from .params import COLORMAPS, KINDS, NORMALIZATIONS, SLOTS, Parameters
 
 SESSION_FORMAT = "dep-viewer-session"
-SESSION_VERSION = 2
-#: Session versions this viewer reads (1: no ``correspondence`` entry).
-READS_VERSIONS = (1, 2)
+SESSION_VERSION = 3
+#: Session versions this viewer reads (1: no ``correspondence`` entry; 2: no ``map_options``).
+READS_VERSIONS = (1, 2, 3)
+#: The map options a session keeps: all but the landmarks (the session's own list).
+MAP_OPTION_FIELDS = tuple(f.name for f in fields(dep_core.CorrespondenceOptions)
+                          if f.name != "landmarks")
 GEODESICS = ("dijkstra", "heat", "exact")
 STYLES = ("surface", "surface with edges", "wireframe")
 
@@ -163,6 +170,7 @@ class Session:
     show_map: bool = False
     map_view: str = "pattern"
     correspondence: bool = False                        # a map was computed
+    map_options: dep_core.CorrespondenceOptions | None = None   # None: not in the file
     cameras: dict = field(default_factory=dict)         # slot -> Camera
 
 
@@ -191,10 +199,32 @@ def session_json(s: Session, where=None) -> str:
                      "colour": s.colour.to_dict(), "style": s.style, "flat": s.flat,
                      "backface": s.backface, "show_map": s.show_map, "map_view": s.map_view},
          "correspondence": bool(s.correspondence),
+         "map_options": _map_options_json(s.map_options),
          "cameras": {k: {"position": list(c.position), "focal_point": list(c.focal_point),
                          "view_up": list(c.view_up), "window_center": list(c.window_center)}
                      for k, c in s.cameras.items()}}
     return json.dumps(d, indent=1) + "\n"
+
+
+def _map_options_json(options: dep_core.CorrespondenceOptions | None) -> dict | None:
+    if options is None:
+        return None
+    d = asdict(options)
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()
+            if k in MAP_OPTION_FIELDS}
+
+
+def _parse_map_options(d, source: str) -> dep_core.CorrespondenceOptions | None:
+    """The session's map options (None when it has none), checked by the library."""
+    if d is None:
+        return None
+    _need(isinstance(d, dict), source, "'map_options' must be null or an object")
+    unknown = sorted(set(d) - set(MAP_OPTION_FIELDS))
+    _need(not unknown, source, f"'map_options' has unknown entries: {', '.join(unknown)}")
+    try:
+        return dep_core.CorrespondenceOptions(**d)
+    except (dep_core.DepError, TypeError, ValueError) as err:
+        raise FileFormatError(f"{source}: bad map options: {err}") from None
 
 
 def _need(cond: bool, source: str, what: str) -> None:
@@ -303,6 +333,7 @@ def parse_session(text: str, source: str = "session", where=None) -> Session:
           "'display.map_view' must be 'pattern' or 'error'")
     s.correspondence = d.get("correspondence", s.show_map)
     _need(isinstance(s.correspondence, bool), source, "'correspondence' must be true or false")
+    s.map_options = _parse_map_options(d.get("map_options"), source)
     try:
         s.colour = ColourSettings.from_dict(disp.get("colour", {}))
     except (ValueError, TypeError) as err:
