@@ -354,12 +354,13 @@ class MeshView(QWidget):
         self.render()
 
     def set_scalars(self, values: np.ndarray | None, clim: tuple[float, float] | None,
-                    cmap: str, title: str, log: bool = False) -> None:
+                    cmap: str, title: str, log: bool = False) -> bool:
         """Colour the surface by ``values`` (NaN = grey) on the range ``clim`` (a log10 colour
         scale with ``log``; the range is then positive). The colour bar shows only when some
-        value is finite: a grey mesh has none."""
+        value is finite: a grey mesh has none. Returns whether anything changed (a frame is
+        needed)."""
         if self.surface is None:
-            return
+            return False
         if clim is None:
             values = None if values is None or not np.isfinite(values).any() else values
         n = self.mesh.n_vertices
@@ -375,7 +376,7 @@ class MeshView(QWidget):
         key = (cmap, lo, hi, title, coloured, bool(log))
         same = np.array_equal(vals, self._values, equal_nan=True)
         if same and key == self._shown_key:
-            return  # nothing changed: no upload, and the caller's frame stays cheap
+            return False  # nothing changed: no upload, and no frame needed
         if not same:
             self._values = vals.copy()
             drawn = vals if self._to_mesh is None else vals[self._to_mesh]
@@ -403,6 +404,7 @@ class MeshView(QWidget):
         self.bar.SetTitle(title)
         self.bar.SetVisibility(coloured)
         self._shown_key = key
+        return True
 
     def _place_bar(self) -> None:
         """The colour bar at its place, moved left on a narrow view so that its title (centred

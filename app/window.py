@@ -373,19 +373,22 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
             self._plot_pending = True
             QTimer.singleShot(0, self._deferred_plot)
 
-    def _apply_scalars(self) -> None:
+    def _apply_scalars(self) -> set[str]:
+        """What the model shows, on the views; the slots whose picture changed."""
         m = self.model
-        for slot, shown in m.displayed().items():
-            self.views[slot].set_scalars(shown.values, shown.clim, m.colormap, shown.title,
-                                         log=m.colour.log)
+        changed = {slot for slot, shown in m.displayed().items()
+                   if self.views[slot].set_scalars(shown.values, shown.clim, m.colormap,
+                                                   shown.title, log=m.colour.log)}
         note = m.range_note()
         self.range_split.setText(SPLIT_LABEL if note else "")
         self.range_split.setToolTip(note)
+        return changed
 
     def _on_scale_changed(self, _index: int) -> None:
-        """A δ step: the colours, both frames and the plot's marker line, all now.
+        """A δ step: the colours, the frames of the views that changed and the plot's marker
+        line, all now.
 
-        A single step draws both views and sets the plot before Qt repaints the slider, so the
+        A single step draws the views and sets the plot before Qt repaints the slider, so the
         window is composed once with everything new: with a software OpenGL each composition
         of the window costs 10-15 ms, and a plot set after the slider's repaint (a timer) cost
         a second one. A step of a burst (within ``STEP_BURST_S`` of the previous) only sets
@@ -397,11 +400,11 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
         burst = now - self._last_step < STEP_BURST_S
         self._last_step = now
         self._sync_scale()
-        self._apply_scalars()
-        for slot in SLOTS:
-            if self.model.meshes[slot] is not None:
-                view = self.views[slot]
-                view.render_soon() if burst else view.render()
+        # only the views whose picture changed: with a pick, the other view's heatmap (the
+        # distance over every scale) stays as it is, and its frame was drawn for nothing
+        for slot in sorted(self._apply_scalars()):
+            view = self.views[slot]
+            view.render_soon() if burst else view.render()
         self._update_status()
         if burst:
             self._plot_timer.start()

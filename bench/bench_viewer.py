@@ -39,9 +39,10 @@ one run, on the real ``MainWindow`` (``app.window``) under Xvfb:
    idle. Only the latest δ is drawn (the frames drawn are counted). Target ≤ 300 ms.
 
 6. *Until idle* (issue 17, item 5): the clicks above and ``--steps`` δ steps with a vertex picked
-   are also timed until the window is idle with everything updated: both views drawn, the
-   descriptor plot repainted (a paint event of the plot widget after the input), and then
-   nothing left in the event queue. Target ≤ 60 ms at ~12.5K vertices.
+   are also timed until the window is idle with everything updated: the views whose picture
+   changed drawn (with a pick, a δ step leaves the other view's heatmap as it is: a distance
+   over every scale), the descriptor plot repainted (a paint event of the plot widget after the
+   input), and then nothing left in the event queue. Target ≤ 60 ms at ~12.5K vertices.
 
 ``--baseline-code DIR`` runs, interleaved with each run of this tree's code, a run of the viewer
 code in DIR (an unpacked older commit: ``git archive <commit> | tar -x -C DIR``), with this same
@@ -447,13 +448,17 @@ class Child:
             if s.scale_index >= s.n_columns() - 1:
                 s.set_scale_index(0)
                 self.spin(0.3)
+            before = {sl: win.views[sl].displayed_values() for sl in "AB"}
             t0 = time.perf_counter()
             QTest.keyClick(win.slider, Qt.Key_Right)
-            self.spin_until(lambda t0=t0: self.first_frame_after("A", t0) is not None and
-                            self.first_frame_after("B", t0) is not None, 10,
-                            f"the frames of picked step {k}")
-            drawn.append(max(self.first_frame_after("A", t0), self.first_frame_after("B", t0))
-                         - t0)
+            # the views whose picture changed (the other view's heatmap, a distance over every
+            # scale, stays: a viewer may leave its frame undrawn)
+            changed = [sl for sl in "AB" if not np.array_equal(
+                win.views[sl].displayed_values(), before[sl], equal_nan=True)] or ["A", "B"]
+            self.spin_until(lambda t0=t0, changed=changed: all(
+                self.first_frame_after(sl, t0) is not None for sl in changed), 10,
+                f"the frames of picked step {k}")
+            drawn.append(max(self.first_frame_after(sl, t0) for sl in changed) - t0)
             idle.append(self.until_idle(t0, f"picked step {k}"))
             self.spin(0.3)
         s.set_pick(None)
@@ -726,7 +731,7 @@ def print_summary(s: dict) -> None:
           f"{ms(c['settled_median_s'])} "
           f"({'ok' if c['settled_median_s'] <= IDLE_GOAL else 'OVER'}); δ step with a pick "
           f"{ms(ps['idle_median_s'])} ({'ok' if ps['idle_median_s'] <= IDLE_GOAL else 'OVER'}; "
-          f"both views drawn at {ms(ps['drawn_median_s'])})")
+          f"the views that changed drawn at {ms(ps['drawn_median_s'])})")
     print(f"    burst of {BURST} presses settled after the last: median {ms(bu['median_s'])} "
           f"({'ok' if bu['median_s'] <= BURST_GOAL else 'OVER'}, <= {ms(BURST_GOAL)}); "
           f"frames drawn per burst (both views): {bu['frames_drawn']}")

@@ -313,12 +313,18 @@ def test_colour_dialog_message_wraps_and_goes_once_fixed(qtbot):
     assert not dlg.error.isVisible() and dlg.last_error == ""
 
 
-def compositions_after(qtbot, viewer, act, settle_ms: int = 400) -> tuple[int, int]:
-    """(window compositions, plot paints) from ``act()`` until ``settle_ms`` later: every
-    QOpenGLWidget of the window reports each composition of the window (frameSwapped)."""
+def compositions_after(qtbot, viewer, act, settle_ms: int = 400) -> tuple[int, int, dict]:
+    """(window compositions, plot paints, {slot: frames drawn}) from ``act()`` until
+    ``settle_ms`` later: every QOpenGLWidget of the window reports each composition of the
+    window (frameSwapped)."""
     from PySide6.QtCore import QEvent, QObject
 
-    swaps, paints = [], []
+    swaps, paints, frames = [], [], {"A": 0, "B": 0}
+    tags = {}
+    for slot, view in viewer.views.items():
+        def count(*_a, slot=slot):
+            frames[slot] += 1
+        tags[slot] = view.plotter.render_window.AddObserver("EndEvent", count)
 
     class Paints(QObject):
         def eventFilter(self, _obj, event):  # noqa: N802 - Qt API
@@ -333,10 +339,13 @@ def compositions_after(qtbot, viewer, act, settle_ms: int = 400) -> tuple[int, i
     qtbot.wait(settle_ms)            # what was queued before is done
     swaps.clear()
     paints.clear()
+    frames.update(A=0, B=0)
     act()
     qtbot.wait(settle_ms)
     viewer.plot.viewport().removeEventFilter(watcher)
-    return len(swaps), len(paints)
+    for slot, tag in tags.items():
+        viewer.views[slot].plotter.render_window.RemoveObserver(tag)
+    return len(swaps), len(paints), dict(frames)
 
 
 def test_a_click_and_a_step_compose_the_window_once_with_the_plot(qtbot, viewer, sphere_files):
@@ -344,20 +353,25 @@ def test_a_click_and_a_step_compose_the_window_once_with_the_plot(qtbot, viewer,
     window, the plot painted in it once (issue 17 item 5). Before, the plot came a composition
     later (pyqtgraph's deferred layout and repaint, a timer after a step), the status text
     laid the window out again, an unchanged landmark list drew a frame, and the click's
-    camera "move" repainted the status line 60 ms later: 3-4 compositions a click, 2 a step."""
+    camera "move" repainted the status line 60 ms later: 3-4 compositions a click, 2 a step,
+    and the step drew the unchanged heatmap of the other view again."""
     load_pair(qtbot, viewer, sphere_files)
     m = viewer.model
     va = viewer.views["A"]
     i = front_vertex(va)
-    swaps, paints = compositions_after(qtbot, viewer, lambda: click_vertex(qtbot, va, i))
+    swaps, paints, frames = compositions_after(qtbot, viewer,
+                                               lambda: click_vertex(qtbot, va, i))
     assert m.pick == ("A", i)
-    assert (swaps, paints) == (1, 1)
+    assert (swaps, paints, frames) == (1, 1, {"A": 1, "B": 1})
     assert plotted(viewer) is not None and np.allclose(plotted(viewer), m.values("A")[i])
     viewer.slider.setFocus()
-    swaps, paints = compositions_after(qtbot, viewer,
-                                       lambda: QTest.keyClick(viewer.slider, Qt.Key_Right))
+    shown_b = viewer.views["B"].displayed_values()
+    swaps, paints, frames = compositions_after(
+        qtbot, viewer, lambda: QTest.keyClick(viewer.slider, Qt.Key_Right))
     assert m.scale_index == 1
-    assert (swaps, paints) == (1, 1)
+    # B's heatmap (the distance over every scale) is the same: only A's frame is drawn
+    np.testing.assert_array_equal(viewer.views["B"].displayed_values(), shown_b)
+    assert (swaps, paints, frames) == (1, 1, {"A": 1, "B": 0})
     assert viewer.plot.current.value() == pytest.approx(np.log10(m.scales()[1]))
 
 
