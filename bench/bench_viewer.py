@@ -355,12 +355,13 @@ class Child:
         targets = {slot: self._targets(win.views[slot], (n + 1) // 2, rng) for slot in "AB"}
         order = [("A" if k % 2 == 0 else "B") for k in range(n)]
         lat, settle, errs, spans = [], [], [], []  # a click that misses its vertex fails
+        cpu = []   # the process's CPU time (every thread, GL's too) until idle: load-proof
         for k, slot in enumerate(order):
             qx, qy, expect = targets[slot][k // 2]
             other = "B" if slot == "A" else "A"
             widget = win.views[slot].plotter.interactor
             self.spin(0.05)
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             QTest.mouseClick(widget, Qt.LeftButton, Qt.KeyboardModifier.NoModifier,
                              QPoint(qx, qy))
             self.spin_until(lambda slot=slot, expect=expect, other=other, t0=t0:
@@ -370,6 +371,7 @@ class Child:
             t_frame = self.first_frame_after(other, t0)
             # what the click queued: the plot's redraw, the camera's release
             t_settle = t0 + self.until_idle(t0, f"click {k}")
+            cpu.append(time.process_time() - c0)
             spans.append((t0, t_settle))
             shown = win.views[other].displayed_values()
             want = s.dissimilarity_map(other)
@@ -392,7 +394,8 @@ class Child:
         self.out["clicks"] = {
             "n": n, "latency_s": lat, "settled_s": settle,
             "median_s": statistics.median(lat), "max_s": max(lat),
-            "median_settled_s": statistics.median(settle),
+            "median_settled_s": statistics.median(settle), "settled_cpu_s": cpu,
+            "median_settled_cpu_s": statistics.median(cpu),
             "baseline_render_median_s": statistics.median(base),
             "max_heatmap_error": max(errs)}
 
@@ -443,13 +446,13 @@ class Child:
         s.set_pick("A", 0)
         win.slider.setFocus()
         self.spin(0.5)
-        drawn, idle = [], []
+        drawn, idle, cpu = [], [], []
         for k in range(self.args.steps):
             if s.scale_index >= s.n_columns() - 1:
                 s.set_scale_index(0)
                 self.spin(0.3)
             before = {sl: win.views[sl].displayed_values() for sl in "AB"}
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             QTest.keyClick(win.slider, Qt.Key_Right)
             # the views whose picture changed (the other view's heatmap, a distance over every
             # scale, stays: a viewer may leave its frame undrawn)
@@ -460,11 +463,14 @@ class Child:
                 f"the frames of picked step {k}")
             drawn.append(max(self.first_frame_after(sl, t0) for sl in changed) - t0)
             idle.append(self.until_idle(t0, f"picked step {k}"))
+            cpu.append(time.process_time() - c0)
             self.spin(0.3)
         s.set_pick(None)
         self.out["picked_steps"] = {"n": len(idle), "drawn_s": drawn, "idle_s": idle,
                                     "drawn_median_s": statistics.median(drawn),
-                                    "idle_median_s": statistics.median(idle)}
+                                    "idle_median_s": statistics.median(idle),
+                                    "idle_cpu_s": cpu,
+                                    "idle_cpu_median_s": statistics.median(cpu)}
 
     def phase_burst(self) -> None:
         from PySide6.QtCore import QCoreApplication, QEvent, Qt
@@ -665,6 +671,7 @@ def summarize(runs: list[dict], mach: dict, args) -> dict:
                       "max_median_s": med(runs, "clicks", "max_s"),
                       "max_all_s": [r["clicks"]["max_s"] for r in runs],
                       "settled_median_s": med(runs, "clicks", "median_settled_s"),
+                      "settled_cpu_median_s": med(runs, "clicks", "median_settled_cpu_s"),
                       "baseline_render_median_s": med(runs, "clicks",
                                                       "baseline_render_median_s"),
                       "max_heatmap_error": max(r["clicks"]["max_heatmap_error"] for r in runs)}
@@ -672,7 +679,8 @@ def summarize(runs: list[dict], mach: dict, args) -> dict:
                      "max_all_s": [r["steps"]["max_s"] for r in runs],
                      "on_screen_median_s": med(runs, "steps", "on_screen_median_s")}
     summ["picked_steps"] = {"drawn_median_s": med(runs, "picked_steps", "drawn_median_s"),
-                            "idle_median_s": med(runs, "picked_steps", "idle_median_s")}
+                            "idle_median_s": med(runs, "picked_steps", "idle_median_s"),
+                            "idle_cpu_median_s": med(runs, "picked_steps", "idle_cpu_median_s")}
     summ["burst"] = {"median_s": statistics.median(
         [x for r in runs for x in r["burst"]["settled_s"]]),
         "frames_drawn": [r["burst"]["frames_drawn"] for r in runs]}
@@ -732,6 +740,8 @@ def print_summary(s: dict) -> None:
           f"({'ok' if c['settled_median_s'] <= IDLE_GOAL else 'OVER'}); δ step with a pick "
           f"{ms(ps['idle_median_s'])} ({'ok' if ps['idle_median_s'] <= IDLE_GOAL else 'OVER'}; "
           f"the views that changed drawn at {ms(ps['drawn_median_s'])})")
+    print(f"    CPU time of the process until idle (every thread; wall time above): click "
+          f"{ms(c['settled_cpu_median_s'])}, δ step with a pick {ms(ps['idle_cpu_median_s'])}")
     print(f"    burst of {BURST} presses settled after the last: median {ms(bu['median_s'])} "
           f"({'ok' if bu['median_s'] <= BURST_GOAL else 'OVER'}, <= {ms(BURST_GOAL)}); "
           f"frames drawn per burst (both views): {bu['frames_drawn']}")
@@ -757,8 +767,10 @@ def print_ratios(old: dict, new: dict) -> None:
     """New over old for the interactive figures (medians over runs)."""
     rows = [("click -> heatmap drawn", ("clicks", "median_s")),
             ("click until idle (plot included)", ("clicks", "settled_median_s")),
+            ("  its CPU time (process)", ("clicks", "settled_cpu_median_s")),
             ("δ step, both views drawn", ("steps", "median_s")),
             ("δ step with a pick until idle", ("picked_steps", "idle_median_s")),
+            ("  its CPU time (process)", ("picked_steps", "idle_cpu_median_s")),
             ("burst settled", ("burst", "median_s"))]
     print("=== new / old (medians)")
     for label, (a, b) in rows:
