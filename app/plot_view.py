@@ -202,7 +202,7 @@ class FastPlot(pg.PlotWidget):
             pad = 0.05 * max(yr[1] - yr[0], 1e-12)
             item.setRange(xRange=xr, yRange=(yr[0] - pad, yr[1] + pad), padding=0.02)
 
-    def settle(self) -> None:
+    def settle(self, compose: bool = True) -> None:
         """Do now what pyqtgraph leaves to the paint and to later turns of the event loop, so
         that the plot is painted once, in the window's next composition with the views.
 
@@ -211,6 +211,11 @@ class FastPlot(pg.PlotWidget):
         labels only while painting (either change repaints it at the next turn), and
         repaints dirty items from a queued call: a click composed the window without the new
         plot, then up to three times more for it (10-20 ms each with a software OpenGL).
+
+        ``compose``: repaint the dirty items now, which composes the window at once (the views'
+        frames must be drawn already: a click's plot, after its frames). False: inside an
+        input's handler (a δ step), the scene's queued repaint then runs before the window's
+        composition, and presses queued behind this one (a burst) are handled first.
         """
         scene = self.scene()
         widgets = [it for it in scene.items() if isinstance(it, QGraphicsWidget)]
@@ -227,7 +232,8 @@ class FastPlot(pg.PlotWidget):
             for axis in stale:         # draws its cached picture; resizes it to its labels
                 axis.paint(painter, None, None)
             painter.end()
-        QCoreApplication.sendPostedEvents(scene, QEvent.MetaCall)   # the dirty items' repaint
+        if compose:
+            QCoreApplication.sendPostedEvents(scene, QEvent.MetaCall)   # the dirty items' repaint
 
     def set_ylabel(self, text: str) -> None:
         self._ylabel = str(text)

@@ -410,13 +410,14 @@ class MainWindow(LayoutMixin, FilesMixin, FiguresMixin, QMainWindow):
             self._plot_timer.start()
         else:
             self._plot_timer.stop()
-            self._deferred_plot()
+            self._deferred_plot(compose=False)
 
-    def _deferred_plot(self) -> None:
-        """The descriptor plot of the current pick (matplotlib: after the heatmap's frame)."""
+    def _deferred_plot(self, compose: bool = True) -> None:
+        """The descriptor plot of the current pick, after the views' frames (``compose``:
+        :meth:`app.plot_view.FastPlot.settle`)."""
         self._plot_pending = False
         panels.show_content(self.plot, texts.plot_content(self.model, self.queue.busy))
-        self.plot.settle()   # in the window's next composition, with the views' frames
+        self.plot.settle(compose)   # in the window's next composition, with the views' frames
 
     def _sync_scale(self) -> None:
         m = self.model
