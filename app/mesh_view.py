@@ -23,12 +23,12 @@ from PySide6.QtCore import QEvent, Qt, QTimer, Signal
 from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
 from vtkmodules.vtkCommonDataModel import vtkStaticCellLocator
-from vtkmodules.vtkFiltersCore import vtkQuadricClustering
 from vtkmodules.vtkRenderingAnnotation import vtkScalarBarActor
-from vtkmodules.vtkRenderingCore import vtkCellPicker
+from vtkmodules.vtkRenderingCore import vtkCellPicker, vtkTextRenderer
 
 from .model import camera as cam
 from .model.colour import tick_format
+from .surface import DISPLAY_FACES, closed_outward, display_proxy, polydata
 
 #: Marker colours: picked vertex, best match (the paper's white ball), true match.
 PICK_COLOR = "#e8112d"
@@ -49,69 +49,12 @@ TRUTH_POINT_SIZE = 5
 MARKER_NAMES = {"pick": "picked vertex", "best": "best match", "truth": "true match"}
 MARKER_KEYS = {"pick": "P", "best": "B", "truth": "T"}
 CLICK_SLOP = 4  # pixels a click may move and still count as a click
+#: The colour bar's left edge and width (normalised viewport); the pixels its title keeps
+#: from the view's right edge (the bar moves left when a narrow view would cut the title).
+BAR_X, BAR_WIDTH, BAR_MARGIN = 0.86, 0.12, 4
 #: Above this many triangles a software OpenGL draws a display mesh instead of the mesh itself
 #: (llvmpipe, 2 cores: 327,680 triangles take 0.2-0.3 s a frame, 40K about 0.05 s).
 DISPLAY_MAX_FACES = 100_000
-#: The display mesh's size, in triangles (about; vertex clustering).
-DISPLAY_FACES = 30_000
-
-
-def _faces_for_vtk(faces: np.ndarray) -> np.ndarray:
-    f = np.asarray(faces, dtype=np.int64)
-    return np.hstack([np.full((f.shape[0], 1), 3, dtype=np.int64), f]).ravel()
-
-
-def _surface(vertices: np.ndarray, faces: np.ndarray) -> pv.PolyData:
-    """A PolyData with point normals computed once, without splitting.
-
-    No splitting and no pyvista ``smooth_shading``: the rendered points stay the mesh's vertices
-    in file order (smooth_shading may reorder or duplicate them).
-    """
-    poly = pv.PolyData(np.asarray(vertices, dtype=np.float64), _faces_for_vtk(faces))
-    poly.compute_normals(cell_normals=False, point_normals=True, split_vertices=False,
-                         consistent_normals=False, auto_orient_normals=False, inplace=True)
-    return poly
-
-
-def display_proxy(vertices: np.ndarray, faces: np.ndarray, n_faces: int = DISPLAY_FACES
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """A coarser copy of a surface for drawing only: (points (K, 3), triangles (T, 3)).
-
-    Vertex clustering (``vtkQuadricClustering``: one vertex per occupied grid cell, placed by
-    the cell's quadric error) on a cubic grid whose spacing gives about ``n_faces`` triangles
-    for the surface's area: ~0.15 s for 327K triangles, where quadric decimation takes ~4 s.
-
-    Examples
-    --------
-    >>> import dep_core
-    >>> V, F = dep_core.icosphere(5)
-    >>> P, T = display_proxy(V, F, 2000)
-    >>> 1000 < len(T) < 4000 and bool(T.max() < len(P))
-    True
-    """
-    V = np.asarray(vertices, dtype=np.float64)
-    F = np.asarray(faces, dtype=np.int64)
-    e1, e2 = V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]
-    area = 0.5 * float(np.linalg.norm(np.cross(e1, e2), axis=1).sum())
-    lo, hi = V.min(0), V.max(0)
-    full = pv.PolyData(V, _faces_for_vtk(F))
-    # a surface crossing a cell of side h carries ~h^2 of area; one vertex per cell, two
-    # triangles per vertex
-    h = max(np.sqrt(area / max(n_faces / 2, 1)), 1e-12)
-    for _ in range(3):
-        q = vtkQuadricClustering()
-        q.SetInputData(full)
-        q.AutoAdjustNumberOfDivisionsOff()
-        divs = [int(min(max(np.ceil((hi[a] - lo[a]) / h), 1), 2048)) for a in range(3)]
-        q.SetNumberOfDivisions(*divs)
-        q.Update()
-        out = pv.wrap(q.GetOutput())
-        n = out.n_cells
-        if 0.6 * n_faces <= n <= 1.5 * n_faces or n == 0:
-            break
-        h *= np.sqrt(n / n_faces)
-    tri = np.asarray(out.faces).reshape(-1, 4)[:, 1:] if n else np.zeros((0, 3), np.int64)
-    return np.asarray(out.points, dtype=np.float64), tri.astype(np.int64)
 
 
 def add_back_faces(plotter, surface, **kwargs):
@@ -122,38 +65,6 @@ def add_back_faces(plotter, surface, **kwargs):
     actor.mapper.ScalarVisibilityOff()
     actor.GetProperty().SetFrontfaceCulling(True)
     return actor
-
-
-def closed_outward(faces: np.ndarray, vertices: np.ndarray) -> bool:
-    """Whether a triangle mesh is closed, consistently oriented and faces outward.
-
-    Then no back face is ever visible, and culling them halves a software GL's work.
-
-    Examples
-    --------
-    >>> import dep_core
-    >>> V, F = dep_core.icosphere(1)
-    >>> closed_outward(F, V), closed_outward(F[:, ::-1], V)
-    (True, False)
-    """
-    F = np.asarray(faces, dtype=np.int64)
-    if len(F) == 0:
-        return False
-    n = int(F.max()) + 1
-    half = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    key = half[:, 0] * n + half[:, 1]
-    rev = half[:, 1] * n + half[:, 0]
-    key_sorted = np.sort(key)
-    if np.any(key_sorted[1:] == key_sorted[:-1]):  # a directed edge twice: not oriented
-        return False
-    pos = np.searchsorted(key_sorted, rev)
-    pos[pos >= len(key_sorted)] = 0
-    if not np.all(key_sorted[pos] == rev):  # an edge without its twin: a boundary
-        return False
-    V = np.asarray(vertices, dtype=np.float64)
-    c = V.mean(0)
-    a, b, d = V[F[:, 0]] - c, V[F[:, 1]] - c, V[F[:, 2]] - c
-    return float(np.einsum("ij,ij->i", a, np.cross(b, d)).sum()) > 0.0  # signed volume
 
 
 class MeshView(QWidget):
@@ -186,6 +97,7 @@ class MeshView(QWidget):
         self._marker_at: dict[str, int | None] = {"pick": None, "best": None, "truth": None}
         self._hidden: list[str] = []
         self._cue_key: tuple | None = None
+        self._moved_key: tuple | None = None   # the camera at the last cameraMoved
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.setSpacing(2)
@@ -206,6 +118,7 @@ class MeshView(QWidget):
         self._render_timer = QTimer(self, singleShot=True, interval=0)
         self._render_timer.timeout.connect(self.render)
         self.plotter.render_window.AddObserver("EndEvent", lambda *_a: self._render_timer.stop())
+        self.plotter.render_window.AddObserver("StartEvent", lambda *_a: self._place_bar())
         # the occlusion cue follows the camera: checked when a rotation or zoom ends
         self.plotter.iren.interactor.AddObserver("EndInteractionEvent",
                                                  lambda *_a: self._after_camera_move())
@@ -234,8 +147,8 @@ class MeshView(QWidget):
         bar.SetVerticalTitleSeparation(10)  # two-line titles clear the top label
         pos = bar.GetPositionCoordinate()
         pos.SetCoordinateSystemToNormalizedViewport()
-        pos.SetValue(0.86, 0.08)
-        bar.SetWidth(0.12)
+        pos.SetValue(BAR_X, 0.08)
+        bar.SetWidth(BAR_WIDTH)
         bar.SetHeight(0.8)
         for prop in (bar.GetTitleTextProperty(), bar.GetLabelTextProperty()):
             prop.SetColor(1, 1, 1)
@@ -278,9 +191,9 @@ class MeshView(QWidget):
         self._to_mesh, self._tree, self.display_note = None, None, ""
         if mesh.n_faces > DISPLAY_MAX_FACES and self.software_gl is not False:
             self._use_display_proxy(mesh)
-            poly = _surface(*self._display)
+            poly = polydata(*self._display)
         else:
-            poly = _surface(mesh.vertices, mesh.faces)
+            poly = polydata(mesh.vertices, mesh.faces)
         self._values = np.full(mesh.n_vertices, np.nan)
         poly.point_data["values"] = np.full(poly.n_points, np.nan)
         self._shown_key = None
@@ -300,7 +213,7 @@ class MeshView(QWidget):
         self._make_markers()
         note = f" — <i>{self.display_note}</i>" if self.display_note else ""
         self.title.setText((label or f"<b>{self.slot}</b>") + note)
-        self._cue_key = None
+        self._cue_key = self._moved_key = None   # a new mesh: its framing is news
         self.reset_view(render=False)
         self.render()
 
@@ -349,12 +262,13 @@ class MeshView(QWidget):
         self.render()
 
     def set_scalars(self, values: np.ndarray | None, clim: tuple[float, float] | None,
-                    cmap: str, title: str, log: bool = False) -> None:
+                    cmap: str, title: str, log: bool = False) -> bool:
         """Colour the surface by ``values`` (NaN = grey) on the range ``clim`` (a log10 colour
         scale with ``log``; the range is then positive). The colour bar shows only when some
-        value is finite: a grey mesh has none."""
+        value is finite: a grey mesh has none. Returns whether anything changed (a frame is
+        needed)."""
         if self.surface is None:
-            return
+            return False
         if clim is None:
             values = None if values is None or not np.isfinite(values).any() else values
         n = self.mesh.n_vertices
@@ -370,7 +284,7 @@ class MeshView(QWidget):
         key = (cmap, lo, hi, title, coloured, bool(log))
         same = np.array_equal(vals, self._values, equal_nan=True)
         if same and key == self._shown_key:
-            return  # nothing changed: no upload, and the caller's frame stays cheap
+            return False  # nothing changed: no upload, and no frame needed
         if not same:
             self._values = vals.copy()
             drawn = vals if self._to_mesh is None else vals[self._to_mesh]
@@ -398,6 +312,25 @@ class MeshView(QWidget):
         self.bar.SetTitle(title)
         self.bar.SetVisibility(coloured)
         self._shown_key = key
+        return True
+
+    def _place_bar(self) -> None:
+        """The colour bar at its place, moved left on a narrow view so that its title (centred
+        over the bar and its labels) stays inside: "distance to" ran past a 900-pixel window's
+        right edge. Checked before each frame, measured only when the title or the view's width
+        changed."""
+        rw = self.plotter.render_window
+        width, title = rw.GetSize()[0], self.bar.GetTitle() or ""
+        if (width, title) == getattr(self, "_bar_key", None) or width <= 0:
+            return
+        self._bar_key = (width, title)
+        box = [0, 0, 0, 0]
+        prop = self.bar.GetTitleTextProperty()
+        text_w = max((vtkTextRenderer().GetBoundingBox(prop, line, box, rw.GetDPI()) and
+                      box[1] - box[0]) or 0 for line in title.split("\n"))
+        frame = min(BAR_WIDTH * width, self.bar.GetMaximumWidthInPixels())
+        x = (width - BAR_MARGIN - text_w / 2 - frame / 2) / width
+        self.bar.GetPositionCoordinate().SetValue(min(BAR_X, x), 0.08)
 
     def displayed_values(self) -> np.ndarray | None:
         """The scalars on the surface now (for tests and exports)."""
@@ -426,8 +359,13 @@ class MeshView(QWidget):
 
     def set_landmarks(self, own=(), matched=()) -> None:
         """Landmarks of this mesh (yellow) and the best matches of the other mesh's landmarks
-        (cyan), as round points."""
-        self._landmarks = ([int(i) for i in own], [int(i) for i in matched])
+        (cyan), as round points. Nothing is redone (no frame) when they did not change: the
+        window calls it at every refresh, and an idle frame there cost a click a second frame
+        and a second composition of the window."""
+        landmarks = ([int(i) for i in own], [int(i) for i in matched])
+        if self.mesh is not None and landmarks == getattr(self, "_landmarks", None):
+            return
+        self._landmarks = landmarks
         for name in ("landmarks", "landmark-matches"):
             self.plotter.remove_actor(name, render=False)
         if self.mesh is None:
@@ -588,7 +526,7 @@ class MeshView(QWidget):
         up = getattr(self, "_up", np.array([0.0, 1.0, 0.0]))
         DV, DF = self._draw_points()
         c = cam.turn_to_show(DV, DF, V[idx], up, prefer, self.aspect(),
-                             tolerance=self._radius * 1.5)
+                             tolerance=self._radius * 1.5, surface=self._occluder())
         # framed on the mesh itself (the display mesh is for drawing only)
         self.apply_camera(cam.frame(V, c.direction, up, self.aspect()), render)
 
@@ -607,11 +545,18 @@ class MeshView(QWidget):
         names = [n for n, i in self._marker_at.items() if i is not None]
         if not names:
             return []
-        DV, DF = self._draw_points()
         pts = self.mesh.vertices[[self._marker_at[n] for n in names]]
-        hidden = cam.occluded(DV, DF, self.plotter.camera.GetPosition(), pts,
-                              tolerance=self._radius * 1.5)
+        hidden = self._occluder().occluded(self.plotter.camera.GetPosition(), pts,
+                                           tolerance=self._radius * 1.5)
         return [n for n, h in zip(names, hidden) if h]
+
+    def _occluder(self) -> cam.Occluder:
+        """The drawn surface's occlusion tests (its faces' edges computed once per mesh)."""
+        DV, DF = self._draw_points()
+        key = (id(self.mesh), id(DV), id(DF))
+        if getattr(self, "_occluder_key", None) != key:
+            self._occluder_cache, self._occluder_key = cam.Occluder(DV, DF), key
+        return self._occluder_cache
 
     def update_cue(self) -> None:
         """Say which markers are behind the surface (checked when markers or camera change)."""
@@ -634,7 +579,20 @@ class MeshView(QWidget):
     def _cue_later(self) -> None:
         self._cue_timer.start()
 
+    def _camera_key(self) -> tuple:
+        c = self.plotter.camera
+        return (c.GetPosition(), c.GetFocalPoint(), c.GetViewUp(), c.GetWindowCenter(),
+                c.GetViewAngle(), c.GetParallelScale())
+
     def _after_camera_move(self, render: bool = True) -> None:
+        """The camera may have moved (an interaction ended, a wheel zoom, a camera set):
+        ``cameraMoved`` only when it did. VTK ends an "interaction" at every click's button
+        release; the signal then restarted the window's status timer, whose text repainted the
+        window once more, 60 ms after the click."""
+        key = self._camera_key()
+        if key == self._moved_key:
+            return
+        self._moved_key = key
         was = list(self._hidden)
         self.update_cue()
         self.cameraMoved.emit()
