@@ -99,11 +99,25 @@ class Pair:
         self.label, self.path_a, self.path_b = label, str(path_a), str(path_b)
         self.src, self.tgt, self.sym = src, tgt, sym
         self._meshes = None
+        self._geodesics = None
+        self.chosen = {}   # method label -> the orientation decision's winner (compare)
 
     def meshes(self):
         if self._meshes is None:
             self._meshes = dep_core.load_mesh(self.path_a), dep_core.load_mesh(self.path_b)
         return self._meshes
+
+    def geodesics(self):
+        """Both meshes' all-pairs geodesics, computed once per pair (compare runs several
+        methods on one pair); :meth:`drop` frees them."""
+        if self._geodesics is None:
+            mesh_a, mesh_b = self.meshes()
+            self._geodesics = (dep_core.geodesic_distances(mesh_a),
+                               dep_core.geodesic_distances(mesh_b))
+        return self._geodesics
+
+    def drop(self):
+        self._meshes = self._geodesics = None
 
 
 def bcicp_pair(folder: str, a: str, b: str) -> Pair:
@@ -195,16 +209,14 @@ def descriptors(mesh, kind: str, distances=None):
     return dep_core.compute_descriptor(mesh, spec, cache=_cache(), distances=distances).values
 
 
-def run_ours(pair: Pair, descriptor="wks+dep", **options):
-    """Our pipeline; returns (target_idx, seconds after descriptors)."""
+def run_ours(pair: Pair, descriptor="wks+dep", info: dict | None = None, **options):
+    """Our pipeline; returns (target_idx, seconds after descriptors and geodesics); ``info``
+    is filled by fmap_match (the orientation decision, timings)."""
     from dep_core.correspondence import fmaps
 
     mesh_a, mesh_b = pair.meshes()
     need_g = options.get("operator", "auto") not in ("lbo", "none") or "dep" in descriptor
-    g_a = g_b = None
-    if need_g:
-        g_a = dep_core.geodesic_distances(mesh_a)
-        g_b = dep_core.geodesic_distances(mesh_b)
+    g_a, g_b = pair.geodesics() if need_g else (None, None)
     parts_a, parts_b = [], []
     for kind in descriptor.split("+"):
         parts_a.append(descriptors(mesh_a, kind, distances=g_a))
@@ -212,7 +224,7 @@ def run_ours(pair: Pair, descriptor="wks+dep", **options):
     da, db = np.hstack(parts_a), np.hstack(parts_b)
     t0 = time.perf_counter()
     tgt, _ = fmaps.fmap_match(mesh_a, mesh_b, da, db, dep_core.CorrespondenceOptions(**options),
-                              distances_a=g_a, distances_b=g_b)
+                              distances_a=g_a, distances_b=g_b, info=info)
     return tgt, time.perf_counter() - t0
 
 
@@ -366,20 +378,48 @@ def cmd_table(args):
     print(text)
 
 
+def _peer_available() -> bool:
+    try:
+        import pyFM  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _ours_decided(label: str):
+    """Ours with the orientation decision; the winner is kept on the pair (the table says it)."""
+    def run(pair):
+        info: dict = {}
+        out = run_ours(pair, info=info)
+        pair.chosen[label] = info.get("orientation", {}).get("chosen", "")
+        return out
+    return run
+
+
+def _flip_mark(row) -> str:
+    return " (flip)" if is_map_flipped(row[1], sym_mean(row)) else ""
+
+
 def cmd_compare(args):
     """Ours before the orientation decision (``decide_orientation=False``: the pipeline as it
     was), ours now, and pyFM (its orientation term), on the same pairs, interleaved pair by pair
     so that machine load falls on all three alike; a table with both errors and the flips."""
     pairs = dataset(args.dataset, args.pairs)
+    after = "ours: orientation decided"
     methods = [("ours, before (no orientation decision)",
                 lambda p: run_ours(p, decide_orientation=False)),
-               ("ours: orientation decided", lambda p: run_ours(p))]
-    if not args.no_peer:
+               (after, _ours_decided(after))]
+    if args.no_peer:
+        pass
+    elif _peer_available():
         methods.append(("pyFM 1.3.1: WKS + orientation + ZoomOut", lambda p: run_peer(p, True)))
+    else:
+        print("pyFM is not installed (pip install pyfmaps): compared without it", flush=True)
     results = {label: [] for label, _ in methods}
     for pair in pairs:
         for label, fn in methods:
             results[label].append(evaluate([pair], fn, label)["rows"][0])
+        pair.drop()   # the geodesics of one pair at a time
     lines = [f"{args.dataset}: {len(pairs)} pairs", "",
              "| method | mean error, sym. GT accepted | mean error, no sym. | flipped | s/pair |",
              "|---|---|---|---|---|"]
@@ -388,10 +428,14 @@ def cmd_compare(args):
         lines.append(f"| {label} | {np.mean([r[2] for r in rows]):.4f} | "
                      f"{np.mean([r[1] for r in rows]):.4f} | {'–' if f is None else f} | "
                      f"{np.median([r[3] for r in rows]):.1f} |")
-    lines += ["", "| pair | " + " | ".join(results) + " |", "|---|" + "---|" * len(results)]
+    lines += ["", "Per pair, plain / sym. (the winner of the decision in brackets):", "",
+              "| pair | " + " | ".join(results) + " |", "|---|" + "---|" * len(results)]
     for i, pair in enumerate(pairs):
-        lines.append(f"| {pair.label} | " + " | ".join(
-            f"{rows[i][1]:.3f} / {rows[i][2]:.3f}" for rows in results.values()) + " |")
+        cells = []
+        for label, rows in results.items():
+            won = f" [{pair.chosen[label]}]" if pair.chosen.get(label) else ""
+            cells.append(f"{rows[i][1]:.3f} / {rows[i][2]:.3f}{_flip_mark(rows[i])}{won}")
+        lines.append(f"| {pair.label} | " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
     print(text)
     if not args.no_save:

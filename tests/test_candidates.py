@@ -65,13 +65,48 @@ def test_repair_sends_the_limb_back(bilateral):
 
 
 def test_choose_prefers_consistency_among_competitive_energies():
-    def c(name, cons, dist):
-        return cd.Candidate(name, 30, None, None, None, cons, dist)
+    def c(name, cons, dist, resid=3.0):
+        return cd.Candidate(name, 30, None, None, None, cons, dist, resid)
 
-    # the mirror image (low distortion, turned over) loses to the truth; a mirrored limb
-    # (consistent enough, but distorted) is not competitive
-    pick = cd.choose([c("mirror", 0.05, 0.010), c("limb", 0.97, 0.050), c("truth", 0.95, 0.0105)])
+    # the mirror image (low distortion, turned over) loses to the truth even with the lower
+    # residual (intrinsic descriptors cannot see it); a mirrored limb (consistent enough, but
+    # distorted) is not competitive
+    pick = cd.choose([c("mirror", 0.05, 0.010, 2.0), c("limb", 0.97, 0.050, 2.5),
+                      c("truth", 0.95, 0.0105)])
     assert pick.name == "truth"
+
+
+def test_choose_does_not_trust_a_repair_judged_by_its_own_measure():
+    """FAUST 000 -> 099 (far from isometric), measured: the repairs lower the anchor distortion
+    they are steered by and nudge the consistency up, but their maps are worse (final errors
+    0.026 for k=30, 0.046 for 'k=40 repaired x2'); the descriptors, which the repair does not
+    look at, tell. The rule before (the most consistent within 10 % of the lowest distortion)
+    took the repair."""
+    def c(name, cons, dist, resid):
+        return cd.Candidate(name, 30, None, None, None, cons, dist, resid)
+
+    cands = [c("k=30", 0.859, 0.0526, 3.71), c("k=40", 0.837, 0.0746, 3.59),
+             c("k=30 repaired x1", 0.876, 0.0484, 4.68),
+             c("k=40 repaired x2", 0.897, 0.0481, 5.76),
+             c("k=50 repaired x2", 0.888, 0.0469, 5.69)]
+    assert cd.choose(cands).name == "k=30"
+    # ... and a mirrored limb with the lowest residual is still not competitive (004 -> 080)
+    cands = [c("k=30 (limb)", 0.895, 0.0809, 4.26), c("k=30 repaired x1", 0.903, 0.0683, 5.15),
+             c("k=50 repaired x1", 0.926, 0.0552, 5.65),
+             c("k=50 repaired x2", 0.928, 0.0573, 5.59)]
+    assert cd.choose(cands).name == "k=50 repaired x2"
+
+
+def test_distortion_mean_and_residual_see_the_limb(bilateral):
+    mesh, S, limb, partial = bilateral
+    anch = cd.anchors(mesh, 32)
+    ident = np.arange(mesh.n_vertices)
+    dev_id, _ = cd.deviations(anch, mesh, ident)
+    dev_p, _ = cd.deviations(anch, mesh, partial)
+    assert dev_id.max() < 1e-6 and dev_p.mean() > 0.01
+    desc = dep_core.wks(mesh, n=20, k=40)
+    assert cd.descriptor_residual(desc, desc, ident) == 0.0
+    assert cd.descriptor_residual(desc, desc, partial) > 0.0
 
 
 def test_fmap_match_reports_its_decision(bilateral):
@@ -84,6 +119,7 @@ def test_fmap_match_reports_its_decision(bilateral):
     dec = info["orientation"]
     assert (tgt == truth).mean() > 0.99 and dec["consistency"] > 0.99
     names = [c["name"] for c in dec["candidates"]]
+    assert all(c["residual"] >= 0.0 for c in dec["candidates"])
     # an exact copy: the repairs move nothing, so no repaired candidate is added
     assert dec["chosen"] in names and names == ["k=15", "k=20"]
     off = {}

@@ -3,17 +3,25 @@
 Intrinsic descriptors leave a near-symmetric body's mirror image almost as cheap as the truth,
 and a map often comes out with one limb mirrored (a hand sent to the other hand). Such a map is
 not isometric: the mirrored limb is far from where it should be relative to the rest of the body.
-So each candidate is measured twice (docs/SPEC.md §5.4):
+So each candidate is measured three times (docs/SPEC.md §5.4):
 
-* its **distortion** (the energy): for :data:`N_ANCHORS` farthest-point anchors s on A, how far
-  ``d_B(T x, T s)`` is from ``d_A(x, s)`` (geodesics in units of sqrt(area)), the median over the
-  anchors per vertex, the mean over A's vertices;
-* its **orientation consistency** (:func:`dep_core.correspondence.orientation.orientation_consistency`).
+* its **distortion**: for :data:`N_ANCHORS` farthest-point anchors s on A, how far
+  ``d_B(T x, T s)`` is from ``d_A(x, s)`` (geodesics in units of sqrt(area)), the mean over the
+  anchors and A's vertices (a mirrored limb is far from every anchor, and every vertex is far
+  from an anchor in it);
+* its **orientation consistency** (:func:`dep_core.correspondence.orientation.orientation_consistency`);
+* its **descriptor residual**: the mean over A's vertices of ``‖f_A(x) − f_B(T x)‖`` in the
+  pooled z-scored descriptors the map was solved with.
 
 A candidate is **repaired** (:func:`repair`): every vertex whose images' distances to the
-reliable anchors (the half of the anchors with the smallest distortion) are matched better
-elsewhere on B moves there, and ZoomOut smooths the result. The map kept is the most
-orientation-consistent candidate whose distortion is within :data:`COMPETITIVE` of the lowest.
+reliable anchors (the half of the anchors with the smallest per-vertex median distortion) are
+matched better elsewhere on B moves there, and ZoomOut smooths the result. The repair lowers the
+very distortion it is steered by, so the distortion alone cannot judge it (on a pair far from
+isometric a repaired map had the lowest distortion and a larger error); the descriptors, which
+the repair does not look at, do. The map kept (:func:`choose`): among the candidates whose
+consistency is within :data:`CONSISTENCY_MARGIN` of the highest (a whole mirror image is
+isometric, only its consistency tells) and whose distortion is within :data:`COMPETITIVE` of the
+lowest of those (a mirrored limb is not), the one with the smallest descriptor residual.
 """
 from __future__ import annotations
 
@@ -38,7 +46,10 @@ MIN_MOVED = 0.01
 #: ZoomOut after a repair runs its intermediate steps on this many vertices of A.
 REPAIR_SUBSAMPLE = 2000
 #: A candidate is competitive when its distortion is at most (1 + this) times the lowest.
-COMPETITIVE = 0.1
+COMPETITIVE = 0.15
+#: A candidate is eligible when its orientation consistency is at least the highest minus this
+#: (good maps differ by a few hundredths, a whole mirror image sits near 0).
+CONSISTENCY_MARGIN = 0.1
 
 
 @dataclass
@@ -83,12 +94,33 @@ def anchors(mesh_a: Mesh, n: int = N_ANCHORS, distances: np.ndarray | None = Non
     return Anchors(idx, _rows(mesh_a, idx, distances))
 
 
-def distortion(anch: Anchors, mesh_b: Mesh, target: np.ndarray,
+def deviations(anch: Anchors, mesh_b: Mesh, target: np.ndarray,
                distances_b: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Per vertex x of A, ``median_s |d_A(x, s) − d_B(T x, T s)|`` over the anchors s, and the
+    """``|d_A(x, s) − d_B(T x, T s)|`` (n, N_A) for the anchors s and A's vertices x, and the
     rows ``d_B(T s, ·)`` (n, N_B) it used."""
     rows_b = _rows(mesh_b, np.asarray(target)[anch.vertices], distances_b)
-    return np.median(np.abs(anch.rows - rows_b[:, target]), axis=0), rows_b
+    return np.abs(anch.rows - rows_b[:, target]), rows_b
+
+
+def distortion(anch: Anchors, mesh_b: Mesh, target: np.ndarray,
+               distances_b: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per vertex x of A, ``median_s |d_A(x, s) − d_B(T x, T s)|`` over the anchors s (the
+    repair's per-vertex measure), and the rows ``d_B(T s, ·)`` (n, N_B) it used."""
+    dev, rows_b = deviations(anch, mesh_b, target, distances_b)
+    return np.median(dev, axis=0), rows_b
+
+
+def descriptor_residual(desc_a: np.ndarray, desc_b: np.ndarray, target: np.ndarray) -> float:
+    """Mean over A's vertices of ``‖f_A(x) − f_B(T x)‖`` (the descriptors as the map used them).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = np.array([[0.0], [1.0], [3.0]])
+    >>> descriptor_residual(f, f, np.array([0, 1, 2])), descriptor_residual(f, f, np.array([1, 1, 2]))
+    (0.0, 0.3333333333333333)
+    """
+    return float(np.linalg.norm(desc_a - desc_b[np.asarray(target)], axis=1).mean())
 
 
 def repair(anch: Anchors, mesh_b: Mesh, target: np.ndarray,
@@ -116,34 +148,41 @@ class Candidate:
     distance: np.ndarray
     consistency: float = float("nan")
     distortion: float = float("nan")
+    residual: float = float("nan")
 
     def summary(self) -> dict:
         return {"name": self.name, "k": self.k, "consistency": self.consistency,
-                "distortion": self.distortion}
+                "distortion": self.distortion, "residual": self.residual}
 
 
 def choose(cands: list[Candidate]) -> Candidate:
-    """The most orientation-consistent candidate among those whose distortion is within
-    :data:`COMPETITIVE` of the lowest (the first such in order on a tie).
+    """Among the candidates whose consistency is within :data:`CONSISTENCY_MARGIN` of the
+    highest and whose distortion is within :data:`COMPETITIVE` of the lowest of those, the one
+    with the smallest descriptor residual (the first such in order on a tie).
 
     Examples
     --------
-    >>> c = lambda n, o, d: Candidate(n, 30, None, None, None, o, d)
-    >>> choose([c("a", 0.9, 0.05), c("b", 0.95, 0.2), c("c", 0.93, 0.052)]).name
-    'c'
+    >>> c = lambda n, o, d, r: Candidate(n, 30, None, None, None, o, d, r)
+    >>> choose([c("mirror", 0.05, 0.03, 2.0), c("limb", 0.93, 0.06, 2.5),
+    ...         c("repaired", 0.94, 0.04, 3.4), c("good", 0.92, 0.045, 2.9)]).name
+    'good'
     """
-    low = min(c.distortion for c in cands)
-    ok = [c for c in cands if c.distortion <= (1.0 + COMPETITIVE) * low]
-    return max(ok, key=lambda c: c.consistency)
+    top = max(c.consistency for c in cands)
+    eligible = [c for c in cands if c.consistency >= top - CONSISTENCY_MARGIN]
+    low = min(c.distortion for c in eligible)
+    ok = [c for c in eligible if c.distortion <= (1.0 + COMPETITIVE) * low]
+    return min(ok, key=lambda c: c.residual)
 
 
-def decide(cands: list[Candidate], ba, bb, refine, distances_a=None, distances_b=None,
-           lm: np.ndarray | None = None, report=None) -> Candidate:
+def decide(cands: list[Candidate], ba, bb, refine, desc_a: np.ndarray, desc_b: np.ndarray,
+           distances_a=None, distances_b=None, lm: np.ndarray | None = None, report=None
+           ) -> Candidate:
     """The orientation decision of :func:`dep_core.correspondence.fmaps.fmap_match`: measure
     every size's map (``cands``, refined to ``k_sel``), add its repaired versions (``cands``
     grows), choose; returns the winner. ``refine(point_map, k)``: the functional map of a
     repaired point map at size ``k``, refined (ZoomOut) to ``k_sel`` -> ``(C, target,
     distance)`` — passed in by fmaps, which this module must not import (no cycle);
+    ``desc_a, desc_b``: the descriptors the map was solved with (for the residual);
     ``lm``: landmarks; ``report``: a :class:`dep_core.core.progress.Reporter`."""
     from .orientation import orientation_consistency
 
@@ -153,7 +192,8 @@ def decide(cands: list[Candidate], ba, bb, refine, distances_a=None, distances_b
 
     def measure(c):
         c.consistency = orientation_consistency(mesh_a, mesh_b, c.target)
-        c.distortion = float(distortion(anch, mesh_b, c.target, distances_b)[0].mean())
+        c.distortion = float(deviations(anch, mesh_b, c.target, distances_b)[0].mean())
+        c.residual = descriptor_residual(desc_a, desc_b, c.target)
         return c
 
     sizes = list(cands)

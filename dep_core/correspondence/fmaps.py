@@ -33,8 +33,8 @@ cheap as the truth, and the orientation term alone does not always win (on FAUST
 limb sometimes comes out mirrored). :func:`fmap_match` therefore solves the map at a few sizes
 (30, 40, 50 by default), refines each by ZoomOut, and decides the orientation
 (:mod:`dep_core.correspondence.candidates`): every candidate's orientation consistency and
-distortion are measured, each is repaired, and the most orientation-consistent candidate with a
-competitive distortion wins (docs/SPEC.md §5.4).
+distortion are measured, each is repaired, and among the consistent candidates with a
+competitive distortion the one that best preserves the descriptors wins (docs/SPEC.md §5.4).
 
 Descriptors enter as functions: each column is z-scored with statistics pooled over both
 shapes (the same affine map on both, so ``d_B = d_A ∘ T`` still holds), which puts the
@@ -755,7 +755,7 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
             return zoomout_refine(fmap_from_p2p(point_map, ba, bb, k, k), ba, bb, k_sel,
                                   o.zoomout_step, subsample=REPAIR_SUBSAMPLE, landmarks=lm)
 
-        best = decide_orientation(cands, ba, bb, refine, distances_a, distances_b, lm,
+        best = decide_orientation(cands, ba, bb, refine, da, db, distances_a, distances_b, lm,
                                   rep.sub(end, 0.8))
         t["decide"] = time.perf_counter() - t0
         tried = [(c.k, c.consistency) for c in cands]
