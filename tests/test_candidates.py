@@ -65,8 +65,8 @@ def test_repair_sends_the_limb_back(bilateral):
 
 
 def test_choose_prefers_consistency_among_competitive_energies():
-    def c(name, cons, dist, resid=3.0):
-        return cd.Candidate(name, 30, None, None, None, cons, dist, resid)
+    def c(name, cons, dist, resid=3.0, rounds=1):
+        return cd.Candidate(name, 30, None, None, None, cons, dist, resid, rounds)
 
     # the mirror image (low distortion, turned over) loses to the truth even with the lower
     # residual (intrinsic descriptors cannot see it); a mirrored limb (consistent enough, but
@@ -74,36 +74,57 @@ def test_choose_prefers_consistency_among_competitive_energies():
     pick = cd.choose([c("mirror", 0.05, 0.010, 2.0), c("limb", 0.97, 0.050, 2.5),
                       c("truth", 0.95, 0.0105)])
     assert pick.name == "truth"
+    # nothing repaired: the sizes' own maps compete alone
+    pick = cd.choose([c("k=30", 0.93, 0.030, 2.5, 0), c("k=40", 0.94, 0.031, 2.4, 0)])
+    assert pick.name == "k=40"
 
 
-def test_choose_does_not_trust_a_repair_judged_by_its_own_measure():
-    """FAUST 000 -> 099 (far from isometric), measured: the repairs lower the anchor distortion
-    they are steered by and nudge the consistency up, but their maps are worse (final errors
-    0.026 for k=30, 0.046 for 'k=40 repaired x2'); the descriptors, which the repair does not
-    look at, tell. The rule before (the most consistent within 10 % of the lowest distortion)
-    took the repair."""
-    def c(name, cons, dist, resid):
-        return cd.Candidate(name, 30, None, None, None, cons, dist, resid)
+def _measured(rows):
+    return [cd.Candidate(n, 30, None, None, None, o, d, r, rounds) for n, o, d, r, rounds in rows]
 
-    cands = [c("k=30", 0.859, 0.0526, 3.71), c("k=40", 0.837, 0.0746, 3.59),
-             c("k=30 repaired x1", 0.876, 0.0484, 4.68),
-             c("k=40 repaired x2", 0.897, 0.0481, 5.76),
-             c("k=50 repaired x2", 0.888, 0.0469, 5.69)]
-    assert cd.choose(cands).name == "k=30"
-    # ... and a mirrored limb with the lowest residual is still not competitive (004 -> 080)
-    cands = [c("k=30 (limb)", 0.895, 0.0809, 4.26), c("k=30 repaired x1", 0.903, 0.0683, 5.15),
-             c("k=50 repaired x1", 0.926, 0.0552, 5.65),
-             c("k=50 repaired x2", 0.928, 0.0573, 5.59)]
-    assert cd.choose(cands).name == "k=50 repaired x2"
+
+def test_choose_takes_the_repair_the_descriptors_confirm():
+    """FAUST 084 -> 094 (a tuning pair), measured (consistency, mean anchor distortion,
+    descriptor residual, repair rounds; final errors plain / sym. in the comments): the sizes'
+    own maps mirror a hand, the repairs fix it, and the repairs that the distortion likes best
+    are not the best maps. The rule before (the most consistent within 10 % of the lowest
+    distortion) took 'k=40 repaired x1' (0.024); the residual takes 'k=30 repaired x2'."""
+    cands = _measured([
+        ("k=30", 0.935, 0.0522, 2.51, 0),               # 0.134 / 0.021
+        ("k=40", 0.931, 0.0516, 2.34, 0),               # 0.211 / 0.022
+        ("k=50", 0.912, 0.0523, 2.35, 0),               # 0.238 / 0.022
+        ("k=30 repaired x1", 0.927, 0.0273, 2.40, 1),   # 0.018 / 0.017
+        ("k=30 repaired x2", 0.930, 0.0280, 2.28, 2),   # 0.015 / 0.015
+        ("k=40 repaired x1", 0.938, 0.0236, 3.27, 1),   # 0.024 / 0.024
+        ("k=40 repaired x2", 0.934, 0.0237, 3.13, 2),   # 0.022 / 0.021
+        ("k=50 repaired x1", 0.938, 0.0249, 3.37, 1),   # 0.026 / 0.026
+        ("k=50 repaired x2", 0.938, 0.0255, 3.40, 2)])  # 0.026 / 0.026
+    assert cd.choose(cands).name == "k=30 repaired x2"
+
+
+def test_choose_keeps_a_mirrored_limb_out_despite_its_residual():
+    """FAUST 005 -> 083 (far from isometric), measured: the flipped 'k=40' has the lowest
+    residual and a distortion within 13 % of the lowest, but a repair lowered the distortion
+    below it, so it does not compete."""
+    cands = _measured([
+        ("k=30", 0.881, 0.1024, 3.15, 0),               # 0.129 / 0.034 (flipped)
+        ("k=40", 0.889, 0.0862, 3.06, 0),               # 0.173 / 0.033 (flipped)
+        ("k=50", 0.845, 0.0835, 3.14, 0),               # 0.032 / 0.031
+        ("k=30 repaired x1", 0.905, 0.0907, 4.67, 1),   # 0.029 / 0.029
+        ("k=40 repaired x2", 0.920, 0.0862, 4.78, 2),   # 0.031 / 0.031
+        ("k=50 repaired x1", 0.911, 0.0765, 4.85, 1),   # 0.030 / 0.029
+        ("k=50 repaired x2", 0.919, 0.0770, 4.74, 2)])  # 0.031 / 0.031
+    assert cd.choose(cands).name == "k=30 repaired x1"
 
 
 def test_distortion_mean_and_residual_see_the_limb(bilateral):
-    mesh, S, limb, partial = bilateral
+    mesh, _, limb, partial = bilateral
     anch = cd.anchors(mesh, 32)
     ident = np.arange(mesh.n_vertices)
     dev_id, _ = cd.deviations(anch, mesh, ident)
     dev_p, _ = cd.deviations(anch, mesh, partial)
     assert dev_id.max() < 1e-6 and dev_p.mean() > 0.01
+    assert dev_p[:, limb].mean() > 3 * dev_p[:, ~limb].mean()
     desc = dep_core.wks(mesh, n=20, k=40)
     assert cd.descriptor_residual(desc, desc, ident) == 0.0
     assert cd.descriptor_residual(desc, desc, partial) > 0.0

@@ -18,10 +18,14 @@ reliable anchors (the half of the anchors with the smallest per-vertex median di
 matched better elsewhere on B moves there, and ZoomOut smooths the result. The repair lowers the
 very distortion it is steered by, so the distortion alone cannot judge it (on a pair far from
 isometric a repaired map had the lowest distortion and a larger error); the descriptors, which
-the repair does not look at, do. The map kept (:func:`choose`): among the candidates whose
-consistency is within :data:`CONSISTENCY_MARGIN` of the highest (a whole mirror image is
-isometric, only its consistency tells) and whose distortion is within :data:`COMPETITIVE` of the
-lowest of those (a mirrored limb is not), the one with the smallest descriptor residual.
+the repair does not look at, do. But a repaired map, smoothed on a subsample, always has a larger
+residual than the map it came from, however right it is, so the residual only compares like with
+like: an unrepaired map competes only when no repair lowered the distortion below its own (else
+its mirrored limb could win on descriptors that cannot see it). The map kept (:func:`choose`):
+of those candidates, among the ones whose consistency is within :data:`CONSISTENCY_MARGIN` of the
+highest (a whole mirror image is isometric, only its consistency tells) and whose distortion is
+within :data:`COMPETITIVE` of the lowest of those (a mirrored limb is not), the one with the
+smallest descriptor residual.
 """
 from __future__ import annotations
 
@@ -46,7 +50,7 @@ MIN_MOVED = 0.01
 #: ZoomOut after a repair runs its intermediate steps on this many vertices of A.
 REPAIR_SUBSAMPLE = 2000
 #: A candidate is competitive when its distortion is at most (1 + this) times the lowest.
-COMPETITIVE = 0.15
+COMPETITIVE = 0.2
 #: A candidate is eligible when its orientation consistency is at least the highest minus this
 #: (good maps differ by a few hundredths, a whole mirror image sits near 0).
 CONSISTENCY_MARGIN = 0.1
@@ -149,6 +153,7 @@ class Candidate:
     consistency: float = float("nan")
     distortion: float = float("nan")
     residual: float = float("nan")
+    rounds: int = 0          # repair rounds behind this map (0: the size's own map)
 
     def summary(self) -> dict:
         return {"name": self.name, "k": self.k, "consistency": self.consistency,
@@ -156,19 +161,26 @@ class Candidate:
 
 
 def choose(cands: list[Candidate]) -> Candidate:
-    """Among the candidates whose consistency is within :data:`CONSISTENCY_MARGIN` of the
-    highest and whose distortion is within :data:`COMPETITIVE` of the lowest of those, the one
-    with the smallest descriptor residual (the first such in order on a tie).
+    """The winner: the repaired candidates and the unrepaired ones whose distortion is at most
+    the repaired ones' lowest (all of them when nothing was repaired); of those, among the ones
+    whose consistency is within :data:`CONSISTENCY_MARGIN` of the highest and whose distortion
+    is within :data:`COMPETITIVE` of the lowest of those, the one with the smallest descriptor
+    residual (the first such in order on a tie).
 
     Examples
     --------
-    >>> c = lambda n, o, d, r: Candidate(n, 30, None, None, None, o, d, r)
-    >>> choose([c("mirror", 0.05, 0.03, 2.0), c("limb", 0.93, 0.06, 2.5),
+    >>> c = lambda n, o, d, r, rounds=1: Candidate(n, 30, None, None, None, o, d, r, rounds)
+    >>> choose([c("mirror", 0.05, 0.03, 2.0), c("limb", 0.93, 0.06, 2.5, 0),
     ...         c("repaired", 0.94, 0.04, 3.4), c("good", 0.92, 0.045, 2.9)]).name
     'good'
     """
-    top = max(c.consistency for c in cands)
-    eligible = [c for c in cands if c.consistency >= top - CONSISTENCY_MARGIN]
+    repaired = [c for c in cands if c.rounds]
+    pool = cands
+    if repaired:
+        low = min(c.distortion for c in repaired)
+        pool = repaired + [c for c in cands if not c.rounds and c.distortion <= low]
+    top = max(c.consistency for c in pool)
+    eligible = [c for c in pool if c.consistency >= top - CONSISTENCY_MARGIN]
     low = min(c.distortion for c in eligible)
     ok = [c for c in eligible if c.distortion <= (1.0 + COMPETITIVE) * low]
     return min(ok, key=lambda c: c.residual)
@@ -207,7 +219,8 @@ def decide(cands: list[Candidate], ba, bb, refine, desc_a: np.ndarray, desc_b: n
             if np.mean(moved != cur.target) < MIN_MOVED:   # nothing to repair
                 break
             C, tgt, dist = refine(moved, c.k)
-            cur = measure(Candidate(f"k={c.k} repaired x{r + 1}", c.k, C, tgt, dist))
+            cur = measure(Candidate(f"k={c.k} repaired x{r + 1}", c.k, C, tgt, dist,
+                                    rounds=r + 1))
             cands.append(cur)
     report(1.0, "orientation: decided")
     return choose(cands)
