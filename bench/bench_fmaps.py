@@ -425,7 +425,8 @@ def cmd_compare(args):
              "|---|---|---|---|---|"]
     for label, rows in results.items():
         f = flips(rows)
-        lines.append(f"| {label} | {np.mean([r[2] for r in rows]):.4f} | "
+        sym = np.mean([r[2] for r in rows])
+        lines.append(f"| {label} | {f'{sym:.4f}' if np.isfinite(sym) else '–'} | "
                      f"{np.mean([r[1] for r in rows]):.4f} | {'–' if f is None else f} | "
                      f"{np.median([r[3] for r in rows]):.1f} |")
     lines += ["", "Per pair, plain / sym. (the winner of the decision in brackets):", "",
@@ -434,7 +435,8 @@ def cmd_compare(args):
         cells = []
         for label, rows in results.items():
             won = f" [{pair.chosen[label]}]" if pair.chosen.get(label) else ""
-            cells.append(f"{rows[i][1]:.3f} / {rows[i][2]:.3f}{_flip_mark(rows[i])}{won}")
+            sym = f"{rows[i][2]:.3f}" if np.isfinite(rows[i][2]) else "–"
+            cells.append(f"{rows[i][1]:.3f} / {sym}{_flip_mark(rows[i])}{won}")
         lines.append(f"| {pair.label} | " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
     print(text)

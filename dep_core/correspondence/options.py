@@ -56,9 +56,10 @@ class CorrespondenceOptions:
         Known pairs (0-based vertex a of A goes to vertex b of B): functions to preserve and
         hard constraints of every point map (:mod:`dep_core.correspondence.landmarks`).
     decide_orientation : bool
-        With the 'preserving' orientation, also try each size's map with its turned-over region
-        sent through B's own symmetry, and keep the most orientation-consistent candidate
-        whose energy is competitive (:func:`dep_core.correspondence.fmaps.fmap_match`).
+        With the 'preserving' orientation and several sizes, decide the orientation: measure
+        each size's map and its repairs (consistency, anchor distortion, descriptor residual)
+        and keep the one :func:`dep_core.correspondence.candidates.choose` picks (False: the
+        size whose map keeps the orientation best, as before).
 
     Examples
     --------
