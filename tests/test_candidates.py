@@ -65,13 +65,69 @@ def test_repair_sends_the_limb_back(bilateral):
 
 
 def test_choose_prefers_consistency_among_competitive_energies():
-    def c(name, cons, dist):
-        return cd.Candidate(name, 30, None, None, None, cons, dist)
+    def c(name, cons, dist, resid=3.0, rounds=1):
+        return cd.Candidate(name, 30, None, None, None, cons, dist, resid, rounds)
 
-    # the mirror image (low distortion, turned over) loses to the truth; a mirrored limb
-    # (consistent enough, but distorted) is not competitive
-    pick = cd.choose([c("mirror", 0.05, 0.010), c("limb", 0.97, 0.050), c("truth", 0.95, 0.0105)])
+    # the mirror image (low distortion, turned over) loses to the truth even with the lower
+    # residual (intrinsic descriptors cannot see it); a mirrored limb (consistent enough, but
+    # distorted) is not competitive
+    pick = cd.choose([c("mirror", 0.05, 0.010, 2.0), c("limb", 0.97, 0.050, 2.5),
+                      c("truth", 0.95, 0.0105)])
     assert pick.name == "truth"
+    # nothing repaired: the sizes' own maps compete alone
+    pick = cd.choose([c("k=30", 0.93, 0.030, 2.5, 0), c("k=40", 0.94, 0.031, 2.4, 0)])
+    assert pick.name == "k=40"
+
+
+def _measured(rows):
+    return [cd.Candidate(n, 30, None, None, None, o, d, r, rounds) for n, o, d, r, rounds in rows]
+
+
+def test_choose_takes_the_repair_the_descriptors_confirm():
+    """FAUST 084 -> 094 (a tuning pair), measured (consistency, mean anchor distortion,
+    descriptor residual, repair rounds; final errors plain / sym. in the comments): the sizes'
+    own maps mirror a hand, the repairs fix it, and the repairs that the distortion likes best
+    are not the best maps. The rule before (the most consistent within 10 % of the lowest
+    distortion) took 'k=40 repaired x1' (0.024); the residual takes 'k=30 repaired x2'."""
+    cands = _measured([
+        ("k=30", 0.935, 0.0522, 2.51, 0),               # 0.134 / 0.021
+        ("k=40", 0.931, 0.0516, 2.34, 0),               # 0.211 / 0.022
+        ("k=50", 0.912, 0.0523, 2.35, 0),               # 0.238 / 0.022
+        ("k=30 repaired x1", 0.927, 0.0273, 2.40, 1),   # 0.018 / 0.017
+        ("k=30 repaired x2", 0.930, 0.0280, 2.28, 2),   # 0.015 / 0.015
+        ("k=40 repaired x1", 0.938, 0.0236, 3.27, 1),   # 0.024 / 0.024
+        ("k=40 repaired x2", 0.934, 0.0237, 3.13, 2),   # 0.022 / 0.021
+        ("k=50 repaired x1", 0.938, 0.0249, 3.37, 1),   # 0.026 / 0.026
+        ("k=50 repaired x2", 0.938, 0.0255, 3.40, 2)])  # 0.026 / 0.026
+    assert cd.choose(cands).name == "k=30 repaired x2"
+
+
+def test_choose_keeps_a_mirrored_limb_out_despite_its_residual():
+    """FAUST 005 -> 083 (far from isometric), measured: the flipped 'k=40' has the lowest
+    residual and a distortion within 13 % of the lowest, but a repair lowered the distortion
+    below it, so it does not compete."""
+    cands = _measured([
+        ("k=30", 0.881, 0.1024, 3.15, 0),               # 0.129 / 0.034 (flipped)
+        ("k=40", 0.889, 0.0862, 3.06, 0),               # 0.173 / 0.033 (flipped)
+        ("k=50", 0.845, 0.0835, 3.14, 0),               # 0.032 / 0.031
+        ("k=30 repaired x1", 0.905, 0.0907, 4.67, 1),   # 0.029 / 0.029
+        ("k=40 repaired x2", 0.920, 0.0862, 4.78, 2),   # 0.031 / 0.031
+        ("k=50 repaired x1", 0.911, 0.0765, 4.85, 1),   # 0.030 / 0.029
+        ("k=50 repaired x2", 0.919, 0.0770, 4.74, 2)])  # 0.031 / 0.031
+    assert cd.choose(cands).name == "k=30 repaired x1"
+
+
+def test_distortion_mean_and_residual_see_the_limb(bilateral):
+    mesh, _, limb, partial = bilateral
+    anch = cd.anchors(mesh, 32)
+    ident = np.arange(mesh.n_vertices)
+    dev_id, _ = cd.deviations(anch, mesh, ident)
+    dev_p, _ = cd.deviations(anch, mesh, partial)
+    assert dev_id.max() < 1e-6 and dev_p.mean() > 0.01
+    assert dev_p[:, limb].mean() > 3 * dev_p[:, ~limb].mean()
+    desc = dep_core.wks(mesh, n=20, k=40)
+    assert cd.descriptor_residual(desc, desc, ident) == 0.0
+    assert cd.descriptor_residual(desc, desc, partial) > 0.0
 
 
 def test_fmap_match_reports_its_decision(bilateral):
@@ -84,6 +140,7 @@ def test_fmap_match_reports_its_decision(bilateral):
     dec = info["orientation"]
     assert (tgt == truth).mean() > 0.99 and dec["consistency"] > 0.99
     names = [c["name"] for c in dec["candidates"]]
+    assert all(c["residual"] >= 0.0 for c in dec["candidates"])
     # an exact copy: the repairs move nothing, so no repaired candidate is added
     assert dec["chosen"] in names and names == ["k=15", "k=20"]
     off = {}
