@@ -30,8 +30,10 @@ def test_the_window_runs_while_the_sweep_is_written(qtbot, viewer, sphere_files,
     elapsed = time.perf_counter() - t0
     timer.stop()
     assert Image.open(gif).n_frames == 16
-    # the event loop ran between the frames (it did not before: one blocking call)
-    assert len(ticks) >= 16, (len(ticks), elapsed)
+    # the event loop ran between the frames (it did not before: one blocking call gave the
+    # 20 ms timer no tick until the end); a quarter of a free loop's ticks, however fast the
+    # sweep (0.4 s on a quiet machine, many seconds under load)
+    assert len(ticks) >= max(2, int(elapsed / 0.020 / 4)), (len(ticks), elapsed)
     gaps = np.diff([t0, *ticks])
     assert gaps.max() < max(2.0, elapsed / 4)
     # progress was shown to the end, and the window never left δ index 3
