@@ -291,6 +291,19 @@ def test_score_operator_is_the_inverse():
     np.testing.assert_allclose(op.T @ f, np.linalg.solve(m.T, f), rtol=1e-8, atol=1e-10)
 
 
+def test_score_operator_uses_float32_distances_without_a_copy():
+    # the N x N matrix is not copied (0.6 GB at 12,500 vertices); the operator is the same as
+    # on a private copy of the distances, bit for bit
+    mesh = bumpy_sphere(2)
+    g = geodesic_distances(mesh).astype(np.float32)
+    op = D.score_operator(g, mesh.areas, 1.0, 0.1)
+    assert np.shares_memory(op.g, g)
+    ref = D.score_operator(g.copy(), mesh.areas, 1.0, 0.1)
+    f = np.random.default_rng(0).standard_normal((mesh.n_vertices, 3))
+    assert op.rho == ref.rho
+    np.testing.assert_array_equal(op @ f, ref @ f)
+
+
 def test_dep_from_relation_and_distance_like_relations():
     mesh = bumpy_sphere(2)
     g = geodesic_distances(mesh, float64=True)

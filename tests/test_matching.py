@@ -144,3 +144,21 @@ def test_hks_of_a_permuted_mesh_is_matched_back():
                                             matching.default_normalization("hks"))
     found, _ = matching.nearest_neighbours(ha, hb)
     np.testing.assert_array_equal(found, np.argsort(perm))
+
+
+def test_products_search_gives_the_same_map_whatever_the_block():
+    # the block only sizes the float32 products (128 rows by default: the block stays in the
+    # cache); near ties (tiny noise) and exact ties (duplicated rows) must come out the same
+    rng = np.random.default_rng(3)
+    b = rng.normal(size=(1500, 60))
+    b[700:760] = b[100:160]                      # exact duplicates: the lower index wins
+    a = b[rng.permutation(1500)[:1100]] + 1e-9 * rng.normal(size=(1100, 60))
+    brute = ((a[:, None, :] - b[None, :, :]) ** 2).sum(-1)
+    ref_idx, ref_dist = matching.nearest_neighbours(a, b, block=1024)
+    np.testing.assert_array_equal(ref_idx, brute.argmin(axis=1))
+    for block in (1, 7, 128, 5000):
+        idx, dist = matching.nearest_neighbours(a, b, block=block)
+        np.testing.assert_array_equal(idx, ref_idx)
+        np.testing.assert_array_equal(dist, ref_dist)
+    default = matching.nearest_neighbours.__defaults__[-1]
+    assert default == matching.NN_BLOCK == 128

@@ -625,7 +625,9 @@ class ScoreOperator(spla.LinearOperator):
         validate_scales([delta])
         self.c = validate_c(c)
         float64 = g.dtype == np.float64
-        self.g = np.ascontiguousarray(g if float64 else g.astype(np.float32))
+        # float32 distances are used as they are: astype would copy the N x N matrix (0.7 s and
+        # 0.6 GB at 12,500 vertices) for the same values
+        self.g = np.ascontiguousarray(g if float64 else g.astype(np.float32, copy=False))
         diam = finite_diameter(self.g)
         thr = np.atleast_1d(ball_threshold(delta, diam, self.g.dtype))
         self._product = _DenseProduct(self.g, 1.0 / diam, thr, float64)

@@ -133,7 +133,13 @@ def dissimilarity(query, target) -> np.ndarray:
 KDTREE_MAX_DIM = 24
 
 
-def nearest_neighbours(desc_a, desc_b, k: int = 1, jobs: int = -1, block: int = 1024
+#: Rows of the source per float32 product: 128 x 12,500 floats (6 MB) stay in the cache for
+#: the argmin and runner-up passes that follow the product; 1024-row blocks (51 MB) did not, and
+#: the search took 1.4x the CPU time on 12,508-vertex cats at 30-110 dimensions (measured).
+NN_BLOCK = 128
+
+
+def nearest_neighbours(desc_a, desc_b, k: int = 1, jobs: int = -1, block: int = NN_BLOCK
                        ) -> tuple[np.ndarray, np.ndarray]:
     """For every row of ``desc_a``, its exact nearest row(s) of ``desc_b`` (Euclidean).
 
@@ -155,7 +161,8 @@ def nearest_neighbours(desc_a, desc_b, k: int = 1, jobs: int = -1, block: int = 
     jobs : int
         Worker threads of the KD-tree query (-1: all cores; the products use BLAS's threads).
     block : int
-        Rows of ``desc_a`` per matrix product (bounds the memory to ``block x Nb`` floats).
+        Rows of ``desc_a`` per matrix product (bounds the memory to ``block x Nb`` floats; the
+        result does not depend on it).
 
     Returns
     -------
