@@ -162,3 +162,26 @@ def test_products_search_gives_the_same_map_whatever_the_block():
         np.testing.assert_array_equal(dist, ref_dist)
     default = matching.nearest_neighbours.__defaults__[-1]
     assert default == matching.NN_BLOCK == 128
+
+
+def test_products_search_is_the_same_on_one_thread_or_several(monkeypatch):
+    # the blocks run on the search's own threads, one BLAS thread each (BLAS's threads
+    # busy-wait on small products); the threads share the blocks and change nothing
+    import threadpoolctl
+
+    rng = np.random.default_rng(4)
+    b = rng.normal(size=(900, 50))
+    a = b[rng.permutation(900)] + 1e-9 * rng.normal(size=(900, 50))
+    one = matching.nearest_neighbours(a, b, jobs=1, block=64)
+    limits = []
+    real = threadpoolctl.threadpool_limits
+
+    def spy(*args, **kwargs):
+        limits.append(kwargs.get("limits", args[0] if args else None))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(threadpoolctl, "threadpool_limits", spy)
+    several = matching.nearest_neighbours(a, b, jobs=3, block=64)
+    np.testing.assert_array_equal(one[0], several[0])
+    np.testing.assert_array_equal(one[1], several[1])
+    assert limits == [1]          # the products ran on one BLAS thread

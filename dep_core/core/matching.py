@@ -159,7 +159,7 @@ def nearest_neighbours(desc_a, desc_b, k: int = 1, jobs: int = -1, block: int = 
     k : int
         Neighbours per row (clipped to Nb).
     jobs : int
-        Worker threads of the KD-tree query (-1: all cores; the products use BLAS's threads).
+        Worker threads of the KD-tree query or of the products' blocks (-1: all cores).
     block : int
         Rows of ``desc_a`` per matrix product (bounds the memory to ``block x Nb`` floats; the
         result does not depend on it).
@@ -191,7 +191,7 @@ def nearest_neighbours(desc_a, desc_b, k: int = 1, jobs: int = -1, block: int = 
     if workers == 0 or workers < -1:
         raise ParameterError(f"jobs must be -1 (all cores) or >= 1, got {jobs!r}")
     if k == 1 and a.shape[1] > KDTREE_MAX_DIM:
-        idx = _nearest_by_products(a, b, int(block))
+        idx = _nearest_by_products(a, b, int(block), workers)
         diff = a - b[idx]
         return idx, np.sqrt(np.einsum("ij,ij->i", diff, diff))
     from scipy.spatial import cKDTree
@@ -203,23 +203,37 @@ def nearest_neighbours(desc_a, desc_b, k: int = 1, jobs: int = -1, block: int = 
     return np.asarray(idx, dtype=np.int64), np.asarray(dist, dtype=np.float64)
 
 
-def _nearest_by_products(a: np.ndarray, b: np.ndarray, block: int) -> np.ndarray:
-    """Exact nearest row of ``b`` for every row of ``a`` by float32 products, float64 checks."""
+def _nearest_by_products(a: np.ndarray, b: np.ndarray, block: int, workers: int = -1
+                         ) -> np.ndarray:
+    """Exact nearest row of ``b`` for every row of ``a`` by float32 products, float64 checks.
+
+    The blocks are shared among ``workers`` threads (-1: all cores), each product on one BLAS
+    thread: with BLAS's own threads, small products busy-wait for each other, and on a loaded
+    2-core machine the search took 1.6x the CPU time (measured at 12,508 vertices). Each row's
+    answer depends only on its block, so the threads change nothing in the result.
+    """
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    from threadpoolctl import threadpool_limits
+
     centre = b.mean(axis=0)
     a0, b0 = a - centre, b - centre
     b32 = b0.astype(np.float32)
     bn = np.einsum("ij,ij->i", b32, b32)
     # [-2a, 1] . [b, ||b||^2] = ||b||^2 - 2 a.b in one product: no pass adding ||b||^2
     a32 = np.hstack([-2.0 * a0, np.ones((a0.shape[0], 1))]).astype(np.float32)
-    b32 = np.hstack([b32, bn[:, None]])
+    b32t = np.ascontiguousarray(np.hstack([b32, bn[:, None]]).T)
     an = np.einsum("ij,ij->i", a0, a0)
     bmax = float(np.sqrt(np.einsum("ij,ij->i", b0, b0).max()))
     eps = float(np.finfo(np.float32).eps)
     dim = a.shape[1] + 1                    # terms of each product
     out = np.empty(a.shape[0], dtype=np.int64)
-    for start in range(0, a.shape[0], max(1, block)):
+    block = max(1, block)
+
+    def one_block(start: int) -> None:
         rows = slice(start, start + block)
-        d = a32[rows] @ b32.T
+        d = a32[rows] @ b32t
         best = d.argmin(axis=1)
         r = np.arange(d.shape[0])
         dmin = d[r, best]
@@ -238,4 +252,14 @@ def _nearest_by_products(a: np.ndarray, b: np.ndarray, block: int) -> np.ndarray
             order = np.lexsort((cc, dd, rr))          # by row, then distance, then index
             first = order[np.r_[True, rr[order][1:] != rr[order][:-1]]]
             out[start + amb[rr[first]]] = cc[first]
+
+    starts = range(0, a.shape[0], block)
+    threads = min(len(starts), (os.cpu_count() or 1) if workers == -1 else workers)
+    with threadpool_limits(limits=1, user_api="blas"):
+        if threads > 1:
+            with ThreadPoolExecutor(threads) as pool:
+                list(pool.map(one_block, starts))
+        else:
+            for start in starts:
+                one_block(start)
     return out
