@@ -575,11 +575,10 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
 
     if subsample is None or subsample >= n_a:
         if start is None:
-            tgt, _ = fmap_to_p2p(C, basis_a, basis_b)
+            tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
             pin(tgt, landmarks)
         else:
-            tgt = np.asarray(start)
-        dist = None
+            tgt, dist = np.asarray(start), None
         k = min(ka, kb)
         while k < k_final:
             step_done(k)
@@ -587,7 +586,7 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
             C = fmap_from_p2p(tgt, basis_a, basis_b, k, k)
             tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
             pin(tgt, landmarks)
-        if dist is None:   # no step: the distances of C's own map
+        if dist is None:   # started from ``start`` and no step: the distances of C's own map
             tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
             pin(tgt, landmarks)
         return C, tgt, dist
