@@ -155,7 +155,7 @@ class ViewerController:
         self.gt_source: dict | None = None     # how the ground truth was loaded (sessions)
         self.progress: Progress | None = None
         self._map_last = Progress(0.0, "correspondence", "correspondence: starting")
-        self.map_options: dep_core.CorrespondenceOptions | None = None
+        self.map_options = dep_core.CorrespondenceOptions()   # the map's (sessions keep them)
         self._demo_pick: int | None = None
         self._restore_map: tuple[bool, str] | None = None   # a session's map, still to come
         runner.attach(_Listener(self, "desc"))
@@ -257,7 +257,7 @@ class ViewerController:
             m.begin_columns(s, kind, len(spec.column_names()))
             self.runner.submit(descriptor_job(
                 s, m.meshes[s], spec, cache=self.cache, jobs=self.jobs,
-                map_options=self.map_options or dep_core.CorrespondenceOptions()))
+                map_options=self.map_options))
 
     def _cost_message(self, kind: str, todo: list[str]) -> str:
         n = [self.model.meshes[s].n_vertices for s in todo]
@@ -399,7 +399,7 @@ class ViewerController:
             return False
         truth = None if m.ground_truth is None else m.ground_truth["A"]
         # the landmark list, A's k-th with B's k-th, as hard constraints of the map
-        options = replace(self.map_options or dep_core.CorrespondenceOptions(),
+        options = replace(self.map_options,
                           landmarks=m.landmark_pairs())
         job = correspondence_job(inputs, options, truth=truth)
         job.truth_version = m.versions.of("ground_truth")
@@ -620,7 +620,7 @@ class ViewerController:
             self_dissimilarity=m.self_dissimilarity, up=m.up, colour=m.colour,
             style=r.style, flat=r.flat, backface=r.backface, show_map=m.show_map,
             map_view=m.map_view, correspondence=m.correspondence is not None,
-            map_options=self.map_options or dep_core.CorrespondenceOptions(),
+            map_options=self.map_options,
             cameras={s: c for s, c in cams.items() if c is not None})
 
     def save_session(self, path: str | None = None) -> bool:
