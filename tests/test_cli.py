@@ -336,9 +336,17 @@ def test_ctrl_c_exits_130_without_partial_file(tmp_path, cache_env):
     e = dict(os.environ, **cache_env)
     proc = subprocess.Popen([sys.executable, "-m", "dep_core", "compute", str(path), "-o",
                              str(out)], env=e, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)  # imports, load, and well into the geodesics
+    # the cost line comes after the imports and the load, just before the geodesics: a fixed
+    # sleep was not enough once the whole run took under 4 s on a quiet machine
+    seen = ""
+    while "vertices: about" not in seen:
+        line = proc.stderr.readline()
+        assert line, f"the run ended before its cost line: {seen}"
+        seen += line
+    time.sleep(0.3)  # into the geodesics
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, rest = proc.communicate(timeout=60)
+    err = seen + rest
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     assert not out.exists() and not list(tmp_path.glob("big.*json"))
