@@ -420,8 +420,12 @@ _GEODESIC_SHARE = 0.45
 
 
 def _fmap_side(path: str, kinds, args, options, label: str, progress=None):
-    """(mesh, descriptor columns side by side, geodesic distances or None) for one shape;
-    ``progress(fraction, stage)`` told the geodesics and each descriptor."""
+    """(mesh, descriptor columns side by side, geodesic distances or None, map basis or None)
+    for one shape; ``progress(fraction, stage)`` told the geodesics and each descriptor.
+
+    The map's Laplace–Beltrami basis and HKS / WKS solve the same eigenproblem, so with a
+    spectral kind the basis is solved once, at the larger of the two sizes, and the
+    descriptor takes its first pairs (``compute_descriptor(spectrum=)``)."""
     import numpy as np
 
     from .core.errors import DepError
@@ -436,7 +440,7 @@ def _fmap_side(path: str, kinds, args, options, label: str, progress=None):
         values, _, meta = read_descriptor_file(p)
         if "faces" not in meta:
             raise DepError(f"{path}: holds no faces; --method fmap needs the mesh")
-        return mesh_from_arrays(meta["vertices"], meta["faces"], str(p)), values, None
+        return mesh_from_arrays(meta["vertices"], meta["faces"], str(p)), values, None, None
     mesh = load_mesh(path)
     rep = Reporter(progress)
     distances = diameter = None
@@ -450,12 +454,19 @@ def _fmap_side(path: str, kinds, args, options, label: str, progress=None):
         distances, diameter = geodesic_distances(
             mesh, args.geodesic, float64=args.float64, jobs=args.jobs, return_diameter=True,
             progress=lambda f, _s: part(f, f"{label}: geodesics"))
+    specs = [_spec_from_args(args, kind) for kind in kinds]
+    spectral = [spec.eigs for spec in specs if not spec.needs_geodesics]
+    basis = None
+    if spectral:
+        from .correspondence.fmaps import basis as map_basis
+
+        rep(start, f"{label}: spectrum")
+        basis = map_basis(mesh, max(options.basis_size, *spectral))
     blocks = []
     # the distance kinds take the time, the spectral ones about a twentieth each
-    weights = [1.0 if _spec_from_args(args, kind).needs_geodesics else 0.1 for kind in kinds]
+    weights = [1.0 if spec.needs_geodesics else 0.1 for spec in specs]
     ends = start + (1.0 - start) * np.cumsum(weights) / sum(weights)
-    for kind, lo, hi in zip(kinds, np.r_[start, ends[:-1]], ends):
-        spec = _spec_from_args(args, kind)
+    for kind, spec, lo, hi in zip(kinds, specs, np.r_[start, ends[:-1]], ends):
         part = rep.sub(float(lo), float(hi))
         sub = None if progress is None else (
             lambda f, _s, part=part, kind=kind: part(f, f"{label}: {kind.upper()}"))
@@ -466,11 +477,16 @@ def _fmap_side(path: str, kinds, args, options, label: str, progress=None):
             res = compute_descriptor(mesh, spec, distances=distances, diameter=diameter,
                                      jobs=args.jobs, progress=sub,
                                      cache=None if args.no_cache else default_cache())
+        elif basis is not None and not spec.needs_geodesics:
+            from .core.descriptors import compute_descriptor
+
+            res = compute_descriptor(mesh, spec, spectrum=(basis.evals, basis.evecs),
+                                     progress=sub)
         else:
             res = _compute(mesh, spec, args, f"{label} {kind}", progress=sub)
         blocks.append(res.values)
     rep(1.0, f"{label}: descriptors")
-    return mesh, np.hstack(blocks), distances
+    return mesh, np.hstack(blocks), distances, basis
 
 
 #: Of ``dep match --method fmap``'s progress bar, the share each shape's geodesics and
@@ -491,10 +507,10 @@ def _match_fmap(args, out: Path) -> int:
     # (at 12,500 vertices: each shape's geodesics and descriptors a quarter, the map a half)
     bar = _Progress("A -> B functional map")
     try:
-        ma, da, ga = _fmap_side(args.a, kinds, args, options, "A",
-                                progress=lambda f, s: bar(_SIDE_SHARE * f, s))
-        mb, db, gb = _fmap_side(args.b, kinds, args, options, "B",
-                                progress=lambda f, s: bar(_SIDE_SHARE * (1 + f), s))
+        ma, da, ga, ba = _fmap_side(args.a, kinds, args, options, "A",
+                                    progress=lambda f, s: bar(_SIDE_SHARE * f, s))
+        mb, db, gb, bb = _fmap_side(args.b, kinds, args, options, "B",
+                                    progress=lambda f, s: bar(_SIDE_SHARE * (1 + f), s))
         if da.shape[1] != db.shape[1]:
             raise DepError(f"{args.b}: its descriptor has {db.shape[1]} dimensions but "
                            f"{args.a}'s has {da.shape[1]}")
@@ -506,7 +522,7 @@ def _match_fmap(args, out: Path) -> int:
         distances = (ga, gb) if ga is not None and gb is not None else None
         start = 2 * _SIDE_SHARE
         res = compute_correspondence(
-            ma, mb, da, db, options, distances=distances,
+            ma, mb, da, db, options, distances=distances, bases=(ba, bb),
             progress=lambda f, s: bar(start + (1 - start) * f, s))
     finally:
         bar.close()

@@ -18,7 +18,7 @@ from dep_core.correspondence.options import (
 
 def test_defaults():
     o = CorrespondenceOptions()
-    assert o.k == (30, 40, 50) and (o.k_final, o.zoomout_step) == (110, 5)
+    assert o.k == (30, 40, 50) and (o.k_final, o.zoomout_step, o.final_step) == (150, 5, 10)
     assert o.operator == "auto" and o.orientation == "preserving" and DEFAULT_OPERATOR in OPERATORS
     assert (o.zoomout, o.icp, o.exact, o.proxy) == (True, False, False, None)
 
@@ -36,7 +36,7 @@ def test_bad_map_sizes(k):
         CorrespondenceOptions(k=k)
 
 
-@pytest.mark.parametrize("name", ["k_final", "zoomout_step"])
+@pytest.mark.parametrize("name", ["k_final", "zoomout_step", "final_step"])
 def test_sizes_of_zoomout(name):
     assert getattr(CorrespondenceOptions(**{name: 1}), name) == 1
     with pytest.raises(ParameterError, match=rf"^{name} must be >= 1, got 0$"):

@@ -74,10 +74,14 @@ def test_a_map_reduces_each_meshs_descriptors_once(shape, counted, monkeypatch):
     info = {}
     fmaps.fmap_match(mesh, mesh_b, desc, desc_b, opts, info=info)
     assert counted["orientation_operators"] == 2 and counted["descriptor_operators"] == 2
-    # point-map conversions: each size's first and its ZoomOut steps to 15, each repair's
-    # last one (its steps are subsampled), the final ZoomOut's steps 20, 25, 30 only
+    # point-map conversions: each size's first and its ZoomOut steps to 15 (steps of
+    # zoomout_step = 5), each repair's last one (its steps are subsampled), the final
+    # ZoomOut's steps 25, 30 only (steps of final_step = 10)
     sizes = sum(len(range(k, 15, 5)) + 1 for k in opts.k)
     repaired = sum(1 for c in info["orientation"]["candidates"] if "repaired" in c["name"])
+    assert counted["fmap_to_p2p"] == sizes + repaired + 2
+    counted.clear()
+    fmaps.fmap_match(mesh, mesh_b, desc, desc_b, replace(opts, final_step=5), info=info)
     assert counted["fmap_to_p2p"] == sizes + repaired + 3
 
 
@@ -198,3 +202,55 @@ def test_dep_match_fmap_has_one_progress_bar_to_the_end(tmp_path, monkeypatch, c
     # the shapes' parts take half of the bar, the map the other half
     assert fractions[stages.index("B: descriptors")] == pytest.approx(0.5)
     assert counted["geodesic_distances"] == 2
+
+
+def test_wks_from_a_larger_spectrum(shape, tmp_path):
+    """compute_descriptor(spectrum=): WKS from the first pairs of a larger solve equals WKS
+    solved alone to rounding; it neither reads nor writes the cache (its bits are the
+    spectrum's); a distance kind or too few pairs are refused."""
+    from dep_core.core import spectral
+    from dep_core.core.descriptors import cache_key
+    from dep_core.io.cache import DescriptorCache
+
+    _, _, mesh, _ = shape
+    spec = dep_core.DescriptorSpec("wks", dim=30, eigs=40)
+    alone = dep_core.compute_descriptor(mesh, spec).values
+    evals, evecs = spectral.eigenpairs(mesh, 60)
+    cache = DescriptorCache(tmp_path / "cache")
+    cache.put(cache_key(mesh, spec), np.zeros_like(alone))   # a stale entry is not read
+    shared = dep_core.compute_descriptor(mesh, spec, spectrum=(evals, evecs), cache=cache)
+    np.testing.assert_allclose(shared.values, alone, rtol=1e-7, atol=1e-10)
+    assert not shared.from_cache and np.abs(shared.values).min() > 0
+    np.testing.assert_array_equal(cache.get(cache_key(mesh, spec)), 0.0)   # not overwritten
+    with pytest.raises(dep_core.ParameterError, match="needs 40 eigenpairs, the spectrum "
+                                                      "given has 20"):
+        dep_core.compute_descriptor(mesh, spec, spectrum=(evals[:20], evecs[:, :20]))
+    with pytest.raises(dep_core.ParameterError, match="HKS and WKS only, not DEP"):
+        dep_core.compute_descriptor(mesh, dep_core.DescriptorSpec("dep"),
+                                    spectrum=(evals, evecs))
+
+
+def test_dep_match_solves_each_meshs_spectrum_once(tmp_path, monkeypatch, counted):
+    """dep match --method fmap: the map's basis and WKS come from one eigensolve per mesh
+    (two before: WKS's 100 pairs, then the basis's), at the larger size."""
+    from dep_core import cli
+    from dep_core.core import spectral
+    from meshgen import write_off
+
+    V, F = bumpy(3)
+    a = write_off(tmp_path / "a.off", V, F)
+    b = write_off(tmp_path / "b.off", V * 1.02, F)
+    sizes = []
+    real = spectral.eigenpairs
+
+    def spy(m, k=100, *args, **kw):
+        sizes.append(k)
+        return real(m, k, *args, **kw)
+    monkeypatch.setattr(spectral, "eigenpairs", spy)
+    monkeypatch.setenv("DEP_CACHE_DIR", str(tmp_path / "cache"))
+    assert cli.main(["match", str(a), str(b), "-o", str(tmp_path / "m.csv"),
+                     "--method", "fmap"]) == 0
+    assert sizes == [O().basis_size] * 2 and O().basis_size > 100
+    assert counted["geodesic_distances"] == 2
+    m = np.loadtxt(tmp_path / "m.csv", delimiter=",", skiprows=1, comments="#")
+    assert (m[:, 1] == np.arange(len(V))).mean() > 0.95

@@ -150,7 +150,9 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
                        on_distances: DistancesCallback | None = None,
                        proxy: int | str | Proxy | None = None,
                        exact_up_to: float | None = None,
-                       plan: PathPlan | None = None) -> DescriptorResult:
+                       plan: PathPlan | None = None,
+                       spectrum: tuple[np.ndarray, np.ndarray] | None = None
+                       ) -> DescriptorResult:
     """Compute a descriptor for every vertex of ``mesh``.
 
     Parameters
@@ -198,6 +200,12 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
     plan : PathPlan, optional
         A plan from :func:`dep_core.core.paths.plan_path` for this mesh and spec (then
         ``proxy`` only supplies a prebuilt Proxy for a proxy plan).
+    spectrum : (evals, evecs), optional
+        HKS / WKS: at least ``spec.eigs`` unit-area eigenpairs of this mesh
+        (:func:`dep_core.core.spectral.eigenpairs`, e.g. a functional map's basis), whose first
+        ``spec.eigs`` are used instead of solving for them. The result is neither read from nor
+        written to ``cache``: its last bits are those of that spectrum (a larger solve's first
+        pairs differ from a smaller one's by rounding), not of the spec alone.
 
     Returns
     -------
@@ -229,6 +237,11 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
             raise ParameterError(f"{mesh.name}: precomputed distances and a proxy exclude "
                                  "each other")
         return _proxy_descriptor(mesh, spec, k, built, jobs, cache, rep, cancel, on_column)
+    if spectrum is not None:
+        if spec.needs_geodesics:
+            raise ParameterError(f"{mesh.name}: a spectrum serves HKS and WKS only, not "
+                                 f"{spec.kind.upper()}")
+        cache = None   # the bits belong to the given spectrum (see the docstring)
     key = None
     if cache is not None:
         key = cache_key(mesh, spec)
@@ -252,8 +265,14 @@ def compute_descriptor(mesh: Mesh, spec: DescriptorSpec = DescriptorSpec(), *,
         t0 = time.perf_counter()
         from . import spectral
 
-        rep(0.0, f"{spec.kind.upper()} eigenpairs")
-        evals, evecs = spectral.eigenpairs(mesh, spec.eigs)
+        if spectrum is None:
+            rep(0.0, f"{spec.kind.upper()} eigenpairs")
+            evals, evecs = spectral.eigenpairs(mesh, spec.eigs)
+        else:
+            evals, evecs = spectral._spectrum(mesh, spec.eigs, True, *spectrum)
+            if evals.size < spec.eigs:
+                raise ParameterError(f"{mesh.name}: {spec.kind.upper()} needs {spec.eigs} "
+                                     f"eigenpairs, the spectrum given has {evals.size}")
         if spec.kind == "hks":
             values = spectral.hks(mesh, n=spec.dim, k=spec.eigs, evals=evals, evecs=evecs)
             scales = spectral.hks_times(evals, spec.dim)

@@ -677,7 +677,7 @@ def _solve_and_refine(ba, bb, da, db, options: CorrespondenceOptions, k: int, k_
         C, tgt, dist = icp_refine(C, ba, bb, landmarks=landmarks)
     report(0.2, f"functional map k = {k}")
     if o.zoomout and k_final > min(C.shape):
-        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.zoomout_step,
+        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.final_step,
                                       report=report.sub(0.2, 1.0), landmarks=landmarks)
     elif not o.icp:
         tgt, dist = fmap_to_p2p(C, ba, bb)
@@ -849,7 +849,7 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
     C, tgt, dist = best.C, best.target, best.distance
     if zoomout and k_final > min(C.shape):
         t0 = time.perf_counter()
-        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.zoomout_step,
+        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.final_step,
                                       report=rep.sub(*span["final"]),
                                       landmarks=lm, start=tgt)
         t["refine"] = t.get("refine", 0.0) + time.perf_counter() - t0

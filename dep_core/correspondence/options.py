@@ -29,6 +29,11 @@ class CorrespondenceOptions:
         Sizes of the optimised map; several: each is solved and refined, the most
         orientation-consistent point map wins (:func:`dep_core.correspondence.fmaps.fmap_match`).
     k_final, zoomout_step, zoomout : ZoomOut refinement from k to k_final (on by default).
+    final_step : int
+        With several sizes, the step of the ZoomOut that refines the chosen map to k_final
+        (``zoomout_step`` is that of the candidates' ZoomOuts, which decide the orientation:
+        a coarser step there changes which candidate wins; after the choice, steps of 10 are
+        as accurate as steps of 5 on the tuning pairs at half the nearest-neighbour searches).
     icp : bool
         Spectral ICP at size k before ZoomOut (off by default).
     operator : {'auto', 'lbo', 'dep', 'dis', 'lbo+dep', 'lbo+dis', 'none'}
@@ -72,8 +77,9 @@ class CorrespondenceOptions:
     """
 
     k: int | tuple[int, ...] = (30, 40, 50)
-    k_final: int = 110
+    k_final: int = 150
     zoomout_step: int = 5
+    final_step: int = 10
     zoomout: bool = True
     icp: bool = False
     operator: str = "auto"
@@ -100,7 +106,7 @@ class CorrespondenceOptions:
         if not ks or any(int(x) != x or x < 1 for x in ks):
             raise ParameterError(f"map sizes k must be positive integers, got {self.k!r}")
         object.__setattr__(self, "k", tuple(int(x) for x in ks))
-        for name in ("k_final", "zoomout_step"):
+        for name in ("k_final", "zoomout_step", "final_step"):
             if int(getattr(self, name)) < 1:
                 raise ParameterError(f"{name} must be >= 1, got {getattr(self, name)!r}")
         if self.operator not in ("auto",) + OPERATORS:
@@ -130,7 +136,7 @@ class CorrespondenceOptions:
         when ZoomOut refines to it.
 
         >>> CorrespondenceOptions().basis_size, CorrespondenceOptions(zoomout=False).basis_size
-        (110, 50)
+        (150, 50)
         """
         return max(max(self.k), self.k_final if self.zoomout else 0)
 

@@ -179,7 +179,10 @@ def compute_correspondence(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
         Either mesh's :func:`correspondence_basis` for these options, if the caller made it
         earlier (the viewer, from its DEP descriptor's distances): used as it is, so neither
         that mesh's spectrum nor its operators (nor its geodesics) are computed again; one
-        that does not fit (another mesh, too small, an operator missing) is ignored.
+        that does not fit (another mesh, too small, an operator missing) is ignored. With
+        ``distances`` given, plain bases (:func:`dep_core.correspondence.fmaps.basis`, e.g.
+        the spectrum the caller's WKS came from) serve as well: the operators are reduced
+        onto them from the distances.
     progress, cancel : callables, optional
         ``progress(fraction, stage)`` and ``cancel() -> bool`` as in
         :func:`dep_core.compute_descriptor`; a cancel raises :class:`dep_core.Cancelled`
@@ -205,13 +208,14 @@ def compute_correspondence(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
     parts = concrete.operator_parts
     ga, gb = distances if distances is not None else (None, None)
     meshes = (mesh_a, mesh_b)
-    given = [b if _serves(b, m, concrete, parts) else None
+    # with the distances given, fmap_match reduces the operators onto the bases itself
+    given = [b if _serves(b, m, concrete, () if distances is not None else parts) else None
              for b, m in zip(bases or (None, None), meshes)]
     share = 0.0  # of the progress range taken by the operators' geodesics
     timings: dict = {}
     if distances is not None and not all(given):
         given = [None, None]   # the distances given make both (fmap_match)
-    elif any(given) or (parts and distances is None):
+    elif distances is None and (any(given) or parts):
         # each missing basis built here, its geodesics (if an operator needs them) dropped
         t1 = time.perf_counter()
         todo = [i for i in range(2) if given[i] is None]

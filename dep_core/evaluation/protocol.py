@@ -148,8 +148,8 @@ MAP_ROWS = ("faust5k:intra", "faust5k:inter", "tosca", "catlion")
 MAP_DATASETS = ("faust5k", "tosca", "catlion")
 #: The paper's "whole FAUST" test: 10% intra- and 90% inter-subject pairs (Section 7.2).
 PAPER_MIX = {"faust5k:intra": 0.1, "faust5k:inter": 0.9}
-#: A basis this large serves the figures (k = 30) and the pipeline's ZoomOut (110).
-BASIS_SIZE = 110
+#: A basis this large serves the figures (k = 30) and the pipeline's ZoomOut (to its k_final).
+BASIS_SIZE = CorrespondenceOptions().basis_size
 #: Reductions of Š / the distance operator to this size serve every map size used here.
 OPERATOR_SIZE = 50
 
