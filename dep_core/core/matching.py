@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import ParameterError
+from .threads import one_blas_thread
 
 NORMALIZATIONS = ("none", "zscore", "minmax")
 
@@ -215,7 +216,6 @@ def _nearest_by_products(a: np.ndarray, b: np.ndarray, block: int, workers: int 
     import os
     from concurrent.futures import ThreadPoolExecutor
 
-    from threadpoolctl import threadpool_limits
 
     centre = b.mean(axis=0)
     a0, b0 = a - centre, b - centre
@@ -255,7 +255,7 @@ def _nearest_by_products(a: np.ndarray, b: np.ndarray, block: int, workers: int 
 
     starts = range(0, a.shape[0], block)
     threads = min(len(starts), (os.cpu_count() or 1) if workers == -1 else workers)
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         if threads > 1:
             with ThreadPoolExecutor(threads) as pool:
                 list(pool.map(one_block, starts))

@@ -35,6 +35,7 @@ import scipy.sparse.linalg as spla
 
 from .errors import MeshError, ParameterError
 from .mesh import Mesh
+from .threads import one_blas_thread
 
 #: Relative size below which an eigenvalue counts as zero (eigenvalues scale with 1 / area, so
 #: the threshold is relative to the largest computed one).
@@ -182,13 +183,12 @@ def eigenpairs(mesh: Mesh, k: int = 100, normalize_area: bool = True,
     Ma = M[active][:, active].tocsc()
     if solver == "auto":
         solver = "dense" if (n_act <= DENSE_MAX_VERTICES or 2 * k >= n_act) else "sparse"
-    from threadpoolctl import threadpool_limits
 
     # One BLAS thread, for two reasons: ARPACK's many small BLAS calls run 5-10x slower with
     # two threads on a shared 2-core machine (measured on a 6890-vertex FAUST mesh), and
     # LAPACK's dense eigh sums in another order on another thread count, so HKS/WKS would
     # differ in the last bits between processes (a dep batch worker, the CLI, the viewer)
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         if solver == "dense":
             evals, vecs = _dense_eigh(La, Ma, k)
         else:
@@ -375,14 +375,13 @@ def _normalised_signature(log_weights: np.ndarray, evecs: np.ndarray) -> np.ndar
     Subtracting each row's largest log-weight first changes no ratio but keeps the weights
     from underflowing to 0/0 for extreme times or energies.
     """
-    from threadpoolctl import threadpool_limits
 
     w = np.exp(log_weights - log_weights.max(axis=1, keepdims=True))
     w /= w.sum(axis=1, keepdims=True)
     # One BLAS thread, as for the eigenpairs: OpenBLAS splits a product's sums differently on
     # two threads than on one (seen on an AMD EPYC), and a dep batch or dep evaluate worker
     # runs one thread, so its HKS/WKS would differ in the last bits from the CLI's
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         return np.square(evecs) @ w.T
 
 

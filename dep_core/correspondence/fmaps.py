@@ -56,6 +56,7 @@ from ..core.errors import ParameterError
 from ..core.matching import nearest_neighbours, normalize_descriptors
 from ..core.mesh import Mesh
 from ..core.progress import Reporter
+from ..core.threads import one_blas_thread
 from .candidates import Candidate
 from .landmarks import pin
 from .options import CorrespondenceOptions
@@ -493,10 +494,9 @@ def solve_fmap(problem: FmapProblem, x0: np.ndarray | None = None,
         return 0.5 * y @ hy - ls @ y, hy - ls
 
     start = np.zeros(fi.size) if x0 is None else np.asarray(x0, float).ravel()[fi] * d
-    from threadpoolctl import threadpool_limits
 
     # small matrix-vector products: one BLAS thread is 20x faster on a shared 2-core machine
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         res = sopt.minimize(fun, start, jac=True, method="L-BFGS-B",
                             options=dict(maxiter=maxiter, ftol=1e-14, gtol=1e-9))
     problem.terms["lbfgs_iterations"] = int(res.nit)
@@ -590,14 +590,13 @@ def zoomout_refine(C: np.ndarray, basis_a: Basis, basis_b: Basis, k_final: int, 
             tgt, dist = fmap_to_p2p(C, basis_a, basis_b)
             pin(tgt, landmarks)
         return C, tgt, dist
-    from threadpoolctl import threadpool_limits
 
     S = np.sort(np.random.default_rng(seed).choice(n_a, int(subsample), replace=False))
     phi_a, phi_b = basis_a.evecs, basis_b.evecs
     tgt_s, _ = nearest_neighbours(phi_a[S, :ka], phi_b[:, :kb] @ C)
     k = min(ka, kb)
     # small least-squares problems: one BLAS thread (threads only contend on a shared machine)
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         while k < k_final:
             step_done(k)
             k = min(k + step, k_final)
@@ -677,7 +676,7 @@ def _solve_and_refine(ba, bb, da, db, options: CorrespondenceOptions, k: int, k_
         C, tgt, dist = icp_refine(C, ba, bb, landmarks=landmarks)
     report(0.2, f"functional map k = {k}")
     if o.zoomout and k_final > min(C.shape):
-        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.final_step,
+        C, tgt, dist = zoomout_refine(C, ba, bb, k_final, o.zoomout_step,
                                       report=report.sub(0.2, 1.0), landmarks=landmarks)
     elif not o.icp:
         tgt, dist = fmap_to_p2p(C, ba, bb)
