@@ -400,14 +400,19 @@ def _flip_mark(row) -> str:
     return " (flip)" if is_map_flipped(row[1], sym_mean(row)) else ""
 
 
+#: The pipeline as it was before issue 19: no orientation decision (the most consistent size's
+#: map), refined by ZoomOut to 110 in steps of 5.
+BEFORE_19 = {"decide_orientation": False, "k_final": 110, "final_step": 5}
+
+
 def cmd_compare(args):
-    """Ours before the orientation decision (``decide_orientation=False``: the pipeline as it
-    was), ours now, and pyFM (its orientation term), on the same pairs, interleaved pair by pair
-    so that machine load falls on all three alike; a table with both errors and the flips."""
+    """Ours before issue 19 (:data:`BEFORE_19`), ours now, and pyFM (its orientation term),
+    on the same pairs, interleaved pair by pair so that machine load falls on all three alike;
+    a table with both errors and the flips."""
     pairs = dataset(args.dataset, args.pairs)
     after = "ours: orientation decided"
-    methods = [("ours, before (no orientation decision)",
-                lambda p: run_ours(p, decide_orientation=False)),
+    methods = [("ours, before (no orientation decision, ZoomOut to 110)",
+                lambda p: run_ours(p, **BEFORE_19)),
                (after, _ours_decided(after))]
     if args.no_peer:
         pass

@@ -457,7 +457,8 @@ def _fmap_side(path: str, kinds, args, options, label: str, progress=None):
     specs = [_spec_from_args(args, kind) for kind in kinds]
     spectral = [spec.eigs for spec in specs if not spec.needs_geodesics]
     basis = None
-    if spectral:
+    # (a mesh too small for either size clips it with a warning: then each solves its own)
+    if spectral and mesh.n_vertices > max(options.basis_size, *spectral) + 1:
         from .correspondence.fmaps import basis as map_basis
 
         rep(start, f"{label}: spectrum")

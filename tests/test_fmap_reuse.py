@@ -254,3 +254,21 @@ def test_dep_match_solves_each_meshs_spectrum_once(tmp_path, monkeypatch, counte
     assert counted["geodesic_distances"] == 2
     m = np.loadtxt(tmp_path / "m.csv", delimiter=",", skiprows=1, comments="#")
     assert (m[:, 1] == np.arange(len(V))).mean() > 0.95
+
+
+def test_dep_match_on_a_mesh_smaller_than_the_spectrum(tmp_path, monkeypatch):
+    """A mesh with fewer vertices than WKS's 100 pairs: each solve clips with a warning, as
+    before the shared spectrum (a shared one would leave WKS short of pairs)."""
+    from meshgen import icosphere, write_off
+
+    from dep_core import cli
+
+    V, F = icosphere(1)                    # 42 vertices
+    V = V * (1 + 0.1 * np.sin(3 * V[:, :1]))
+    a = write_off(tmp_path / "a.off", V, F)
+    b = write_off(tmp_path / "b.off", V * 1.01, F)
+    monkeypatch.setenv("DEP_CACHE_DIR", str(tmp_path / "cache"))
+    with pytest.warns(UserWarning, match="usable vertices"):
+        assert cli.main(["match", str(a), str(b), "-o", str(tmp_path / "m.csv"),
+                         "--method", "fmap"]) == 0
+    assert np.loadtxt(tmp_path / "m.csv", delimiter=",", skiprows=1, comments="#").shape == (42, 3)
