@@ -123,7 +123,7 @@ ACTIONS: tuple[ActionSpec, ...] = (
     A("fmap", "Compute correspondence", lambda w: w.controller.compute_correspondence(), "F6",
       "Dense map A → B by a functional map from the computed descriptors "
       "(dep_core.compute_correspondence)",
-      enabled=lambda c: c.model.can_compute_correspondence() and not c.map_runner.busy),
+      enabled=lambda c: c.model.can_compute_correspondence() and not c.map_busy),
     A("polyscope", "Inspect in Polyscope", lambda w: w.inspect_in_polyscope(), "Ctrl+I",
       "Both meshes, every scale, the heatmap and the matches in a polyscope window",
       enabled=_both),

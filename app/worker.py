@@ -24,6 +24,7 @@ from PySide6.QtCore import QObject, Signal, Slot
 from superqt.utils import FunctionWorker, create_worker
 
 from .model import Job, failure_message
+from .model.runner import preempted, queue_position
 
 #: Progress signals at most this often (seconds): the GUI thread stays idle between them.
 PROGRESS_INTERVAL = 0.05
@@ -104,6 +105,11 @@ class JobQueue(QObject):
     def busy(self) -> bool:
         return self.current is not None or bool(self._pending)
 
+    @property
+    def pending(self) -> tuple[Job, ...]:
+        """The jobs waiting, in the order they will run."""
+        return tuple(self._pending)
+
     def submit(self, job: Job) -> bool:
         """Queue ``job`` unless the same work is running or queued; True if queued."""
         if self._closed:
@@ -113,9 +119,20 @@ class JobQueue(QObject):
             return False
         if any(p.same_work(job) for p in self._pending):
             return False
-        self._pending.append(job)
+        self._pending.insert(queue_position(self._pending, job), job)
+        if preempted(cur, job):
+            self._let_go(cur)
         self._next()
         return True
+
+    def _let_go(self, job: Job) -> None:
+        """Stop a running background job without waiting for it: it is reported cancelled now
+        and nothing more, its thread ends at its next step, and the next job starts at once
+        (for at most that step, both compute)."""
+        job.cancel()
+        self._quiet.add(job)
+        self.current = None
+        self.cancelled.emit(job)
 
     def cancel(self, slot: str | None = None, *, report: bool = True) -> None:
         """Drop the queued jobs and stop the running one (of ``slot``, or all).

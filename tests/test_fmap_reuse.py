@@ -128,9 +128,10 @@ def test_bases_given_skip_the_geodesics_and_the_spectra(shape, counted):
 
 
 def test_the_viewer_computes_each_meshs_geodesics_once(shape, counted):
-    """The DEP job of each mesh also makes its map basis from the geodesics it computed; the
-    map job then computes neither geodesics nor spectra for the operator, and its map is the
-    one the pipeline makes from scratch; its progress says the time left."""
+    """The DEP job of each mesh keeps the geodesics it computed and returns; its follow-up
+    (jobs.basis_job) makes the map basis from them and drops them; the map job then computes
+    neither geodesics nor spectra for the operator, and its map is the one the pipeline makes
+    from scratch; the follow-up's bar runs from 0 to 1 with 'for the map' stages."""
     from app.model import jobs
     from app.model.map_state import MapInputs
 
@@ -140,12 +141,19 @@ def test_the_viewer_computes_each_meshs_geodesics_once(shape, counted):
     made = {}
     for slot, m in (("A", mesh), ("B", mesh_b)):
         job = jobs.descriptor_job(slot, m, spec, map_options=OPTS)
+        res = job.run(None, None, None)
+        assert counted.get("eigenpairs", 0) == 0        # the DEP result comes first
+        assert job.geodesics.shape == (m.n_vertices,) * 2
+        follow = jobs.basis_job(slot, m, OPTS, job.geodesics)
+        job.geodesics = None
+        assert follow.background and follow.kind == "basis"
         seen = []
-        made[slot] = (job.run(lambda f, s, seen=seen: seen.append((f, s)), None, None),
-                      job.map_basis)
+        made[slot] = (res, follow.run(lambda f, s, seen=seen: seen.append((f, s)), None, None))
+        assert follow.geodesics is None                  # dropped once it has run
         fractions = [f for f, _ in seen]
-        assert fractions == sorted(fractions) and fractions[-1] == 1.0
-        assert any(s.startswith("for the map") for _, s in seen)
+        assert fractions[0] == 0.0 and fractions == sorted(fractions) and fractions[-1] == 1.0
+        assert all(s.startswith("for the map: ") for _, s in seen)
+        counted.pop("eigenpairs")
     assert counted["geodesic_distances"] == 2
     (res_a, basis_a), (res_b, basis_b) = made["A"], made["B"]
     assert basis_a.mesh is mesh and basis_a.kept_operator("dep").shape == (10, 10)
@@ -156,10 +164,10 @@ def test_the_viewer_computes_each_meshs_geodesics_once(shape, counted):
     assert "geodesic_distances" not in counted and "eigenpairs" not in counted
     scratch = dep_core.compute_correspondence(mesh, mesh_b, res_a.values, res_b.values, OPTS)
     np.testing.assert_array_equal(out.correspondence.target, scratch.target)
-    # without map options (one mesh loaded, or a cached descriptor): no basis
+    # without map options (one mesh loaded, or a cached descriptor): nothing kept
     job = jobs.descriptor_job("A", mesh, spec)
     job.run(None, None, None)
-    assert job.map_basis is None
+    assert job.geodesics is None
 
 
 def test_dep_match_fmap_has_one_progress_bar_to_the_end(tmp_path, monkeypatch, counted):

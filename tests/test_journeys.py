@@ -387,10 +387,16 @@ def test_demo_pair_opens_with_its_ground_truth_and_a_pick(cache):
 
 
 def test_progress_reaches_the_window_as_values(cache, files):
+    """Each job's bar rises from 0: the DEP job's, then its follow-up's (the map's basis)."""
     c, told = make(None)
     assert c.open_mesh("A", files[0])
-    fractions = [p.fraction for p in told.progress if isinstance(p, Progress)]
-    assert fractions[0] == 0.0 and fractions == sorted(fractions) and told.progress[-1] is None
+    shown = [p for p in told.progress if isinstance(p, Progress)]
+    assert list(dict.fromkeys(p.label for p in shown)) == ["A · DEP", "A · map basis"]
+    assert [p.label for p in shown] == sorted(p.label for p in shown)   # one after the other
+    for label in ("A · DEP", "A · map basis"):
+        fractions = [p.fraction for p in shown if p.label == label]
+        assert fractions[0] == 0.0 and fractions == sorted(fractions)
+    assert told.progress[-1] is None
 
 
 def test_session_keeps_the_map_options(cache, files, tmp_path):

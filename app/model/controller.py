@@ -11,6 +11,8 @@ tells its listeners what to say through :class:`ControllerEvents`. It owns every
   tests), their progress as :class:`Progress` (honest to the end: the map's error is a stage of
   its job, not a freeze after "100 %");
 * the stale-map policy (a running map whose descriptors were replaced is stopped);
+* the map's basis as the follow-up of a DEP job (:meth:`ViewerController._follow_up`):
+  the DEP result first, then the basis from its geodesics, never delaying anything else;
 * picks, landmarks, ground truth;
 * sessions, complete (meshes, parameters, pick, landmarks, colours, rendering, cameras, the map
   and its error view; :mod:`app.model.files`), and the exports.
@@ -41,12 +43,15 @@ from .files import (
     session_json,
 )
 from .jobs import (
+    Job,
     MapOutcome,
+    basis_job,
     correspondence_job,
     descriptor_job,
     estimate,
     format_bytes,
     format_seconds,
+    keeps_geodesics,
     proxy_size,
 )
 from .params import KIND_LABELS, SLOTS, Parameters, other
@@ -158,6 +163,9 @@ class ViewerController:
         self.map_options = dep_core.CorrespondenceOptions()   # the map's (sessions keep them)
         self._demo_pick: int | None = None
         self._restore_map: tuple[bool, str] | None = None   # a session's map, still to come
+        #: per slot, the follow-up making the map's basis (running or waiting)
+        self._follow_ups: dict[str, Job] = {}
+        self._map_wanted = False   # Compute correspondence asked while a follow-up runs
         runner.attach(_Listener(self, "desc"))
         map_runner.attach(_Listener(self, "map"))
         ev = self.model.events
@@ -180,6 +188,11 @@ class ViewerController:
     def busy(self) -> bool:
         return self.runner.busy or self.map_runner.busy
 
+    @property
+    def map_busy(self) -> bool:
+        """A correspondence runs, or waits for the map's basis being made."""
+        return self.map_runner.busy or self._map_wanted
+
     # ================================================================ meshes
     def open_mesh(self, slot: str, path) -> bool:
         """Load a mesh file into a slot; a bad file is one error and changes nothing."""
@@ -198,6 +211,8 @@ class ViewerController:
         and report nothing (a late failure would drop the new job's columns)."""
         self.runner.cancel(slot, report=False)
         self.map_runner.cancel(report=False)
+        self._forget_follow_ups(slot)
+        self._map_wanted = False
         self._restore_map = None
         self.status_error = None
         self.model.set_mesh(slot, mesh, path)
@@ -250,14 +265,14 @@ class ViewerController:
         if not todo:
             return
         self.say(self._cost_message(kind, todo))
-        # DEP's geodesics also make the mesh's basis for the map (its spectrum and DEP
-        # operator), so that the map job computes neither again: a fifth more for DEP, the
-        # geodesics saved (docs/SPEC.md §5); the first mesh's DEP runs before the second is in
+        # a DEP job keeps its geodesics for the follow-up that makes the mesh's basis for
+        # the map (_follow_up); a running follow-up stops for these jobs
         for s in todo:
             m.begin_columns(s, kind, len(spec.column_names()))
             self.runner.submit(descriptor_job(
                 s, m.meshes[s], spec, cache=self.cache, jobs=self.jobs,
                 map_options=self.map_options))
+        self._follow_ups_in_budget()
 
     def _cost_message(self, kind: str, todo: list[str]) -> str:
         n = [self.model.meshes[s].n_vertices for s in todo]
@@ -274,11 +289,19 @@ class ViewerController:
         return msg
 
     def cancel_computation(self) -> None:
+        if self._map_wanted:         # a map waiting for its basis: both go
+            self._map_wanted = False
+            self.runner.cancel()
+            self.say("Correspondence cancelled (F6 computes it again).")
+            return
         if self.map_runner.busy and not self.runner.busy:
             self.map_runner.cancel()   # the job stops at its next step
             return
+        only_basis = all(j.background for j in (self.runner.current, *self.runner.pending)
+                         if j is not None)
         self.runner.cancel()
-        self.say("Computation cancelled (F5 computes again).")
+        self.say("The map's basis was cancelled (the map will compute it)." if only_basis
+                 else "Computation cancelled (F5 computes again).")
 
     def wait_idle(self) -> None:
         """Until no job runs or waits (sessions, scripted mode)."""
@@ -291,25 +314,32 @@ class ViewerController:
         self.events.progress.emit(p)
 
     def _desc_started(self, job) -> None:
-        self._set_progress(Progress(0.0, f"{job.slot} · {KIND_LABELS.get(job.kind, job.kind)}",
-                                    f"{job.slot}: starting"))
+        if job.cancelled:            # a follow-up dropped while it waited: it ends at once
+            return
+        self._set_progress(Progress(0.0, self._job_label(job), f"{job.slot}: starting"))
         self.events.busy.emit()
+
+    @staticmethod
+    def _job_label(job) -> str:
+        return f"{job.slot} · " + ("map basis" if job.background
+                                   else KIND_LABELS.get(job.kind, job.kind))
 
     def _desc_progress(self, job, fraction: float, stage: str, left: float) -> None:
         eta = f" — {format_seconds(left)} left" if left >= 0 else ""
-        self._set_progress(Progress(fraction, f"{job.slot} · "
-                                    f"{KIND_LABELS.get(job.kind, job.kind)}",
+        self._set_progress(Progress(fraction, self._job_label(job),
                                     f"{job.slot}: {stage}{eta}"))
 
     def _desc_column(self, job, q: int, values) -> None:
         self.model.add_column(job.slot, job.kind, q, values, job.inputs)
 
     def _desc_finished(self, job, result) -> None:
+        if job.background:
+            return self._follow_up_finished(job, result)
         slot, kind = job.slot, job.kind
+        geodesics, job.geodesics = job.geodesics, None
         if not self.model.set_result(slot, kind, result, job.inputs):
             return  # for a mesh or parameters replaced meanwhile
-        if job.map_basis is not None:
-            self.model.set_map_basis(slot, job.map_basis)
+        self._follow_up(job, geodesics)
         self._apply_demo_pick()
         src = "from the cache" if result.from_cache else \
             f"in {format_seconds(sum(result.timings.values()))}"
@@ -319,12 +349,20 @@ class ViewerController:
         self.say(f"{KIND_LABELS.get(kind, kind)} of {slot} ready {src}{via}.")
 
     def _desc_failed(self, job, message: str) -> None:
+        if job.background:           # not what the user asked for: the map makes it itself
+            self._follow_up_ended(job)
+            self.say(f"The map's basis of {job.slot} could not be made ({message}); the map "
+                     "will compute it.")
+            return
         self.model.drop_partial(job.slot, job.kind)
         self._restore_map = None
         self.fail("Computation failed", f"Computing {KIND_LABELS.get(job.kind, job.kind)} "
                                         f"for mesh {job.slot} failed: {message}")
 
     def _desc_cancelled(self, job) -> None:
+        if job.background:           # stopped for another job (which owns the bar) or by Esc
+            self._follow_up_ended(job)
+            return
         if self.progress is not None:
             self._set_progress(replace(self.progress, stage=f"{job.slot}: cancelled"))
 
@@ -336,6 +374,78 @@ class ViewerController:
         if self._restore_map is not None and not self.runner.busy:
             self._continue_restore()
 
+    # ================================================================ the map's basis
+    def _follow_up(self, job, geodesics) -> None:
+        """After a DEP job whose result is in: the follow-up that makes the mesh's basis for
+        the map (``dep_core.correspondence_basis``) from the geodesics the job kept, so that
+        the map computes neither the geodesics nor the DEP operator again.
+
+        The policy: the follow-up never delays anything the user asks for. It runs only when
+        no other descriptor job waits (the runners queue it behind them), and a job submitted
+        while it runs (another descriptor, a new mesh, new parameters) stops it: it is
+        cancelled and its geodesics dropped, and the map, if asked for, computes that basis
+        itself, as when none is kept. It is not paused to resume later: resuming would mean
+        holding the N x N matrix while the other job makes its own (two in memory, more than
+        the budget the exact path was chosen under); a follow-up that must wait behind jobs
+        submitted before it keeps its geodesics only while that fits the budget
+        (:meth:`_follow_ups_in_budget`). A map asked for meanwhile waits for the follow-up
+        (:meth:`compute_correspondence`): the rest of the basis is sooner than all of it."""
+        slot, mesh = job.slot, job.inputs
+        if geodesics is None or not keeps_geodesics(mesh, job.spec, self.map_options) or \
+                self.model.map_basis(slot, self.map_options) is not None:
+            return           # none kept, options changed since, or the basis is there already
+        follow = basis_job(slot, mesh, self.map_options, geodesics)
+        self._follow_ups[slot] = follow
+        self.runner.submit(follow)
+        self._follow_ups_in_budget(done=job)
+
+    def _follow_ups_in_budget(self, done: Job | None = None) -> None:
+        """Follow-ups waiting behind other jobs hold their geodesics meanwhile: drop them
+        when those and the N x N work of the largest job ahead would exceed the memory budget
+        together (the map then computes those bases itself). ``done``: the job that has just
+        returned (still the runner's current one)."""
+        waiting = [f for f in self._follow_ups.values() if f.geodesics is not None]
+        if not waiting:
+            return
+        ahead = [j for j in (self.runner.current, *self.runner.pending)
+                 if j is not None and j is not done and not j.background]
+        need = max((estimate(j.n_vertices, j.kind)[1] or 0 for j in ahead), default=0)
+        if sum(f.geodesics.nbytes for f in waiting) + need > dep_core.memory_budget():
+            for f in waiting:
+                self._drop_follow_up(f)
+
+    def _drop_follow_up(self, job) -> None:
+        job.geodesics = None         # a waiting one ends at once when the runner gets to it
+        job.cancel()
+        self._follow_up_ended(job)
+
+    def _forget_follow_ups(self, slot: str | None = None) -> None:
+        """The follow-ups of ``slot`` (or all) were cancelled with their runner's jobs."""
+        for s in [s for s in self._follow_ups if slot is None or s == slot]:
+            self._follow_ups.pop(s).geodesics = None
+
+    def _follow_up_ended(self, job) -> None:
+        """A follow-up is done, stopped or dropped: a map waiting for the bases starts once
+        none is left (computing what was not kept)."""
+        if self._follow_ups.get(job.slot) is job:
+            del self._follow_ups[job.slot]
+        job.geodesics = None
+        if self._map_wanted and not self._follow_ups:
+            self._map_wanted = False
+            if not self.compute_correspondence():
+                self._restore_map = None
+
+    def _follow_up_finished(self, job, basis) -> None:
+        if self.model.set_map_basis(job.slot, basis, job.options):
+            self.say(f"The map's basis of {job.slot} is ready (from its DEP geodesics: the "
+                     "map will not compute them again).")
+        self._follow_up_ended(job)
+
+    def _waits_for_basis(self) -> list[str]:
+        """The slots whose current mesh's follow-up is still running or waiting."""
+        return [s for s, f in self._follow_ups.items()
+                if f.inputs is self.model.meshes[s] and not f.cancelled]
+
     # ================================================================ parameters
     def apply_parameters(self, params: Parameters) -> bool:
         """New parameters: the jobs for the old ones stop, what they make stale is dropped
@@ -343,6 +453,8 @@ class ViewerController:
         if params == self.model.params:
             return False
         self.runner.cancel(report=False)
+        self._forget_follow_ups()    # went with the jobs; the new DEP jobs make new ones
+        self._map_wanted = False
         self.model.set_parameters(params)
         self.compute_missing()
         return True
@@ -391,12 +503,19 @@ class ViewerController:
         """Start the correspondence job A → B from every descriptor computed on both meshes
         (with the map's error as its last stage when a ground truth is loaded)."""
         m = self.model
-        inputs = m.correspondence_inputs()
+        inputs = m.correspondence_inputs(self.map_options)
         if inputs is None:
             return self.fail("Cannot compute the correspondence",
                              "Load both meshes and compute their descriptors first.")
-        if self.map_runner.busy:
+        if self.map_busy:
             return False
+        if waiting := self._waits_for_basis():
+            # its geodesics are in memory now: the rest of it is sooner than all of it again
+            self._map_wanted = True
+            self.say(f"Computing the correspondence A → B once the map's basis of "
+                     f"{' and '.join(waiting)} is ready…")
+            self.events.busy.emit()
+            return True
         truth = None if m.ground_truth is None else m.ground_truth["A"]
         # the landmark list, A's k-th with B's k-th, as hard constraints of the map
         options = replace(self.map_options,
@@ -669,6 +788,8 @@ class ViewerController:
         and shown as it was saved (or the status line says why it could not be)."""
         m = self.model
         self.runner.cancel(report=False)
+        self._forget_follow_ups()
+        self._map_wanted = False
         m.set_up(sess.up)
         m.set_parameters(sess.parameters)
         m.set_kind(sess.descriptor)

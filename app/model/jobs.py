@@ -36,7 +36,7 @@ class Job:
     Attributes
     ----------
     kind : str
-        'dep', 'hks', 'wks' or 'correspondence'.
+        'dep', 'hks', 'wks', 'basis' (the map's, :func:`basis_job`) or 'correspondence'.
     what : str
         What it computes, for messages: 'DEP', 'the correspondence'.
     run : callable
@@ -67,9 +67,13 @@ class Job:
     n_vertices: int = 0
     stop: threading.Event = field(default_factory=threading.Event, repr=False)
     done: threading.Event = field(default_factory=threading.Event, repr=False)
-    #: A descriptor job's by-product for the map: the mesh's
-    #: :func:`dep_core.correspondence_basis`, made from the geodesics the descriptor used.
-    map_basis: Any = field(default=None, repr=False)
+    #: A follow-up (:func:`basis_job`) that yields: a runner queues every other job ahead of
+    #: it, and submitting another job while it runs stops it at once (:mod:`.runner`).
+    background: bool = False
+    #: The N x N geodesic distances this job hands over (a DEP job, once it has returned) or
+    #: uses (a :func:`basis_job`, until it starts); whoever takes them sets this to None, so
+    #: the matrix lives no longer than the follow-up that needs it.
+    geodesics: Any = field(default=None, repr=False)
 
     def cancel(self) -> None:
         self.stop.set()
@@ -84,9 +88,14 @@ class Job:
             self.inputs is other.inputs
 
 
-#: Of a descriptor job that also makes the map's basis, the share of the progress range the
-#: descriptor takes (at 12,500 vertices the basis and the DEP operator are about a fifth).
-DESCRIPTOR_SHARE = 0.8
+def keeps_geodesics(mesh: dep_core.Mesh, spec: dep_core.DescriptorSpec,
+                    options: dep_core.CorrespondenceOptions | None) -> bool:
+    """Whether a descriptor job for ``spec`` on ``mesh`` computes the very geodesics the map's
+    basis under ``options`` needs (DEP on the exact N x N path, the same geodesic method and
+    precision, an operator that uses them), so that it can hand them to a :func:`basis_job`."""
+    return options is not None and spec.needs_geodesics and \
+        (spec.geodesic, spec.float64) == (options.geodesic, options.float64) and \
+        bool(options.operator_parts) and dep_core.fits_exact_path(mesh, options)
 
 
 def descriptor_job(slot: str, mesh: dep_core.Mesh, spec: dep_core.DescriptorSpec, *,
@@ -94,34 +103,68 @@ def descriptor_job(slot: str, mesh: dep_core.Mesh, spec: dep_core.DescriptorSpec
                    map_options: dep_core.CorrespondenceOptions | None = None) -> Job:
     """``dep_core.compute_descriptor(mesh, spec, proxy="auto")`` for one mesh slot.
 
-    With ``map_options``, a descriptor computed from the full geodesic distances (DEP on the
-    dense path) also makes the mesh's :func:`dep_core.correspondence_basis` from them
-    (``job.map_basis``), so the correspondence job computes neither the geodesics nor the
-    DEP operator again; the distances are dropped when the job ends."""
-    reuse = map_options is not None and spec.needs_geodesics and \
-        (spec.geodesic, spec.float64) == (map_options.geodesic, map_options.float64) and \
-        bool(map_options.operator_parts) and dep_core.fits_exact_path(mesh, map_options)
+    With ``map_options`` and when :func:`keeps_geodesics`, the job keeps the geodesic
+    distances the descriptor was computed from (``job.geodesics``, once it has returned) for
+    the follow-up :func:`basis_job`: the result is delivered first, the map's basis after."""
+    keep = keeps_geodesics(mesh, spec, map_options)
 
     def run(progress, cancel, on_column):
         kept = []
-        share = DESCRIPTOR_SHARE if reuse else 1.0
-        part = (lambda f, stage: progress(share * f, stage)) if progress else None
         res = dep_core.compute_descriptor(mesh, spec, jobs=jobs, cache=cache,
-                                          progress=part, cancel=cancel,
+                                          progress=progress, cancel=cancel,
                                           on_column=on_column, proxy="auto",
                                           on_distances=(lambda g, _d: kept.append(g))
-                                          if reuse else None)
-        if kept:
-            rest = (lambda f, stage: progress(share + (1 - share) * f,
-                                              f"for the map: {stage}")) if progress else None
-            job.map_basis = dep_core.correspondence_basis(mesh, map_options,
-                                                          distances=kept.pop(),
-                                                          progress=rest, cancel=cancel)
+                                          if keep else None)
+        if kept and not (cancel is not None and cancel()):   # a cancelled job keeps nothing
+            job.geodesics = kept.pop()
         return res
 
     job = Job(kind=spec.kind, what=spec.kind.upper(), run=run, slot=slot, inputs=mesh,
               spec=spec, subject=f"{mesh.name}: " if mesh.name else "",
               n_vertices=mesh.n_vertices)
+    return job
+
+
+#: ``correspondence_basis`` given the distances reports its stages at these fractions (the
+#: eigenpairs from 0.7, the DEP operator from 0.85); the follow-up rescales them to the share
+#: of its time each takes (measured at 12,500 vertices: eigenpairs 1.1 s, operator 3.6 s), so
+#: that its bar and its time left are honest rather than starting at 70 %.
+BASIS_STAGES = ((0.7, 0.0), (0.85, 0.25), (1.0, 1.0))
+
+
+def _basis_fraction(f: float) -> float:
+    """dep_core's fraction of ``correspondence_basis`` -> the follow-up's (piecewise linear)."""
+    (f0, g0), *rest = BASIS_STAGES
+    if f <= f0:
+        return g0
+    for f1, g1 in rest:
+        if f <= f1:
+            return g0 + (g1 - g0) * (f - f0) / (f1 - f0)
+        f0, g0 = f1, g1
+    return 1.0
+
+
+def basis_job(slot: str, mesh: dep_core.Mesh, options: dep_core.CorrespondenceOptions,
+              geodesics: np.ndarray) -> Job:
+    """The follow-up of a DEP job: ``dep_core.correspondence_basis(mesh, options,
+    distances=geodesics)`` (the Laplace–Beltrami eigenpairs and the DEP operator reduced onto
+    them), the map's basis of the slot's mesh, so that the map job computes neither the
+    geodesics nor the operator again. A background job (:attr:`Job.background`): it yields to
+    every other job. It holds ``geodesics`` until it runs and drops them when it ends."""
+
+    def run(progress, cancel, _on_column):
+        g, job.geodesics = job.geodesics, None   # from here on only this call holds them
+        if g is None or (cancel is not None and cancel()):
+            raise dep_core.Cancelled()
+        part = (lambda f, stage: progress(_basis_fraction(f), f"for the map: {stage}")) \
+            if progress else None
+        return dep_core.correspondence_basis(mesh, options, distances=g, progress=part,
+                                             cancel=cancel)
+
+    job = Job(kind="basis", what="the map's basis", run=run, slot=slot, inputs=mesh,
+              subject=f"{mesh.name}: " if mesh.name else "", n_vertices=mesh.n_vertices,
+              background=True, geodesics=geodesics)
+    job.options = options
     return job
 
 
@@ -257,14 +300,17 @@ def format_bytes(n: int) -> str:
 
 
 __all__ = [
+    "BASIS_STAGES",
     "ERROR_CHUNK",
     "Job",
     "MapOutcome",
+    "basis_job",
     "correspondence_job",
     "descriptor_job",
     "estimate",
     "failure_message",
     "format_bytes",
     "format_seconds",
+    "keeps_geodesics",
     "proxy_size",
 ]

@@ -10,6 +10,12 @@ A listener has ``job_started(job)``, ``job_progress(job, fraction, stage, second
 ``job_column(job, q, values)``, ``job_finished(job, result)``, ``job_failed(job, message)``,
 ``job_cancelled(job)`` and ``job_idle()``. A job cancelled with ``report=False`` (its inputs were
 replaced) reports nothing more.
+
+A *background* job (:attr:`~app.model.jobs.Job.background`: the map's basis that follows a DEP
+job) never delays another: every other job is queued ahead of it (:func:`queue_position`), and
+submitting one while it runs stops it (:func:`preempted`): it is reported ``cancelled`` at once,
+before the job that displaced it starts, and nothing more. (Its computation stops at its next
+step; :class:`app.worker.JobQueue` does not wait for that but starts the next job at once.)
 """
 from __future__ import annotations
 
@@ -30,6 +36,27 @@ class Listener(Protocol):
     def job_idle(self) -> None: ...
 
 
+def queue_position(pending: list[Job], job: Job) -> int:
+    """Where ``job`` goes in a queue: at the end, or a foreground job ahead of the waiting
+    background jobs.
+
+    Examples
+    --------
+    >>> bg, fg = Job("basis", "", None, background=True), Job("dep", "", None)
+    >>> queue_position([fg, bg], Job("hks", "", None)), queue_position([fg, bg], bg)
+    (1, 2)
+    """
+    if job.background:
+        return len(pending)
+    return next((i for i, p in enumerate(pending) if p.background), len(pending))
+
+
+def preempted(current: Job | None, job: Job) -> bool:
+    """Whether submitting ``job`` stops the running ``current`` (a background job)."""
+    return current is not None and current.background and not current.cancelled and \
+        not job.background
+
+
 class Runner(Protocol):
     """What the controller needs of a runner (both runners have it)."""
 
@@ -37,6 +64,8 @@ class Runner(Protocol):
 
     @property
     def busy(self) -> bool: ...
+    @property
+    def pending(self) -> tuple[Job, ...]: ...
     def attach(self, listener: Listener) -> None: ...
     def submit(self, job: Job) -> bool: ...
     def cancel(self, slot: str | None = None, *, report: bool = True) -> None: ...
@@ -76,6 +105,11 @@ class SyncRunner:
     def busy(self) -> bool:
         return self.current is not None or bool(self._pending)
 
+    @property
+    def pending(self) -> tuple[Job, ...]:
+        """The jobs waiting, in the order they will run."""
+        return tuple(self._pending)
+
     def attach(self, listener: Listener) -> None:
         self._listener = listener
 
@@ -84,7 +118,11 @@ class SyncRunner:
         if (cur is not None and not cur.cancelled and cur.same_work(job)) or \
                 any(p.same_work(job) for p in self._pending):
             return False
-        self._pending.append(job)
+        if preempted(cur, job):     # it stops at its next step; the loop then runs ``job``
+            cur.cancel()
+            self._quiet.add(cur)
+            self._listener.job_cancelled(cur)
+        self._pending.insert(queue_position(self._pending, job), job)
         if not self.hold:
             self.run_all()
         return True
@@ -140,4 +178,4 @@ class SyncRunner:
             job.done.set()
 
 
-__all__ = ["Listener", "Runner", "SyncRunner"]
+__all__ = ["Listener", "Runner", "SyncRunner", "preempted", "queue_position"]

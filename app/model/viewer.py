@@ -114,8 +114,9 @@ class ViewerModel(LandmarksMixin):
         self._meshes: dict[str, dep_core.Mesh | None] = dict.fromkeys(SLOTS)
         self._paths: dict[str, str | None] = dict.fromkeys(SLOTS)
         self._results: dict[tuple[str, str], dep_core.DescriptorResult] = {}
-        #: per slot, the map's basis its DEP job made (dep_core.correspondence_basis)
-        self._map_bases: dict[str, object] = {}
+        #: per slot, the map's basis the follow-up of its DEP job made
+        #: (dep_core.correspondence_basis) and the options it was made with
+        self._map_bases: dict[str, tuple[object, dep_core.CorrespondenceOptions]] = {}
         self._partial: dict[tuple[str, str], np.ndarray] = {}
         self._params = params or Parameters()
         self._kind = "dep"
@@ -589,26 +590,42 @@ class ViewerModel(LandmarksMixin):
             self.events.ground_truth.emit()
 
     # ================================================================ correspondence
-    def correspondence_inputs(self) -> MapInputs | None:
-        """Both meshes and every descriptor kind computed on both, side by side (None if none)."""
+    def correspondence_inputs(self, options: dep_core.CorrespondenceOptions | None = None
+                              ) -> MapInputs | None:
+        """Both meshes and every descriptor kind computed on both, side by side (None if
+        none), with the kept bases that serve ``options`` (:meth:`map_basis`)."""
         ma, mb = self._meshes["A"], self._meshes["B"]
         if ma is None or mb is None:
             return None
         kinds, sources = self._map_kinds()
         if not kinds:
             return None
-        bases = tuple(self._map_bases.get(s) if getattr(self._map_bases.get(s), "mesh", None)
-                      is m else None for s, m in (("A", ma), ("B", mb)))
+        bases = tuple(self.map_basis(s, options) for s in SLOTS)
         return MapInputs(ma, mb, np.hstack([ra.values for ra, _ in sources]),
                          np.hstack([rb.values for _, rb in sources]), tuple(kinds),
                          tuple(sources), bases)
 
-    def set_map_basis(self, slot: str, basis) -> None:
-        """The map's basis of the slot's mesh (:func:`dep_core.correspondence_basis`), made
-        by its DEP job from the geodesics it computed; the next map reuses it (until the
-        mesh is replaced)."""
-        if getattr(basis, "mesh", None) is self._meshes[slot]:
-            self._map_bases[slot] = basis
+    def set_map_basis(self, slot: str, basis, options: dep_core.CorrespondenceOptions) -> bool:
+        """The map's basis of the slot's mesh (:func:`dep_core.correspondence_basis` under
+        ``options``), made by the follow-up of its DEP job from the geodesics it computed; the
+        next map reuses it (until the mesh is replaced). False (and ignored) when it is not
+        the slot's mesh's."""
+        if getattr(basis, "mesh", None) is not self._meshes[slot]:
+            return False
+        self._map_bases[slot] = (basis, options)
+        return True
+
+    def map_basis(self, slot: str, options: dep_core.CorrespondenceOptions | None = None):
+        """The slot's kept basis if it is its current mesh's and was made from the geodesics
+        ``options`` ask for (else None). ``dep_core.compute_correspondence`` checks the rest
+        itself (the sizes, the operators, δ and c), and ignores a basis that does not serve."""
+        basis, made = self._map_bases.get(slot, (None, None))
+        if getattr(basis, "mesh", None) is not self._meshes[slot]:
+            return None
+        if options is not None and (made.geodesic, made.float64) != (options.geodesic,
+                                                                    options.float64):
+            return None
+        return basis
 
     def can_compute_correspondence(self) -> bool:
         """Whether :meth:`correspondence_inputs` has something (without stacking anything)."""
