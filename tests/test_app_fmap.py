@@ -174,3 +174,91 @@ def test_close_during_the_correspondence_stops_it(qtbot, viewer, sphere_files, d
     viewer.close()
     assert job.done.is_set() and time.perf_counter() - t0 < 2.0
     assert not dialogs
+
+
+def _slow_basis(monkeypatch, calls: list, seconds: float = 1.5):
+    """dep_core.correspondence_basis that first spends ``seconds`` (checking the cancel) so a
+    test can act while a follow-up runs; ``calls`` gets the mesh of each call that finished."""
+    import time
+
+    real = dep_core.correspondence_basis
+
+    def slow(mesh, options, *, distances=None, progress=None, cancel=None):
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < seconds:
+            if cancel is not None and cancel():
+                raise dep_core.Cancelled()
+            if progress is not None:
+                progress(0.7, "basis")
+            time.sleep(0.02)
+        out = real(mesh, options, distances=distances, progress=progress, cancel=cancel)
+        calls.append(mesh)
+        return out
+    monkeypatch.setattr(dep_core, "correspondence_basis", slow)
+
+
+def _follow_up_running(qtbot, viewer):
+    qtbot.waitUntil(lambda: getattr(viewer.queue.current, "background", False)
+                    and "for the map" in viewer.stage.text(), timeout=WAIT)
+    return viewer.queue.current
+
+
+def test_the_dep_result_first_then_the_follow_up_then_a_map_that_waits_for_it(
+        qtbot, viewer, sphere_files, monkeypatch, dialogs):
+    """Open A and B: both DEP results are on screen while the follow-ups run (the status
+    bar says 'for the map'); F6 then waits for them and computes no geodesics."""
+    from dep_core.core import geodesics
+
+    made, geo = [], []
+    _slow_basis(monkeypatch, made)
+    real_geo = geodesics.geodesic_distances
+    monkeypatch.setattr(geodesics, "geodesic_distances",
+                        lambda *a, **k: geo.append(1) or real_geo(*a, **k))
+    assert viewer.open_mesh("A", sphere_files[0]) and viewer.open_mesh("B", sphere_files[1])
+    job = _follow_up_running(qtbot, viewer)
+    m = viewer.model
+    assert job.slot == "A" and m.result("A") is not None and m.result("B") is not None
+    assert viewer.progress.isVisibleTo(viewer) and viewer.progress.format().startswith(
+        "A · map basis")
+    assert viewer.actions_["fmap"].isEnabled()
+    viewer.actions_["fmap"].trigger()
+    assert "once the map's basis of A and B is ready" in viewer.info.text()
+    assert not viewer.actions_["fmap"].isEnabled() and not viewer.map_queue.busy
+    qtbot.waitUntil(lambda: m.correspondence is not None and not viewer.map_queue.busy,
+                    timeout=WAIT)
+    assert [x is m.meshes[s] for x, s in zip(made, "AB")] == [True, True]
+    assert len(geo) == 2 and m.correspondence.inputs.bases == (m.map_basis("A"),
+                                                               m.map_basis("B"))
+    res = dep_core.compute_correspondence(m.meshes["A"], m.meshes["B"], m.result("A").values,
+                                          m.result("B").values)
+    np.testing.assert_array_equal(m.correspondence.target, res.target)
+    assert not dialogs
+
+
+def test_a_new_mesh_during_the_follow_up_starts_at_once(qtbot, viewer, sphere_files,
+                                                        monkeypatch, dialogs, capfd):
+    """Open A -> during its follow-up open B: B's DEP starts at once (the follow-up is let go,
+    not waited for), Esc during B's follow-up stops it; the map is still right, no
+    traceback, no dialog."""
+    made = []
+    _slow_basis(monkeypatch, made, seconds=5.0)
+    assert viewer.open_mesh("A", sphere_files[0])
+    follow = _follow_up_running(qtbot, viewer)
+    assert viewer.open_mesh("B", sphere_files[1])
+    assert viewer.queue.current.kind == "dep" and viewer.queue.current.slot == "B"
+    assert follow.cancelled and viewer.progress.format().startswith("B · DEP")
+    follow_b = _follow_up_running(qtbot, viewer)
+    assert follow_b.slot == "B" and follow.done.is_set()
+    viewer.cancel_btn.click()
+    qtbot.waitUntil(lambda: not viewer.queue.busy, timeout=WAIT)
+    m = viewer.model
+    assert made == [] and m.map_basis("A") is None and m.map_basis("B") is None
+    assert "basis was cancelled" in viewer.info.text()
+    assert not viewer.progress.isVisibleTo(viewer)
+    viewer.actions_["fmap"].trigger()          # computes both bases itself
+    qtbot.waitUntil(lambda: m.correspondence is not None and not viewer.map_queue.busy,
+                    timeout=WAIT)
+    res = dep_core.compute_correspondence(m.meshes["A"], m.meshes["B"], m.result("A").values,
+                                          m.result("B").values)
+    np.testing.assert_array_equal(m.correspondence.target, res.target)
+    assert not dialogs and "Traceback" not in capfd.readouterr().err
