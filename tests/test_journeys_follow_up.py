@@ -211,3 +211,27 @@ def test_a_basis_of_another_mesh_or_other_geodesics_is_never_used(files):
     # DEP with heat geodesics keeps nothing for a Dijkstra map
     assert c.apply_parameters(Parameters(geodesic="heat"))
     assert not c._follow_ups and not errors
+
+
+def test_the_geodesics_are_freed_when_the_follow_up_ends(files, monkeypatch):
+    """No reference to A's N x N geodesics outlives its follow-up, not even one that only a
+    garbage-collection pass would free (a cycle through the DEP product held them while
+    B's DEP made its own: two matrices in memory)."""
+    import gc
+    import weakref
+
+    real, held = dep_core.correspondence_basis, []
+
+    def spy(mesh, options, *, distances=None, **kw):
+        held.append(weakref.ref(distances))
+        return real(mesh, options, distances=distances, **kw)
+    monkeypatch.setattr(dep_core, "correspondence_basis", spy)
+    c, _info, errors = make()
+    gc.collect()
+    gc.disable()
+    try:
+        assert c.open_mesh("A", files[0])
+        assert len(held) == 1 and held[0]() is None
+    finally:
+        gc.enable()
+    assert c.model.map_basis("A", MAP_OPTIONS) is not None and not errors

@@ -218,13 +218,14 @@ class _DenseProduct:
         self.inv_diam = np.array([inv_diam], dtype=self.dtype)
         self.thr = np.asarray(thr_abs, dtype=self.dtype)
         # float32 DEP: float64 sums across blocks of columns (the score operator keeps the
-        # plain float32 sums)
+        # plain float32 sums), through self._blocked, chosen per call: a bound method kept on
+        # self would be a reference cycle, and G would outlive the product until a GC pass
         self._f = _dep_kernels.masked_product
         if blocked and not float64:
             n = g.shape[0]
             self._block_min = np.empty((n // 4, n // _dep_kernels.SUM_BLOCK + 1), dtype=g.dtype)
             self._filled = False
-            self._f = self._blocked
+            self._f = None
         self.width = len(self.thr)
         self.exclude = None
         if exclude is not None and len(exclude[0]):
@@ -243,7 +244,7 @@ class _DenseProduct:
         thr = np.ascontiguousarray(self.thr[active])
         xx = np.ascontiguousarray(x, dtype=self.dtype)
         y = np.empty((len(thr), self.g.shape[0]), dtype=np.float64)
-        self._f(self.g, self.inv_diam, thr, xx, y)
+        (self._f or self._blocked)(self.g, self.inv_diam, thr, xx, y)
         if self.exclude is not None:
             self.exclude.apply(y, xx, active)
         return y
