@@ -8,7 +8,8 @@
 * :mod:`~app.model.map_state`: the correspondence as the views show it (:class:`MapInputs`,
   :class:`MapResult`, the checkerboard pattern and its pull-back);
 * :mod:`~app.model.jobs`: the computations as :class:`Job` objects for the worker
-  (:mod:`app.worker`), their estimates and the one error ladder (:func:`failure_message`).
+  (:mod:`app.worker`; the map's basis as a background follow-up, :func:`basis_job`), their
+  estimates and the one error ladder (:func:`failure_message`).
 
 Only ``dep_core``'s public names are used (tests/test_architecture.py).
 """
@@ -16,6 +17,7 @@ from . import camera
 from .colour import ColourSettings, colour_range, tick_format
 from .jobs import (
                    Job,
+                   basis_job,
                    correspondence_job,
                    descriptor_job,
                    estimate,
@@ -54,6 +56,7 @@ __all__ = [
                    "Shown",
                    "ViewerEvents",
                    "ViewerModel",
+                   "basis_job",
                    "camera",
                    "colour_range",
                    "correspondence_job",
