@@ -96,7 +96,7 @@ def test_the_dep_result_comes_first_then_the_basis_then_a_map_without_geodesics(
     assert bar[0].fraction == 0.0 and all(p.stage.startswith("A: for the map") for p in bar[1:])
     assert c.model.map_basis("A", MAP_OPTIONS) is not None and not c.busy
     assert c.model.map_basis("A", MAP_OPTIONS).mesh is c.model.meshes["A"]
-    assert any("basis of A is ready" in s for s in info)
+    assert info[-1].startswith("DEP of A ready")     # the status line stays the user's
     assert c.open_mesh("B", files[1])
     assert counted["geodesic_distances"] == 2 and counted["correspondence_basis"] == 2
     counted.clear()

@@ -436,9 +436,9 @@ class ViewerController:
                 self._restore_map = None
 
     def _follow_up_finished(self, job, basis) -> None:
-        if self.model.set_map_basis(job.slot, basis, job.options):
-            self.say(f"The map's basis of {job.slot} is ready (from its DEP geodesics: the "
-                     "map will not compute them again).")
+        # nothing said: the status line keeps what the user is reading (a pick's match, the
+        # DEP result); the bar going away is enough
+        self.model.set_map_basis(job.slot, basis, job.options)
         self._follow_up_ended(job)
 
     def _waits_for_basis(self) -> list[str]:
