@@ -12,7 +12,12 @@ geodesic error against the identity (A's vertex i is B's vertex i, as for
 ``bench/make_large.py --split``'s pairs), and when each progress stage of the map job began.
 Compare with ``DEP_CACHE_DIR=$(mktemp -d) /usr/bin/time python -m dep_core match A B --method
 fmap -o /tmp/m.csv`` in the same run (the viewer stacks DEP before WKS, the command line WKS
-before DEP, so their maps may differ a little).
+before DEP, so their maps may differ a little). Old against new, interleaved (this file runs on
+a tree whose DEP job made the basis itself, too)::
+
+    git worktree add --detach /tmp/old main && cp bench/bench_fmap_viewer.py /tmp/old/bench/
+    for i in 1 2; do for t in /tmp/old $PWD; do (cd $t && PYTHONPATH=$t /usr/bin/time -v \
+        python bench/bench_fmap_viewer.py A.ply B.ply); done; done
 """
 from __future__ import annotations
 

@@ -238,7 +238,7 @@ def test_the_dep_result_first_then_the_follow_up_then_a_map_that_waits_for_it(
 def test_a_new_mesh_during_the_follow_up_starts_at_once(qtbot, viewer, sphere_files,
                                                         monkeypatch, dialogs, capfd):
     """Open A -> during its follow-up open B: B's DEP starts at once (the follow-up is let go,
-    not waited for), Esc during B's follow-up stops it; the map is still right, no
+    not waited for), Cancel during B's follow-up stops it; the map is still right, no
     traceback, no dialog."""
     made = []
     _slow_basis(monkeypatch, made, seconds=5.0)

@@ -360,7 +360,7 @@ class ViewerController:
                                         f"for mesh {job.slot} failed: {message}")
 
     def _desc_cancelled(self, job) -> None:
-        if job.background:           # stopped for another job (which owns the bar) or by Esc
+        if job.background:           # stopped for another job (which owns the bar) or Cancel
             self._follow_up_ended(job)
             return
         if self.progress is not None:
