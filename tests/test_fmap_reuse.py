@@ -241,9 +241,10 @@ def test_wks_from_a_larger_spectrum(shape, tmp_path):
 def test_dep_match_solves_each_meshs_spectrum_once(tmp_path, monkeypatch, counted):
     """dep match --method fmap: the map's basis and WKS come from one eigensolve per mesh
     (two before: WKS's 100 pairs, then the basis's), at the larger size."""
+    from meshgen import write_off
+
     from dep_core import cli
     from dep_core.core import spectral
-    from meshgen import write_off
 
     V, F = bumpy(3)
     a = write_off(tmp_path / "a.off", V, F)
