@@ -144,3 +144,25 @@ def test_flips_are_counted_beside_both_errors():
     nosym = MapStats()
     nosym.add("x", np.full(4, 0.25), None, 1.0)
     assert nosym.summary()["flipped"] is None and "flipped" not in report._mean_cell(nosym.summary())
+
+
+def test_the_figures_keep_their_basis_and_the_pipeline_gets_its_own():
+    """The figures' maps are computed on a 110-function basis (the published tables' bits: a
+    larger solve's first functions differ in their last bits), the pipeline's on one of its own
+    options' size, each with the operators its variants use."""
+    from meshgen import icosphere
+
+    import dep_core
+    from dep_core.core import spectral
+
+    V, F = icosphere(3)
+    mesh = dep_core.mesh_from_arrays(V * (1 + 0.1 * np.sin(3 * V[:, :1])), F)
+    data, _ = map_eval.prepare_shape(mesh, protocol.MAP_VARIANTS)
+    pipeline = protocol.PIPELINE_VARIANT.options.basis_size
+    assert sorted(data.bases) == [protocol.FIGURE_BASIS_SIZE, pipeline] and pipeline > 110
+    np.testing.assert_array_equal(data.bases[110].evals,
+                                  spectral.eigenpairs(mesh, protocol.FIGURE_BASIS_SIZE)[0])
+    assert data.bases[110].kept_operator("dep") is not None      # Fig. 11's LBO+DEP and DEP
+    assert data.bases[110].kept_operator("dis") is not None      # Fig. 11's LBO+DIS
+    assert data.bases[pipeline].kept_operator("dep") is not None  # the pipeline's LBO+DEP
+    assert data.bases[pipeline].kept_operator("dis") is None

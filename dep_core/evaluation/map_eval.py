@@ -13,14 +13,15 @@ and without the symmetric ground truth):
   preservation only) with HKS100 + WKS100, and the operator LBO, DEP (the score operator Š,
   δ = 1, c = 0.1), LBO+DEP or LBO+DIS (the geodesic-distance operator);
 * **our pipeline**: ``fmap_match``'s defaults (WKS100 + DEP16, LBO+DEP, the orientation term,
-  sizes 30/40/50, ZoomOut to 110), whose weights were chosen on the 11 FAUST inter pairs: the
+  sizes 30/40/50, ZoomOut to 150), whose weights were chosen on the 11 FAUST inter pairs: the
   other rows are out of sample for it.
 
 Both figures follow the paper's set-up otherwise: a 30 x 30 map, spectral ICP as the
 post-processing step, no orientation term, the symmetric ground truth accepted (its curves).
 
-Cost: each shape is prepared once (descriptors from the cache, a 110-function basis, the
-reduced Š and distance operators, ``fmaps.reduce_operators``), after which a pair needs no
+Cost: each shape is prepared once (descriptors from the cache, the figures' 110-function basis
+and the pipeline's 150-function one, each with its reduced Š and distance operators,
+``fmaps.reduce_operators``), after which a pair needs no
 N x N matrix but the target's geodesics for its errors; shapes are visited in an order where a
 target comes after its sources (its geodesics are computed once, for both purposes).
 """
@@ -35,7 +36,7 @@ import numpy as np
 
 from .datasets import Dataset, GroundTruth, Pair, pair_ground_truth, process_order
 from .metrics import TAUS, MapStats, finite_mean, weighted_rows
-from .protocol import BASIS_SIZE, MAP_ROWS, MAP_VARIANTS, OPERATOR_SIZE, PAPER_MIX, MapVariant
+from .protocol import MAP_ROWS, MAP_VARIANTS, OPERATOR_SIZE, PAPER_MIX, MapVariant
 from .shapes import shape_descriptors
 from .timing import Log, Timer, quiet
 
@@ -49,7 +50,7 @@ class ShapeData:
 
     mesh: object
     raw: dict
-    basis: object
+    bases: dict      # basis size -> Basis with the reduced operators (MapVariant.basis_size)
 
 
 def prepare_shape(mesh, variants: Sequence[MapVariant], cache=None, jobs: int | None = None,
@@ -64,12 +65,14 @@ def prepare_shape(mesh, variants: Sequence[MapVariant], cache=None, jobs: int | 
     if g is None:
         with timer("geodesics (operators, errors)"):
             g = geodesic_distances(mesh, jobs=jobs)
-    parts = sorted({p for v in variants for p in v.options.operator.split("+")
-                    if p in ("dep", "dis")})
+    bases = {}
     with timer("bases and reduced operators (Š, distance)"):
-        basis = fmaps.basis_with_operators(mesh, k=BASIS_SIZE, k_ops=OPERATOR_SIZE,
-                                             parts=parts, distances=g)
-    return ShapeData(mesh, raw, basis), g
+        for size in sorted({v.basis_size for v in variants}):
+            parts = sorted({p for v in variants if v.basis_size == size
+                            for p in v.options.operator.split("+") if p in ("dep", "dis")})
+            bases[size] = fmaps.basis_with_operators(mesh, k=size, k_ops=OPERATOR_SIZE,
+                                                     parts=parts, distances=g)
+    return ShapeData(mesh, raw, bases), g
 
 
 @dataclass
@@ -116,7 +119,7 @@ def map_pair(variants: Sequence[MapVariant], a: ShapeData, b: ShapeData,
     for v in variants:
         t0 = time.perf_counter()
         tgt, _ = fmap_match(a.mesh, b.mesh, v.descriptors(a.raw), v.descriptors(b.raw),
-                            v.options, bases=(a.basis, b.basis))
+                            v.options, bases=(a.bases[v.basis_size], b.bases[v.basis_size]))
         secs = time.perf_counter() - t0
         plain, sym = truth.errors(tgt)
         out.append(MapScore(plain, sym, secs))

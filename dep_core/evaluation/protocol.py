@@ -148,8 +148,11 @@ MAP_ROWS = ("faust5k:intra", "faust5k:inter", "tosca", "catlion")
 MAP_DATASETS = ("faust5k", "tosca", "catlion")
 #: The paper's "whole FAUST" test: 10% intra- and 90% inter-subject pairs (Section 7.2).
 PAPER_MIX = {"faust5k:intra": 0.1, "faust5k:inter": 0.9}
-#: A basis this large serves the figures (k = 30) and the pipeline's ZoomOut (to its k_final).
-BASIS_SIZE = CorrespondenceOptions().basis_size
+#: The figures' maps (k = 30) use the first functions of a basis of this many, as the published
+#: tables were made: a larger solve's first functions differ in their last bits, and the
+#: ill-conditioned maps of Fig. 11 (DEP alone) follow them. The pipeline's basis is its own
+#: options' size (:func:`basis_size`).
+FIGURE_BASIS_SIZE = 110
 #: Reductions of Š / the distance operator to this size serve every map size used here.
 OPERATOR_SIZE = 50
 
@@ -174,6 +177,17 @@ class MapVariant:
     blocks: tuple[str, ...]
     columns: tuple[int, ...] | None
     options: CorrespondenceOptions = CorrespondenceOptions()  # noqa: RUF009 (frozen)
+
+    @property
+    def basis_size(self) -> int:
+        """The size of the basis this variant's maps are computed on.
+
+        >>> FIG9_VARIANTS[0].basis_size, PIPELINE_VARIANT.basis_size
+        (110, 150)
+        """
+        if self.figure == "pipeline":
+            return self.options.basis_size
+        return max(FIGURE_BASIS_SIZE, self.options.basis_size)
 
     def descriptors(self, raw: dict) -> np.ndarray:
         import numpy as np
