@@ -74,6 +74,8 @@ class Job:
     #: uses (a :func:`basis_job`, until it starts); whoever takes them sets this to None, so
     #: the matrix lives no longer than the follow-up that needs it.
     geodesics: Any = field(default=None, repr=False)
+    #: A :func:`basis_job`'s CorrespondenceOptions: the kept basis is stored with them.
+    options: Any = None
 
     def cancel(self) -> None:
         self.stop.set()
@@ -163,8 +165,7 @@ def basis_job(slot: str, mesh: dep_core.Mesh, options: dep_core.CorrespondenceOp
 
     job = Job(kind="basis", what="the map's basis", run=run, slot=slot, inputs=mesh,
               subject=f"{mesh.name}: " if mesh.name else "", n_vertices=mesh.n_vertices,
-              background=True, geodesics=geodesics)
-    job.options = options
+              background=True, geodesics=geodesics, options=options)
     return job
 
 
