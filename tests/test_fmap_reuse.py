@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from spies import count_calls
 from test_fmaps import _copy, bumpy
 
 import dep_core
@@ -29,20 +30,12 @@ def counted(monkeypatch):
     """Calls of the geodesics, the eigensolver and the descriptor terms, by function."""
     calls: dict[str, int] = {}
 
-    def count(module, name):
-        real = getattr(module, name)
-
-        def spy(*a, **k):
-            calls[name] = calls.get(name, 0) + 1
-            return real(*a, **k)
-        monkeypatch.setattr(module, name, spy)
-
     from dep_core.core import spectral
-    count(geodesics, "geodesic_distances")
-    count(spectral, "eigenpairs")
-    count(fmaps, "orientation_operators")
-    count(fmaps, "descriptor_operators")
-    count(fmaps, "fmap_to_p2p")
+    count_calls(monkeypatch, calls, geodesics, "geodesic_distances")
+    count_calls(monkeypatch, calls, spectral, "eigenpairs")
+    count_calls(monkeypatch, calls, fmaps, "orientation_operators")
+    count_calls(monkeypatch, calls, fmaps, "descriptor_operators")
+    count_calls(monkeypatch, calls, fmaps, "fmap_to_p2p")
     return calls
 
 

@@ -11,6 +11,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from meshgen import icosphere
+from spies import count_calls
 
 import dep_core
 from app.model import Parameters
@@ -37,17 +38,9 @@ def counted(monkeypatch):
 
     calls: dict = {"log": []}
 
-    def count(module, name):
-        real = getattr(module, name)
-
-        def spy(*a, **k):
-            calls[name] = calls.get(name, 0) + 1
-            return real(*a, **k)
-        monkeypatch.setattr(module, name, spy)
-
-    count(geodesics, "geodesic_distances")
-    count(spectral, "eigenpairs")
-    count(dep_core, "correspondence_basis")
+    count_calls(monkeypatch, calls, geodesics, "geodesic_distances")
+    count_calls(monkeypatch, calls, spectral, "eigenpairs")
+    count_calls(monkeypatch, calls, dep_core, "correspondence_basis")
     return calls
 
 
