@@ -129,9 +129,10 @@ def descriptor_job(slot: str, mesh: dep_core.Mesh, spec: dep_core.DescriptorSpec
 
 #: ``correspondence_basis`` given the distances reports its stages at these fractions (the
 #: eigenpairs from 0.7, the DEP operator from 0.85); the follow-up rescales them to the share
-#: of its time each takes (measured at 12,500 vertices: eigenpairs 1.1 s, operator 3.6 s), so
-#: that its bar and its time left are honest rather than starting at 70 %.
-BASIS_STAGES = ((0.7, 0.0), (0.85, 0.25), (1.0, 1.0))
+#: of its time each takes (measured at 12,500 vertices, quiet, with the 150-function basis:
+#: eigenpairs 1.75 s, operator about 1.5 s), so that its bar and its time left are honest
+#: rather than starting at 70 %.
+BASIS_STAGES = ((0.7, 0.0), (0.85, 0.5), (1.0, 1.0))
 
 
 def _basis_fraction(f: float) -> float:
