@@ -12,7 +12,7 @@ from test_fmaps import _copy, bumpy
 
 import dep_core
 from dep_core.core import geodesics
-from dep_core.correspondence import fmaps
+from dep_core.correspondence import fmaps, refine
 from dep_core.correspondence.options import CorrespondenceOptions as O
 
 OPTS = O(k=(8, 10), k_final=20)
@@ -35,7 +35,8 @@ def counted(monkeypatch):
     count_calls(monkeypatch, calls, spectral, "eigenpairs")
     count_calls(monkeypatch, calls, fmaps, "orientation_operators")
     count_calls(monkeypatch, calls, fmaps, "descriptor_operators")
-    count_calls(monkeypatch, calls, fmaps, "fmap_to_p2p")
+    count_calls(monkeypatch, calls, fmaps, "fmap_to_p2p")      # the pipeline's own calls
+    count_calls(monkeypatch, calls, refine, "fmap_to_p2p")     # ZoomOut's and ICP's
     return calls
 
 
