@@ -7,12 +7,13 @@ is its converse; ZoomOut (:func:`zoomout_refine`, Melzi et al. 2019) alternates 
 size, spectral ICP (:func:`icp_refine`, Ovsjanikov et al. 2012) at fixed size.
 :mod:`dep_core.correspondence.fmaps` builds and solves the maps and re-exports these.
 
-The bases are :class:`dep_core.correspondence.fmaps.Basis` objects (``evecs``, ``mass``,
-``project``); this module does not import fmaps, which imports it.
+The bases are :class:`dep_core.correspondence.fmaps.Basis` objects (``evecs``, ``k``,
+``project``: the :class:`Basis` protocol here); this module does not import fmaps, which
+imports it.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
@@ -20,8 +21,17 @@ from ..core.matching import nearest_neighbours
 from ..core.threads import one_blas_thread
 from .landmarks import pin
 
-if TYPE_CHECKING:   # fmaps imports this module
-    from .fmaps import Basis
+
+class Basis(Protocol):
+    """What the conversions need of a basis: :class:`dep_core.correspondence.fmaps.Basis`
+    (named by its role here, since fmaps imports this module)."""
+
+    evecs: np.ndarray
+
+    @property
+    def k(self) -> int: ...
+
+    def project(self, f: np.ndarray, k: int | None = None) -> np.ndarray: ...
 
 
 def fmap_to_p2p(C: np.ndarray, basis_a: Basis, basis_b: Basis
