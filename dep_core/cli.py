@@ -457,12 +457,13 @@ def _fmap_side(path: str, kinds, args, options, label: str, progress=None):
     specs = [_spec_from_args(args, kind) for kind in kinds]
     spectral = [spec.eigs for spec in specs if not spec.needs_geodesics]
     basis = None
+    size = max(options.basis_size, *spectral) if spectral else 0
     # (a mesh too small for either size clips it with a warning: then each solves its own)
-    if spectral and mesh.n_vertices > max(options.basis_size, *spectral) + 1:
+    if spectral and mesh.n_vertices > size + 1:
         from .correspondence.fmaps import basis as map_basis
 
         rep(start, f"{label}: spectrum")
-        basis = map_basis(mesh, max(options.basis_size, *spectral))
+        basis = map_basis(mesh, size)
     blocks = []
     # the distance kinds take the time, the spectral ones about a twentieth each
     weights = [1.0 if spec.needs_geodesics else 0.1 for spec in specs]

@@ -415,9 +415,8 @@ class ViewerController:
                 self._drop_follow_up(f)
 
     def _drop_follow_up(self, job) -> None:
-        job.geodesics = None         # a waiting one ends at once when the runner gets to it
-        job.cancel()
-        self._follow_up_ended(job)
+        job.cancel()                 # a waiting one ends at once when the runner gets to it
+        self._follow_up_ended(job)   # (which drops its geodesics)
 
     def _forget_follow_ups(self, slot: str | None = None) -> None:
         """The follow-ups of ``slot`` (or all) were cancelled with their runner's jobs."""

@@ -621,10 +621,13 @@ def fmap_match(mesh_a: Mesh, mesh_b: Mesh, desc_a, desc_b,
         e.g. WKS and DEP16 side by side. Pooled z-scoring is applied here.
     options : CorrespondenceOptions
         Every parameter of the pipeline (map sizes, ZoomOut, operator, orientation, weights).
-        Several sizes k: each is solved and refined by ZoomOut up to :data:`K_SELECT` (60), the
-        map with the best :func:`orientation_score` is kept and refined on to k_final (the
-        largest for 'preserving', the smallest for 'reversing', the smallest embedding distance
-        for 'none'): on FAUST a size that flips one limb is told apart this way.
+        Several sizes k: each is solved and refined by ZoomOut (steps of ``zoomout_step``) up
+        to :data:`K_SELECT` (60); with the 'preserving' orientation the orientation is then
+        decided (:func:`dep_core.correspondence.candidates.decide`), otherwise (or with
+        ``decide_orientation=False``) the map with the best :func:`orientation_score` is kept
+        (the largest for 'preserving', the smallest for 'reversing', the smallest embedding
+        distance for 'none'); the map kept is refined on to k_final in steps of
+        ``final_step``.
         ``operator='auto'`` here: 'lbo+dep' when both meshes' distances (or bases carrying the
         reduced DEP operator) are given, 'lbo' otherwise (:func:`dep_core.correspondence.pipeline.compute_correspondence` decides
         from the memory budget instead).

@@ -151,7 +151,7 @@ PAPER_MIX = {"faust5k:intra": 0.1, "faust5k:inter": 0.9}
 #: The figures' maps (k = 30) use the first functions of a basis of this many, as the published
 #: tables were made: a larger solve's first functions differ in their last bits, and the
 #: ill-conditioned maps of Fig. 11 (DEP alone) follow them. The pipeline's basis is its own
-#: options' size (:func:`basis_size`).
+#: options' size (:attr:`MapVariant.basis_size`).
 FIGURE_BASIS_SIZE = 110
 #: Reductions of Š / the distance operator to this size serve every map size used here.
 OPERATOR_SIZE = 50
